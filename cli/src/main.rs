@@ -1,0 +1,2 @@
+//! The `mbd` command.
+fn main() {}

@@ -1,0 +1,1 @@
+//! The mbd compiler: checks `.mbd` models and (to come) derives and emits their simulators.

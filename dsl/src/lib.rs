@@ -1,0 +1,1 @@
+//! The `.mbd` model language: grammar, AST, parser, pretty printer.
