@@ -1,0 +1,1696 @@
+//! The items of the language: the fields each one takes, and the checks of each.
+
+use mbd_dsl::ast::{Arg, Entry, Expr, ExprKind, Field, Item, ItemKind};
+use mbd_dsl::{Diagnostic, Span};
+
+use super::physics::{InertiaFault, inertia_fault};
+use super::value::{
+    IDENTITY, Mat3, Num, Rational, Ty, Val, Variability, axis_angle, mat_vec, norm,
+};
+use super::{Checker, Lazy, Output};
+use crate::diagnostics::codes;
+use crate::model::{
+    Bearing, BodyRef, Joint, JointKind, Law, Link, Load, Marker, Owner, Param, Shaft,
+};
+
+use Variability::{Constant, Param as P, State, Time};
+
+/// One field of an item: its name, the types and variability it accepts, whether it is
+/// required, its unit and what it means (the language reference lists the same).
+#[derive(Clone, Copy, Debug)]
+pub struct FieldSpec {
+    /// The field's name.
+    pub name: &'static str,
+    /// Accepted types (empty: a keyword, such as `law = linear`).
+    pub tys: &'static [Ty],
+    /// The most variable value it accepts.
+    pub var: Variability,
+    /// Whether it must be given.
+    pub required: bool,
+    /// SI unit, or "" for none.
+    pub unit: &'static str,
+    /// Meaning and default.
+    pub doc: &'static str,
+}
+
+const fn f(
+    name: &'static str,
+    tys: &'static [Ty],
+    var: Variability,
+    required: bool,
+    unit: &'static str,
+    doc: &'static str,
+) -> FieldSpec {
+    FieldSpec {
+        name,
+        tys,
+        var,
+        required,
+        unit,
+        doc,
+    }
+}
+
+const S: &[Ty] = &[Ty::Scalar];
+const V: &[Ty] = &[Ty::Vec3];
+const TF: &[Ty] = &[Ty::Transfer, Ty::Scalar];
+
+const MATERIAL: &[FieldSpec] = &[
+    f("E", S, P, true, "Pa", "Young's modulus"),
+    f("G", S, P, false, "Pa", "shear modulus (give G or nu)"),
+    f(
+        "nu",
+        S,
+        P,
+        false,
+        "",
+        "Poisson's ratio, G = E/(2(1+nu)) (give G or nu)",
+    ),
+    f("rho", S, P, true, "kg/m^3", "density"),
+];
+const BODY: &[FieldSpec] = &[
+    f("mass", S, P, true, "kg", "mass"),
+    f(
+        "inertia",
+        &[Ty::Mat3],
+        P,
+        true,
+        "kg m^2",
+        "inertia tensor about the centre of mass, body frame",
+    ),
+    f(
+        "position",
+        V,
+        P,
+        false,
+        "m",
+        "initial position of the centre of mass, global frame; default [0, 0, 0]",
+    ),
+    f(
+        "orientation",
+        &[Ty::Rotation],
+        P,
+        false,
+        "",
+        "initial orientation of the body frame; default identity",
+    ),
+    f(
+        "velocity",
+        V,
+        P,
+        false,
+        "m/s",
+        "initial velocity, global frame; default [0, 0, 0]",
+    ),
+    f(
+        "angular_velocity",
+        V,
+        P,
+        false,
+        "rad/s",
+        "initial angular velocity, global frame; default [0, 0, 0]",
+    ),
+];
+const FRAME: &[FieldSpec] = &[
+    f(
+        "origin",
+        V,
+        Time,
+        false,
+        "m",
+        "position of the frame's origin, global frame, may use t; default [0, 0, 0]",
+    ),
+    f(
+        "orientation",
+        &[Ty::Rotation],
+        Time,
+        false,
+        "",
+        "orientation, may use t; default identity",
+    ),
+];
+const BEAM: &[FieldSpec] = &[
+    f(
+        "material",
+        &[Ty::Material],
+        Constant,
+        true,
+        "",
+        "the beam's material",
+    ),
+    f(
+        "diameter",
+        S,
+        P,
+        false,
+        "m",
+        "outer diameter of a circular section",
+    ),
+    f(
+        "inner_diameter",
+        S,
+        P,
+        false,
+        "m",
+        "inner diameter of a hollow circular section; default 0",
+    ),
+    f(
+        "area",
+        S,
+        P,
+        false,
+        "m^2",
+        "cross-section area (with Iy, Iz, J instead of diameters)",
+    ),
+    f(
+        "Iy",
+        S,
+        P,
+        false,
+        "m^4",
+        "second moment of area about the section's y axis",
+    ),
+    f(
+        "Iz",
+        S,
+        P,
+        false,
+        "m^4",
+        "second moment of area about the section's z axis",
+    ),
+    f("J", S, P, false, "m^4", "torsion constant"),
+    f(
+        "shear_factor",
+        S,
+        P,
+        false,
+        "",
+        "Timoshenko shear factor kappa; default Cowper's value for the circular section",
+    ),
+    f(
+        "damping",
+        S,
+        P,
+        false,
+        "s",
+        "stiffness-proportional Rayleigh damping, C = damping K; default 0",
+    ),
+];
+const SHAFT: &[FieldSpec] = &[
+    f(
+        "material",
+        &[Ty::Material],
+        Constant,
+        true,
+        "",
+        "the shaft's material",
+    ),
+    f(
+        "start",
+        V,
+        P,
+        false,
+        "m",
+        "position of node 0, global frame; default [0, 0, 0]",
+    ),
+    f(
+        "axis",
+        V,
+        P,
+        false,
+        "",
+        "direction of the shaft, global frame; default [1, 0, 0]",
+    ),
+    f(
+        "damping",
+        S,
+        P,
+        false,
+        "s",
+        "Rayleigh damping of every element, C = damping K; default 0",
+    ),
+    f(
+        "spin",
+        S,
+        P,
+        false,
+        "rad/s",
+        "initial spin about the axis of every node; default 0",
+    ),
+    f(
+        "shear_factor",
+        S,
+        P,
+        false,
+        "",
+        "Timoshenko shear factor; default Cowper's value",
+    ),
+];
+/// The fields of a shaft's `section { .. }`.
+pub const SECTION: &[FieldSpec] = &[
+    f("length", S, Constant, true, "m", "length of the section"),
+    f("diameter", S, P, true, "m", "outer diameter"),
+    f(
+        "inner_diameter",
+        S,
+        P,
+        false,
+        "m",
+        "inner diameter; default 0",
+    ),
+    f(
+        "elements",
+        S,
+        Constant,
+        true,
+        "",
+        "number of beam elements, a whole number >= 1",
+    ),
+];
+/// The fields of a shaft's `disk NAME @ x { .. }`.
+pub const DISK: &[FieldSpec] = &[
+    f("mass", S, P, true, "kg", "mass added to the node"),
+    f(
+        "ip",
+        S,
+        P,
+        false,
+        "kg m^2",
+        "polar moment of inertia (about the shaft axis); default 0",
+    ),
+    f(
+        "id",
+        S,
+        P,
+        false,
+        "kg m^2",
+        "diametral moment of inertia; default 0",
+    ),
+];
+const BEARING: &[FieldSpec] = &[
+    f(
+        "sensor",
+        TF,
+        P,
+        false,
+        "V/m",
+        "sensor transfer function G_s(s); default 1",
+    ),
+    f(
+        "controller",
+        TF,
+        P,
+        false,
+        "",
+        "controller transfer function G_c(s); default 1",
+    ),
+    f(
+        "amplifier",
+        TF,
+        P,
+        false,
+        "A/V",
+        "power amplifier transfer function G_p(s); default 1",
+    ),
+    f(
+        "law",
+        &[],
+        Constant,
+        false,
+        "",
+        "`linear` (Eq. 11) or `nonlinear` (Eq. 10); default: nonlinear when the magnet is given",
+    ),
+    f(
+        "ki",
+        S,
+        P,
+        false,
+        "N/A",
+        "current stiffness k_i (linear law)",
+    ),
+    f(
+        "kx",
+        S,
+        P,
+        false,
+        "N/m",
+        "displacement stiffness k_x (linear law)",
+    ),
+    f(
+        "pole_area",
+        S,
+        P,
+        false,
+        "m^2",
+        "pole cross-section area A (nonlinear law, with turns)",
+    ),
+    f(
+        "turns",
+        S,
+        P,
+        false,
+        "",
+        "windings per pole N (nonlinear law, with pole_area)",
+    ),
+    f(
+        "mu0_a_n2",
+        S,
+        P,
+        false,
+        "N m^2/A^2",
+        "the lumped constant mu0 A N^2 (instead of pole_area and turns)",
+    ),
+    f(
+        "bias_current",
+        S,
+        P,
+        false,
+        "A",
+        "bias current I_0 (nonlinear law)",
+    ),
+    f(
+        "static_current",
+        S,
+        P,
+        false,
+        "A",
+        "static offset current i_0; default 0",
+    ),
+    f(
+        "air_gap",
+        S,
+        P,
+        false,
+        "m",
+        "nominal air gap delta_0 (nonlinear law)",
+    ),
+    f(
+        "clearance",
+        S,
+        P,
+        false,
+        "m",
+        "touchdown clearance, for reports; must be less than the air gap",
+    ),
+];
+const MOUNT: &[FieldSpec] = &[
+    f(
+        "stiffness",
+        V,
+        P,
+        true,
+        "N/m",
+        "translational stiffness along the second marker's x, y, z",
+    ),
+    f(
+        "damping",
+        V,
+        P,
+        false,
+        "N s/m",
+        "translational damping; default [0, 0, 0]",
+    ),
+    f(
+        "rot_stiffness",
+        V,
+        P,
+        false,
+        "N m/rad",
+        "rotational stiffness; default [0, 0, 0]",
+    ),
+    f(
+        "rot_damping",
+        V,
+        P,
+        false,
+        "N m s/rad",
+        "rotational damping; default [0, 0, 0]",
+    ),
+];
+const UNBALANCE: &[FieldSpec] = &[
+    f("amount", S, P, true, "kg m", "unbalance m e"),
+    f(
+        "phase",
+        S,
+        P,
+        false,
+        "rad",
+        "angle of the unbalance about the spin axis at t = 0; default 0",
+    ),
+    f(
+        "axis",
+        V,
+        P,
+        false,
+        "",
+        "spin axis in the body frame; default the shaft axis for shaft nodes",
+    ),
+];
+
+/// The fields of an item kind's block (empty for kinds without a block).
+pub fn fields_of(kind: ItemKind) -> &'static [FieldSpec] {
+    match kind {
+        ItemKind::Material => MATERIAL,
+        ItemKind::Body => BODY,
+        ItemKind::Frame => FRAME,
+        ItemKind::Beam => BEAM,
+        ItemKind::Shaft => SHAFT,
+        ItemKind::Bearing => BEARING,
+        ItemKind::Mount => MOUNT,
+        ItemKind::Unbalance => UNBALANCE,
+        _ => &[],
+    }
+}
+
+/// The element kinds that follow `joint NAME =`, `bearing NAME =` and `mount NAME =`.
+pub const ELEMENT_KINDS: &[(ItemKind, &str)] = &[
+    (ItemKind::Joint, "fixed"),
+    (ItemKind::Joint, "revolute"),
+    (ItemKind::Joint, "prismatic"),
+    (ItemKind::Joint, "spherical"),
+    (ItemKind::Bearing, "magnetic"),
+    (ItemKind::Mount, "bushing"),
+];
+
+impl<'a> Checker<'a> {
+    pub(super) fn item(&mut self, i: usize, item: &'a Item, index: usize, out: &mut Output) {
+        let name = item.name.as_ref().map_or(String::new(), |n| n.text.clone());
+        let at = item.name.as_ref().map_or(item.keyword_span, |n| n.span);
+        match item.kind {
+            ItemKind::Model => {}
+            ItemKind::Param | ItemKind::Const | ItemKind::Transfer => {
+                // Checking a definition is no use of it.
+                let was_used = self.used.contains(&i);
+                let value = match item.kind {
+                    ItemKind::Param => self.param(index, i),
+                    _ => item
+                        .name
+                        .as_ref()
+                        .and_then(|id| self.definition(item.kind, index, i, id))
+                        .map(|_| 0.0),
+                };
+                if !was_used {
+                    self.used.remove(&i);
+                }
+                if let (ItemKind::Param, Some(default)) = (item.kind, value) {
+                    out.params.push(Param { name, default });
+                }
+            }
+            ItemKind::Gravity => {
+                let first = self
+                    .file
+                    .items
+                    .iter()
+                    .find(|it| it.kind == ItemKind::Gravity);
+                if let Some(first) = first.filter(|f| !std::ptr::eq(*f, item)) {
+                    self.diagnostics.push(
+                        Diagnostic::error(
+                            codes::DUPLICATE_GRAVITY,
+                            "gravity is given twice",
+                            item.span,
+                            "given again here",
+                        )
+                        .with_label(first.span, "first given here"),
+                    );
+                }
+                if let Some(e) = &item.value {
+                    self.expect(e, V, P, "gravity");
+                }
+            }
+            ItemKind::Material => self.material(item, at),
+            ItemKind::Body => self.body(item, at),
+            ItemKind::Frame => {
+                let fields = self.fields("frame", FRAME, item.block.as_ref(), false);
+                self.field("frame", FRAME, &fields, "origin", at);
+                self.field("frame", FRAME, &fields, "orientation", at);
+            }
+            ItemKind::Joint => {
+                if let Some(joint) = self.joint(item, name) {
+                    out.joints.push(joint);
+                }
+            }
+            ItemKind::Beam => {
+                if let Some(link) = self.beam(item, name, at) {
+                    out.links.push(link);
+                }
+            }
+            ItemKind::Shaft => self.shaft(item, index, at),
+            ItemKind::Bearing => {
+                if let Some(b) = self.bearing(item, name, at) {
+                    out.bearings.push(b);
+                }
+            }
+            ItemKind::Mount => {
+                if let Some(m) = self.mount(item, name, at) {
+                    out.links.push(m);
+                }
+            }
+            ItemKind::Force | ItemKind::Torque => {
+                let on = item.on.as_ref().and_then(|e| self.marker(e));
+                let what = item.kind.keyword();
+                let value = item
+                    .value
+                    .as_ref()
+                    .and_then(|e| self.expect(e, V, State, &format!("a {what}")));
+                if let (Some(on), Some(_)) = (on, value) {
+                    out.loads.push(Load {
+                        name,
+                        kind: item.kind,
+                        on,
+                    });
+                }
+            }
+            ItemKind::Unbalance => {
+                if let Some(load) = self.unbalance(item, name, at) {
+                    out.loads.push(load);
+                }
+            }
+            ItemKind::Output => {
+                if let Some(e) = &item.value {
+                    self.expect(e, &[Ty::Scalar, Ty::Vec3], State, "an output");
+                }
+            }
+        }
+    }
+
+    /// A scalar field that must satisfy `ok`; reports `code` with `msg` otherwise.
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "each call spells out its rule: field, test, code, wording"
+    )]
+    fn scalar_such_that(
+        &mut self,
+        what: &str,
+        specs: &'static [FieldSpec],
+        fields: &[&Field],
+        name: &str,
+        at: Span,
+        ok: impl Fn(f64) -> bool,
+        code: mbd_dsl::Code,
+        must: &str,
+    ) -> Option<f64> {
+        let val = self.field(what, specs, fields, name, at)?;
+        let v = val.as_scalar()?;
+        if ok(v) {
+            return Some(v);
+        }
+        let span = field_span(fields, name).unwrap_or(at);
+        let mut d = Diagnostic::error(
+            code,
+            format!("`{name}` must be {must}, but it is {v}"),
+            span,
+            format!("{v}"),
+        );
+        if val.var == Variability::Param {
+            d = d.with_hint("this is its value with every param at its default");
+        }
+        self.fail(d)
+    }
+
+    fn material(&mut self, item: &Item, at: Span) {
+        let fields = self.fields("material", MATERIAL, item.block.as_ref(), false);
+        let pos = |x: f64| x > 0.0;
+        self.scalar_such_that(
+            "material",
+            MATERIAL,
+            &fields,
+            "E",
+            at,
+            pos,
+            codes::MATERIAL,
+            "positive",
+        );
+        self.scalar_such_that(
+            "material",
+            MATERIAL,
+            &fields,
+            "rho",
+            at,
+            pos,
+            codes::MATERIAL,
+            "positive",
+        );
+        let g = self.scalar_such_that(
+            "material",
+            MATERIAL,
+            &fields,
+            "G",
+            at,
+            pos,
+            codes::MATERIAL,
+            "positive",
+        );
+        let nu = self.scalar_such_that(
+            "material",
+            MATERIAL,
+            &fields,
+            "nu",
+            at,
+            |x| x > -1.0 && x < 0.5,
+            codes::MATERIAL,
+            "between -1 and 0.5",
+        );
+        let has = |n: &str| fields.iter().any(|f| f.name.text == n);
+        if has("G") && has("nu") {
+            let span = field_span(&fields, "nu").unwrap_or(at);
+            self.diagnostics.push(
+                Diagnostic::error(
+                    codes::CONFLICTING_FIELDS,
+                    "give `G` or `nu`, not both",
+                    span,
+                    "one too many",
+                )
+                .with_hint("G = E / (2 (1 + nu)); keep the one you measured"),
+            );
+        } else if !has("G") && !has("nu") {
+            self.diagnostics.push(
+                Diagnostic::error(
+                    codes::MISSING_FIELD,
+                    "a material needs `G` or `nu`",
+                    at,
+                    "no shear modulus",
+                )
+                .with_hint("add `G = ...` (Pa) or `nu = ...`"),
+            );
+        }
+        let _ = (g, nu);
+    }
+
+    fn body(&mut self, item: &Item, at: Span) {
+        let fields = self.fields("body", BODY, item.block.as_ref(), false);
+        self.scalar_such_that(
+            "body",
+            BODY,
+            &fields,
+            "mass",
+            at,
+            |m| m > 0.0,
+            codes::NON_POSITIVE_MASS,
+            "positive",
+        );
+        if let Some(inertia) = self
+            .field("body", BODY, &fields, "inertia", at)
+            .and_then(|v| v.as_mat3())
+        {
+            let span = field_span(&fields, "inertia").unwrap_or(at);
+            self.check_inertia(&inertia, span);
+        }
+        for name in ["position", "orientation", "velocity", "angular_velocity"] {
+            self.field("body", BODY, &fields, name, at);
+        }
+    }
+
+    fn check_inertia(&mut self, inertia: &Mat3, span: Span) {
+        let fmt = |e: [f64; 3]| e.map(|x| format!("{}", significant(x))).join(", ");
+        match inertia_fault(inertia) {
+            None => {}
+            Some(InertiaFault::NotSymmetric) => self.diagnostics.push(Diagnostic::error(
+                codes::INERTIA_NOT_SPD,
+                "the inertia tensor is not symmetric",
+                span,
+                "I[i][j] differs from I[j][i]",
+            )),
+            Some(InertiaFault::NotPositive(e)) => self.diagnostics.push(
+                Diagnostic::error(codes::INERTIA_NOT_SPD, "the inertia tensor is not positive definite", span, format!("principal moments {}", fmt(e)))
+                    .with_hint("every principal moment of inertia of a real body is positive"),
+            ),
+            Some(InertiaFault::Triangle(e)) => self.diagnostics.push(
+                Diagnostic::error(codes::INERTIA_TRIANGLE, "no body has this inertia: the largest principal moment exceeds the sum of the other two", span, format!("principal moments {}", fmt(e)))
+                    .with_hint("for every real body I1 + I2 >= I3; check the units and the axes"),
+            ),
+        }
+    }
+
+    /// `kind(A, B, named...)` as the value of a joint, bearing or mount: the kind's name, the two
+    /// markers and the named arguments.
+    fn element_call<'e>(
+        &mut self,
+        item: &'e Item,
+        allowed_named: &[&str],
+    ) -> Option<(&'e str, Marker, Marker, Vec<&'e Arg>)> {
+        let value = item.value.as_ref()?;
+        let ExprKind::Call { func, args } = &value.kind else {
+            return self.fail(element_kind_error(item.kind, value.span, None));
+        };
+        if !ELEMENT_KINDS
+            .iter()
+            .any(|(k, n)| *k == item.kind && *n == func.text)
+        {
+            return self.fail(element_kind_error(item.kind, func.span, Some(&func.text)));
+        }
+        let positional: Vec<&Expr> = args
+            .iter()
+            .filter(|a| a.name.is_none())
+            .map(|a| &a.value)
+            .collect();
+        let named: Vec<&Arg> = args.iter().filter(|a| a.name.is_some()).collect();
+        for a in &named {
+            let n = a.name.as_ref().map_or("", |n| n.text.as_str());
+            if !allowed_named.contains(&n) {
+                let hint = if allowed_named.is_empty() {
+                    format!("`{}` takes only its two markers", func.text)
+                } else {
+                    format!("it takes: {}", allowed_named.join(", "))
+                };
+                let span = a.name.as_ref().map_or(value.span, |n| n.span);
+                return self.fail(
+                    Diagnostic::error(
+                        codes::ARGUMENTS,
+                        format!("`{}` takes no argument `{n}`", func.text),
+                        span,
+                        "unexpected",
+                    )
+                    .with_hint(hint),
+                );
+            }
+        }
+        if positional.len() != 2 {
+            return self.fail(
+                Diagnostic::error(
+                    codes::ARGUMENTS,
+                    format!(
+                        "`{}` connects two markers, found {}",
+                        func.text,
+                        positional.len()
+                    ),
+                    value.span,
+                    "needs two markers",
+                )
+                .with_hint(format!(
+                    "write {}(A, B{})",
+                    func.text,
+                    allowed_named
+                        .iter()
+                        .map(|n| format!(", {n} = ..."))
+                        .collect::<String>()
+                )),
+            );
+        }
+        let a = self.marker(positional[0]);
+        let b = self.marker(positional[1]);
+        let (a, b) = (a?, b?);
+        if a.owner == b.owner {
+            let what = match a.owner {
+                Owner::Frame(None) => "ground".to_string(),
+                _ => "the same body".to_string(),
+            };
+            return self.fail(
+                Diagnostic::error(
+                    codes::SELF_CONNECTION,
+                    format!("this {} connects {what} to itself", item.kind.keyword()),
+                    positional[1].span,
+                    "same as the first marker",
+                )
+                .with_label(positional[0].span, "first marker"),
+            );
+        }
+        Some((func.text.as_str(), a, b, named))
+    }
+
+    /// A named `axis = VEC` argument: a constant or param vector, not zero.
+    fn axis_arg(&mut self, item: &Item, named: &[&Arg], required: bool) -> Option<[f64; 3]> {
+        let Some(arg) = named
+            .iter()
+            .find(|a| a.name.as_ref().is_some_and(|n| n.text == "axis"))
+        else {
+            if required {
+                let span = item.value.as_ref().map_or(item.span, |v| v.span);
+                self.diagnostics.push(
+                    Diagnostic::error(
+                        codes::MISSING_FIELD,
+                        "this needs an `axis = [x, y, z]` argument",
+                        span,
+                        "no axis",
+                    )
+                    .with_hint("the axis is given in the first marker's frame"),
+                );
+            }
+            return None;
+        };
+        let v = self.expect(&arg.value, V, P, "`axis`")?.as_vec3()?;
+        if norm(v) == 0.0 {
+            return self.fail(Diagnostic::error(
+                codes::ZERO_AXIS,
+                "the axis is the zero vector",
+                arg.value.span,
+                "zero",
+            ));
+        }
+        Some(v)
+    }
+
+    fn joint(&mut self, item: &Item, name: String) -> Option<Joint> {
+        let (kind, a, b, named) = self.element_call(item, &["axis"])?;
+        let kind = match kind {
+            "fixed" => JointKind::Fixed,
+            "revolute" => JointKind::Revolute,
+            "prismatic" => JointKind::Prismatic,
+            _ => JointKind::Spherical,
+        };
+        let needs_axis = matches!(kind, JointKind::Revolute | JointKind::Prismatic);
+        if !needs_axis && !named.is_empty() {
+            return self.fail(Diagnostic::error(
+                codes::ARGUMENTS,
+                "only revolute and prismatic joints take an axis",
+                item.span,
+                "no axis here",
+            ));
+        }
+        if needs_axis {
+            self.axis_arg(item, &named, true)?;
+        }
+        Some(Joint { name, kind, a, b })
+    }
+
+    fn beam(&mut self, item: &Item, name: String, at: Span) -> Option<Link> {
+        let fields = self.fields("beam", BEAM, item.block.as_ref(), false);
+        let has = |n: &str| fields.iter().any(|f| f.name.text == n);
+        self.field("beam", BEAM, &fields, "material", at);
+        let explicit = ["area", "Iy", "Iz", "J"];
+        if has("diameter") {
+            if let Some(conflict) = explicit.iter().find(|n| has(n)) {
+                let span = field_span(&fields, conflict).unwrap_or(at);
+                self.diagnostics.push(Diagnostic::error(
+                    codes::CONFLICTING_FIELDS,
+                    format!("give `diameter` or `area`, `Iy`, `Iz`, `J`, not both (`{conflict}`)"),
+                    span,
+                    "conflicts with `diameter`",
+                ));
+            }
+            self.circle(BEAM, "beam", &fields, at);
+        } else if explicit.iter().any(|n| has(n)) || !has("inner_diameter") {
+            for n in explicit {
+                if !has(n) {
+                    self.diagnostics.push(
+                        Diagnostic::error(codes::MISSING_FIELD, format!("a beam needs `diameter`, or all of `area`, `Iy`, `Iz`, `J`; `{n}` is missing"), at, "incomplete section")
+                            .with_hint("a solid round beam needs only `diameter = ...`"),
+                    );
+                    break;
+                }
+            }
+            for n in explicit {
+                self.scalar_such_that(
+                    "beam",
+                    BEAM,
+                    &fields,
+                    n,
+                    at,
+                    |x| x > 0.0,
+                    codes::SECTION,
+                    "positive",
+                );
+            }
+        } else {
+            self.diagnostics.push(Diagnostic::error(
+                codes::MISSING_FIELD,
+                "`inner_diameter` needs `diameter`",
+                at,
+                "no outer diameter",
+            ));
+        }
+        self.scalar_such_that(
+            "beam",
+            BEAM,
+            &fields,
+            "shear_factor",
+            at,
+            |x| x > 0.0,
+            codes::SECTION,
+            "positive",
+        );
+        self.scalar_such_that(
+            "beam",
+            BEAM,
+            &fields,
+            "damping",
+            at,
+            |x| x >= 0.0,
+            codes::NEGATIVE,
+            "zero or positive",
+        );
+        if item.ports.len() != 2 || item.ports.iter().any(|p| p.name.is_some()) {
+            return self.fail(Diagnostic::error(
+                codes::ARGUMENTS,
+                "a beam connects two markers: `beam NAME(A @ p, B @ q)`",
+                item.span,
+                "needs two markers",
+            ));
+        }
+        let a = self.marker(&item.ports[0].value);
+        let b = self.marker(&item.ports[1].value);
+        let (a, b) = (a?, b?);
+        if a.owner == b.owner {
+            return self.fail(Diagnostic::error(
+                codes::SELF_CONNECTION,
+                "this beam connects a body to itself",
+                item.ports[1].value.span,
+                "same as the first marker",
+            ));
+        }
+        if let (Some(pa), Some(pb)) = (self.global_point(&a), self.global_point(&b)) {
+            let length = norm([pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]]);
+            if length <= 1e-12 {
+                let span = item.ports[0].value.span.to(item.ports[1].value.span);
+                return self.fail(
+                    Diagnostic::error(codes::ZERO_LENGTH, "the beam's two ends are at the same point", span, "zero length")
+                        .with_hint("a beam's axis runs from its first marker to its second; they must be apart"),
+                );
+            }
+        }
+        Some(Link {
+            name,
+            kind: ItemKind::Beam,
+            a,
+            b,
+        })
+    }
+
+    /// The diameters of a circular section: outer positive, inner in [0, outer).
+    fn circle(&mut self, specs: &'static [FieldSpec], what: &str, fields: &[&Field], at: Span) {
+        let d = self.scalar_such_that(
+            what,
+            specs,
+            fields,
+            "diameter",
+            at,
+            |x| x > 0.0,
+            codes::SECTION,
+            "positive",
+        );
+        let inner = self.scalar_such_that(
+            what,
+            specs,
+            fields,
+            "inner_diameter",
+            at,
+            |x| x >= 0.0,
+            codes::SECTION,
+            "zero or positive",
+        );
+        if let (Some(d), Some(inner)) = (d, inner)
+            && inner >= d
+        {
+            let span = field_span(fields, "inner_diameter").unwrap_or(at);
+            self.diagnostics.push(Diagnostic::error(
+                codes::SECTION,
+                format!("the inner diameter {inner} is not less than the outer {d}"),
+                span,
+                "no material left",
+            ));
+        }
+    }
+
+    fn shaft(&mut self, item: &Item, index: usize, at: Span) {
+        let fields = self.fields("shaft", SHAFT, item.block.as_ref(), true);
+        self.field("shaft", SHAFT, &fields, "material", at);
+        self.field("shaft", SHAFT, &fields, "start", at);
+        self.field("shaft", SHAFT, &fields, "spin", at);
+        self.scalar_such_that(
+            "shaft",
+            SHAFT,
+            &fields,
+            "damping",
+            at,
+            |x| x >= 0.0,
+            codes::NEGATIVE,
+            "zero or positive",
+        );
+        self.scalar_such_that(
+            "shaft",
+            SHAFT,
+            &fields,
+            "shear_factor",
+            at,
+            |x| x > 0.0,
+            codes::SECTION,
+            "positive",
+        );
+        if let Some(axis) = self
+            .field("shaft", SHAFT, &fields, "axis", at)
+            .and_then(|v| v.as_vec3())
+            && norm(axis) == 0.0
+        {
+            let span = field_span(&fields, "axis").unwrap_or(at);
+            self.diagnostics.push(Diagnostic::error(
+                codes::ZERO_AXIS,
+                "the shaft's axis is the zero vector",
+                span,
+                "zero",
+            ));
+        }
+        // Geometry (lengths, element counts, disk positions) is checked when first needed.
+        self.shaft_nodes(index);
+        let entries = item.block.iter().flat_map(|b| &b.entries);
+        for entry in entries {
+            match entry {
+                Entry::Section { block, .. } => {
+                    let fields = self.fields("section", SECTION, Some(block), false);
+                    self.circle(SECTION, "section", &fields, block.span);
+                }
+                Entry::Disk { block, .. } => {
+                    let fields = self.fields("disk", DISK, Some(block), false);
+                    let span = block.span;
+                    self.scalar_such_that(
+                        "disk",
+                        DISK,
+                        &fields,
+                        "mass",
+                        span,
+                        |x| x > 0.0,
+                        codes::NON_POSITIVE_MASS,
+                        "positive",
+                    );
+                    let ip = self.scalar_such_that(
+                        "disk",
+                        DISK,
+                        &fields,
+                        "ip",
+                        span,
+                        |x| x >= 0.0,
+                        codes::INERTIA_NOT_SPD,
+                        "zero or positive",
+                    );
+                    let id = self.scalar_such_that(
+                        "disk",
+                        DISK,
+                        &fields,
+                        "id",
+                        span,
+                        |x| x >= 0.0,
+                        codes::INERTIA_NOT_SPD,
+                        "zero or positive",
+                    );
+                    if let (Some(ip), Some(id)) = (ip, id)
+                        && ip > 2.0 * id * (1.0 + 1e-12)
+                    {
+                        let span = field_span(&fields, "ip").unwrap_or(span);
+                        self.diagnostics.push(
+                            Diagnostic::error(codes::INERTIA_TRIANGLE, format!("no disk has ip = {ip} > 2 id = {}", 2.0 * id), span, "polar moment too large")
+                                .with_hint("the triangle inequality: the polar moment of a disk is at most twice its diametral moment"),
+                        );
+                    }
+                }
+                Entry::Field(_) => {}
+            }
+        }
+    }
+
+    /// The axial coordinates of a shaft's nodes, laid out on first use from its sections.
+    pub(super) fn shaft_nodes(&mut self, shaft: usize) -> Option<Vec<f64>> {
+        match &self.shafts[shaft] {
+            Lazy::Done(s) => return Some(s.nodes.clone()),
+            Lazy::Failed | Lazy::Visiting => return None,
+            Lazy::Pending => {}
+        }
+        self.shafts[shaft] = Lazy::Visiting;
+        let geometry = self.shaft_geometry(shaft);
+        self.shafts[shaft] = geometry.clone().map_or(Lazy::Failed, Lazy::Done);
+        geometry.map(|g| g.nodes)
+    }
+
+    fn shaft_geometry(&mut self, shaft: usize) -> Option<Shaft> {
+        let file = self.file;
+        let item = file
+            .items
+            .iter()
+            .filter(|i| i.kind == ItemKind::Shaft)
+            .nth(shaft)?;
+        let name = item.name.as_ref().map_or(String::new(), |n| n.text.clone());
+        let mut nodes = vec![0.0];
+        let mut ok = true;
+        let mut sections = 0;
+        for entry in item.block.iter().flat_map(|b| &b.entries) {
+            let Entry::Section { block, .. } = entry else {
+                continue;
+            };
+            sections += 1;
+            let fields: Vec<&Field> = block.fields().collect();
+            let length = self.quiet_field(SECTION, &fields, "length");
+            let elements = self.quiet_field(SECTION, &fields, "elements");
+            let length = match length {
+                Some(l) if l > 0.0 => l,
+                Some(l) => {
+                    let span = field_span(&fields, "length").unwrap_or(block.span);
+                    self.diagnostics.push(Diagnostic::error(
+                        codes::ZERO_LENGTH,
+                        format!("a section's length must be positive, but it is {l}"),
+                        span,
+                        format!("{l}"),
+                    ));
+                    ok = false;
+                    continue;
+                }
+                None => {
+                    ok = self.report_field("section", SECTION, &fields, "length", block.span) && ok;
+                    continue;
+                }
+            };
+            let n = match elements {
+                Some(n) if n >= 1.0 && n.fract() == 0.0 && n <= 100_000.0 => n as usize,
+                Some(n) => {
+                    let span = field_span(&fields, "elements").unwrap_or(block.span);
+                    self.diagnostics.push(Diagnostic::error(
+                        codes::ELEMENT_COUNT,
+                        format!(
+                            "`elements` must be a whole number from 1 to 100000, but it is {n}"
+                        ),
+                        span,
+                        format!("{n}"),
+                    ));
+                    ok = false;
+                    continue;
+                }
+                None => {
+                    ok = self.report_field("section", SECTION, &fields, "elements", block.span)
+                        && ok;
+                    continue;
+                }
+            };
+            let x0 = nodes.last().copied().unwrap_or(0.0);
+            nodes.extend((1..=n).map(|k| x0 + length * k as f64 / n as f64));
+        }
+        if sections == 0 {
+            let span = item.name.as_ref().map_or(item.span, |n| n.span);
+            return self.fail(
+                Diagnostic::error(
+                    codes::MISSING_FIELD,
+                    "a shaft needs at least one `section { .. }`",
+                    span,
+                    "no sections",
+                )
+                .with_hint("add `section { length = 0.5, diameter = 0.05, elements = 10 }`"),
+            );
+        }
+        if !ok {
+            return None;
+        }
+        let mut shaft_out = Shaft {
+            name,
+            nodes,
+            disks: Vec::new(),
+        };
+        for entry in item.block.iter().flat_map(|b| &b.entries) {
+            let Entry::Disk { name, at, .. } = entry else {
+                continue;
+            };
+            let x = self
+                .expect(at, S, Constant, "a disk's position")
+                .and_then(|v| v.as_scalar());
+            let Some(x) = x else { continue };
+            if let Some(node) = self.nearest_node(&shaft_out, x, at.span) {
+                shaft_out.disks.push((name.text.clone(), node));
+            }
+        }
+        Some(shaft_out)
+    }
+
+    /// Evaluates a field without reporting anything (the field's own check reports).
+    fn quiet_field(
+        &mut self,
+        specs: &'static [FieldSpec],
+        fields: &[&Field],
+        name: &str,
+    ) -> Option<f64> {
+        let f = fields.iter().find(|f| f.name.text == name)?;
+        let mark = self.diagnostics.len();
+        let v = self
+            .expect(
+                &f.value,
+                specs.iter().find(|s| s.name == name)?.tys,
+                Constant,
+                &format!("`{name}`"),
+            )
+            .and_then(|v| v.as_scalar());
+        // On failure the evaluation's own errors stay: they are reported once, here.
+        v?;
+        self.diagnostics.truncate(mark);
+        v
+    }
+
+    /// Reports a missing or invalid field (already reported if invalid). Returns false.
+    fn report_field(
+        &mut self,
+        what: &str,
+        specs: &'static [FieldSpec],
+        fields: &[&Field],
+        name: &str,
+        at: Span,
+    ) -> bool {
+        if !fields.iter().any(|f| f.name.text == name) {
+            self.field(what, specs, fields, name, at);
+        }
+        false
+    }
+
+    fn nearest_node(&mut self, shaft: &Shaft, x: f64, span: Span) -> Option<usize> {
+        let length = shaft.nodes.last().copied().unwrap_or(0.0);
+        let tol = 1e-9 * length.max(1.0);
+        let (best, distance) = shaft
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (i, (n - x).abs()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap_or((0, f64::INFINITY));
+        if distance <= tol {
+            return Some(best);
+        }
+        let below = shaft.nodes.iter().enumerate().rev().find(|(_, n)| **n < x);
+        let above = shaft.nodes.iter().enumerate().find(|(_, n)| **n > x);
+        let near: Vec<String> = below
+            .into_iter()
+            .chain(above)
+            .map(|(i, n)| format!("{} m (node {i})", round(*n)))
+            .collect();
+        self.fail(
+            Diagnostic::error(
+                codes::NO_NODE,
+                format!("shaft `{}` has no node at {x} m", shaft.name),
+                span,
+                format!("nearest: {}", near.join(" and ")),
+            )
+            .with_hint("put a section boundary there, or use a node's position"),
+        )
+    }
+
+    /// The node of shaft `shaft` at axial position `x`.
+    pub(super) fn node_at(&mut self, shaft: usize, x: f64, e: &Expr) -> Option<usize> {
+        self.shaft_nodes(shaft)?;
+        let Lazy::Done(geometry) = self.shafts[shaft].clone() else {
+            return None;
+        };
+        self.nearest_node(&geometry, x, e.span)
+    }
+
+    /// The node a disk sits on.
+    pub(super) fn disk_node(&mut self, shaft: usize, disk: usize) -> Option<usize> {
+        self.shaft_nodes(shaft)?;
+        let Lazy::Done(geometry) = &self.shafts[shaft] else {
+            return None;
+        };
+        let file = self.file;
+        let item = file
+            .items
+            .iter()
+            .filter(|i| i.kind == ItemKind::Shaft)
+            .nth(shaft)?;
+        let name = item
+            .block
+            .iter()
+            .flat_map(|b| &b.entries)
+            .filter_map(|e| {
+                if let Entry::Disk { name, .. } = e {
+                    Some(&name.text)
+                } else {
+                    None
+                }
+            })
+            .nth(disk)?;
+        geometry
+            .disks
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, node)| *node)
+    }
+
+    /// A marker's global position at t = 0 and the params' defaults, when known.
+    fn global_point(&mut self, m: &Marker) -> Option<[f64; 3]> {
+        let mark = self.diagnostics.len();
+        let pose = self.pose(m.owner);
+        self.diagnostics.truncate(mark);
+        let (origin, rotation) = pose?;
+        let p = mat_vec(&rotation, &m.offset_value);
+        Some([origin[0] + p[0], origin[1] + p[1], origin[2] + p[2]])
+    }
+
+    /// The initial pose (origin, orientation) of a body, node or frame, when known.
+    fn pose(&mut self, owner: Owner) -> Option<([f64; 3], Mat3)> {
+        let file = self.file;
+        let nth = |kind, i| file.items.iter().filter(|it| it.kind == kind).nth(i);
+        let field_value = |this: &mut Self, item: &Item, name: &str| -> Option<Option<Num>> {
+            match item.fields().find(|f| f.name.text == name) {
+                None => Some(None),
+                Some(f) => this.eval(&f.value).map(|v| v.num),
+            }
+        };
+        let (origin_field, rotation_field, item) = match owner {
+            Owner::Frame(None) => return Some(([0.0; 3], IDENTITY)),
+            Owner::Frame(Some(i)) => ("origin", "orientation", nth(ItemKind::Frame, i)?),
+            Owner::Body(BodyRef::Declared(i)) => {
+                ("position", "orientation", nth(ItemKind::Body, i)?)
+            }
+            Owner::Body(BodyRef::ShaftNode { shaft, node }) => {
+                let x = *self.shaft_nodes(shaft)?.get(node)?;
+                let item = nth(ItemKind::Shaft, shaft)?;
+                let start = match field_value(self, item, "start")? {
+                    Some(Num::Vec3(v)) => v,
+                    None => [0.0; 3],
+                    _ => return None,
+                };
+                let axis = match field_value(self, item, "axis")? {
+                    Some(Num::Vec3(v)) => v,
+                    None => [1.0, 0.0, 0.0],
+                    _ => return None,
+                };
+                let n = norm(axis);
+                return Some((
+                    [0, 1, 2].map(|k| start[k] + axis[k] / n * x),
+                    rotation_onto(axis),
+                ));
+            }
+        };
+        let origin = match field_value(self, item, origin_field)? {
+            Some(Num::Vec3(v)) => v,
+            None => [0.0; 3],
+            _ => return None,
+        };
+        let rotation = match field_value(self, item, rotation_field)? {
+            Some(Num::Mat3(m)) => m,
+            None => IDENTITY,
+            _ => return None,
+        };
+        Some((origin, rotation))
+    }
+
+    fn bearing(&mut self, item: &Item, name: String, at: Span) -> Option<Bearing> {
+        let fields = self.fields("bearing", BEARING, item.block.as_ref(), false);
+        let mut states = 0;
+        for part in ["sensor", "controller", "amplifier"] {
+            if let Some(v) = self.field("bearing", BEARING, &fields, part, at) {
+                let span = field_span(&fields, part).unwrap_or(at);
+                states += self.proper(&v, span)?;
+            }
+        }
+        let has = |n: &str| fields.iter().any(|f| f.name.text == n);
+        let magnet = ["pole_area", "turns", "mu0_a_n2", "bias_current", "air_gap"];
+        let law = match fields.iter().find(|f| f.name.text == "law") {
+            Some(f) => match &f.value.kind {
+                ExprKind::Name(n) if n.text == "linear" => Law::Linear,
+                ExprKind::Name(n) if n.text == "nonlinear" => Law::Nonlinear,
+                _ => {
+                    return self.fail(
+                        Diagnostic::error(
+                            codes::TYPE_MISMATCH,
+                            "`law` is `linear` or `nonlinear`",
+                            f.value.span,
+                            "not a law",
+                        )
+                        .with_hint("linear: Eq. 11 (ki, kx); nonlinear: Eq. 10 (the magnet)"),
+                    );
+                }
+            },
+            None if magnet.iter().any(|n| has(n)) => Law::Nonlinear,
+            None => Law::Linear,
+        };
+        let pos = |x: f64| x > 0.0;
+        for n in ["ki", "pole_area", "turns", "mu0_a_n2", "bias_current"] {
+            self.scalar_such_that(
+                "bearing",
+                BEARING,
+                &fields,
+                n,
+                at,
+                pos,
+                codes::BEARING_GAIN,
+                "positive",
+            );
+        }
+        self.scalar_such_that(
+            "bearing",
+            BEARING,
+            &fields,
+            "kx",
+            at,
+            |x| x >= 0.0,
+            codes::BEARING_GAIN,
+            "zero or positive",
+        );
+        self.field("bearing", BEARING, &fields, "static_current", at);
+        let gap = self.scalar_such_that(
+            "bearing",
+            BEARING,
+            &fields,
+            "air_gap",
+            at,
+            pos,
+            codes::AIR_GAP,
+            "positive",
+        );
+        let clearance = self.scalar_such_that(
+            "bearing",
+            BEARING,
+            &fields,
+            "clearance",
+            at,
+            pos,
+            codes::CLEARANCE,
+            "positive",
+        );
+        if let (Some(gap), Some(c)) = (gap, clearance)
+            && c >= gap
+        {
+            let span = field_span(&fields, "clearance").unwrap_or(at);
+            self.diagnostics.push(
+                Diagnostic::error(
+                    codes::CLEARANCE,
+                    format!("the touchdown clearance {c} m is not less than the air gap {gap} m"),
+                    span,
+                    "rotor would hit the magnet first",
+                )
+                .with_hint(
+                    "the touchdown bearing's clearance is smaller than the magnetic air gap",
+                ),
+            );
+        }
+        let lumped = has("mu0_a_n2");
+        let area_turns = has("pole_area") || has("turns");
+        if lumped && area_turns {
+            let span = field_span(&fields, "mu0_a_n2").unwrap_or(at);
+            self.diagnostics.push(Diagnostic::error(
+                codes::CONFLICTING_FIELDS,
+                "give `mu0_a_n2` or `pole_area` and `turns`, not both",
+                span,
+                "conflicts",
+            ));
+        }
+        let magnet_complete =
+            (lumped || (has("pole_area") && has("turns"))) && has("bias_current") && has("air_gap");
+        let linear_given = has("ki") || has("kx");
+        match law {
+            Law::Nonlinear if linear_given => {
+                let span = field_span(&fields, if has("ki") { "ki" } else { "kx" }).unwrap_or(at);
+                self.diagnostics.push(
+                    Diagnostic::error(
+                        codes::CONFLICTING_FIELDS,
+                        "the nonlinear law takes the magnet's parameters, not `ki` and `kx`",
+                        span,
+                        "not used by the nonlinear law",
+                    )
+                    .with_hint(
+                        "remove ki and kx (they follow from Eq. 11-12), or write `law = linear`",
+                    ),
+                );
+            }
+            Law::Nonlinear if !magnet_complete => {
+                self.diagnostics.push(
+                    Diagnostic::error(codes::MISSING_FIELD, "the nonlinear law needs `bias_current`, `air_gap`, and `mu0_a_n2` or `pole_area` and `turns`", at, "incomplete magnet")
+                        .with_hint("or give `ki` and `kx` for the linearised law"),
+                );
+            }
+            Law::Linear if !(magnet_complete || has("ki") && has("kx")) => {
+                self.diagnostics.push(
+                    Diagnostic::error(codes::MISSING_FIELD, "the linear law needs `ki` and `kx` (or the magnet's parameters to derive them)", at, "no force law")
+                        .with_hint("add `ki = ...` (N/A) and `kx = ...` (N/m)"),
+                );
+            }
+            _ => {}
+        }
+        if law == Law::Linear && linear_given && magnet_complete {
+            let span = field_span(&fields, "ki").unwrap_or(at);
+            self.diagnostics.push(Diagnostic::error(
+                codes::CONFLICTING_FIELDS,
+                "give `ki` and `kx` or the magnet's parameters, not both",
+                span,
+                "over-specified",
+            ));
+        }
+        let (_, rotor, stator, named) = self.element_call(item, &["axis"])?;
+        self.axis_arg(item, &named, true)?;
+        Some(Bearing {
+            name,
+            rotor,
+            stator,
+            law,
+            states,
+        })
+    }
+
+    /// Checks a sensor, controller or amplifier: proper, with a denominator that is not zero.
+    /// Returns the number of states of its realisation.
+    fn proper(&mut self, v: &Val, span: Span) -> Option<usize> {
+        let r: Rational = v.as_rational()?;
+        if r.den.degree().is_none() {
+            return self.fail(Diagnostic::error(
+                codes::ZERO_DENOMINATOR,
+                "the transfer function's denominator is zero",
+                span,
+                "zero denominator",
+            ));
+        }
+        if !r.is_proper() {
+            let (n, d) = (r.num.degree().unwrap_or(0), r.den.degree().unwrap_or(0));
+            return self.fail(
+                Diagnostic::error(codes::IMPROPER_TRANSFER, format!("the transfer function is improper: numerator degree {n} > denominator degree {d}"), span, "improper")
+                    .with_hint("a realisable transfer function has a numerator of degree at most the denominator's; add a filter pole, e.g. Kd*s/(1 + Td*s)"),
+            );
+        }
+        Some(r.order())
+    }
+
+    /// The value of a `transfer` item.
+    pub(super) fn transfer_value(&mut self, item: &Item) -> Option<Val> {
+        let e = item.value.as_ref()?;
+        let v = self.expect(e, TF, P, "a transfer function")?;
+        self.proper(&v, e.span)?;
+        Some(v)
+    }
+
+    /// The value of a `const` item.
+    pub(super) fn const_value(&mut self, item: &Item) -> Option<Val> {
+        let e = item.value.as_ref()?;
+        self.expect(
+            e,
+            &[Ty::Scalar, Ty::Vec3, Ty::Mat3, Ty::Rotation, Ty::Transfer],
+            Constant,
+            "a const",
+        )
+    }
+
+    fn mount(&mut self, item: &Item, name: String, at: Span) -> Option<Link> {
+        let fields = self.fields("mount", MOUNT, item.block.as_ref(), false);
+        for n in ["stiffness", "damping", "rot_stiffness", "rot_damping"] {
+            if let Some(v) = self
+                .field("mount", MOUNT, &fields, n, at)
+                .and_then(|v| v.as_vec3())
+                && v.iter().any(|c| *c < 0.0)
+            {
+                let span = field_span(&fields, n).unwrap_or(at);
+                self.diagnostics.push(
+                    Diagnostic::error(
+                        codes::NEGATIVE,
+                        format!("`{n}` has a negative component"),
+                        span,
+                        "negative",
+                    )
+                    .with_hint("a passive mount has no negative stiffness or damping"),
+                );
+            }
+        }
+        let (_, a, b, _) = self.element_call(item, &[])?;
+        Some(Link {
+            name,
+            kind: ItemKind::Mount,
+            a,
+            b,
+        })
+    }
+
+    fn unbalance(&mut self, item: &Item, name: String, at: Span) -> Option<Load> {
+        let fields = self.fields("unbalance", UNBALANCE, item.block.as_ref(), false);
+        self.scalar_such_that(
+            "unbalance",
+            UNBALANCE,
+            &fields,
+            "amount",
+            at,
+            |x| x >= 0.0,
+            codes::NEGATIVE,
+            "zero or positive",
+        );
+        self.field("unbalance", UNBALANCE, &fields, "phase", at);
+        let axis = self.field("unbalance", UNBALANCE, &fields, "axis", at);
+        if let Some(a) = axis.as_ref().and_then(|v| v.as_vec3())
+            && norm(a) == 0.0
+        {
+            let span = field_span(&fields, "axis").unwrap_or(at);
+            self.diagnostics.push(Diagnostic::error(
+                codes::ZERO_AXIS,
+                "the spin axis is the zero vector",
+                span,
+                "zero",
+            ));
+        }
+        let on_expr = item.on.as_ref()?;
+        let on = self.marker(on_expr)?;
+        match on.owner {
+            Owner::Frame(_) => self.fail(Diagnostic::error(codes::MARKER, "an unbalance acts on a body, not a frame", on_expr.span, "a frame")),
+            Owner::Body(BodyRef::Declared(_)) if !fields.iter().any(|f| f.name.text == "axis") => self.fail(
+                Diagnostic::error(codes::MISSING_FIELD, "an unbalance on a body needs its spin `axis` (body frame)", at, "no axis")
+                    .with_hint("shaft nodes spin about the shaft axis; other bodies need `axis = [1, 0, 0]` or similar"),
+            ),
+            _ => Some(Load { name, kind: ItemKind::Unbalance, on }),
+        }
+    }
+}
+
+fn element_kind_error(kind: ItemKind, span: Span, found: Option<&str>) -> Diagnostic {
+    let kinds: Vec<&str> = ELEMENT_KINDS
+        .iter()
+        .filter(|(k, _)| *k == kind)
+        .map(|(_, n)| *n)
+        .collect();
+    let msg = match found {
+        Some(f) => format!("`{f}` is no kind of {}", kind.keyword()),
+        None => format!(
+            "a {} is made by one of: {}",
+            kind.keyword(),
+            kinds.join(", ")
+        ),
+    };
+    let mut d = Diagnostic::error(codes::UNKNOWN_KIND, msg, span, "unknown kind");
+    d = match found.and_then(|f| mbd_dsl::nearest(f, kinds.iter().copied())) {
+        Some(n) => d.with_hint(format!("did you mean `{n}`?")),
+        None => d.with_hint(format!(
+            "write {} NAME = {}(A, B, ...)",
+            kind.keyword(),
+            kinds[0]
+        )),
+    };
+    d
+}
+
+fn field_span(fields: &[&Field], name: &str) -> Option<Span> {
+    fields
+        .iter()
+        .find(|f| f.name.text == name)
+        .map(|f| f.value.span)
+}
+
+/// `x` rounded to 6 significant digits, for messages.
+fn significant(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let scale = 10f64.powi(5 - x.abs().log10().floor() as i32);
+    (x * scale).round() / scale
+}
+
+fn round(x: f64) -> f64 {
+    (x * 1e9).round() / 1e9
+}
+
+/// A rotation taking the body x axis onto `axis` (for shaft node frames).
+pub fn rotation_onto(axis: [f64; 3]) -> Mat3 {
+    let n = norm(axis);
+    let a = axis.map(|c| c / n);
+    let cross = [0.0, -a[2], a[1]];
+    let s = norm(cross);
+    if s < 1e-15 {
+        return if a[0] > 0.0 {
+            IDENTITY
+        } else {
+            axis_angle([0.0, 0.0, 1.0], std::f64::consts::PI)
+        };
+    }
+    axis_angle(cross, s.atan2(a[0]))
+}

@@ -1,0 +1,206 @@
+//! The checked model: the proof that a file passed `check`, and what later stages need of it.
+//!
+//! Only [`crate::check()`] makes a [`CheckedModel`]; code generation takes one, never a raw
+//! syntax tree. Item fields stay as the syntax tree's expressions (lowering turns them into
+//! symbolic expressions); what checking established — which body a marker is on, which law a
+//! bearing uses, where a shaft's nodes are — is recorded here so no later stage redoes it.
+
+use std::fmt;
+
+use mbd_dsl::Diagnostic;
+use mbd_dsl::ast::{self, File};
+
+use crate::resolve::Symbols;
+
+/// A body: one declared with `body`, or node `node` of a shaft.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum BodyRef {
+    /// The `index`-th `body` item.
+    Declared(usize),
+    /// A node of the `shaft`-th shaft.
+    ShaftNode {
+        /// Which shaft.
+        shaft: usize,
+        /// Which node, from 0 at the shaft's start.
+        node: usize,
+    },
+}
+
+/// What a marker is fixed to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Owner {
+    /// A body or shaft node.
+    Body(BodyRef),
+    /// A frame with prescribed motion (`None` is `ground`).
+    Frame(Option<usize>),
+}
+
+/// A point fixed to a body or frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Marker {
+    /// What it is fixed to.
+    pub owner: Owner,
+    /// The point in the owner's frame (`None`: its origin), as written.
+    pub offset: Option<ast::Expr>,
+    /// The point at the params' defaults.
+    pub offset_value: [f64; 3],
+}
+
+/// A param: a value settable at run time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Param {
+    /// Its name.
+    pub name: String,
+    /// Its default value.
+    pub default: f64,
+}
+
+/// The kinds of joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// All six relative motions locked (6 equations).
+    Fixed,
+    /// Rotation about one axis free (5 equations).
+    Revolute,
+    /// Translation along one axis free (5 equations).
+    Prismatic,
+    /// Rotation free, the points coincide (3 equations).
+    Spherical,
+}
+
+impl JointKind {
+    /// Scalar constraint equations of the joint.
+    pub fn equations(self) -> usize {
+        match self {
+            JointKind::Fixed => 6,
+            JointKind::Revolute | JointKind::Prismatic => 5,
+            JointKind::Spherical => 3,
+        }
+    }
+}
+
+/// A joint between two markers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    /// Its name.
+    pub name: String,
+    /// Its kind.
+    pub kind: JointKind,
+    /// First marker.
+    pub a: Marker,
+    /// Second marker.
+    pub b: Marker,
+}
+
+/// A shaft's geometry as checking laid it out.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Shaft {
+    /// Its name.
+    pub name: String,
+    /// Axial coordinate of every node from the start, m.
+    pub nodes: Vec<f64>,
+    /// For each disk: its name and the node it sits on.
+    pub disks: Vec<(String, usize)>,
+}
+
+/// The force law of a magnetic bearing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Law {
+    /// Eq. 11: F = k_x x − k_i i_c.
+    Linear,
+    /// Eq. 10, the differential electromagnet.
+    Nonlinear,
+}
+
+/// A magnetic bearing axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bearing {
+    /// Its name.
+    pub name: String,
+    /// Marker on the rotor.
+    pub rotor: Marker,
+    /// Marker on the stator.
+    pub stator: Marker,
+    /// Its force law.
+    pub law: Law,
+    /// States of the sensor → controller → amplifier realisation.
+    pub states: usize,
+}
+
+/// A two-marker element (beam or mount).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Link {
+    /// Its name.
+    pub name: String,
+    /// The `beam` or `mount` item.
+    pub kind: ast::ItemKind,
+    /// First marker.
+    pub a: Marker,
+    /// Second marker.
+    pub b: Marker,
+}
+
+/// A force, torque or unbalance on a marker.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Load {
+    /// Its name.
+    pub name: String,
+    /// `force`, `torque` or `unbalance`.
+    pub kind: ast::ItemKind,
+    /// Where it acts.
+    pub on: Marker,
+}
+
+/// Counts that `mbd check` reports.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Summary {
+    /// Rigid bodies, shaft nodes included.
+    pub bodies: usize,
+    /// Beams, shaft elements included.
+    pub beams: usize,
+    /// Magnetic bearing axes.
+    pub bearings: usize,
+    /// States of all transfer-function realisations.
+    pub tf_states: usize,
+    /// Scalar constraint equations: one per body (its quaternion) plus the joints'.
+    pub constraints: usize,
+    /// Unknowns of the DAE: 14 per body (q, w), 2 per constraint (μ, η), the states.
+    pub unknowns: usize,
+}
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} bodies, {} beams, {} bearings, {} transfer-function states, {} constraints, {} unknowns",
+            self.bodies, self.beams, self.bearings, self.tf_states, self.constraints, self.unknowns
+        )
+    }
+}
+
+/// A model that passed every check.
+#[derive(Clone, Debug)]
+pub struct CheckedModel {
+    /// The name after `model`.
+    pub name: String,
+    /// The syntax tree.
+    pub file: File,
+    /// Every name and what it refers to.
+    pub symbols: Symbols,
+    /// Params in source order.
+    pub params: Vec<Param>,
+    /// Shafts, in source order.
+    pub shafts: Vec<Shaft>,
+    /// Joints, in source order.
+    pub joints: Vec<Joint>,
+    /// Beams and mounts, in source order.
+    pub links: Vec<Link>,
+    /// Magnetic bearings, in source order.
+    pub bearings: Vec<Bearing>,
+    /// Forces, torques and unbalances, in source order.
+    pub loads: Vec<Load>,
+    /// Counts for the summary line.
+    pub summary: Summary,
+    /// Warnings (the model is accepted with them).
+    pub warnings: Vec<Diagnostic>,
+}
