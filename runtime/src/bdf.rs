@@ -1,0 +1,1091 @@
+//! The BDF integrator ([`Integrator`]): variable-order (1–5), variable-step,
+//! fixed-leading-coefficient BDF in modified-divided-difference form, after SUNDIALS IDA
+//! (Brenan, Campbell & Petzold, *Numerical Solution of Initial-Value Problems in DAEs*,
+//! ch. 3; Hindmarsh et al., IDA user guide, "Mathematical considerations").
+//!
+//! # The method
+//!
+//! History: the modified divided differences `φ₀ … φ_k` of the last `k + 1` solution
+//! values, with `ψᵢ = tₙ − tₙ₋ᵢ₋₁`. A step from `tₙ₋₁` to `tₙ = tₙ₋₁ + h` at order `k`:
+//!
+//! 1. Coefficients: `αᵢ = h/ψᵢ`, `βᵢ = βᵢ₋₁ ψᵢ₋₁/ψᵢ₋₁(old)`, `σᵢ = i! hⁱ/(ψ₀…ψᵢ₋₁)`,
+//!    `γᵢ = γᵢ₋₁ + αᵢ₋₁/h`; `φ*ᵢ = βᵢ φᵢ`. Leading coefficient `c_j = −αₛ/h`,
+//!    `αₛ = −Σ_{j=1..k} 1/j` (the fixed-leading-coefficient form).
+//! 2. Predictor: `y⁽⁰⁾ = Σ_{i=0..k} φ*ᵢ`, `y'⁽⁰⁾ = Σ_{i=1..k} γᵢ φ*ᵢ`.
+//! 3. Corrector: solve `G(y) = F(tₙ, y, y'⁽⁰⁾ + c_j (y − y⁽⁰⁾)) = 0` by modified Newton with
+//!    the iteration matrix `J = ∂F/∂y + c_j ∂F/∂y'` from an earlier `c_j,old`; the correction
+//!    is scaled by `2/(1 + c_j/c_j,old)` to make up for the stale `c_j`. `J` is re-evaluated
+//!    and refactorised only when `c_j/c_j,old ∉ [0.6, 1.667]`, or after a convergence failure
+//!    with an old `J`. Converged when `ρ/(1−ρ)·‖δ‖ ≤ 0.33` (`ρ` the estimated rate, `‖·‖` the
+//!    WRMS norm); at most 4 iterations; failure if `ρ > 0.9`.
+//! 4. Error test, on the differential unknowns only: with `e = y − y⁽⁰⁾`,
+//!    `C_k ‖e‖ ≤ 1`, `C_k = max(|α_k + αₛ − α⁰|, α_k)`, `α⁰ = −Σ_{i<k} αᵢ`.
+//! 5. Order and step selection from the estimates `ERK(k) = σ_k ‖e‖`,
+//!    `ERK(k−1) = σ_{k−1} ‖φ_k + e‖`, `ERK(k−2) = σ_{k−2} ‖φ_{k−1} + φ_k + e‖`,
+//!    `ERK(k+1) = ‖e − φ_{k+1}‖/(k+2)` with `TERK(q) = (q+1) ERK(q)`: lower the order if the
+//!    lower-order terms are smaller, raise it only after `k + 1` steps at constant step and
+//!    order; new step `h·r`, `r = (2 ERK + 10⁻⁴)^(−1/(k+1))`, doubled if `r ≥ 2`, kept if
+//!    `1 < r < 2`, reduced to `max(0.5, min(0.9, r))` if `r ≤ 1`. During the initial phase
+//!    the order is raised and the step doubled after every step until the first failure or
+//!    order reduction.
+//! 6. Failures: an error test failure retries with `r = 0.9 (2 ERK + 10⁻⁴)^(−1/(k+1))`
+//!    clamped to `[0.25, 0.9]` (first failure), `r = 0.25` (second), order 1 and `r = 0.25`
+//!    (later ones); a Newton failure retries with `r = 0.25`.
+//!
+//! Output at any `t ∈ [tₙ − h, tₙ]` comes from the interpolating polynomial of the history
+//! ([`Integrator::interpolate`]); steps are never shortened to hit output times (only
+//! `t_stop`).
+
+use crate::error::{IntegrateError, Unknown};
+use crate::linear::{LinearError, LinearSolver};
+use crate::model::Model;
+use crate::options::Options;
+use crate::output::{Header, Progress, Sink};
+
+/// Counters of one integrator's work, cumulated over its lifetime.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Statistics {
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected step attempts (error test failures plus Newton convergence failures).
+    pub rejected_steps: usize,
+    /// Error test failures.
+    pub error_test_failures: usize,
+    /// Newton convergence failures (including singular iteration matrices).
+    pub newton_failures: usize,
+    /// Newton iterations (one linear solve each).
+    pub newton_iterations: usize,
+    /// Residual evaluations.
+    pub residual_evaluations: usize,
+    /// Jacobian evaluations.
+    pub jacobian_evaluations: usize,
+    /// Numeric LU factorisations.
+    pub factorizations: usize,
+    /// The order used in the last step.
+    pub last_order: usize,
+}
+
+/// Why one nonlinear solve or error test did not succeed (recoverable).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Failure {
+    /// Newton did not converge; the unknown with the largest weighted correction.
+    Newton { worst: usize },
+    /// The iteration matrix was singular.
+    Singular,
+    /// The local error test failed.
+    ErrorTest,
+}
+
+const MAX_ORDER: usize = 5;
+const UROUND: f64 = f64::EPSILON;
+
+/// A BDF integrator for one [`Model`]; see the [module documentation](self) for the method.
+///
+/// All work arrays are allocated by [`Integrator::new`]; [`Integrator::step`],
+/// [`Integrator::interpolate`] and [`Integrator::run`] with a non-allocating sink do not
+/// allocate.
+pub struct Integrator<M: Model> {
+    model: M,
+    options: Options,
+    n: usize,
+    differential: Vec<bool>,
+    unknown_names: Vec<String>,
+    output_names: Vec<String>,
+    lin: Box<dyn LinearSolver>,
+    jac_values: Vec<f64>,
+
+    // History and coefficients (IDA's names).
+    phi: Vec<Vec<f64>>,
+    psi: [f64; MAX_ORDER + 1],
+    alpha: [f64; MAX_ORDER + 1],
+    beta: [f64; MAX_ORDER + 1],
+    sigma: [f64; MAX_ORDER + 1],
+    gamma: [f64; MAX_ORDER + 1],
+
+    // Work vectors.
+    ewt: Vec<f64>,
+    ypred: Vec<f64>,
+    yppred: Vec<f64>,
+    yy: Vec<f64>,
+    yp: Vec<f64>,
+    ee: Vec<f64>,
+    delta: Vec<f64>,
+    tmp: Vec<f64>,
+    out_y: Vec<f64>,
+    out_yp: Vec<f64>,
+    out_g: Vec<f64>,
+
+    t0: f64,
+    tn: f64,
+    hh: f64,
+    hused: f64,
+    rr: f64,
+    kk: usize,
+    kused: usize,
+    knew: usize,
+    ns: usize,
+    phase: u8,
+    cj: f64,
+    cjold: f64,
+    cjlast: f64,
+    cjratio: f64,
+    ss: f64,
+    oldnrm: f64,
+    err_k: f64,
+    err_km1: f64,
+    started: bool,
+    run_steps: usize,
+    stats: Statistics,
+}
+
+impl<M: Model> std::fmt::Debug for Integrator<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Integrator")
+            .field("n", &self.n)
+            .field("t", &self.tn)
+            .field("h", &self.hh)
+            .field("order", &self.kused)
+            .field("solver", &self.lin.name())
+            .field("stats", &self.stats)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<M: Model> Integrator<M> {
+    /// An integrator starting at `t0` from the model's own consistent initial values
+    /// ([`Model::initial`]).
+    pub fn new(model: M, t0: f64, options: Options) -> Result<Self, IntegrateError> {
+        let (y0, yp0) = model.initial(t0)?;
+        Self::with_initial_values(model, t0, &y0, &yp0, options)
+    }
+
+    /// An integrator starting at `t0` from given `(y0, yp0)` (checked for consistency on the
+    /// first step when `options.check_initial`).
+    pub fn with_initial_values(
+        model: M,
+        t0: f64,
+        y0: &[f64],
+        yp0: &[f64],
+        options: Options,
+    ) -> Result<Self, IntegrateError> {
+        let n = model.n_unknowns();
+        options.validate(n).map_err(IntegrateError::InvalidInput)?;
+        if !t0.is_finite() {
+            return Err(IntegrateError::InvalidInput(format!(
+                "t0 = {t0} is not finite"
+            )));
+        }
+        if y0.len() != n || yp0.len() != n {
+            return Err(IntegrateError::InvalidInput(format!(
+                "initial values have lengths {} and {}, the model {n} unknowns",
+                y0.len(),
+                yp0.len()
+            )));
+        }
+        if let Some(i) = y0.iter().chain(yp0).position(|v| !v.is_finite()) {
+            return Err(IntegrateError::InvalidInput(format!(
+                "initial value {} of {} is not finite",
+                i % n,
+                if i < n { "y" } else { "y'" }
+            )));
+        }
+        let differential = model.differential().to_vec();
+        if differential.len() != n {
+            return Err(IntegrateError::InvalidInput(format!(
+                "differential() has {} flags, the model {n} unknowns",
+                differential.len()
+            )));
+        }
+        let pattern = model.pattern();
+        if pattern.n_rows() != n || pattern.n_cols() != n {
+            return Err(IntegrateError::InvalidInput(format!(
+                "pattern is {}×{}, the model has {n} unknowns",
+                pattern.n_rows(),
+                pattern.n_cols()
+            )));
+        }
+        let lin = options.solver.build(pattern).map_err(|e| match e {
+            LinearError::Singular => IntegrateError::SingularJacobian { t: t0 },
+            LinearError::Structure(s) => IntegrateError::InvalidInput(s),
+        })?;
+        let nnz = pattern.nnz();
+        let unknown_names = model.unknown_names();
+        let output_names = model.output_names();
+        let n_out = model.n_outputs();
+        let mut phi = vec![vec![0.0; n]; options.max_order + 2];
+        phi[0].copy_from_slice(y0);
+        phi[1].copy_from_slice(yp0);
+        let mut this = Self {
+            model,
+            n,
+            differential,
+            unknown_names,
+            output_names,
+            lin,
+            jac_values: vec![0.0; nnz],
+            phi,
+            psi: [0.0; MAX_ORDER + 1],
+            alpha: [0.0; MAX_ORDER + 1],
+            beta: [0.0; MAX_ORDER + 1],
+            sigma: [0.0; MAX_ORDER + 1],
+            gamma: [0.0; MAX_ORDER + 1],
+            ewt: vec![0.0; n],
+            ypred: vec![0.0; n],
+            yppred: vec![0.0; n],
+            yy: vec![0.0; n],
+            yp: vec![0.0; n],
+            ee: vec![0.0; n],
+            delta: vec![0.0; n],
+            tmp: vec![0.0; n],
+            out_y: vec![0.0; n],
+            out_yp: vec![0.0; n],
+            out_g: vec![0.0; n_out],
+            t0,
+            tn: t0,
+            hh: 0.0,
+            hused: 0.0,
+            rr: 1.0,
+            kk: 1,
+            kused: 0,
+            knew: 1,
+            ns: 0,
+            phase: 0,
+            cj: 0.0,
+            cjold: 0.0,
+            cjlast: 0.0,
+            cjratio: 1.0,
+            ss: 20.0,
+            oldnrm: 0.0,
+            err_k: 0.0,
+            err_km1: 0.0,
+            started: false,
+            run_steps: 0,
+            options,
+            stats: Statistics::default(),
+        };
+        this.set_weights();
+        Ok(this)
+    }
+
+    /// The model.
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    /// Gives the model back.
+    pub fn into_model(self) -> M {
+        self.model
+    }
+
+    /// The options in force.
+    pub fn options(&self) -> &Options {
+        &self.options
+    }
+
+    /// The time reached (end of the last accepted step).
+    pub fn t(&self) -> f64 {
+        self.tn
+    }
+
+    /// The solution `y` at [`Integrator::t`].
+    pub fn y(&self) -> &[f64] {
+        &self.phi[0]
+    }
+
+    /// The step size of the last accepted step (0 before the first).
+    pub fn h_used(&self) -> f64 {
+        self.hused
+    }
+
+    /// The step size planned for the next step.
+    pub fn h_next(&self) -> f64 {
+        self.hh
+    }
+
+    /// The order of the last accepted step (0 before the first).
+    pub fn order(&self) -> usize {
+        self.kused
+    }
+
+    /// Work counters.
+    pub fn stats(&self) -> Statistics {
+        self.stats
+    }
+
+    /// The linear solver in use (`"dense"` or `"sparse"`).
+    pub fn solver_name(&self) -> &'static str {
+        self.lin.name()
+    }
+
+    /// Names of the unknowns (from the model).
+    pub fn unknown_names(&self) -> &[String] {
+        &self.unknown_names
+    }
+
+    /// Names of the outputs (from the model).
+    pub fn output_names(&self) -> &[String] {
+        &self.output_names
+    }
+
+    fn unknown(&self, index: usize) -> Unknown {
+        Unknown {
+            index,
+            name: self
+                .unknown_names
+                .get(index)
+                .cloned()
+                .unwrap_or_else(|| format!("y[{index}]")),
+        }
+    }
+
+    /// `wᵢ = 1/(rtol |yᵢ| + atolᵢ)` from the current solution.
+    fn set_weights(&mut self) {
+        for (i, (w, y)) in self.ewt.iter_mut().zip(&self.phi[0]).enumerate() {
+            *w = 1.0 / (self.options.rtol * y.abs() + self.options.atol.get(i));
+        }
+    }
+
+    /// WRMS norm of `v` over all unknowns.
+    fn wrms(&self, v: &[f64]) -> f64 {
+        let s: f64 = v
+            .iter()
+            .zip(&self.ewt)
+            .map(|(x, w)| (x * w) * (x * w))
+            .sum();
+        (s / self.n.max(1) as f64).sqrt()
+    }
+
+    /// WRMS norm of `v` over the differential unknowns (divided by `n`, as IDA's masked norm).
+    fn wrms_differential(&self, v: &[f64]) -> f64 {
+        let s: f64 = v
+            .iter()
+            .zip(&self.ewt)
+            .zip(&self.differential)
+            .filter(|(_, d)| **d)
+            .map(|((x, w), _)| (x * w) * (x * w))
+            .sum();
+        (s / self.n.max(1) as f64).sqrt()
+    }
+
+    fn residual_into_delta(&mut self) -> Result<(), IntegrateError> {
+        self.stats.residual_evaluations += 1;
+        self.model
+            .residual(self.tn, &self.yy, &self.yp, &mut self.delta);
+        if let Some(index) = self.delta.iter().position(|v| !v.is_finite()) {
+            return Err(IntegrateError::NonFiniteResidual { t: self.tn, index });
+        }
+        Ok(())
+    }
+
+    /// Evaluates `J = ∂F/∂y + c_j ∂F/∂y'` at (`tn`, `yy`, `yp`) and factorises it.
+    fn setup_jacobian(&mut self) -> Result<Result<(), Failure>, IntegrateError> {
+        self.stats.jacobian_evaluations += 1;
+        self.model
+            .jacobian(self.tn, &self.yy, &self.yp, self.cj, &mut self.jac_values);
+        if let Some(k) = self.jac_values.iter().position(|v| !v.is_finite()) {
+            let pattern = self.model.pattern();
+            let col = pattern.col_ptr().partition_point(|&p| p <= k) - 1;
+            return Err(IntegrateError::NonFiniteJacobian {
+                t: self.tn,
+                row: pattern.row_idx()[k],
+                col,
+            });
+        }
+        self.cjold = self.cj;
+        self.cjratio = 1.0;
+        self.ss = 20.0;
+        self.stats.factorizations += 1;
+        match self.lin.factor(&self.jac_values) {
+            Ok(()) => Ok(Ok(())),
+            Err(_) => Ok(Err(Failure::Singular)),
+        }
+    }
+
+    /// First-step setup: step size, consistency check, initial Jacobian.
+    fn start(&mut self, tout: f64) -> Result<(), IntegrateError> {
+        let tdist = (tout - self.tn).abs();
+        let mut h = match self.options.h_init {
+            Some(h) => h,
+            None => {
+                let mut h = 0.001 * tdist;
+                if h.is_nan() || h <= 0.0 {
+                    h = 1e-6 * self.tn.abs().max(1.0);
+                }
+                let ypnorm = self.wrms_differential(&self.phi[1]);
+                if ypnorm > 0.5 / h {
+                    h = 0.5 / ypnorm;
+                }
+                h
+            }
+        };
+        h = h.min(self.options.h_max);
+        if let Some(ts) = self.options.t_stop {
+            if ts <= self.tn {
+                return Err(IntegrateError::InvalidInput(format!(
+                    "t_stop = {ts} is not after t0 = {}",
+                    self.tn
+                )));
+            }
+            if self.tn + h > ts {
+                h = (ts - self.tn) * (1.0 - 4.0 * UROUND);
+            }
+        }
+        self.hh = h;
+        self.psi[0] = h;
+        self.cj = 1.0 / h;
+        self.cjlast = self.cj;
+        self.kk = 1;
+        self.kused = 0;
+        self.hused = 0.0;
+        self.ns = 0;
+        self.phase = 0;
+        // Consistency check: F(t0, y0, y'0) and the Newton correction it asks for at the
+        // first step's c_j; the factorisation serves the first step.
+        self.yy.copy_from_slice(&self.phi[0]);
+        self.yp.copy_from_slice(&self.phi[1]);
+        self.residual_into_delta()?;
+        let (mut worst_equation, mut residual_norm) = (0, 0.0f64);
+        for (i, r) in self.delta.iter().enumerate() {
+            if r.abs() > residual_norm {
+                residual_norm = r.abs();
+                worst_equation = i;
+            }
+        }
+        if let Err(Failure::Singular) = self.setup_jacobian()? {
+            return Err(IntegrateError::SingularJacobian { t: self.tn });
+        }
+        if self.options.check_initial && residual_norm > 0.0 {
+            if self.lin.solve(&mut self.delta).is_err() {
+                return Err(IntegrateError::SingularJacobian { t: self.tn });
+            }
+            // The correction must be well inside the Newton tolerance of the first step.
+            if self.wrms(&self.delta) > self.options.newton_tolerance {
+                return Err(IntegrateError::InconsistentInitialValues {
+                    residual_norm,
+                    worst_equation,
+                });
+            }
+        }
+        // phi[1] holds h y'0 from now on.
+        for v in self.phi[1].iter_mut() {
+            *v *= h;
+        }
+        self.started = true;
+        Ok(())
+    }
+
+    fn h_floor(&self) -> f64 {
+        self.options
+            .h_min
+            .max(4.0 * UROUND * self.tn.abs())
+            .max(1e-300)
+    }
+
+    /// Takes one step towards `tout` (which also sets the first step size, on the first
+    /// call). Returns the time reached. Does not step past `Options::t_stop`.
+    pub fn step(&mut self, tout: f64) -> Result<f64, IntegrateError> {
+        if !self.started {
+            self.start(tout)?;
+        }
+        if let Some(ts) = self.options.t_stop {
+            if (ts - self.tn).abs() <= 100.0 * UROUND * (self.tn.abs() + self.hh.abs()) {
+                return Err(IntegrateError::InvalidInput(format!(
+                    "already at t_stop = {ts}"
+                )));
+            }
+            if self.tn + self.hh > ts {
+                self.hh = (ts - self.tn) * (1.0 - 4.0 * UROUND);
+            }
+        }
+        self.step_once()?;
+        Ok(self.tn)
+    }
+
+    /// One accepted step, with IDA's retry logic (IDAStep).
+    fn step_once(&mut self) -> Result<(), IntegrateError> {
+        let saved_t = self.tn;
+        let mut ncf = 0;
+        let mut nef = 0;
+        if self.stats.steps == 0 {
+            self.kk = 1;
+            self.kused = 0;
+            self.hused = 0.0;
+            self.psi[0] = self.hh;
+            self.phase = 0;
+            self.ns = 0;
+        }
+        loop {
+            if self.hh.abs() < self.h_floor() || saved_t + self.hh == saved_t {
+                return Err(IntegrateError::StepSizeTooSmall {
+                    t: saved_t,
+                    h: self.hh,
+                });
+            }
+            let ck = self.set_coeffs();
+            self.tn = saved_t + self.hh;
+            if let Some(ts) = self.options.t_stop
+                && self.tn > ts
+            {
+                self.tn = ts;
+            }
+            let mut outcome = self.nonlinear_solve()?;
+            if outcome.is_ok() {
+                outcome = self.test_error(ck);
+            }
+            let Err(failure) = outcome else { break };
+            self.restore(saved_t);
+            self.stats.rejected_steps += 1;
+            match failure {
+                Failure::ErrorTest => {
+                    self.stats.error_test_failures += 1;
+                    nef += 1;
+                    self.phase = 1;
+                    if nef >= self.options.max_error_test_failures {
+                        return Err(IntegrateError::ErrorTestFailures {
+                            t: saved_t,
+                            h: self.hh,
+                        });
+                    }
+                    // IDAHandleNFlag: the estimate at the order proposed by the test.
+                    let err_knew = if self.knew == self.kk {
+                        self.err_k
+                    } else {
+                        self.err_km1
+                    };
+                    if nef == 1 {
+                        self.kk = self.knew;
+                        let r = 0.9 * (2.0 * err_knew + 1e-4).powf(-1.0 / (self.kk as f64 + 1.0));
+                        self.rr = r.clamp(0.25, 0.9);
+                    } else if nef == 2 {
+                        self.kk = self.knew;
+                        self.rr = 0.25;
+                    } else {
+                        self.kk = 1;
+                        self.rr = 0.25;
+                    }
+                }
+                Failure::Newton { worst } => {
+                    self.stats.newton_failures += 1;
+                    ncf += 1;
+                    if ncf >= self.options.max_convergence_failures {
+                        return Err(IntegrateError::NewtonDiverged {
+                            t: saved_t,
+                            h: self.hh,
+                            worst_unknown: self.unknown(worst),
+                        });
+                    }
+                    self.rr = 0.25;
+                }
+                Failure::Singular => {
+                    self.stats.newton_failures += 1;
+                    ncf += 1;
+                    if ncf >= self.options.max_convergence_failures {
+                        return Err(IntegrateError::SingularJacobian { t: self.tn });
+                    }
+                    self.rr = 0.25;
+                }
+            }
+            self.hh *= self.rr;
+            if self.stats.steps == 0 {
+                // IDAReset: the first step restarts from y'0 with the new h.
+                self.psi[0] = self.hh;
+                let rr = self.rr;
+                for v in self.phi[1].iter_mut() {
+                    *v *= rr;
+                }
+            }
+        }
+        self.complete_step();
+        self.set_weights();
+        self.run_steps += 1;
+        Ok(())
+    }
+
+    /// IDASetCoeffs: coefficients of the step and `φ → φ*`. Returns `C_k`.
+    fn set_coeffs(&mut self) -> f64 {
+        let kk = self.kk;
+        let hh = self.hh;
+        if hh != self.hused || kk != self.kused {
+            self.ns = 0;
+        }
+        self.ns = (self.ns + 1).min(self.kused + 2);
+        if kk + 1 >= self.ns {
+            self.beta[0] = 1.0;
+            self.alpha[0] = 1.0;
+            let mut temp1 = hh;
+            self.gamma[0] = 0.0;
+            self.sigma[0] = 1.0;
+            for i in 1..=kk {
+                let temp2 = self.psi[i - 1];
+                self.psi[i - 1] = temp1;
+                self.beta[i] = self.beta[i - 1] * self.psi[i - 1] / temp2;
+                temp1 = temp2 + hh;
+                self.alpha[i] = hh / temp1;
+                self.sigma[i] = i as f64 * self.sigma[i - 1] * self.alpha[i];
+                self.gamma[i] = self.gamma[i - 1] + self.alpha[i - 1] / hh;
+            }
+            self.psi[kk] = temp1;
+        }
+        let mut alphas = 0.0;
+        let mut alpha0 = 0.0;
+        for i in 0..kk {
+            alphas -= 1.0 / (i as f64 + 1.0);
+            alpha0 -= self.alpha[i];
+        }
+        self.cjlast = self.cj;
+        self.cj = -alphas / hh;
+        let ck = (self.alpha[kk] + alphas - alpha0).abs().max(self.alpha[kk]);
+        if self.ns <= kk {
+            for i in self.ns..=kk {
+                let b = self.beta[i];
+                for v in self.phi[i].iter_mut() {
+                    *v *= b;
+                }
+            }
+        }
+        ck
+    }
+
+    /// IDARestore: undo `tn`, `ψ` and `φ*` after a failed attempt.
+    fn restore(&mut self, saved_t: f64) {
+        self.tn = saved_t;
+        for j in 1..=self.kk {
+            self.psi[j - 1] = self.psi[j] - self.hh;
+        }
+        if self.ns <= self.kk {
+            for j in self.ns..=self.kk {
+                let b = 1.0 / self.beta[j];
+                for v in self.phi[j].iter_mut() {
+                    *v *= b;
+                }
+            }
+        }
+    }
+
+    /// Predictor and modified Newton corrector (IDANls).
+    fn nonlinear_solve(&mut self) -> Result<Result<(), Failure>, IntegrateError> {
+        // Predict.
+        let kk = self.kk;
+        self.ypred.copy_from_slice(&self.phi[0]);
+        self.yppred.fill(0.0);
+        for j in 1..=kk {
+            let g = self.gamma[j];
+            for i in 0..self.n {
+                self.ypred[i] += self.phi[j][i];
+                self.yppred[i] += g * self.phi[j][i];
+            }
+        }
+        // Decide whether the iteration matrix must be re-evaluated.
+        self.cjratio = self.cj / self.cjold;
+        let mut call_setup = !(0.6..=1.0 / 0.6).contains(&self.cjratio);
+        if self.cj != self.cjlast {
+            self.ss = 100.0;
+        }
+        loop {
+            self.yy.copy_from_slice(&self.ypred);
+            self.yp.copy_from_slice(&self.yppred);
+            self.ee.fill(0.0);
+            self.residual_into_delta()?;
+            if call_setup && let Err(f) = self.setup_jacobian()? {
+                return Ok(Err(f));
+            }
+            let result = self.newton_iterations()?;
+            // Retry once with a fresh Jacobian if the old one did not converge.
+            if result.is_err() && !call_setup {
+                call_setup = true;
+                continue;
+            }
+            if result.is_err() {
+                // Force a new Jacobian on the next attempt.
+                self.cjold = f64::NAN;
+            }
+            return Ok(result);
+        }
+    }
+
+    /// The Newton loop (IDANewtonIter / idaNlsConvTest). `delta` holds F at entry.
+    fn newton_iterations(&mut self) -> Result<Result<(), Failure>, IntegrateError> {
+        let eps_newt = self.options.newton_tolerance;
+        let toldel = 1e-4 * eps_newt;
+        let scale = if self.cjratio != 1.0 {
+            2.0 / (1.0 + self.cjratio)
+        } else {
+            1.0
+        };
+        let mut m = 0;
+        loop {
+            self.stats.newton_iterations += 1;
+            if self.lin.solve(&mut self.delta).is_err() {
+                return Ok(Err(Failure::Singular));
+            }
+            if scale != 1.0 {
+                for v in self.delta.iter_mut() {
+                    *v *= scale;
+                }
+            }
+            let cj = self.cj;
+            for i in 0..self.n {
+                let d = self.delta[i];
+                self.yy[i] -= d;
+                self.ee[i] -= d;
+                self.yp[i] -= cj * d;
+            }
+            let delnrm = self.wrms(&self.delta);
+            if !delnrm.is_finite() {
+                return Ok(Err(Failure::Newton {
+                    worst: self.worst_correction(),
+                }));
+            }
+            if m == 0 {
+                self.oldnrm = delnrm;
+                if delnrm <= 1e-4 * toldel {
+                    return Ok(Ok(()));
+                }
+            } else {
+                let rate = (delnrm / self.oldnrm).powf(1.0 / m as f64);
+                if rate > 0.9 {
+                    return Ok(Err(Failure::Newton {
+                        worst: self.worst_correction(),
+                    }));
+                }
+                self.ss = rate / (1.0 - rate);
+            }
+            if self.ss * delnrm <= eps_newt {
+                return Ok(Ok(()));
+            }
+            m += 1;
+            if m >= self.options.max_newton_iterations {
+                return Ok(Err(Failure::Newton {
+                    worst: self.worst_correction(),
+                }));
+            }
+            self.residual_into_delta()?;
+        }
+    }
+
+    fn worst_correction(&self) -> usize {
+        let mut worst = 0;
+        let mut big = -1.0;
+        for i in 0..self.n {
+            let v = (self.delta[i] * self.ewt[i]).abs();
+            if v > big || v.is_nan() {
+                big = if v.is_nan() { f64::INFINITY } else { v };
+                worst = i;
+            }
+        }
+        worst
+    }
+
+    /// IDATestError: local error test and the order proposal `knew`.
+    fn test_error(&mut self, ck: f64) -> Result<(), Failure> {
+        let kk = self.kk;
+        let enorm_k = self.wrms_differential(&self.ee);
+        self.err_k = self.sigma[kk] * enorm_k;
+        let terr_k = (kk as f64 + 1.0) * self.err_k;
+        self.knew = kk;
+        if kk > 1 {
+            for i in 0..self.n {
+                self.tmp[i] = self.phi[kk][i] + self.ee[i];
+            }
+            let enorm_km1 = self.wrms_differential(&self.tmp);
+            self.err_km1 = self.sigma[kk - 1] * enorm_km1;
+            let terr_km1 = kk as f64 * self.err_km1;
+            if kk > 2 {
+                for i in 0..self.n {
+                    self.tmp[i] += self.phi[kk - 1][i];
+                }
+                let enorm_km2 = self.wrms_differential(&self.tmp);
+                let err_km2 = self.sigma[kk - 2] * enorm_km2;
+                let terr_km2 = (kk as f64 - 1.0) * err_km2;
+                if terr_km1.max(terr_km2) <= terr_k {
+                    self.knew = kk - 1;
+                }
+            } else if terr_km1 <= 0.5 * terr_k {
+                self.knew = kk - 1;
+            }
+        }
+        if ck * enorm_k > 1.0 {
+            Err(Failure::ErrorTest)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// IDACompleteStep: counters, order and step for the next step, history update.
+    fn complete_step(&mut self) {
+        self.stats.steps += 1;
+        let kdiff = self.kk as isize - self.kused as isize;
+        self.kused = self.kk;
+        self.hused = self.hh;
+        self.stats.last_order = self.kused;
+        let maxord = self.options.max_order;
+        let hmax_inv = 1.0 / self.options.h_max;
+        if self.knew + 1 == self.kk || self.kk == maxord {
+            self.phase = 1;
+        }
+        if self.phase == 0 {
+            if self.stats.steps > 1 {
+                self.kk += 1;
+                let mut hnew = 2.0 * self.hh;
+                let tmp = hnew.abs() * hmax_inv;
+                if tmp > 1.0 {
+                    hnew /= tmp;
+                }
+                self.hh = hnew;
+            }
+        } else {
+            #[derive(PartialEq)]
+            enum Action {
+                Lower,
+                Maintain,
+                Raise,
+            }
+            let kk = self.kk;
+            let mut err_kp1 = 0.0;
+            let action = if self.knew + 1 == kk {
+                Action::Lower
+            } else if kk == maxord || kk + 1 >= self.ns || kdiff == 1 {
+                Action::Maintain
+            } else {
+                for i in 0..self.n {
+                    self.tmp[i] = self.ee[i] - self.phi[kk + 1][i];
+                }
+                let enorm = self.wrms_differential(&self.tmp);
+                err_kp1 = enorm / (kk as f64 + 2.0);
+                let terr_k = (kk as f64 + 1.0) * self.err_k;
+                let terr_kp1 = (kk as f64 + 2.0) * err_kp1;
+                if kk == 1 {
+                    if terr_kp1 >= 0.5 * terr_k {
+                        Action::Maintain
+                    } else {
+                        Action::Raise
+                    }
+                } else {
+                    let terr_km1 = kk as f64 * self.err_km1;
+                    if terr_km1 <= terr_k.min(terr_kp1) {
+                        Action::Lower
+                    } else if terr_kp1 >= terr_k {
+                        Action::Maintain
+                    } else {
+                        Action::Raise
+                    }
+                }
+            };
+            let err_knew = match action {
+                Action::Raise => {
+                    self.kk += 1;
+                    err_kp1
+                }
+                Action::Lower => {
+                    self.kk -= 1;
+                    self.err_km1
+                }
+                Action::Maintain => self.err_k,
+            };
+            let mut hnew = self.hh;
+            let rr = (2.0 * err_knew + 1e-4).powf(-1.0 / (self.kk as f64 + 1.0));
+            if rr >= 2.0 {
+                hnew = 2.0 * self.hh;
+                let tmp = hnew.abs() * hmax_inv;
+                if tmp > 1.0 {
+                    hnew /= tmp;
+                }
+            } else if rr <= 1.0 {
+                hnew = self.hh * rr.clamp(0.5, 0.9);
+            }
+            self.hh = hnew;
+        }
+        // Save e for a possible order increase, then update the differences.
+        let kused = self.kused;
+        if kused < maxord {
+            self.phi[kused + 1].copy_from_slice(&self.ee);
+        }
+        for i in 0..self.n {
+            self.phi[kused][i] += self.ee[i];
+        }
+        for j in (0..kused).rev() {
+            let (head, tail) = self.phi.split_at_mut(j + 1);
+            for (a, b) in head[j].iter_mut().zip(&tail[0]) {
+                *a += *b;
+            }
+        }
+    }
+
+    /// The interpolated solution at `t`, which must lie within the last step
+    /// `[t − h_used, t]` (with a little round-off slack); before the first step, only at `t₀`.
+    pub fn interpolate(&self, t: f64, y: &mut [f64], yp: &mut [f64]) -> Result<(), IntegrateError> {
+        let n = self.n;
+        if y.len() != n || yp.len() != n {
+            return Err(IntegrateError::InvalidInput(format!(
+                "interpolation buffers must have length {n}"
+            )));
+        }
+        if self.stats.steps == 0 {
+            if t != self.t0 {
+                return Err(IntegrateError::InvalidInput(format!(
+                    "no step taken yet: can only give the solution at t0 = {}",
+                    self.t0
+                )));
+            }
+            y.copy_from_slice(&self.phi[0]);
+            // Before the first step phi[1] is y'0 (not yet scaled by h) until `start`.
+            if self.started {
+                let h = self.psi[0];
+                for (a, b) in yp.iter_mut().zip(&self.phi[1]) {
+                    *a = b / h;
+                }
+            } else {
+                yp.copy_from_slice(&self.phi[1]);
+            }
+            return Ok(());
+        }
+        let tfuzz = 100.0 * UROUND * (self.tn.abs() + self.hh.abs());
+        let tp = self.tn - self.hused - tfuzz;
+        if t < tp || t > self.tn + tfuzz {
+            return Err(IntegrateError::InvalidInput(format!(
+                "t = {t} is outside the last step [{}, {}]",
+                self.tn - self.hused,
+                self.tn
+            )));
+        }
+        let kord = self.kused.max(1);
+        let delt = t - self.tn;
+        let mut c = 1.0;
+        let mut d = 0.0;
+        let mut gam = delt / self.psi[0];
+        y.copy_from_slice(&self.phi[0]);
+        yp.fill(0.0);
+        for j in 1..=kord {
+            d = d * gam + c / self.psi[j - 1];
+            c *= gam;
+            gam = (delt + self.psi[j - 1]) / self.psi[j];
+            for i in 0..n {
+                y[i] += c * self.phi[j][i];
+                yp[i] += d * self.phi[j][i];
+            }
+        }
+        Ok(())
+    }
+
+    /// Steps until `tout` is reached or passed (or `t_stop` is reached), at most
+    /// `Options::max_steps` steps in total since the integrator was built.
+    pub fn advance_to(&mut self, tout: f64) -> Result<(), IntegrateError> {
+        while self.tn < tout {
+            if let Some(ts) = self.options.t_stop
+                && self.tn >= ts
+            {
+                return Err(IntegrateError::InvalidInput(format!(
+                    "output time {tout} is beyond t_stop = {ts}"
+                )));
+            }
+            if self.run_steps >= self.options.max_steps {
+                return Err(IntegrateError::TooManySteps {
+                    t: self.tn,
+                    max_steps: self.options.max_steps,
+                });
+            }
+            self.step(tout)?;
+        }
+        Ok(())
+    }
+
+    /// Integrates over the output times `times` (non-decreasing, none before `t₀`), handing
+    /// `t, y, y', outputs` at each of them to `sink` as soon as it is known, and calling
+    /// `progress` after each accepted step. On failure the sink keeps every row produced
+    /// before it (and is finished), and the error is returned.
+    pub fn run<S: Sink + ?Sized>(
+        &mut self,
+        times: &[f64],
+        sink: &mut S,
+        mut progress: Option<&mut dyn FnMut(Progress)>,
+    ) -> Result<(), IntegrateError> {
+        let result = self.run_inner(times, sink, &mut progress);
+        let finished = sink.finish();
+        result?;
+        finished.map_err(IntegrateError::Sink)
+    }
+
+    fn run_inner<S: Sink + ?Sized>(
+        &mut self,
+        times: &[f64],
+        sink: &mut S,
+        progress: &mut Option<&mut dyn FnMut(Progress)>,
+    ) -> Result<(), IntegrateError> {
+        if let Some(i) = times.iter().position(|t| !t.is_finite()) {
+            return Err(IntegrateError::InvalidInput(format!(
+                "output time {i} is not finite"
+            )));
+        }
+        if times.windows(2).any(|w| w[1] < w[0]) {
+            return Err(IntegrateError::InvalidInput(
+                "output times must be non-decreasing".into(),
+            ));
+        }
+        let t_start = self.tn
+            - if self.stats.steps > 0 {
+                self.hused
+            } else {
+                0.0
+            };
+        if let Some(&t) = times.first()
+            && t < t_start
+        {
+            return Err(IntegrateError::InvalidInput(format!(
+                "output time {t} is before the start {t_start}"
+            )));
+        }
+        sink.begin(Header {
+            unknown_names: &self.unknown_names,
+            output_names: &self.output_names,
+        })?;
+        let t_begin = self.tn;
+        let t_end = times.last().copied().unwrap_or(self.tn);
+        let span = t_end - t_begin;
+        self.run_steps = 0;
+        let mut out_y = std::mem::take(&mut self.out_y);
+        let mut out_yp = std::mem::take(&mut self.out_yp);
+        let mut out_g = std::mem::take(&mut self.out_g);
+        let result = (|| {
+            for &tout in times {
+                while self.tn < tout {
+                    if self.run_steps >= self.options.max_steps {
+                        return Err(IntegrateError::TooManySteps {
+                            t: self.tn,
+                            max_steps: self.options.max_steps,
+                        });
+                    }
+                    if let Some(ts) = self.options.t_stop
+                        && self.started
+                        && self.tn >= ts
+                    {
+                        return Err(IntegrateError::InvalidInput(format!(
+                            "output time {tout} is beyond t_stop = {ts}"
+                        )));
+                    }
+                    self.step(tout)?;
+                    if let Some(p) = progress.as_mut() {
+                        let fraction = if span > 0.0 {
+                            ((self.tn - t_begin) / span).clamp(0.0, 1.0)
+                        } else {
+                            1.0
+                        };
+                        p(Progress {
+                            fraction,
+                            t: self.tn,
+                            h: self.hused,
+                            order: self.kused,
+                        });
+                    }
+                }
+                self.interpolate(tout, &mut out_y, &mut out_yp)?;
+                self.model.outputs(tout, &out_y, &out_yp, &mut out_g);
+                sink.row(tout, &out_y, &out_yp, &out_g)?;
+            }
+            Ok(())
+        })();
+        self.out_y = out_y;
+        self.out_yp = out_yp;
+        self.out_g = out_g;
+        result
+    }
+}

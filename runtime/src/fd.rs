@@ -1,0 +1,223 @@
+//! [`FiniteDifference`]: gives any model a finite-difference Jacobian, for models written by
+//! hand and as a reference for symbolic Jacobians.
+
+use std::cell::RefCell;
+
+use crate::model::{CscPattern, Model, ModelError, ParamError};
+
+/// Wraps a model and replaces its Jacobian by forward differences of its residual.
+///
+/// Column `j` of `J = ∂F/∂y + c_j ∂F/∂y'` is one directional difference:
+/// `J e_j ≈ (F(t, y + δⱼ e_j, y' + c_j δⱼ e_j) − F(t, y, y')) / δⱼ` with
+/// `δⱼ = √ε · max(|yⱼ|, |y'ⱼ|/c_j, sⱼ)` (`sⱼ` a typical magnitude of `yⱼ`, default 1).
+/// Columns that share no row of the pattern are perturbed together (greedy column
+/// grouping, Curtis–Powell–Reid), so a banded Jacobian costs `bandwidth + 1` residuals.
+/// With [`FiniteDifference::dense`] the pattern is full and every column costs a residual.
+///
+/// Every other [`Model`] method is forwarded to the wrapped model.
+#[derive(Debug)]
+pub struct FiniteDifference<M> {
+    inner: M,
+    pattern: CscPattern,
+    groups: Vec<Vec<usize>>,
+    scale: Vec<f64>,
+    work: RefCell<Work>,
+}
+
+#[derive(Debug)]
+struct Work {
+    r0: Vec<f64>,
+    r1: Vec<f64>,
+    y: Vec<f64>,
+    yp: Vec<f64>,
+    inc: Vec<f64>,
+}
+
+impl<M: Model> FiniteDifference<M> {
+    /// Finite differences over the wrapped model's own pattern.
+    pub fn new(inner: M) -> Self {
+        let pattern = inner.pattern().clone();
+        Self::with_pattern(inner, pattern)
+    }
+
+    /// Finite differences over a full `n × n` pattern.
+    pub fn dense(inner: M) -> Self {
+        let n = inner.n_unknowns();
+        Self::with_pattern(inner, CscPattern::dense(n))
+    }
+
+    /// Finite differences over a given pattern (it must contain every non-zero of `J`).
+    pub fn with_pattern(inner: M, pattern: CscPattern) -> Self {
+        let n = inner.n_unknowns();
+        let groups = group_columns(&pattern);
+        Self {
+            inner,
+            pattern,
+            groups,
+            scale: vec![1.0; n],
+            work: RefCell::new(Work {
+                r0: vec![0.0; n],
+                r1: vec![0.0; n],
+                y: vec![0.0; n],
+                yp: vec![0.0; n],
+                inc: vec![0.0; n],
+            }),
+        }
+    }
+
+    /// Typical magnitudes `sⱼ` of the unknowns (floors of the perturbation size).
+    pub fn with_scale(mut self, scale: Vec<f64>) -> Self {
+        assert_eq!(
+            scale.len(),
+            self.inner.n_unknowns(),
+            "one scale per unknown"
+        );
+        self.scale = scale;
+        self
+    }
+
+    /// The number of residual evaluations per Jacobian (column groups).
+    pub fn n_groups(&self) -> usize {
+        self.groups.len()
+    }
+
+    /// The wrapped model.
+    pub fn inner(&self) -> &M {
+        &self.inner
+    }
+
+    /// Gives the wrapped model back.
+    pub fn into_inner(self) -> M {
+        self.inner
+    }
+}
+
+/// Greedy grouping of structurally orthogonal columns.
+fn group_columns(p: &CscPattern) -> Vec<Vec<usize>> {
+    let n_rows = p.n_rows();
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    let mut used: Vec<Vec<bool>> = Vec::new();
+    for j in 0..p.n_cols() {
+        let rows = &p.row_idx()[p.col_range(j)];
+        let slot = used.iter().position(|u| rows.iter().all(|&r| !u[r]));
+        let g = match slot {
+            Some(g) => g,
+            None => {
+                groups.push(Vec::new());
+                used.push(vec![false; n_rows]);
+                groups.len() - 1
+            }
+        };
+        groups[g].push(j);
+        for &r in rows {
+            used[g][r] = true;
+        }
+    }
+    groups
+}
+
+impl<M: Model> Model for FiniteDifference<M> {
+    fn n_unknowns(&self) -> usize {
+        self.inner.n_unknowns()
+    }
+
+    fn residual(&self, t: f64, y: &[f64], yp: &[f64], r: &mut [f64]) {
+        self.inner.residual(t, y, yp, r)
+    }
+
+    fn pattern(&self) -> &CscPattern {
+        &self.pattern
+    }
+
+    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], cj: f64, values: &mut [f64]) {
+        let mut work = self.work.borrow_mut();
+        let Work {
+            r0,
+            r1,
+            y: yw,
+            yp: ypw,
+            inc,
+        } = &mut *work;
+        self.inner.residual(t, y, yp, r0);
+        yw.copy_from_slice(y);
+        ypw.copy_from_slice(yp);
+        let srur = f64::EPSILON.sqrt();
+        for group in &self.groups {
+            for &j in group {
+                let mut d = y[j].abs().max(self.scale[j]);
+                if cj > 0.0 {
+                    d = d.max(yp[j].abs() / cj);
+                }
+                let d = srur * d;
+                // Make the increment exactly representable in y + d.
+                let d = (y[j] + d) - y[j];
+                inc[j] = d;
+                yw[j] = y[j] + d;
+                ypw[j] = yp[j] + cj * d;
+            }
+            self.inner.residual(t, yw, ypw, r1);
+            for &j in group {
+                for k in self.pattern.col_range(j) {
+                    let i = self.pattern.row_idx()[k];
+                    values[k] = (r1[i] - r0[i]) / inc[j];
+                }
+                yw[j] = y[j];
+                ypw[j] = yp[j];
+            }
+        }
+    }
+
+    fn differential(&self) -> &[bool] {
+        self.inner.differential()
+    }
+
+    fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
+        self.inner.initial(t0)
+    }
+
+    fn n_outputs(&self) -> usize {
+        self.inner.n_outputs()
+    }
+
+    fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        self.inner.outputs(t, y, yp, out)
+    }
+
+    fn unknown_names(&self) -> Vec<String> {
+        self.inner.unknown_names()
+    }
+
+    fn output_names(&self) -> Vec<String> {
+        self.inner.output_names()
+    }
+
+    fn param_names(&self) -> Vec<String> {
+        self.inner.param_names()
+    }
+
+    fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        self.inner.set_param(name, value)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tridiagonal_pattern_needs_three_groups() {
+        let n = 10;
+        let entries = (0..n).flat_map(|i| {
+            let mut v = vec![(i, i)];
+            if i > 0 {
+                v.push((i - 1, i));
+                v.push((i, i - 1));
+            }
+            v
+        });
+        let p = CscPattern::from_entries(n, entries).unwrap();
+        let groups = group_columns(&p);
+        assert_eq!(groups.len(), 3);
+        assert_eq!(group_columns(&CscPattern::dense(4)).len(), 4);
+    }
+}

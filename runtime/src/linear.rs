@@ -1,0 +1,347 @@
+//! Linear solvers for the Newton iteration matrix `J = ∂F/∂y + c_j ∂F/∂y'`: one
+//! [`LinearSolver`] trait, a dense LU ([`DenseLu`], nalgebra) and a sparse LU ([`SparseLu`],
+//! faer) with the symbolic analysis done once per pattern and a numeric refactorisation per
+//! Jacobian update. [`SolverChoice::Auto`] picks sparse above [`SPARSE_THRESHOLD`] unknowns.
+
+use std::fmt;
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::lu::{
+    LuRef, LuSymbolicParams, NumericLu, SymbolicLu, factorize_symbolic_lu,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, MatMut, Par};
+use nalgebra::{DMatrix, DVectorViewMut};
+
+use crate::model::CscPattern;
+
+/// With [`SolverChoice::Auto`], systems with more unknowns than this use [`SparseLu`] (unless
+/// the pattern is nearly dense, see [`SPARSE_MAX_DENSITY`]). Measured on the mass–spring
+/// chain bench (`runtime/README.md`): the sparse LU is faster from about 20 unknowns on.
+pub const SPARSE_THRESHOLD: usize = 32;
+
+/// With [`SolverChoice::Auto`], patterns with more than this fraction of stored entries use
+/// the dense solver whatever their size.
+pub const SPARSE_MAX_DENSITY: f64 = 0.25;
+
+/// Which linear solver the integrator uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SolverChoice {
+    /// Sparse above [`SPARSE_THRESHOLD`] unknowns with density at most
+    /// [`SPARSE_MAX_DENSITY`], dense otherwise.
+    #[default]
+    Auto,
+    /// Always [`DenseLu`].
+    Dense,
+    /// Always [`SparseLu`].
+    Sparse,
+}
+
+impl SolverChoice {
+    /// Resolves [`SolverChoice::Auto`] for this pattern: `Dense` or `Sparse`.
+    pub fn resolve(self, pattern: &CscPattern) -> SolverChoice {
+        match self {
+            SolverChoice::Auto => {
+                if pattern.n_cols() > SPARSE_THRESHOLD && pattern.density() <= SPARSE_MAX_DENSITY {
+                    SolverChoice::Sparse
+                } else {
+                    SolverChoice::Dense
+                }
+            }
+            other => other,
+        }
+    }
+
+    /// Builds the solver for this pattern.
+    pub fn build(self, pattern: &CscPattern) -> Result<Box<dyn LinearSolver>, LinearError> {
+        Ok(match self.resolve(pattern) {
+            SolverChoice::Sparse => Box::new(SparseLu::new(pattern)?),
+            _ => Box::new(DenseLu::new(pattern)),
+        })
+    }
+}
+
+/// A failure of a linear solver.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LinearError {
+    /// The matrix is singular (a zero pivot, or a non-finite solution).
+    Singular,
+    /// The pattern is structurally singular or not square.
+    Structure(String),
+}
+
+impl fmt::Display for LinearError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LinearError::Singular => write!(f, "matrix is singular"),
+            LinearError::Structure(s) => write!(f, "bad matrix structure: {s}"),
+        }
+    }
+}
+
+impl std::error::Error for LinearError {}
+
+/// A direct solver for `J x = b` with `J` given by its values in a fixed [`CscPattern`].
+///
+/// `factor` is called when the integrator updates the Jacobian; `solve` for every Newton
+/// iteration. Neither may allocate once the solver is built (the integrator's step loop is
+/// allocation-free).
+pub trait LinearSolver {
+    /// Factorises the matrix whose values (in the pattern given at construction) are
+    /// `values`.
+    fn factor(&mut self, values: &[f64]) -> Result<(), LinearError>;
+    /// Overwrites `rhs` with `J⁻¹ rhs`, using the last factorisation.
+    fn solve(&mut self, rhs: &mut [f64]) -> Result<(), LinearError>;
+    /// A short name for reports (`"dense"`, `"sparse"`).
+    fn name(&self) -> &'static str;
+}
+
+/// Dense LU with partial pivoting, in place in an nalgebra matrix (nalgebra's
+/// `gauss_step`/`gauss_step_swap` elimination and triangular solves), so refactorising does
+/// not allocate.
+#[derive(Debug, Clone)]
+pub struct DenseLu {
+    pattern: CscPattern,
+    lu: DMatrix<f64>,
+    piv: Vec<usize>,
+    factored: bool,
+}
+
+impl DenseLu {
+    /// A dense solver for matrices with this pattern.
+    pub fn new(pattern: &CscPattern) -> Self {
+        let n = pattern.n_cols();
+        Self {
+            pattern: pattern.clone(),
+            lu: DMatrix::zeros(n, n),
+            piv: vec![0; n],
+            factored: false,
+        }
+    }
+}
+
+impl LinearSolver for DenseLu {
+    fn factor(&mut self, values: &[f64]) -> Result<(), LinearError> {
+        let n = self.pattern.n_cols();
+        self.factored = false;
+        self.lu.fill(0.0);
+        for j in 0..n {
+            for k in self.pattern.col_range(j) {
+                self.lu[(self.pattern.row_idx()[k], j)] = values[k];
+            }
+        }
+        for i in 0..n {
+            let p = self.lu.view_range(i.., i).icamax() + i;
+            let diag = self.lu[(p, i)];
+            if diag == 0.0 || !diag.is_finite() {
+                return Err(LinearError::Singular);
+            }
+            self.piv[i] = p;
+            if p != i {
+                self.lu.columns_range_mut(..i).swap_rows(i, p);
+                nalgebra::linalg::gauss_step_swap(&mut self.lu, diag, i, p);
+            } else {
+                nalgebra::linalg::gauss_step(&mut self.lu, diag, i);
+            }
+        }
+        self.factored = true;
+        Ok(())
+    }
+
+    fn solve(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
+        if !self.factored {
+            return Err(LinearError::Singular);
+        }
+        let n = rhs.len();
+        for i in 0..n {
+            rhs.swap(i, self.piv[i]);
+        }
+        let mut b = DVectorViewMut::from_slice(rhs, n);
+        self.lu.solve_lower_triangular_with_diag_mut(&mut b, 1.0);
+        if !self.lu.solve_upper_triangular_mut(&mut b) || b.iter().any(|x| !x.is_finite()) {
+            return Err(LinearError::Singular);
+        }
+        Ok(())
+    }
+
+    fn name(&self) -> &'static str {
+        "dense"
+    }
+}
+
+/// Sparse LU (faer): COLAMD ordering and symbolic analysis once at construction, numeric
+/// factorisation with partial pivoting on every [`LinearSolver::factor`], reusing its storage.
+pub struct SparseLu {
+    n: usize,
+    symbolic_matrix: SymbolicSparseColMat<usize>,
+    symbolic: SymbolicLu<usize>,
+    numeric: NumericLu<usize, f64>,
+    factor_mem: MemBuffer,
+    solve_mem: MemBuffer,
+    factored: bool,
+}
+
+impl fmt::Debug for SparseLu {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("SparseLu")
+            .field("n", &self.n)
+            .field("nnz", &self.symbolic_matrix.row_idx().len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl SparseLu {
+    /// A sparse solver for matrices with this (square) pattern: runs the symbolic analysis.
+    pub fn new(pattern: &CscPattern) -> Result<Self, LinearError> {
+        let n = pattern.n_cols();
+        if pattern.n_rows() != n {
+            return Err(LinearError::Structure(format!(
+                "pattern is {}×{n}, not square",
+                pattern.n_rows()
+            )));
+        }
+        let symbolic_matrix = SymbolicSparseColMat::new_checked(
+            n,
+            n,
+            pattern.col_ptr().to_vec(),
+            None,
+            pattern.row_idx().to_vec(),
+        );
+        let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), LuSymbolicParams::default())
+            .map_err(|e| LinearError::Structure(format!("{e:?}")))?;
+        let factor_req = symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default());
+        let solve_req = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
+        let factor_mem =
+            MemBuffer::try_new(factor_req).map_err(|e| LinearError::Structure(format!("{e:?}")))?;
+        let solve_mem =
+            MemBuffer::try_new(solve_req).map_err(|e| LinearError::Structure(format!("{e:?}")))?;
+        Ok(Self {
+            n,
+            symbolic_matrix,
+            symbolic,
+            numeric: NumericLu::new(),
+            factor_mem,
+            solve_mem,
+            factored: false,
+        })
+    }
+}
+
+impl LinearSolver for SparseLu {
+    fn factor(&mut self, values: &[f64]) -> Result<(), LinearError> {
+        self.factored = false;
+        let a = SparseColMatRef::new(self.symbolic_matrix.as_ref(), values);
+        let stack = MemStack::new(&mut self.factor_mem);
+        self.symbolic
+            .factorize_numeric_lu(&mut self.numeric, a, Par::Seq, stack, Default::default())
+            .map_err(|_| LinearError::Singular)?;
+        self.factored = true;
+        Ok(())
+    }
+
+    fn solve(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
+        if !self.factored {
+            return Err(LinearError::Singular);
+        }
+        let lu = LuRef::new_unchecked(&self.symbolic, &self.numeric);
+        let stack = MemStack::new(&mut self.solve_mem);
+        let b = MatMut::from_column_major_slice_mut(rhs, self.n, 1);
+        lu.solve_in_place_with_conj(Conj::No, b, Par::Seq, stack);
+        // faer accepts a zero pivot and divides by it; a singular matrix shows up here.
+        if rhs.iter().any(|x| !x.is_finite()) {
+            return Err(LinearError::Singular);
+        }
+        Ok(())
+    }
+
+    fn name(&self) -> &'static str {
+        "sparse"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tridiag(n: usize) -> (CscPattern, Vec<f64>) {
+        let mut entries = Vec::new();
+        for i in 0..n {
+            entries.push((i, i));
+            if i > 0 {
+                entries.push((i - 1, i));
+                entries.push((i, i - 1));
+            }
+        }
+        let p = CscPattern::from_entries(n, entries).unwrap();
+        let mut v = vec![0.0; p.nnz()];
+        for j in 0..n {
+            for k in p.col_range(j) {
+                let i = p.row_idx()[k];
+                // A small diagonal with large off-diagonals forces pivoting.
+                v[k] = if i == j {
+                    0.1 + j as f64 * 1e-3
+                } else {
+                    1.0 + 0.1 * i as f64
+                };
+            }
+        }
+        (p, v)
+    }
+
+    fn matvec(p: &CscPattern, v: &[f64], x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; p.n_rows()];
+        for (j, xj) in x.iter().enumerate() {
+            for k in p.col_range(j) {
+                y[p.row_idx()[k]] += v[k] * xj;
+            }
+        }
+        y
+    }
+
+    #[test]
+    fn dense_and_sparse_solve_the_same_system() {
+        let (p, v) = tridiag(50);
+        let x: Vec<f64> = (0..50).map(|i| (i as f64 * 0.3).sin()).collect();
+        let b = matvec(&p, &v, &x);
+        for mut s in [
+            Box::new(DenseLu::new(&p)) as Box<dyn LinearSolver>,
+            Box::new(SparseLu::new(&p).unwrap()),
+        ] {
+            s.factor(&v).unwrap();
+            let mut r = b.clone();
+            s.solve(&mut r).unwrap();
+            for (a, e) in r.iter().zip(&x) {
+                assert!((a - e).abs() < 1e-12, "{}: {a} vs {e}", s.name());
+            }
+        }
+    }
+
+    #[test]
+    fn singular_matrices_are_reported() {
+        // [[1, 1], [1, 1]] is singular: elimination leaves an exact zero pivot.
+        let p = CscPattern::dense(2);
+        let v = [1.0, 1.0, 1.0, 1.0];
+        let mut d = DenseLu::new(&p);
+        assert_eq!(d.factor(&v), Err(LinearError::Singular));
+        let mut s = SparseLu::new(&p).unwrap();
+        let mut r = [1.0, 2.0];
+        let res = s.factor(&v).and_then(|_| s.solve(&mut r));
+        assert_eq!(res, Err(LinearError::Singular));
+    }
+
+    #[test]
+    fn auto_choice_uses_size_and_density() {
+        assert_eq!(
+            SolverChoice::Auto.resolve(&tridiag(10).0),
+            SolverChoice::Dense
+        );
+        assert_eq!(
+            SolverChoice::Auto.resolve(&tridiag(100).0),
+            SolverChoice::Sparse
+        );
+        assert_eq!(
+            SolverChoice::Auto.resolve(&CscPattern::dense(100)),
+            SolverChoice::Dense
+        );
+    }
+}

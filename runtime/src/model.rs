@@ -1,0 +1,381 @@
+//! The [`Model`] trait: the contract between a DAE (compiled, interpreted or written by hand)
+//! and the integrator, with the sparsity pattern type [`CscPattern`] and the model-side errors.
+
+use std::fmt;
+
+/// A fully implicit DAE system `F(t, y, y') = 0` of `n` equations in `n` unknowns.
+///
+/// # The mathematics
+///
+/// * `y ∈ ℝⁿ` are the unknowns, `y' = dy/dt` their time derivatives, and
+///   `F: ℝ × ℝⁿ × ℝⁿ → ℝⁿ` is the residual ([`Model::residual`]). A solution is a function
+///   `y(t)` with `F(t, y(t), y'(t)) = 0` for all `t`.
+/// * The integrator (BDF, see [`crate::Integrator`]) replaces `y'` by a backward
+///   differentiation formula `y'ₙ ≈ yp_pred + c_j (yₙ − y_pred)`, where `c_j = α_s / hₙ` is the
+///   leading coefficient of the method. Newton's method on `G(yₙ) = F(tₙ, yₙ, y'ₙ(yₙ))` then
+///   needs the iteration matrix
+///
+///   ```text
+///   J = ∂G/∂yₙ = ∂F/∂y + c_j ∂F/∂y'
+///   ```
+///
+///   which [`Model::jacobian`] writes into the values of the fixed sparse pattern
+///   [`Model::pattern`]: `values[k] = J[row_idx[k], col]` for every `k` in column `col`'s range
+///   `col_ptr[col]..col_ptr[col + 1]`. The pattern must contain every entry that can ever be
+///   non-zero (it may contain explicit zeros); the matrix must be non-singular near the
+///   solution (for index-2 systems in Gear–Gupta–Leimkuhler form this holds for `c_j > 0`).
+/// * Unknowns flagged `false` by [`Model::differential`] are algebraic (Lagrange multipliers,
+///   GGL multipliers): they are left out of the local error test, as IDA's `suppressalg`
+///   option does, because their BDF error estimate is not meaningful for index-2 systems.
+///   The flag does not change the equations.
+/// * [`Model::initial`] returns values with `F(t₀, y₀, y'₀) ≈ 0` at round-off: the runtime
+///   checks this (see [`crate::IntegrateError::InconsistentInitialValues`]) but does not
+///   repair it.
+/// * Outputs are functions `out = g(t, y, y')` evaluated at requested output times.
+///
+/// Implementations must not allocate, panic or block in `residual`, `jacobian` and
+/// `outputs`: those are called inside the step loop. Bad numbers are reported by returning
+/// them: a NaN or infinity written into `r` is caught by the integrator and reported as
+/// [`crate::IntegrateError::NonFiniteResidual`].
+pub trait Model {
+    /// The number of unknowns `n` (and of equations).
+    fn n_unknowns(&self) -> usize;
+    /// `F(t, y, y')` into `r` (all slices have length [`Model::n_unknowns`]).
+    fn residual(&self, t: f64, y: &[f64], yp: &[f64], r: &mut [f64]);
+    /// Fixed CSC pattern of `∂F/∂y + c_j ∂F/∂y'` (n × n).
+    fn pattern(&self) -> &CscPattern;
+    /// `values[k] = (∂F/∂y + cj ∂F/∂y')` at pattern entry `k` (length
+    /// [`CscPattern::nnz`]).
+    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], cj: f64, values: &mut [f64]);
+    /// `false` for algebraic unknowns excluded from the error test (multipliers).
+    fn differential(&self) -> &[bool];
+    /// Consistent initial values `(y₀, y'₀)` at `t0`.
+    fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError>;
+    /// The number of outputs.
+    fn n_outputs(&self) -> usize;
+    /// The outputs `g(t, y, y')` into `out` (length [`Model::n_outputs`]).
+    fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]);
+    /// Names of the unknowns, in order (compiled models have static names; the interpreter
+    /// builds them at run time).
+    fn unknown_names(&self) -> Vec<String>;
+    /// Names of the outputs, in order.
+    fn output_names(&self) -> Vec<String>;
+    /// Names of the run-time parameters.
+    fn param_names(&self) -> Vec<String>;
+    /// Sets a run-time parameter. Errors for an unknown name or a non-finite value.
+    fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError>;
+}
+
+/// An error a model reports from [`Model::initial`] (for instance: the constraint projection
+/// did not converge).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelError {
+    /// What went wrong, in words meant for the user.
+    pub message: String,
+}
+
+impl ModelError {
+    /// A model error with this message.
+    pub fn new(message: impl Into<String>) -> Self {
+        Self {
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for ModelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "model error: {}", self.message)
+    }
+}
+
+impl std::error::Error for ModelError {}
+
+/// An error from [`Model::set_param`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum ParamError {
+    /// No parameter of this name.
+    Unknown {
+        /// The name asked for.
+        name: String,
+        /// The names that exist.
+        known: Vec<String>,
+    },
+    /// The value is NaN or infinite.
+    NonFinite {
+        /// The parameter.
+        name: String,
+        /// The rejected value.
+        value: f64,
+    },
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ParamError::Unknown { name, known } => {
+                write!(f, "unknown parameter `{name}`")?;
+                if known.is_empty() {
+                    write!(f, " (the model has no parameters)")
+                } else {
+                    write!(f, " (known: {})", known.join(", "))
+                }
+            }
+            ParamError::NonFinite { name, value } => {
+                write!(f, "parameter `{name}` must be finite, got {value}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for ParamError {}
+
+/// An invalid [`CscPattern`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum PatternError {
+    /// `col_ptr` does not have `n_cols + 1` entries.
+    ColPtrLength {
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        found: usize,
+    },
+    /// `col_ptr` does not start at 0, decreases, or does not end at `row_idx.len()`.
+    ColPtrNotMonotone {
+        /// The column where the problem is.
+        col: usize,
+    },
+    /// A row index is `>= n_rows`.
+    RowOutOfRange {
+        /// The column.
+        col: usize,
+        /// The offending row.
+        row: usize,
+    },
+    /// Row indices within a column are not strictly increasing (unsorted or duplicated).
+    RowsNotSorted {
+        /// The column.
+        col: usize,
+    },
+}
+
+impl fmt::Display for PatternError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PatternError::ColPtrLength { expected, found } => {
+                write!(f, "col_ptr has {found} entries, expected {expected}")
+            }
+            PatternError::ColPtrNotMonotone { col } => write!(
+                f,
+                "col_ptr must start at 0, never decrease and end at nnz (column {col})"
+            ),
+            PatternError::RowOutOfRange { col, row } => {
+                write!(f, "row index {row} out of range in column {col}")
+            }
+            PatternError::RowsNotSorted { col } => {
+                write!(f, "row indices of column {col} are not strictly increasing")
+            }
+        }
+    }
+}
+
+impl std::error::Error for PatternError {}
+
+/// The sparsity pattern of a matrix in compressed sparse column (CSC) form.
+///
+/// Column `j` holds the entries `k in col_ptr[j]..col_ptr[j + 1]`, at rows `row_idx[k]`.
+/// Invariants (checked by [`CscPattern::new`]): `col_ptr` has `n_cols + 1` entries, starts at
+/// 0, never decreases and ends at `row_idx.len()`; rows within a column are strictly
+/// increasing (sorted, no duplicates) and `< n_rows`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CscPattern {
+    n_rows: usize,
+    n_cols: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+}
+
+impl CscPattern {
+    /// A pattern from its CSC arrays, validated.
+    pub fn new(
+        n_rows: usize,
+        n_cols: usize,
+        col_ptr: Vec<usize>,
+        row_idx: Vec<usize>,
+    ) -> Result<Self, PatternError> {
+        if col_ptr.len() != n_cols + 1 {
+            return Err(PatternError::ColPtrLength {
+                expected: n_cols + 1,
+                found: col_ptr.len(),
+            });
+        }
+        if col_ptr[0] != 0 {
+            return Err(PatternError::ColPtrNotMonotone { col: 0 });
+        }
+        for j in 0..n_cols {
+            let (a, b) = (col_ptr[j], col_ptr[j + 1]);
+            if b < a || b > row_idx.len() {
+                return Err(PatternError::ColPtrNotMonotone { col: j });
+            }
+            let rows = &row_idx[a..b];
+            for (i, &r) in rows.iter().enumerate() {
+                if r >= n_rows {
+                    return Err(PatternError::RowOutOfRange { col: j, row: r });
+                }
+                if i > 0 && rows[i - 1] >= r {
+                    return Err(PatternError::RowsNotSorted { col: j });
+                }
+            }
+        }
+        if col_ptr[n_cols] != row_idx.len() {
+            return Err(PatternError::ColPtrNotMonotone { col: n_cols });
+        }
+        Ok(Self {
+            n_rows,
+            n_cols,
+            col_ptr,
+            row_idx,
+        })
+    }
+
+    /// The full pattern of a dense `n × n` matrix.
+    pub fn dense(n: usize) -> Self {
+        let col_ptr = (0..=n).map(|j| j * n).collect();
+        let row_idx = (0..n).flat_map(|_| 0..n).collect();
+        Self {
+            n_rows: n,
+            n_cols: n,
+            col_ptr,
+            row_idx,
+        }
+    }
+
+    /// An `n × n` pattern from `(row, col)` entries in any order; duplicates are merged.
+    pub fn from_entries(
+        n: usize,
+        entries: impl IntoIterator<Item = (usize, usize)>,
+    ) -> Result<Self, PatternError> {
+        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (r, c) in entries {
+            if c >= n {
+                return Err(PatternError::ColPtrLength {
+                    expected: n + 1,
+                    found: c + 2,
+                });
+            }
+            if r >= n {
+                return Err(PatternError::RowOutOfRange { col: c, row: r });
+            }
+            cols[c].push(r);
+        }
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for mut rows in cols {
+            rows.sort_unstable();
+            rows.dedup();
+            row_idx.extend(rows);
+            col_ptr.push(row_idx.len());
+        }
+        Self::new(n, n, col_ptr, row_idx)
+    }
+
+    /// Number of rows.
+    pub fn n_rows(&self) -> usize {
+        self.n_rows
+    }
+
+    /// Number of columns.
+    pub fn n_cols(&self) -> usize {
+        self.n_cols
+    }
+
+    /// Number of stored entries.
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    /// The column pointers (`n_cols + 1` entries).
+    pub fn col_ptr(&self) -> &[usize] {
+        &self.col_ptr
+    }
+
+    /// The row index of every entry.
+    pub fn row_idx(&self) -> &[usize] {
+        &self.row_idx
+    }
+
+    /// The entry range of column `col`.
+    pub fn col_range(&self, col: usize) -> std::ops::Range<usize> {
+        self.col_ptr[col]..self.col_ptr[col + 1]
+    }
+
+    /// The position `k` of entry `(row, col)`, if it is in the pattern (binary search).
+    pub fn find(&self, row: usize, col: usize) -> Option<usize> {
+        if col >= self.n_cols {
+            return None;
+        }
+        let range = self.col_range(col);
+        let start = range.start;
+        self.row_idx[range]
+            .binary_search(&row)
+            .ok()
+            .map(|i| start + i)
+    }
+
+    /// The fraction of the `n_rows × n_cols` entries that are stored.
+    pub fn density(&self) -> f64 {
+        let total = (self.n_rows * self.n_cols).max(1);
+        self.nnz() as f64 / total as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn validates_patterns() {
+        assert!(CscPattern::new(2, 2, vec![0, 1, 2], vec![0, 1]).is_ok());
+        assert_eq!(
+            CscPattern::new(2, 2, vec![0, 1], vec![0]),
+            Err(PatternError::ColPtrLength {
+                expected: 3,
+                found: 2
+            })
+        );
+        assert_eq!(
+            CscPattern::new(2, 2, vec![0, 2, 2], vec![1, 0]),
+            Err(PatternError::RowsNotSorted { col: 0 })
+        );
+        assert_eq!(
+            CscPattern::new(2, 2, vec![0, 2, 2], vec![0, 0]),
+            Err(PatternError::RowsNotSorted { col: 0 })
+        );
+        assert_eq!(
+            CscPattern::new(2, 2, vec![0, 1, 2], vec![0, 2]),
+            Err(PatternError::RowOutOfRange { col: 1, row: 2 })
+        );
+        assert_eq!(
+            CscPattern::new(2, 2, vec![0, 1, 3], vec![0, 1]),
+            Err(PatternError::ColPtrNotMonotone { col: 1 })
+        );
+        assert_eq!(
+            CscPattern::new(2, 2, vec![1, 1, 2], vec![0, 1]),
+            Err(PatternError::ColPtrNotMonotone { col: 0 })
+        );
+    }
+
+    #[test]
+    fn from_entries_sorts_and_merges() {
+        let p = CscPattern::from_entries(3, [(2, 0), (0, 0), (2, 0), (1, 2)]).unwrap();
+        assert_eq!(p.col_ptr(), &[0, 2, 2, 3]);
+        assert_eq!(p.row_idx(), &[0, 2, 1]);
+        assert_eq!(p.find(2, 0), Some(1));
+        assert_eq!(p.find(1, 0), None);
+        assert_eq!(p.find(1, 2), Some(2));
+        let d = CscPattern::dense(3);
+        assert_eq!(d.nnz(), 9);
+        assert_eq!(d.find(2, 1), Some(5));
+    }
+}
