@@ -26,6 +26,11 @@ pub const FUNCTIONS: &[(&str, &str, &str)] = &[
     ("log", "log(x)", "scalar, natural logarithm, x > 0"),
     ("sqrt", "sqrt(x)", "scalar, x >= 0"),
     ("abs", "abs(x)", "scalar"),
+    (
+        "step",
+        "step(x)",
+        "scalar: 1 where x >= 0, else 0 (switches loads on and off in time)",
+    ),
     ("atan2", "atan2(y, x)", "scalar, the angle of (x, y)"),
     ("min", "min(a, b)", "scalar"),
     ("max", "max(a, b)", "scalar"),
@@ -597,7 +602,7 @@ impl Checker<'_> {
             ))
         };
         let (ty, num) = match name {
-            "sin" | "cos" | "tan" | "exp" | "log" | "sqrt" | "abs" => {
+            "sin" | "cos" | "tan" | "exp" | "log" | "sqrt" | "abs" | "step" => {
                 if let Some(x) = s(0) {
                     if name == "log" && x <= 0.0 {
                         return domain(self, &format!("log of {x}, which is not positive"));
@@ -613,6 +618,7 @@ impl Checker<'_> {
                     "exp" => f64::exp,
                     "log" => f64::ln,
                     "sqrt" => f64::sqrt,
+                    "step" => |x| if x >= 0.0 { 1.0 } else { 0.0 },
                     _ => f64::abs,
                 };
                 (Ty::Scalar, s(0).map(|x| Num::Scalar(f(x))))
