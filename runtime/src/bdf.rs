@@ -345,12 +345,24 @@ impl<M: Model> Integrator<M> {
         }
     }
 
-    /// WRMS norm of `v` over all unknowns.
+    /// WRMS norm of a Newton correction `v` over all unknowns, the algebraic ones scaled by
+    /// `min(1, h)`.
+    ///
+    /// IDA weighs every unknown alike here. For index-2 multipliers that stalls the iteration
+    /// at small steps: `y' = y'⁽⁰⁾ + c_j (y − y⁽⁰⁾)` carries a round-off of `ε c_j |y|`, which
+    /// the multiplier absorbs, so its correction is noise of size `ε c_j`. Measuring the
+    /// multipliers as `h·δ` (the index-2 scaling of Hairer & Wanner's RADAU5) keeps that noise
+    /// at `ε`. Steps longer than one time unit keep IDA's weights.
     fn wrms(&self, v: &[f64]) -> f64 {
+        let alg = self.hh.abs().min(1.0);
         let s: f64 = v
             .iter()
             .zip(&self.ewt)
-            .map(|(x, w)| (x * w) * (x * w))
+            .zip(&self.differential)
+            .map(|((x, w), d)| {
+                let e = if *d { x * w } else { x * w * alg };
+                e * e
+            })
             .sum();
         (s / self.n.max(1) as f64).sqrt()
     }
