@@ -16,7 +16,7 @@ use mbd_dsl::{Diagnostic, Span};
 
 use crate::diagnostics::codes;
 use crate::model::{Bearing, CheckedModel, Joint, Link, Load, Param, Shaft, Summary};
-use crate::resolve::Symbols;
+use crate::resolve::{Symbol, Symbols};
 pub use eval::FUNCTIONS;
 pub use items::{DISK, ELEMENT_KINDS, FieldSpec, SECTION, fields_of};
 use value::{Ty, Val, Variability};
@@ -392,9 +392,23 @@ impl<'a> Checker<'a> {
         Some(v)
     }
 
+    /// Warns of params, consts and transfer functions that nothing uses (except those whose
+    /// own definition is already an error: one report per mistake).
     fn warn_unused(&mut self) {
+        let mut param_index = 0;
         for (i, item) in self.file.items.iter().enumerate() {
-            let Some(name) = &item.name else { continue };
+            let failed = match item.kind {
+                ItemKind::Param => {
+                    param_index += 1;
+                    matches!(self.params[param_index - 1], Lazy::Failed)
+                }
+                _ => matches!(self.definitions[i], Lazy::Failed),
+            };
+            // A name that did not resolve to this item (a duplicate, a built-in) is reported already.
+            let declared = |n: &Ident| matches!(self.symbols.get(&n.text), Some(Symbol::Item { item, .. }) if item == i);
+            let Some(name) = item.name.as_ref().filter(|n| !failed && declared(n)) else {
+                continue;
+            };
             let (code, what) = match item.kind {
                 ItemKind::Param => (codes::UNUSED_PARAM, "param"),
                 ItemKind::Const => (codes::UNUSED_ITEM, "const"),

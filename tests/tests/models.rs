@@ -1,0 +1,108 @@
+//! Every model in the repository checks, and the pretty printer round-trips every file that
+//! parses: `parse(print(parse(text))) == parse(text)`, and printing is idempotent.
+
+use mbd_tests::{check_file, mbd_files, relative, repo_root};
+
+/// The models that must check: the reference models and the `pass/` corpus.
+fn passing_models() -> Vec<std::path::PathBuf> {
+    let mut files = mbd_files("generated/models");
+    files.extend(mbd_files("tests/pass"));
+    files
+}
+
+#[test]
+fn reference_and_pass_models_check_without_errors() {
+    let files = passing_models();
+    assert!(files.len() >= 4);
+    for path in files {
+        let (ok, rendered, _) = check_file(&path);
+        assert!(ok, "{} does not check:\n{rendered}", relative(&path));
+    }
+}
+
+#[test]
+fn reference_models_have_the_expected_size() {
+    // Counts derived by hand from the files:
+    // sdof_amb: 1 body (14 unknowns), constraints 1 (quaternion) + 5 (prismatic) = 6 (12
+    //   unknowns: mu and eta), the PID's 2 states -> 28.
+    // rotating_cantilever: 21 nodes (20 elements), 21 + 6 (fixed clamp) = 27 constraints
+    //   -> 21*14 + 27*2 = 348.
+    // maglev_pump: 18 nodes + casing = 19 bodies, 17 elements, 19 constraints (no joints),
+    //   5 bearings with 2 PID states each -> 19*14 + 19*2 + 10 = 314.
+    let expect = [
+        (
+            "sdof_amb",
+            "1 bodies, 0 beams, 1 bearings, 2 transfer-function states, 6 constraints, 28 unknowns",
+        ),
+        (
+            "rotating_cantilever",
+            "21 bodies, 20 beams, 0 bearings, 0 transfer-function states, 27 constraints, 348 unknowns",
+        ),
+        (
+            "maglev_pump",
+            "19 bodies, 17 beams, 5 bearings, 10 transfer-function states, 19 constraints, 314 unknowns",
+        ),
+    ];
+    for (name, summary) in expect {
+        let path = repo_root().join(format!("generated/models/{name}.mbd"));
+        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        let model = mbd_compiler::check_source(&mbd_compiler::Source::new(name, text));
+        let model = model.unwrap_or_else(|f| panic!("{}", f.render(mbd_compiler::Style::Plain)));
+        assert_eq!(model.summary.to_string(), summary, "{name}");
+    }
+}
+
+#[test]
+fn pretty_printer_round_trips_every_model_in_the_repository() {
+    let mut files = passing_models();
+    files.extend(mbd_files("tests/fail"));
+    let mut checked = 0;
+    for path in files {
+        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        let first = mbd_dsl::parse(&text);
+        if !first.diagnostics.is_empty() {
+            continue; // files with syntax errors have no complete tree to print
+        }
+        let printed = mbd_dsl::print_file(&first.file);
+        let second = mbd_dsl::parse(&printed);
+        assert!(
+            second.diagnostics.is_empty(),
+            "{}: the printed text does not parse:\n{printed}",
+            relative(&path)
+        );
+        assert_eq!(
+            first.file,
+            second.file,
+            "{}: the tree changed through printing:\n{printed}",
+            relative(&path)
+        );
+        assert_eq!(
+            mbd_dsl::print_file(&second.file),
+            printed,
+            "{}: printing is not idempotent",
+            relative(&path)
+        );
+        checked += 1;
+    }
+    assert!(checked >= 40, "only {checked} files round-tripped");
+}
+
+#[test]
+fn spans_point_at_the_source_text() {
+    // Spans take no part in equality, so check them directly: every item's keyword span
+    // covers its keyword, and every name's span its text.
+    for path in passing_models() {
+        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        for item in mbd_dsl::parse(&text).file.items {
+            assert_eq!(
+                &text[item.keyword_span.range()],
+                item.kind.keyword(),
+                "{}",
+                relative(&path)
+            );
+            if let Some(name) = item.name {
+                assert_eq!(&text[name.span.range()], name.text, "{}", relative(&path));
+            }
+        }
+    }
+}
