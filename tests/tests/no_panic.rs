@@ -109,7 +109,7 @@ fn mutated() -> impl Strategy<Value = String> {
     )
         .prop_map(move |(f, a, b, kind, token)| {
             let text = &files[f];
-            let mut cut = |i: prop::sample::Index| {
+            let cut = |i: prop::sample::Index| {
                 let mut k = i.index(text.len() + 1);
                 while !text.is_char_boundary(k) {
                     k -= 1;
