@@ -540,7 +540,14 @@ impl<M: Model> Integrator<M> {
             {
                 self.tn = ts;
             }
-            let mut outcome = self.nonlinear_solve()?;
+            let mut outcome = match self.nonlinear_solve() {
+                Ok(outcome) => outcome,
+                Err(e) => {
+                    // Leave the integrator at its last accepted step.
+                    self.restore(saved_t);
+                    return Err(e);
+                }
+            };
             if outcome.is_ok() {
                 outcome = self.test_error(ck);
             }
