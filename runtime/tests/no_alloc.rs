@@ -1,0 +1,130 @@
+//! The step loop does not allocate once the integrator is built: a counting global
+//! allocator watches `step`, `interpolate` and `run` (with a CSV sink over a
+//! pre-allocated buffer), for the dense and the sparse solver.
+
+#![allow(
+    unsafe_code,
+    reason = "a GlobalAlloc implementation is unsafe by definition"
+)]
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use mbd_runtime::{CsvSink, Integrator, Model, NullSink, Options, SolverChoice};
+
+struct Counting;
+
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards to the system allocator; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Counts allocations made by `f` (this test binary runs its tests one at a time: there is
+/// a single test function).
+fn count<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    ALLOCATIONS.store(0, Ordering::SeqCst);
+    COUNTING.store(true, Ordering::SeqCst);
+    let r = f();
+    COUNTING.store(false, Ordering::SeqCst);
+    (r, ALLOCATIONS.load(Ordering::SeqCst))
+}
+
+fn check<M: Model>(name: &str, model: M, solver: SolverChoice, t_end: f64) {
+    let options = Options {
+        solver,
+        ..Options::with_tolerances(1e-6, 1e-8)
+    };
+    let mut integrator = Integrator::new(model, 0.0, options).unwrap();
+    let n = integrator.model().n_unknowns();
+    let mut y = vec![0.0; n];
+    let mut yp = vec![0.0; n];
+    // A few steps first: the sparse LU sizes its factor storage on the first
+    // factorisations (faer grows its vectors to the fill of the pivot sequence it meets).
+    for _ in 0..20 {
+        integrator.step(t_end).unwrap();
+    }
+    let (steps, allocations) = count(|| {
+        let mut steps = 0;
+        while integrator.t() < t_end {
+            integrator.step(t_end).unwrap();
+            let t = integrator.t() - 0.5 * integrator.h_used();
+            integrator.interpolate(t, &mut y, &mut yp).unwrap();
+            steps += 1;
+        }
+        steps
+    });
+    assert!(steps > 50, "{name}: only {steps} steps");
+    assert_eq!(
+        allocations, 0,
+        "{name} ({solver:?}): {allocations} allocations in {steps} steps"
+    );
+
+    // The whole run loop, with a CSV sink writing into a buffer reserved in advance.
+    let options = Options {
+        solver,
+        ..Options::with_tolerances(1e-6, 1e-8)
+    };
+    let mut integrator = Integrator::new(integrator.into_model(), 0.0, options).unwrap();
+    let times: Vec<f64> = common::linspace(0.0, t_end, 100);
+    integrator.run(&times[..2], &mut NullSink, None).unwrap();
+    let mut sink = CsvSink::new(Vec::with_capacity(1 << 20)).with_unknowns(true);
+    let mut progress_calls = 0usize;
+    let mut progress = |_: mbd_runtime::Progress| progress_calls += 1;
+    let (result, allocations) =
+        count(|| integrator.run(&times[2..], &mut sink, Some(&mut progress)));
+    result.unwrap();
+    assert!(progress_calls > 0);
+    // The header line is written by `run` too; its names are already owned by the
+    // integrator, so nothing is allocated there either.
+    assert_eq!(
+        allocations, 0,
+        "{name} ({solver:?}) run: {allocations} allocations"
+    );
+}
+
+#[test]
+fn the_step_loop_does_not_allocate() {
+    // The counter works: a vector allocates once.
+    let (v, allocations) = count(|| vec![1u8; 10]);
+    assert_eq!((v.len(), allocations), (10, 1));
+    check("pendulum", common::pendulum(), SolverChoice::Dense, 3.0);
+    check("pendulum", common::pendulum(), SolverChoice::Sparse, 3.0);
+    check("robertson", common::robertson(), SolverChoice::Dense, 1e4);
+    check(
+        "chain",
+        common::chain::Chain::new(50),
+        SolverChoice::Sparse,
+        1.0,
+    );
+    check(
+        "chain",
+        common::chain::Chain::new(10),
+        SolverChoice::Dense,
+        1.0,
+    );
+}

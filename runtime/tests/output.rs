@@ -1,0 +1,122 @@
+//! Output: interpolated rows at requested times (never by shortening steps), the CSV
+//! format, progress reports, t_stop, and parameters.
+
+mod common;
+
+use mbd_runtime::{CsvSink, Integrator, Model, Options, ParamError, Progress, Solution};
+
+#[test]
+fn rows_come_at_requested_times_without_shortening_steps() {
+    let opts = Options::with_tolerances(1e-8, 1e-10);
+    // Few output times.
+    let mut a = Integrator::new(common::oscillator(), 0.0, opts.clone()).unwrap();
+    a.run(&[10.0], &mut Solution::new(), None).unwrap();
+    // Many output times: the step sequence is the same, so is the step count.
+    let mut b = Integrator::new(common::oscillator(), 0.0, opts).unwrap();
+    let times = common::linspace(0.0, 10.0, 1000);
+    let mut sol = Solution::new();
+    b.run(&times, &mut sol, None).unwrap();
+    // The first step size depends on the first output time (IDA's rule), so compare after
+    // starting both at the same h: the counts agree within the start-up steps.
+    let (sa, sb) = (a.stats().steps as i64, b.stats().steps as i64);
+    assert!((sa - sb).abs() <= 12, "{sa} vs {sb} steps");
+    assert_eq!(sol.len(), 1000);
+    // Interpolated values are accurate between step points: error vs the closed form.
+    let mut worst = 0.0f64;
+    for (t, y) in sol.t.iter().zip(&sol.y) {
+        let exact = common::oscillator_exact(*t);
+        worst = worst.max((y[0] - exact[0]).abs());
+    }
+    assert!(worst < 1e-5, "interpolation error {worst:e}");
+    // y' from the interpolant too: x' = v.
+    for (y, yp) in sol.y.iter().zip(&sol.yp) {
+        assert!((yp[0] - y[1]).abs() < 1e-5);
+    }
+}
+
+#[test]
+fn csv_has_a_header_and_round_trip_numbers() {
+    let mut integrator = Integrator::new(common::oscillator(), 0.0, Options::default()).unwrap();
+    let mut sink = CsvSink::new(Vec::new()).with_unknowns(true);
+    integrator.run(&[0.0, 0.5, 1.0], &mut sink, None).unwrap();
+    assert_eq!(sink.rows(), 3);
+    let text = String::from_utf8(sink.into_inner()).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "t,x_plus_v,x,v,s");
+    assert_eq!(lines.len(), 4);
+    // The row at t0 is the initial state exactly.
+    let first: Vec<f64> = lines[1].split(',').map(|v| v.parse().unwrap()).collect();
+    assert_eq!(first, vec![0.0, 1.0, 1.0, 0.0, 1.0]);
+    let last: Vec<f64> = lines[3].split(',').map(|v| v.parse().unwrap()).collect();
+    let exact = common::oscillator_exact(1.0);
+    assert!((last[2] - exact[0]).abs() < 1e-4);
+}
+
+#[test]
+fn progress_reports_fraction_time_step_and_order() {
+    let mut reports: Vec<Progress> = Vec::new();
+    let mut integrator = Integrator::new(common::oscillator(), 0.0, Options::default()).unwrap();
+    let mut cb = |p: Progress| reports.push(p);
+    integrator
+        .run(
+            &common::linspace(0.0, 4.0, 4),
+            &mut Solution::new(),
+            Some(&mut cb),
+        )
+        .unwrap();
+    assert_eq!(reports.len(), integrator.stats().steps);
+    assert!(
+        reports
+            .windows(2)
+            .all(|w| w[1].t > w[0].t && w[1].fraction >= w[0].fraction)
+    );
+    let last = reports.last().unwrap();
+    assert_eq!(last.fraction, 1.0);
+    assert!(
+        reports
+            .iter()
+            .all(|p| p.h > 0.0 && (1..=5).contains(&p.order))
+    );
+    assert!(
+        reports.iter().any(|p| p.order >= 3),
+        "the order rises on a smooth problem"
+    );
+}
+
+#[test]
+fn t_stop_is_never_passed() {
+    // The residual is only valid up to t = 1 (a model with a hard end time).
+    let opts = Options {
+        t_stop: Some(1.0),
+        ..Options::default()
+    };
+    let mut integrator = Integrator::new(common::oscillator(), 0.0, opts).unwrap();
+    let mut sol = Solution::new();
+    integrator.run(&[0.3, 1.0], &mut sol, None).unwrap();
+    assert!(
+        integrator.t() <= 1.0 && integrator.t() > 1.0 - 1e-12,
+        "t = {}",
+        integrator.t()
+    );
+    assert_eq!(sol.len(), 2);
+    // Without t_stop the last step overshoots 1 and the row at 1 is interpolated.
+    let mut free = Integrator::new(common::oscillator(), 0.0, Options::default()).unwrap();
+    free.run(&[0.3, 1.0], &mut Solution::new(), None).unwrap();
+    assert!(free.t() > 1.0);
+}
+
+#[test]
+fn parameters_are_set_by_name_and_checked() {
+    let mut model = common::oscillator();
+    assert_eq!(model.param_names(), vec!["omega", "zeta"]);
+    model.set_param("omega", 3.0).unwrap();
+    assert!(matches!(
+        model.set_param("omega", f64::INFINITY),
+        Err(ParamError::NonFinite { .. })
+    ));
+    let err = model.set_param("mass", 1.0).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "unknown parameter `mass` (known: omega, zeta)"
+    );
+}
