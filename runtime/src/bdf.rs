@@ -3,38 +3,7 @@
 //! (Brenan, Campbell & Petzold, *Numerical Solution of Initial-Value Problems in DAEs*,
 //! ch. 3; Hindmarsh et al., IDA user guide, "Mathematical considerations").
 //!
-//! # The method
-//!
-//! History: the modified divided differences `φ₀ … φ_k` of the last `k + 1` solution
-//! values, with `ψᵢ = tₙ − tₙ₋ᵢ₋₁`. A step from `tₙ₋₁` to `tₙ = tₙ₋₁ + h` at order `k`:
-//!
-//! 1. Coefficients: `αᵢ = h/ψᵢ`, `βᵢ = βᵢ₋₁ ψᵢ₋₁/ψᵢ₋₁(old)`, `σᵢ = i! hⁱ/(ψ₀…ψᵢ₋₁)`,
-//!    `γᵢ = γᵢ₋₁ + αᵢ₋₁/h`; `φ*ᵢ = βᵢ φᵢ`. Leading coefficient `c_j = −αₛ/h`,
-//!    `αₛ = −Σ_{j=1..k} 1/j` (the fixed-leading-coefficient form).
-//! 2. Predictor: `y⁽⁰⁾ = Σ_{i=0..k} φ*ᵢ`, `y'⁽⁰⁾ = Σ_{i=1..k} γᵢ φ*ᵢ`.
-//! 3. Corrector: solve `G(y) = F(tₙ, y, y'⁽⁰⁾ + c_j (y − y⁽⁰⁾)) = 0` by modified Newton with
-//!    the iteration matrix `J = ∂F/∂y + c_j ∂F/∂y'` from an earlier `c_j,old`; the correction
-//!    is scaled by `2/(1 + c_j/c_j,old)` to make up for the stale `c_j`. `J` is re-evaluated
-//!    and refactorised only when `c_j/c_j,old ∉ [0.6, 1.667]`, or after a convergence failure
-//!    with an old `J`. Converged when `ρ/(1−ρ)·‖δ‖ ≤ 0.33` (`ρ` the estimated rate, `‖·‖` the
-//!    WRMS norm); at most 4 iterations; failure if `ρ > 0.9`.
-//! 4. Error test, on the differential unknowns only: with `e = y − y⁽⁰⁾`,
-//!    `C_k ‖e‖ ≤ 1`, `C_k = max(|α_k + αₛ − α⁰|, α_k)`, `α⁰ = −Σ_{i<k} αᵢ`.
-//! 5. Order and step selection from the estimates `ERK(k) = σ_k ‖e‖`,
-//!    `ERK(k−1) = σ_{k−1} ‖φ_k + e‖`, `ERK(k−2) = σ_{k−2} ‖φ_{k−1} + φ_k + e‖`,
-//!    `ERK(k+1) = ‖e − φ_{k+1}‖/(k+2)` with `TERK(q) = (q+1) ERK(q)`: lower the order if the
-//!    lower-order terms are smaller, raise it only after `k + 1` steps at constant step and
-//!    order; new step `h·r`, `r = (2 ERK + 10⁻⁴)^(−1/(k+1))`, doubled if `r ≥ 2`, kept if
-//!    `1 < r < 2`, reduced to `max(0.5, min(0.9, r))` if `r ≤ 1`. During the initial phase
-//!    the order is raised and the step doubled after every step until the first failure or
-//!    order reduction.
-//! 6. Failures: an error test failure retries with `r = 0.9 (2 ERK + 10⁻⁴)^(−1/(k+1))`
-//!    clamped to `[0.25, 0.9]` (first failure), `r = 0.25` (second), order 1 and `r = 0.25`
-//!    (later ones); a Newton failure retries with `r = 0.25`.
-//!
-//! Output at any `t ∈ [tₙ − h, tₙ]` comes from the interpolating polynomial of the history
-//! ([`Integrator::interpolate`]); steps are never shortened to hit output times (only
-//! `t_stop`).
+//! The method is described on [`Integrator`].
 
 use crate::error::{IntegrateError, Unknown};
 use crate::linear::{LinearError, LinearSolver};
@@ -79,7 +48,58 @@ enum Failure {
 const MAX_ORDER: usize = 5;
 const UROUND: f64 = f64::EPSILON;
 
-/// A BDF integrator for one [`Model`]; see the [module documentation](self) for the method.
+/// A BDF integrator for one [`Model`].
+///
+/// # The method
+///
+/// History: the modified divided differences `φ₀ … φ_k` of the last `k + 1` solution
+/// values, with `ψᵢ = tₙ − tₙ₋ᵢ₋₁`. A step from `tₙ₋₁` to `tₙ = tₙ₋₁ + h` at order `k`:
+///
+/// 1. Coefficients: `αᵢ = h/ψᵢ`, `βᵢ = βᵢ₋₁ ψᵢ₋₁/ψᵢ₋₁(old)`, `σᵢ = i! hⁱ/(ψ₀…ψᵢ₋₁)`,
+///    `γᵢ = γᵢ₋₁ + αᵢ₋₁/h`; `φ*ᵢ = βᵢ φᵢ`. Leading coefficient `c_j = −αₛ/h`,
+///    `αₛ = −Σ_{j=1..k} 1/j` (the fixed-leading-coefficient form).
+/// 2. Predictor: `y⁽⁰⁾ = Σ_{i=0..k} φ*ᵢ`, `y'⁽⁰⁾ = Σ_{i=1..k} γᵢ φ*ᵢ`.
+/// 3. Corrector: solve `G(y) = F(tₙ, y, y'⁽⁰⁾ + c_j (y − y⁽⁰⁾)) = 0` by modified Newton with
+///    the iteration matrix `J = ∂F/∂y + c_j ∂F/∂y'` from an earlier `c_j,old`; the correction
+///    is scaled by `2/(1 + c_j/c_j,old)` to make up for the stale `c_j`. `J` is re-evaluated
+///    and refactorised only when `c_j/c_j,old ∉ [0.6, 1.667]`, or after a convergence failure
+///    with an old `J`. Converged when `ρ/(1−ρ)·‖δ‖ ≤ 0.33` (`ρ` the estimated rate, `‖·‖` the
+///    WRMS norm); at most 4 iterations; failure if `ρ > 0.9`.
+/// 4. Error test, on the differential unknowns only: with `e = y − y⁽⁰⁾`,
+///    `C_k ‖e‖ ≤ 1`, `C_k = max(|α_k + αₛ − α⁰|, α_k)`, `α⁰ = −Σ_{i<k} αᵢ`.
+/// 5. Order and step selection from the estimates `ERK(k) = σ_k ‖e‖`,
+///    `ERK(k−1) = σ_{k−1} ‖φ_k + e‖`, `ERK(k−2) = σ_{k−2} ‖φ_{k−1} + φ_k + e‖`,
+///    `ERK(k+1) = ‖e − φ_{k+1}‖/(k+2)` with `TERK(q) = (q+1) ERK(q)`: lower the order if the
+///    lower-order terms are smaller, raise it only after `k + 1` steps at constant step and
+///    order; new step `h·r`, `r = (2 ERK + 10⁻⁴)^(−1/(k+1))`, doubled if `r ≥ 2`, kept if
+///    `1 < r < 2`, reduced to `max(0.5, min(0.9, r))` if `r ≤ 1`. During the initial phase
+///    the order is raised and the step doubled after every step until the first failure or
+///    order reduction.
+/// 6. Failures: an error test failure retries with `r = 0.9 (2 ERK + 10⁻⁴)^(−1/(k+1))`
+///    clamped to `[0.25, 0.9]` (first failure), `r = 0.25` (second), order 1 and `r = 0.25`
+///    (later ones); a Newton failure retries with `r = 0.25`.
+///
+/// The first step size follows IDA: `h₀ = 0.001·|t_out − t₀|`, reduced so that
+/// `‖h₀ y'₀‖ ≤ 0.5`. Before it, `F(t₀, y₀, y'₀)` is evaluated and the Newton correction it
+/// asks for at `c_j = 1/h₀` must be below the Newton tolerance, or the run stops with
+/// [`IntegrateError::InconsistentInitialValues`]; that factorisation serves the first step.
+///
+/// # Departures from IDA
+///
+/// * In the Newton convergence norm the algebraic unknowns (flagged `false` by
+///   [`Model::differential`]) are weighted by `min(1, h)`: index-2 multipliers absorb the
+///   round-off `ε c_j |y|` of `y'`, which otherwise stalls Newton at small steps and tight
+///   absolute tolerances (the scaling RADAU5 applies to index-2 variables).
+/// * A NaN or infinity from the residual or the Jacobian stops the run at once with
+///   [`IntegrateError::NonFiniteResidual`] / [`IntegrateError::NonFiniteJacobian`] (IDA
+///   would treat a "recoverable" residual error by cutting the step).
+/// * A singular iteration matrix is handled like a Newton failure (the step is cut by 4);
+///   after `max_convergence_failures` of them the run stops with
+///   [`IntegrateError::SingularJacobian`].
+///
+/// Output at any `t ∈ [tₙ − h, tₙ]` comes from the interpolating polynomial of the history
+/// ([`Integrator::interpolate`]); steps are never shortened to hit output times (only
+/// `t_stop`).
 ///
 /// All work arrays are allocated by [`Integrator::new`]; [`Integrator::step`],
 /// [`Integrator::interpolate`] and [`Integrator::run`] with a non-allocating sink do not
