@@ -1,7 +1,7 @@
 //! The `check` stage: types, variability, required fields and physically impossible values.
 //!
 //! [`check`] walks every item once. Expressions are typed and, where known at compile time,
-//! evaluated ([`eval`]); params count at their defaults, so a default that makes the model
+//! evaluated (the `eval` module); params count at their defaults, so a default that makes the model
 //! impossible is reported here rather than as a failed run. All errors of a file are reported.
 
 mod eval;
