@@ -1009,23 +1009,39 @@ impl<M: Model> Integrator<M> {
     /// Steps until `tout` is reached or passed (or `t_stop` is reached), at most
     /// `Options::max_steps` steps in total since the integrator was built.
     pub fn advance_to(&mut self, tout: f64) -> Result<(), IntegrateError> {
-        while self.tn < tout {
-            if let Some(ts) = self.options.t_stop
-                && self.tn >= ts
-            {
+        while self.needs_step(tout)? {
+            self.step(tout)?;
+        }
+        Ok(())
+    }
+
+    /// Whether another step is needed to reach `tout`; errors when `tout` lies beyond
+    /// `t_stop` (once there) or the step budget is spent. Reaching `t_stop` to within
+    /// round-off counts as reaching any `tout` up to it.
+    fn needs_step(&self, tout: f64) -> Result<bool, IntegrateError> {
+        if self.tn >= tout {
+            return Ok(false);
+        }
+        if let Some(ts) = self.options.t_stop
+            && self.started
+        {
+            let fuzz = 100.0 * UROUND * (self.tn.abs() + self.hh.abs());
+            if self.tn >= ts - fuzz {
+                if tout <= ts + fuzz {
+                    return Ok(false);
+                }
                 return Err(IntegrateError::InvalidInput(format!(
                     "output time {tout} is beyond t_stop = {ts}"
                 )));
             }
-            if self.run_steps >= self.options.max_steps {
-                return Err(IntegrateError::TooManySteps {
-                    t: self.tn,
-                    max_steps: self.options.max_steps,
-                });
-            }
-            self.step(tout)?;
         }
-        Ok(())
+        if self.run_steps >= self.options.max_steps {
+            return Err(IntegrateError::TooManySteps {
+                t: self.tn,
+                max_steps: self.options.max_steps,
+            });
+        }
+        Ok(true)
     }
 
     /// Integrates over the output times `times` (non-decreasing, none before `t₀`), handing
@@ -1086,21 +1102,7 @@ impl<M: Model> Integrator<M> {
         let mut out_g = std::mem::take(&mut self.out_g);
         let result = (|| {
             for &tout in times {
-                while self.tn < tout {
-                    if self.run_steps >= self.options.max_steps {
-                        return Err(IntegrateError::TooManySteps {
-                            t: self.tn,
-                            max_steps: self.options.max_steps,
-                        });
-                    }
-                    if let Some(ts) = self.options.t_stop
-                        && self.started
-                        && self.tn >= ts
-                    {
-                        return Err(IntegrateError::InvalidInput(format!(
-                            "output time {tout} is beyond t_stop = {ts}"
-                        )));
-                    }
+                while self.needs_step(tout)? {
                     self.step(tout)?;
                     if let Some(p) = progress.as_mut() {
                         let fraction = if span > 0.0 {

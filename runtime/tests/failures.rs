@@ -161,6 +161,22 @@ fn a_jump_the_step_cannot_follow_stops_with_step_size_too_small() {
 }
 
 #[test]
+fn repeated_error_test_failures_are_reported() {
+    // The jump of 1e6 at t = 1 with at most 3 error test failures per step.
+    let options = Options {
+        max_error_test_failures: 3,
+        ..Options::default()
+    };
+    let (result, sol) = run(decay(3.0), options);
+    let err = result.unwrap_err();
+    let IntegrateError::ErrorTestFailures { t, h } = err else {
+        panic!("wrong error: {err}");
+    };
+    assert!((t - 1.0).abs() < 0.1 && h > 0.0, "t = {t}, h = {h}");
+    assert_rows_before(&sol, t);
+}
+
+#[test]
 fn the_step_limit_is_reported() {
     let options = Options {
         max_steps: 40,

@@ -105,6 +105,34 @@ fn t_stop_is_never_passed() {
     assert!(free.t() > 1.0);
 }
 
+/// Regression: reaching `t_stop` leaves `t` a few ulps short of it (the last step is
+/// `(t_stop − t)(1 − 4ε)`); that must count as having reached every output time up to
+/// `t_stop`, not ask for another step "beyond t_stop".
+#[test]
+fn t_stop_reached_to_round_off_counts_as_reached() {
+    // h_init > t_stop makes the very first step end at t_stop·(1 − 4ε), an ulp short of it.
+    for ts in [1e-5, 3e-5, 7e-5, 1e-4] {
+        let opts = Options {
+            t_stop: Some(ts),
+            h_init: Some(2.0 * ts),
+            ..Options::default()
+        };
+        let mut integrator = Integrator::new(common::oscillator(), 0.0, opts).unwrap();
+        let mut sol = Solution::new();
+        integrator.run(&[ts / 3.0, ts], &mut sol, None).unwrap();
+        assert_eq!(sol.t, vec![ts / 3.0, ts]);
+        assert!(integrator.t() <= ts);
+        let exact = common::oscillator_exact(ts);
+        assert!((sol.y[1][0] - exact[0]).abs() < 1e-6, "t_stop {ts}");
+        assert!(integrator.stats().steps <= 3, "{:?}", integrator.stats());
+        // Asking for more beyond t_stop is refused, not run past it.
+        let err = integrator
+            .run(&[ts + 1.0], &mut Solution::new(), None)
+            .unwrap_err();
+        assert!(err.to_string().contains("beyond t_stop"), "{err}");
+    }
+}
+
 #[test]
 fn parameters_are_set_by_name_and_checked() {
     let mut model = common::oscillator();
