@@ -74,3 +74,25 @@ pub fn check_file(path: &Path) -> (bool, String, Vec<mbd_dsl::Diagnostic>) {
         ),
     }
 }
+
+/// The ```mbd blocks of a Markdown text: (the info string after `mbd`, the text, the line of the
+/// opening fence).
+pub fn examples(doc: &str) -> Vec<(String, String, usize)> {
+    let mut out = Vec::new();
+    let mut current: Option<(String, String, usize)> = None;
+    for (n, line) in doc.lines().enumerate() {
+        match current.as_mut() {
+            None => {
+                if let Some(info) = line.strip_prefix("```mbd") {
+                    current = Some((info.trim().to_string(), String::new(), n + 1));
+                }
+            }
+            Some(_) if line.starts_with("```") => out.extend(current.take()),
+            Some((_, text, _)) => {
+                text.push_str(line);
+                text.push('\n');
+            }
+        }
+    }
+    out
+}

@@ -2,34 +2,10 @@
 //! fail with the code they say), and it documents every item, field, function and code.
 
 use mbd_dsl::ast::ItemKind;
-use mbd_tests::repo_root;
+use mbd_tests::{examples, repo_root};
 
 fn reference() -> String {
     std::fs::read_to_string(repo_root().join("docs/language.md")).unwrap_or_default()
-}
-
-/// The ```mbd blocks: (info string after `mbd`, text, line of the fence).
-fn examples(doc: &str) -> Vec<(String, String, usize)> {
-    let mut out = Vec::new();
-    let mut current: Option<(String, String, usize)> = None;
-    for (n, line) in doc.lines().enumerate() {
-        match &mut current {
-            None => {
-                if let Some(info) = line.strip_prefix("```mbd") {
-                    current = Some((info.trim().to_string(), String::new(), n + 1));
-                }
-            }
-            Some((_, text, _)) if line.starts_with("```") => {
-                let _ = text;
-                out.extend(current.take());
-            }
-            Some((_, text, _)) => {
-                text.push_str(line);
-                text.push('\n');
-            }
-        }
-    }
-    out
 }
 
 #[test]

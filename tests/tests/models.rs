@@ -56,9 +56,18 @@ fn reference_models_have_the_expected_size() {
 fn pretty_printer_round_trips_every_model_in_the_repository() {
     let mut files = passing_models();
     files.extend(mbd_files("tests/fail"));
+    let mut texts: Vec<(String, String)> = files
+        .iter()
+        .map(|p| (relative(p), std::fs::read_to_string(p).unwrap_or_default()))
+        .collect();
+    let doc = std::fs::read_to_string(repo_root().join("docs/language.md")).unwrap_or_default();
+    texts.extend(
+        mbd_tests::examples(&doc)
+            .into_iter()
+            .map(|(_, text, line)| (format!("docs/language.md:{line}"), text)),
+    );
     let mut checked = 0;
-    for path in files {
-        let text = std::fs::read_to_string(&path).unwrap_or_default();
+    for (path, text) in texts {
         let first = mbd_dsl::parse(&text);
         if !first.diagnostics.is_empty() {
             continue; // files with syntax errors have no complete tree to print
@@ -68,23 +77,22 @@ fn pretty_printer_round_trips_every_model_in_the_repository() {
         assert!(
             second.diagnostics.is_empty(),
             "{}: the printed text does not parse:\n{printed}",
-            relative(&path)
+            &path
         );
         assert_eq!(
-            first.file,
-            second.file,
+            first.file, second.file,
             "{}: the tree changed through printing:\n{printed}",
-            relative(&path)
+            &path
         );
         assert_eq!(
             mbd_dsl::print_file(&second.file),
             printed,
             "{}: printing is not idempotent",
-            relative(&path)
+            &path
         );
         checked += 1;
     }
-    assert!(checked >= 40, "only {checked} files round-tripped");
+    assert!(checked >= 50, "only {checked} files round-tripped");
 }
 
 #[test]
