@@ -45,6 +45,16 @@
 //! # Ok::<(), mbd_runtime::IntegrateError>(())
 //! ```
 
+/// Includes a model generated into `OUT_DIR` by the compiler's `build.rs` API: expands to
+/// `include!(concat!(env!("OUT_DIR"), "/", NAME, ".rs"))`, so `include_model!("pump")`
+/// brings in `$OUT_DIR/pump.rs`. Generated code refers only to `::mbd_runtime` items.
+#[macro_export]
+macro_rules! include_model {
+    ($name:literal) => {
+        include!(concat!(env!("OUT_DIR"), "/", $name, ".rs"));
+    };
+}
+
 mod bdf;
 mod error;
 mod fd;

@@ -66,6 +66,47 @@ pub trait Model {
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError>;
 }
 
+/// A boxed model is a model, so the CLI can run compiled and interpreted models through one
+/// `Integrator<Box<dyn Model>>`.
+impl<M: Model + ?Sized> Model for Box<M> {
+    fn n_unknowns(&self) -> usize {
+        (**self).n_unknowns()
+    }
+    fn residual(&self, t: f64, y: &[f64], yp: &[f64], r: &mut [f64]) {
+        (**self).residual(t, y, yp, r)
+    }
+    fn pattern(&self) -> &CscPattern {
+        (**self).pattern()
+    }
+    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], cj: f64, values: &mut [f64]) {
+        (**self).jacobian(t, y, yp, cj, values)
+    }
+    fn differential(&self) -> &[bool] {
+        (**self).differential()
+    }
+    fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
+        (**self).initial(t0)
+    }
+    fn n_outputs(&self) -> usize {
+        (**self).n_outputs()
+    }
+    fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        (**self).outputs(t, y, yp, out)
+    }
+    fn unknown_names(&self) -> Vec<String> {
+        (**self).unknown_names()
+    }
+    fn output_names(&self) -> Vec<String> {
+        (**self).output_names()
+    }
+    fn param_names(&self) -> Vec<String> {
+        (**self).param_names()
+    }
+    fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        (**self).set_param(name, value)
+    }
+}
+
 /// An error a model reports from [`Model::initial`] (for instance: the constraint projection
 /// did not converge).
 #[derive(Debug, Clone, PartialEq)]

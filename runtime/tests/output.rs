@@ -134,6 +134,23 @@ fn t_stop_reached_to_round_off_counts_as_reached() {
 }
 
 #[test]
+fn boxed_trait_objects_run_like_the_model_itself() {
+    let times = common::linspace(0.0, 1.0, 5);
+    let mut direct = Solution::new();
+    Integrator::new(common::oscillator(), 0.0, Options::default())
+        .unwrap()
+        .run(&times, &mut direct, None)
+        .unwrap();
+    let boxed: Box<dyn Model> = Box::new(common::oscillator());
+    let mut via_box = Solution::new();
+    Integrator::new(boxed, 0.0, Options::default())
+        .unwrap()
+        .run(&times, &mut via_box, None)
+        .unwrap();
+    assert_eq!(direct, via_box);
+}
+
+#[test]
 fn parameters_are_set_by_name_and_checked() {
     let mut model = common::oscillator();
     assert_eq!(model.param_names(), vec!["omega", "zeta"]);
