@@ -86,7 +86,7 @@ impl std::error::Error for LinearError {}
 /// `factor` is called when the integrator updates the Jacobian; `solve` for every Newton
 /// iteration. Neither may allocate once the solver is built (the integrator's step loop is
 /// allocation-free).
-pub trait LinearSolver {
+pub trait LinearSolver: Send {
     /// Factorises the matrix whose values (in the pattern given at construction) are
     /// `values`.
     fn factor(&mut self, values: &[f64]) -> Result<(), LinearError>;

@@ -165,3 +165,19 @@ fn parameters_are_set_by_name_and_checked() {
         "unknown parameter `mass` (known: omega, zeta)"
     );
 }
+
+/// The integrator can be moved to a worker thread (parameter studies run in parallel).
+#[test]
+fn integrators_are_send() {
+    fn assert_send<T: Send>(_: &T) {}
+    let integrator =
+        Integrator::new(common::chain::Chain::new(40), 0.0, Options::default()).unwrap();
+    assert_send(&integrator);
+    let handle = std::thread::spawn(move || {
+        let mut integrator = integrator;
+        integrator
+            .run(&[0.1], &mut Solution::new(), None)
+            .map(|_| integrator.stats().steps)
+    });
+    assert!(handle.join().unwrap().unwrap() > 0);
+}
