@@ -52,6 +52,7 @@ fn matches_the_angle_reference_with_constraints_and_energy_kept() {
     let mut sol = Solution::new();
     integrator.run(&times, &mut sol, None).unwrap();
     println!("{:?}", integrator.stats());
+    insta::assert_debug_snapshot!("pendulum_rtol1e-8_stats", integrator.stats());
 
     // Energy at rest: E0 = m g y0 = −m g L cos θ0.
     let e0 = -G * L * THETA0.cos();

@@ -124,4 +124,7 @@ fn agrees_with_ida_on_its_own_example() {
     }
     assert!(stats.steps < 2 * 362, "{stats:?}");
     assert!(stats.jacobian_evaluations < 3 * 60, "{stats:?}");
+    // Pinned: any change to the step, order or Newton rules shows up here. IDA itself takes
+    // 362 steps, 537 residuals, 60 Jacobians, 15 error test and 5 Newton failures.
+    insta::assert_debug_snapshot!("robertson_ida_settings_stats", stats);
 }
