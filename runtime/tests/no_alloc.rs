@@ -54,7 +54,7 @@ fn count<R>(f: impl FnOnce() -> R) -> (R, usize) {
     (r, ALLOCATIONS.load(Ordering::SeqCst))
 }
 
-fn check<M: Model>(name: &str, model: M, solver: SolverChoice, t_end: f64) {
+fn check<M: Model>(name: &str, model: M, solver: SolverChoice, t_end: f64, refactors: bool) {
     let options = Options {
         solver,
         ..Options::with_tolerances(1e-6, 1e-8)
@@ -68,6 +68,7 @@ fn check<M: Model>(name: &str, model: M, solver: SolverChoice, t_end: f64) {
     for _ in 0..20 {
         integrator.step(t_end).unwrap();
     }
+    let before = integrator.stats();
     let (steps, allocations) = count(|| {
         let mut steps = 0;
         while integrator.t() < t_end {
@@ -79,6 +80,13 @@ fn check<M: Model>(name: &str, model: M, solver: SolverChoice, t_end: f64) {
         steps
     });
     assert!(steps > 50, "{name}: only {steps} steps");
+    // The window covers Jacobian updates and refactorisations, not only reuse (the linear
+    // chain keeps its step nearly constant and rarely refactorises).
+    let after = integrator.stats();
+    assert!(
+        !refactors || after.factorizations > before.factorizations,
+        "{name}: no refactorisation in the counted window"
+    );
     assert_eq!(
         allocations, 0,
         "{name} ({solver:?}): {allocations} allocations in {steps} steps"
@@ -112,19 +120,35 @@ fn the_step_loop_does_not_allocate() {
     // The counter works: a vector allocates once.
     let (v, allocations) = count(|| vec![1u8; 10]);
     assert_eq!((v.len(), allocations), (10, 1));
-    check("pendulum", common::pendulum(), SolverChoice::Dense, 3.0);
-    check("pendulum", common::pendulum(), SolverChoice::Sparse, 3.0);
-    check("robertson", common::robertson(), SolverChoice::Dense, 1e4);
+    let chain = common::chain::Chain::new;
     check(
-        "chain",
-        common::chain::Chain::new(50),
-        SolverChoice::Sparse,
-        1.0,
-    );
-    check(
-        "chain",
-        common::chain::Chain::new(10),
+        "pendulum",
+        common::pendulum(),
         SolverChoice::Dense,
-        1.0,
+        3.0,
+        true,
     );
+    check(
+        "pendulum",
+        common::pendulum(),
+        SolverChoice::Sparse,
+        3.0,
+        true,
+    );
+    check(
+        "robertson",
+        common::robertson(),
+        SolverChoice::Dense,
+        1e4,
+        true,
+    );
+    check(
+        "robertson",
+        common::robertson(),
+        SolverChoice::Sparse,
+        1e4,
+        true,
+    );
+    check("chain", chain(50), SolverChoice::Sparse, 1.0, false);
+    check("chain", chain(10), SolverChoice::Dense, 1.0, false);
 }
