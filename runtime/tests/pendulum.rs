@@ -70,10 +70,11 @@ fn matches_the_angle_reference_with_constraints_and_energy_kept() {
     println!(
         "position error {max_pos_err:e}, energy drift {max_energy:e}, constraints {max_phi:e}"
     );
-    // Over 5 s (about 2.5 swings) at rtol 1e-8 the global error stays within 1e-5 L.
-    assert!(max_pos_err < 1e-5, "position error {max_pos_err:e}");
-    // Energy drift bounded by the tolerance: relative drift below 1e3·rtol.
-    assert!(max_energy < 1e3 * rtol, "energy drift {max_energy:e}");
+    // Over 5 s (about 2.5 swings) at rtol 1e-8 the global error stays within 1e-6 L
+    // (measured 9.6e-8).
+    assert!(max_pos_err < 1e-6, "position error {max_pos_err:e}");
+    // Energy drift bounded by the tolerance: relative drift below 100·rtol (measured 13·rtol).
+    assert!(max_energy < 100.0 * rtol, "energy drift {max_energy:e}");
     // Interpolated outputs keep both constraints to the local error level.
     assert!(max_phi < 1e-7, "constraint residual {max_phi:e}");
 }
