@@ -55,3 +55,66 @@ fn global_error_tracks_the_tolerance_at_every_order() {
         }
     }
 }
+
+/// A linear index-2 DAE: `y₁' = y₂`, `0 = y₁ − sin t`. Differentiating the constraint once
+/// gives `y₁' = cos t`, so `y₂ = cos t` is an index-2 algebraic unknown (out of the error
+/// test); `y₁ = sin t`. Start: `y = (0, 1)`, `y' = (1, 0)`.
+fn index2() -> common::Simple {
+    fn res(_: &[f64], t: f64, y: &[f64], yp: &[f64], r: &mut [f64]) {
+        r[0] = yp[0] - y[1];
+        r[1] = y[0] - t.sin();
+    }
+    fn jac(
+        _: &[f64],
+        _t: f64,
+        _y: &[f64],
+        _yp: &[f64],
+        cj: f64,
+        set: &mut dyn FnMut(usize, usize, f64),
+    ) {
+        set(0, 0, cj);
+        set(0, 1, -1.0);
+        set(1, 0, 1.0);
+    }
+    common::Simple::new(&["y1", "y2"], res, jac, vec![0.0, 1.0], vec![1.0, 0.0]).algebraic(&[1])
+}
+
+#[test]
+fn index_two_linear_dae_converges_in_both_unknowns() {
+    println!("max order | rtol | error y1 | error y2 | steps");
+    for order in 1..=5 {
+        let mut errors = Vec::new();
+        let rtols = [1e-3, 1e-5, 1e-7, 1e-9];
+        for rtol in rtols {
+            let mut options = Options::with_tolerances(rtol, rtol);
+            options.max_order = order;
+            let mut integrator = Integrator::new(index2(), 0.0, options).unwrap();
+            let mut sol = Solution::new();
+            integrator
+                .run(&common::linspace(0.0, 5.0, 25), &mut sol, None)
+                .unwrap();
+            let (mut e1, mut e2) = (0.0f64, 0.0f64);
+            for (t, y) in sol.t.iter().zip(&sol.y) {
+                e1 = e1.max((y[0] - t.sin()).abs());
+                e2 = e2.max((y[1] - t.cos()).abs());
+            }
+            println!(
+                "{order} | {rtol:.0e} | {e1:.2e} | {e2:.2e} | {}",
+                integrator.stats().steps
+            );
+            errors.push((e1, e2));
+        }
+        // y1 is fixed by the constraint at the step points; between them (the output times)
+        // it is interpolated, so its error is the interpolation (local) error: below rtol
+        // (measured 0.25–0.35 rtol at order 1).
+        for (e, rtol) in errors.iter().zip(rtols) {
+            assert!(e.0 < rtol, "order {order}, rtol {rtol:e}: {errors:?}");
+        }
+        // y2 = y1' is the BDF derivative of an exact y1: its error falls with the step, i.e.
+        // with the tolerance: over six decades of rtol by at least 10.
+        assert!(
+            errors[3].1 * 10.0 < errors[0].1,
+            "order {order}: {errors:?}"
+        );
+    }
+}
