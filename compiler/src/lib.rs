@@ -19,6 +19,7 @@
 //! ```
 
 pub mod check;
+pub mod dag;
 pub mod diagnostics;
 pub mod model;
 pub mod resolve;
