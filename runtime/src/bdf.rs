@@ -287,6 +287,15 @@ impl<M: Model> Integrator<M> {
         Ok(this)
     }
 
+    /// Replaces the linear solver (a custom [`LinearSolver`], or a [`crate::SparseLu`] with
+    /// a chosen variant). The next step re-evaluates and refactorises the Jacobian.
+    pub fn with_linear_solver(mut self, solver: Box<dyn LinearSolver>) -> Self {
+        self.lin = solver;
+        // Before the first step the Jacobian is set up anyway (see `start`).
+        self.cjold = f64::NAN;
+        self
+    }
+
     /// The model.
     pub fn model(&self) -> &M {
         &self.model
@@ -1006,8 +1015,9 @@ impl<M: Model> Integrator<M> {
         Ok(())
     }
 
-    /// Steps until `tout` is reached or passed (or `t_stop` is reached), at most
-    /// `Options::max_steps` steps in total since the integrator was built.
+    /// Steps until `tout` is reached or passed (or `t_stop` is reached), within the
+    /// `Options::max_steps` budget (counted since the integrator was built or since the
+    /// start of the last [`Integrator::run`]).
     pub fn advance_to(&mut self, tout: f64) -> Result<(), IntegrateError> {
         while self.needs_step(tout)? {
             self.step(tout)?;

@@ -6,6 +6,7 @@
 use std::fmt;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::lu::{
     LuRef, LuSymbolicParams, NumericLu, SymbolicLu, factorize_symbolic_lu,
 };
@@ -169,8 +170,26 @@ impl LinearSolver for DenseLu {
     }
 }
 
+/// Which of faer's sparse LU variants [`SparseLu`] uses.
+///
+/// Only the simplicial variant refactorises without allocating (faer 0.24's supernodal
+/// numeric LU builds fresh vectors on every factorisation), so it is the default: it keeps
+/// the integrator's step loop allocation-free. The supernodal variant is faster when the
+/// factors have large dense blocks; its allocations happen only on Jacobian updates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SparseLuKind {
+    /// faer decides from the flop count of the symbolic analysis.
+    Auto,
+    /// Column-by-column (left-looking) LU, allocation-free refactorisation (the default).
+    #[default]
+    Simplicial,
+    /// Supernodal LU with dense kernels; allocates inside each numeric factorisation.
+    Supernodal,
+}
+
 /// Sparse LU (faer): COLAMD ordering and symbolic analysis once at construction, numeric
-/// factorisation with partial pivoting on every [`LinearSolver::factor`], reusing its storage.
+/// factorisation with partial pivoting on every [`LinearSolver::factor`], reusing its storage
+/// (simplicial variant; see [`SparseLuKind`]).
 pub struct SparseLu {
     n: usize,
     symbolic_matrix: SymbolicSparseColMat<usize>,
@@ -191,8 +210,14 @@ impl fmt::Debug for SparseLu {
 }
 
 impl SparseLu {
-    /// A sparse solver for matrices with this (square) pattern: runs the symbolic analysis.
+    /// A sparse solver for matrices with this (square) pattern: runs the symbolic analysis
+    /// (simplicial variant, see [`SparseLuKind`]).
     pub fn new(pattern: &CscPattern) -> Result<Self, LinearError> {
+        Self::with_kind(pattern, SparseLuKind::default())
+    }
+
+    /// Like [`SparseLu::new`], choosing the simplicial or supernodal variant.
+    pub fn with_kind(pattern: &CscPattern, kind: SparseLuKind) -> Result<Self, LinearError> {
         let n = pattern.n_cols();
         if pattern.n_rows() != n {
             return Err(LinearError::Structure(format!(
@@ -207,7 +232,15 @@ impl SparseLu {
             None,
             pattern.row_idx().to_vec(),
         );
-        let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), LuSymbolicParams::default())
+        let params = LuSymbolicParams {
+            supernodal_flop_ratio_threshold: match kind {
+                SparseLuKind::Auto => SupernodalThreshold::AUTO,
+                SparseLuKind::Simplicial => SupernodalThreshold::FORCE_SIMPLICIAL,
+                SparseLuKind::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
+            },
+            ..LuSymbolicParams::default()
+        };
+        let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), params)
             .map_err(|e| LinearError::Structure(format!("{e:?}")))?;
         let factor_req = symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default());
         let solve_req = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
@@ -306,6 +339,8 @@ mod tests {
         for mut s in [
             Box::new(DenseLu::new(&p)) as Box<dyn LinearSolver>,
             Box::new(SparseLu::new(&p).unwrap()),
+            Box::new(SparseLu::with_kind(&p, SparseLuKind::Simplicial).unwrap()),
+            Box::new(SparseLu::with_kind(&p, SparseLuKind::Supernodal).unwrap()),
         ] {
             s.factor(&v).unwrap();
             let mut r = b.clone();

@@ -56,3 +56,44 @@ fn large_sparse_chain_statistics() {
     assert_eq!(name, "sparse");
     insta::assert_debug_snapshot!("chain200_sparse_stats", stats);
 }
+
+/// The three sparse LU variants and the dense LU agree on a model with dense coupling
+/// blocks (a stand-in for 6-DOF beam elements).
+#[test]
+fn sparse_variants_agree_on_block_coupled_models() {
+    use mbd_runtime::{Model, SparseLu, SparseLuKind};
+    let times = common::linspace(0.0, 0.2, 4);
+    let run = |kind: Option<SparseLuKind>| {
+        let model = common::blockchain::BlockChain::new(30);
+        let options = Options {
+            solver: SolverChoice::Dense,
+            ..Options::with_tolerances(1e-6, 1e-9)
+        };
+        let mut integrator = Integrator::new(model, 0.0, options).unwrap();
+        if let Some(kind) = kind {
+            let lu = SparseLu::with_kind(integrator.model().pattern(), kind).unwrap();
+            integrator = integrator.with_linear_solver(Box::new(lu));
+        }
+        let mut sol = Solution::new();
+        integrator.run(&times, &mut sol, None).unwrap();
+        (sol, integrator.stats())
+    };
+    let (dense, dense_stats) = run(None);
+    let scale = dense.y.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(scale > 0.0);
+    for kind in [
+        SparseLuKind::Auto,
+        SparseLuKind::Simplicial,
+        SparseLuKind::Supernodal,
+    ] {
+        let (sparse, stats) = run(Some(kind));
+        let diff = dense
+            .y
+            .iter()
+            .flatten()
+            .zip(sparse.y.iter().flatten())
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(diff <= 1e-9 * scale, "{kind:?}: differs by {diff:e}");
+        assert_eq!(stats.steps, dense_stats.steps, "{kind:?}");
+    }
+}

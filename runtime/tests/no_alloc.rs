@@ -12,7 +12,9 @@ mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use mbd_runtime::{CsvSink, Integrator, Model, NullSink, Options, SolverChoice};
+use mbd_runtime::{
+    CsvSink, Integrator, Model, NullSink, Options, SolverChoice, SparseLu, SparseLuKind,
+};
 
 struct Counting;
 
@@ -55,11 +57,26 @@ fn count<R>(f: impl FnOnce() -> R) -> (R, usize) {
 }
 
 fn check<M: Model>(name: &str, model: M, solver: SolverChoice, t_end: f64, refactors: bool) {
+    check_with(name, model, solver, t_end, refactors, None)
+}
+
+fn check_with<M: Model>(
+    name: &str,
+    model: M,
+    solver: SolverChoice,
+    t_end: f64,
+    refactors: bool,
+    kind: Option<SparseLuKind>,
+) {
     let options = Options {
         solver,
         ..Options::with_tolerances(1e-6, 1e-8)
     };
     let mut integrator = Integrator::new(model, 0.0, options).unwrap();
+    if let Some(kind) = kind {
+        let lu = SparseLu::with_kind(integrator.model().pattern(), kind).unwrap();
+        integrator = integrator.with_linear_solver(Box::new(lu));
+    }
     let n = integrator.model().n_unknowns();
     let mut y = vec![0.0; n];
     let mut yp = vec![0.0; n];
@@ -98,9 +115,13 @@ fn check<M: Model>(name: &str, model: M, solver: SolverChoice, t_end: f64, refac
         ..Options::with_tolerances(1e-6, 1e-8)
     };
     let mut integrator = Integrator::new(integrator.into_model(), 0.0, options).unwrap();
+    if let Some(kind) = kind {
+        let lu = SparseLu::with_kind(integrator.model().pattern(), kind).unwrap();
+        integrator = integrator.with_linear_solver(Box::new(lu));
+    }
     let times: Vec<f64> = common::linspace(0.0, t_end, 100);
     integrator.run(&times[..2], &mut NullSink, None).unwrap();
-    let mut sink = CsvSink::new(Vec::with_capacity(1 << 20)).with_unknowns(true);
+    let mut sink = CsvSink::new(Vec::with_capacity(16 << 20)).with_unknowns(true);
     let mut progress_calls = 0usize;
     let mut progress = |_: mbd_runtime::Progress| progress_calls += 1;
     let (result, allocations) =
@@ -151,4 +172,16 @@ fn the_step_loop_does_not_allocate() {
     );
     check("chain", chain(50), SolverChoice::Sparse, 1.0, false);
     check("chain", chain(10), SolverChoice::Dense, 1.0, false);
+    // Dense 6×6 coupling blocks. (faer's supernodal variant, SparseLuKind::Supernodal,
+    // allocates inside each numeric factorisation and is not checked here.)
+    let blocks = common::blockchain::BlockChain::new(100);
+    let kind = Some(SparseLuKind::Simplicial);
+    check_with(
+        "block chain",
+        blocks,
+        SolverChoice::Sparse,
+        0.5,
+        false,
+        kind,
+    );
 }

@@ -2,6 +2,7 @@
 
 #![allow(dead_code, reason = "each test binary uses a different subset")]
 
+pub mod blockchain;
 pub mod chain;
 
 use mbd_runtime::{CscPattern, Model, ModelError, ParamError};
