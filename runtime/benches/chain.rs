@@ -56,12 +56,55 @@ fn chain_step(c: &mut Criterion) {
     group.finish();
 }
 
+/// The block-coupled chain (6 coordinates per node, full 6×6 coupling blocks, like beam
+/// elements): dense, simplicial and supernodal sparse LU.
+fn block_chain_step(c: &mut Criterion) {
+    use common::blockchain::BlockChain;
+    use mbd_runtime::{Model, SparseLu, SparseLuKind};
+    let mut group = c.benchmark_group("block_chain_step");
+    for n_node in [25usize, 100, 400] {
+        for name in ["dense", "simplicial", "supernodal"] {
+            if name == "dense" && n_node > 100 {
+                continue;
+            }
+            let options = Options {
+                solver: SolverChoice::Dense,
+                max_steps: usize::MAX,
+                ..Options::with_tolerances(1e-6, 1e-9)
+            };
+            let mut it = Integrator::new(BlockChain::new(n_node), 0.0, options).unwrap();
+            let kind = match name {
+                "simplicial" => Some(SparseLuKind::Simplicial),
+                "supernodal" => Some(SparseLuKind::Supernodal),
+                _ => None,
+            };
+            if let Some(kind) = kind {
+                let lu = SparseLu::with_kind(it.model().pattern(), kind).unwrap();
+                it = it.with_linear_solver(Box::new(lu));
+            }
+            it.step(1.0).unwrap();
+            while it.t() < 0.05 {
+                it.step(1e9).unwrap();
+            }
+            group.bench_with_input(BenchmarkId::new(name, n_node), &n_node, |b, _| {
+                b.iter(|| black_box(it.step(1e9).unwrap()))
+            });
+            let s = it.stats();
+            eprintln!(
+                "block chain nodes={n_node} {name}: {} steps, {} Jacobians",
+                s.steps, s.jacobian_evaluations
+            );
+        }
+    }
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .sample_size(10)
         .warm_up_time(Duration::from_millis(300))
         .measurement_time(Duration::from_secs(2));
-    targets = chain_step
+    targets = chain_step, block_chain_step
 }
 criterion_main!(benches);
