@@ -11,8 +11,8 @@ use std::fmt;
 ///   `F: ℝ × ℝⁿ × ℝⁿ → ℝⁿ` is the residual ([`Model::residual`]). A solution is a function
 ///   `y(t)` with `F(t, y(t), y'(t)) = 0` for all `t`.
 /// * The integrator (BDF, see [`crate::Integrator`]) replaces `y'` by a backward
-///   differentiation formula `y'ₙ ≈ yp_pred + c_j (yₙ − y_pred)`, where `c_j = α_s / hₙ` is the
-///   leading coefficient of the method. Newton's method on `G(yₙ) = F(tₙ, yₙ, y'ₙ(yₙ))` then
+///   differentiation formula `y'ₙ ≈ yp_pred + c_j (yₙ − y_pred)`, where
+///   `c_j = (1 + 1/2 + … + 1/k) / hₙ > 0` is the leading coefficient of the order-`k` method. Newton's method on `G(yₙ) = F(tₙ, yₙ, y'ₙ(yₙ))` then
 ///   needs the iteration matrix
 ///
 ///   ```text
