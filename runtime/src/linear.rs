@@ -154,6 +154,9 @@ impl LinearSolver for DenseLu {
             return Err(LinearError::Singular);
         }
         let n = rhs.len();
+        if n == 0 {
+            return Ok(());
+        }
         for i in 0..n {
             rhs.swap(i, self.piv[i]);
         }
@@ -262,6 +265,10 @@ impl SparseLu {
 
 impl LinearSolver for SparseLu {
     fn factor(&mut self, values: &[f64]) -> Result<(), LinearError> {
+        if self.n == 0 {
+            self.factored = true;
+            return Ok(());
+        }
         self.factored = false;
         let a = SparseColMatRef::new(self.symbolic_matrix.as_ref(), values);
         let stack = MemStack::new(&mut self.factor_mem);
@@ -275,6 +282,9 @@ impl LinearSolver for SparseLu {
     fn solve(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
         if !self.factored {
             return Err(LinearError::Singular);
+        }
+        if self.n == 0 {
+            return Ok(());
         }
         let lu = LuRef::new_unchecked(&self.symbolic, &self.numeric);
         let stack = MemStack::new(&mut self.solve_mem);

@@ -181,3 +181,26 @@ fn integrators_are_send() {
     });
     assert!(handle.join().unwrap().unwrap() > 0);
 }
+
+/// Regression: a model with no unknowns (only outputs of t) made nalgebra's triangular
+/// solve underflow its index; it now runs, with rows at every output time.
+#[test]
+fn empty_models_run() {
+    fn res(_: &[f64], _: f64, _: &[f64], _: &[f64], _: &mut [f64]) {}
+    fn jac(_: &[f64], _: f64, _: &[f64], _: &[f64], _: f64, _: &mut dyn FnMut(usize, usize, f64)) {}
+    for solver in [
+        mbd_runtime::SolverChoice::Dense,
+        mbd_runtime::SolverChoice::Sparse,
+    ] {
+        let model = common::Simple::new(&[], res, jac, vec![], vec![])
+            .outputs(&["t2"], |_, t, _, _, out| out[0] = t * t);
+        let options = Options {
+            solver,
+            ..Options::default()
+        };
+        let mut sol = Solution::new();
+        let mut integrator = Integrator::new(model, 0.0, options).unwrap();
+        integrator.run(&[0.5, 1.0], &mut sol, None).unwrap();
+        assert_eq!(sol.outputs, vec![vec![0.25], vec![1.0]], "{solver:?}");
+    }
+}
