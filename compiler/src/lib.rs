@@ -21,6 +21,8 @@
 pub mod check;
 pub mod dag;
 pub mod diagnostics;
+pub mod interp;
+pub mod lower;
 pub mod model;
 pub mod resolve;
 

@@ -42,6 +42,11 @@ impl VarId {
     pub fn index(self) -> usize {
         self.0 as usize
     }
+
+    /// The variable at position `i` (positions are given out in order by [`Dag::var`]).
+    pub fn from_index(i: usize) -> VarId {
+        VarId(i as u32)
+    }
 }
 
 /// Functions of one argument.

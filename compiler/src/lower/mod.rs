@@ -1,0 +1,1041 @@
+//! The `lower` stage: a checked model becomes a DAE of element kernels (DESIGN §3).
+//!
+//! Unknowns, per free body i: q_i = [r_i, λ_i] (7) and w_i (7); per scalar constraint k: a
+//! multiplier μ_k and a GGL multiplier η_k. Equations, in GGL index-2 form:
+//!
+//! ```text
+//! q̇ − w − Φ_qᵀ η              = 0   (kinematic rows, at the q unknowns)
+//! M(q) ẇ + Q(q, w) − P + Φ_qᵀ μ = 0   (dynamic rows, at the w unknowns)
+//! Φ(q, t)                      = 0   (at the μ unknowns)
+//! Φ_q w + Φ_t                  = 0   (at the η unknowns)
+//! ```
+//!
+//! with M_i = diag(m I, 4 GᵀJG) and Q = (V − ½Vᵀ) q̇, V = ∂(M q̇)/∂q, derived symbolically.
+//!
+//! Each element kind is one [`Kernel`]: a DAG over *side* inputs (the pose q, its rate, the
+//! velocity v and acceleration a of each body or frame the element touches), its own unknowns
+//! (multipliers), per-instance data (masses, offsets, axes: functions of the params, computed
+//! by the model's [`Program`] of data), params and time. An [`Instance`] binds a kernel to the
+//! model: which bodies or frames are its sides, where its own unknowns and data are. The same
+//! kernel therefore serves every instance of its kind, whether its sides are bodies or
+//! prescribed frames. Loads and outputs, whose expressions differ per instance, get a kernel
+//! each.
+
+pub mod expr;
+pub mod sym;
+
+use std::collections::HashMap;
+use std::fmt;
+
+use mbd_dsl::ast::{Expr, Item, ItemKind};
+
+use crate::dag::{Dag, ExprId, VarId};
+use crate::model::{BodyRef, CheckedModel, JointKind, Marker, Owner};
+use expr::{Env, Kinematics, Lowerer, SymVal};
+use sym::{M3, Quat, Sym, V3};
+
+/// Why a checked model could not be lowered.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LowerError {
+    /// The model uses an element the compiler cannot lower yet.
+    Unsupported(String),
+    /// A compiler bug: the checker let through what lowering cannot handle.
+    Internal(String),
+}
+
+impl fmt::Display for LowerError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LowerError::Unsupported(what) => write!(f, "not supported yet: {what}"),
+            LowerError::Internal(what) => write!(f, "internal compiler error: {what}"),
+        }
+    }
+}
+
+impl std::error::Error for LowerError {}
+
+/// Which part of a side's motion an input is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Part {
+    /// The pose q = [r, λ] (y of a body's q block).
+    Q,
+    /// Its rate q̇ (y' of the q block).
+    QDot,
+    /// The velocity variable w (y of the w block; a frame's q̇).
+    V,
+    /// Its rate ẇ (y' of the w block; a frame's q̈).
+    A,
+}
+
+/// What a kernel input stands for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Input {
+    /// Component `k` (0..7) of `part` of side `side`.
+    Side {
+        /// Which side.
+        side: usize,
+        /// Which part.
+        part: Part,
+        /// Which component.
+        k: usize,
+    },
+    /// The element's own unknown `k` (its value, or its rate if `rate`).
+    Own {
+        /// Which.
+        k: usize,
+        /// y' rather than y.
+        rate: bool,
+    },
+    /// Per-instance data slot `k`.
+    Data(usize),
+    /// Param `k` (source order).
+    Param(usize),
+    /// Time.
+    Time,
+}
+
+/// Where a kernel's residual output goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Row {
+    /// Kinematic row `k` of side `side` (dropped for frames).
+    Kin {
+        /// Which side.
+        side: usize,
+        /// Which component.
+        k: usize,
+    },
+    /// Dynamic row `k` of side `side` (dropped for frames).
+    Dyn {
+        /// Which side.
+        side: usize,
+        /// Which component.
+        k: usize,
+    },
+    /// The element's position constraint `k` (the row of its μ_k).
+    Position(usize),
+    /// The element's velocity constraint `k` (the row of its η_k).
+    Velocity(usize),
+    /// Output column `k` of the element (outputs only).
+    Output(usize),
+}
+
+/// One element kind's equations.
+#[derive(Clone, Debug)]
+pub struct Kernel {
+    /// A name for generated code and messages (`body`, `joint_revolute`, `force_shaker`).
+    pub name: String,
+    /// What it is and where it comes from.
+    pub doc: String,
+    /// The expressions.
+    pub dag: Dag,
+    /// What each DAG input is, by [`VarId::index`].
+    pub inputs: Vec<Input>,
+    /// Residual outputs and where each goes.
+    pub residual: Vec<(Row, ExprId)>,
+    /// ∂residual\[row\]/∂input for every input that is an unknown or its rate.
+    pub jacobian: Vec<(usize, usize, ExprId)>,
+    /// The acceleration-level constraints (the second time derivative of each position
+    /// constraint), for consistent initialisation: (local constraint, expression).
+    pub accel: Vec<(usize, ExprId)>,
+    /// Number of sides.
+    pub sides: usize,
+    /// Number of own unknowns.
+    pub own: usize,
+    /// Number of data slots.
+    pub data: usize,
+}
+
+/// What a side of an instance is bound to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SideRef {
+    /// Body `i` of [`Dae::bodies`].
+    Body(usize),
+    /// Frame `i` of [`Dae::frames`] (frame 0 is ground).
+    Frame(usize),
+}
+
+/// A kernel applied to one element.
+#[derive(Clone, Debug)]
+pub struct Instance {
+    /// Its kernel, by index in [`Dae::kernels`].
+    pub kernel: usize,
+    /// The element's name.
+    pub name: String,
+    /// What each side is.
+    pub sides: Vec<SideRef>,
+    /// Global unknowns of its own unknowns.
+    pub own: Vec<usize>,
+    /// Global data slot of each local data slot.
+    pub data: Vec<usize>,
+    /// First global constraint index (its μ_k is unknown `mu + constraint + k`).
+    pub constraint: usize,
+    /// First output column.
+    pub output: usize,
+}
+
+/// A straight-line program over params (and time, for frames).
+#[derive(Clone, Debug, Default)]
+pub struct Program {
+    /// The expressions.
+    pub dag: Dag,
+    /// What each input is (params and time only).
+    pub inputs: Vec<Input>,
+    /// The outputs.
+    pub outputs: Vec<ExprId>,
+}
+
+/// A free rigid body's place in the unknowns and its initial values.
+#[derive(Clone, Debug)]
+pub struct BodyLayout {
+    /// Its name (`rotor`, or `shaft[3]` for a node).
+    pub name: String,
+    /// Index of q_0 (its q block is 7 unknowns from here, then the w block).
+    pub q: usize,
+    /// Data slots of its initial q (7) and w (7).
+    pub initial: usize,
+}
+
+/// A frame with prescribed motion: a program from (t, params) to q (7), q̇ (7), q̈ (7).
+#[derive(Clone, Debug)]
+pub struct FrameLayout {
+    /// `ground` or the frame's name.
+    pub name: String,
+    /// Its motion.
+    pub motion: Program,
+}
+
+/// The lowered model: unknowns, kernels and their instances.
+#[derive(Clone, Debug)]
+pub struct Dae {
+    /// The model's name.
+    pub name: String,
+    /// Names of the unknowns.
+    pub unknowns: Vec<String>,
+    /// Which unknowns are differential (not multipliers).
+    pub differential: Vec<bool>,
+    /// Params: name and default.
+    pub params: Vec<(String, f64)>,
+    /// The per-instance data, from the params.
+    pub data: Program,
+    /// The frames; frame 0 is ground.
+    pub frames: Vec<FrameLayout>,
+    /// The bodies.
+    pub bodies: Vec<BodyLayout>,
+    /// The element kernels.
+    pub kernels: Vec<Kernel>,
+    /// Their instances.
+    pub instances: Vec<Instance>,
+    /// Number of scalar constraints.
+    pub constraints: usize,
+    /// Index of μ_0 (η_0 follows the μs).
+    pub mu: usize,
+    /// Output column names.
+    pub outputs: Vec<String>,
+}
+
+impl Dae {
+    /// Index of η_0.
+    pub fn eta(&self) -> usize {
+        self.mu + self.constraints
+    }
+}
+
+/// Lowers a checked model.
+pub fn lower(model: &CheckedModel) -> Result<Dae, LowerError> {
+    Builder::new(model)?.build()
+}
+
+struct Builder<'m> {
+    model: &'m CheckedModel,
+    lower: Lowerer<'m>,
+    data: Program,
+    params: Vec<(String, f64)>,
+    frames: Vec<FrameLayout>,
+    bodies: Vec<BodyLayout>,
+    body_index: HashMap<BodyRef, usize>,
+    kernels: Vec<Kernel>,
+    kernel_index: HashMap<String, usize>,
+    instances: Vec<Instance>,
+    constraints: usize,
+    outputs: Vec<String>,
+    /// Initial orientation (data slots of λ) of each body, and of each frame at t = 0.
+    initial_rotation: HashMap<Owner, Quat>,
+}
+
+/// The data program's environment: params are its inputs, time is 0 (initial values).
+struct DataEnv<'p> {
+    inputs: &'p mut Vec<Input>,
+    params: HashMap<usize, ExprId>,
+}
+
+impl Env for DataEnv<'_> {
+    fn param(&mut self, dag: &mut Dag, index: usize) -> ExprId {
+        if let Some(&e) = self.params.get(&index) {
+            return e;
+        }
+        let (_, e) = dag.var(format!("param{index}"));
+        self.inputs.push(Input::Param(index));
+        self.params.insert(index, e);
+        e
+    }
+    fn time(&mut self, dag: &mut Dag) -> Result<ExprId, LowerError> {
+        Ok(dag.constant(0.0))
+    }
+    fn kinematics(&mut self, _: &mut Dag, _: &Lowerer<'_>, _: &Marker) -> Result<Kinematics, LowerError> {
+        Err(LowerError::Internal("a kinematic function in a constant".into()))
+    }
+}
+
+impl<'m> Builder<'m> {
+    fn new(model: &'m CheckedModel) -> Result<Self, LowerError> {
+        let mut b = Builder {
+            model,
+            lower: Lowerer { model },
+            data: Program::default(),
+            params: model.params.iter().map(|p| (p.name.clone(), p.default)).collect(),
+            frames: Vec::new(),
+            bodies: Vec::new(),
+            body_index: HashMap::new(),
+            kernels: Vec::new(),
+            kernel_index: HashMap::new(),
+            instances: Vec::new(),
+            constraints: 0,
+            outputs: Vec::new(),
+            initial_rotation: HashMap::new(),
+        };
+        // Ground: at rest at the origin.
+        let mut ground = Program::default();
+        let zero = ground.dag.constant(0.0);
+        let one = ground.dag.constant(1.0);
+        ground.outputs = (0..21).map(|k| if k == 3 { one } else { zero }).collect();
+        b.frames.push(FrameLayout { name: "ground".into(), motion: ground });
+        Ok(b)
+    }
+
+
+    /// Lowers `e` into the data program and returns its output slots.
+    fn data_value(&mut self, e: &Expr) -> Result<SymVal, LowerError> {
+        let mut env = DataEnv { inputs: &mut self.data.inputs, params: HashMap::new() };
+        // Reuse the param inputs already made.
+        for (k, input) in env.inputs.iter().enumerate() {
+            if let Input::Param(p) = input {
+                let e = self.data.dag.var_expr(VarId::from_index(k));
+                env.params.insert(*p, e);
+            }
+        }
+        self.lower.value(&mut self.data.dag, &mut env, e)
+    }
+
+    fn data_slots(&mut self, values: &[ExprId]) -> usize {
+        let first = self.data.outputs.len();
+        self.data.outputs.extend_from_slice(values);
+        first
+    }
+
+    fn field<'i>(item: &'i Item, name: &str) -> Option<&'i Expr> {
+        item.fields().find(|f| f.name.text == name).map(|f| &f.value)
+    }
+
+    fn data_field(&mut self, item: &Item, name: &str) -> Result<Option<SymVal>, LowerError> {
+        match Self::field(item, name) {
+            Some(e) => self.data_value(e).map(Some),
+            None => Ok(None),
+        }
+    }
+
+    fn build(mut self) -> Result<Dae, LowerError> {
+        for kind in [ItemKind::Shaft, ItemKind::Beam, ItemKind::Bearing, ItemKind::Mount, ItemKind::Unbalance] {
+            if let Some(item) = items(self.model, kind).next() {
+                let name = item.name.as_ref().map_or("", |n| n.text.as_str());
+                return Err(LowerError::Unsupported(format!("`{} {name}`: {}s arrive with the rotor-bearing elements", kind.keyword(), kind.keyword())));
+            }
+        }
+        let gravity = match items(self.model, ItemKind::Gravity).next().and_then(|g| g.value.as_ref()) {
+            Some(e) => match self.data_value(e)? {
+                SymVal::Vec3(v) => v,
+                _ => return Err(LowerError::Internal("gravity is no vector".into())),
+            },
+            None => Sym { dag: &mut self.data.dag }.cv([0.0, 0.0, -9.81]),
+        };
+        for (i, item) in items(self.model, ItemKind::Frame).enumerate() {
+            self.frame(i, item)?;
+        }
+        for (i, item) in items(self.model, ItemKind::Body).enumerate() {
+            self.body(i, item, gravity)?;
+        }
+        for joint in &self.model.joints {
+            self.joint(joint.kind, &joint.name, &joint.a, &joint.b)?;
+        }
+        for item in items(self.model, ItemKind::Force).chain(items(self.model, ItemKind::Torque)) {
+            self.load(item)?;
+        }
+        for item in items(self.model, ItemKind::Output) {
+            self.output(item)?;
+        }
+        let n_bodies = self.bodies.len();
+        let mu = 14 * n_bodies;
+        let n = mu + 2 * self.constraints;
+        for inst in &mut self.instances {
+            let m = self.kernels[inst.kernel].own / 2;
+            let (c, eta) = (mu + inst.constraint, mu + self.constraints + inst.constraint);
+            inst.own = (c..c + m).chain(eta..eta + m).collect();
+        }
+        let mut unknowns = Vec::with_capacity(n);
+        for b in &self.bodies {
+            for part in ["x", "y", "z", "l0", "l1", "l2", "l3"] {
+                unknowns.push(format!("{}.{part}", b.name));
+            }
+            for part in ["vx", "vy", "vz", "dl0", "dl1", "dl2", "dl3"] {
+                unknowns.push(format!("{}.{part}", b.name));
+            }
+        }
+        let mut constraint_names = vec![String::new(); self.constraints];
+        for inst in &self.instances {
+            let k = &self.kernels[inst.kernel];
+            for (row, _) in &k.residual {
+                if let crate::lower::Row::Position(c) = row {
+                    constraint_names[inst.constraint + c] = format!("{}[{c}]", inst.name);
+                }
+            }
+        }
+        unknowns.extend(constraint_names.iter().map(|c| format!("mu.{c}")));
+        unknowns.extend(constraint_names.iter().map(|c| format!("eta.{c}")));
+        let mut differential = vec![true; mu];
+        differential.resize(n, false);
+        Ok(Dae {
+            name: self.model.name.clone(),
+            unknowns,
+            differential,
+            params: self.params,
+            data: self.data,
+            frames: self.frames,
+            bodies: self.bodies,
+            kernels: self.kernels,
+            instances: self.instances,
+            constraints: self.constraints,
+            mu,
+            outputs: self.outputs,
+        })
+    }
+
+    fn frame(&mut self, index: usize, item: &Item) -> Result<(), LowerError> {
+        let name = item.name.as_ref().map_or(String::new(), |n| n.text.clone());
+        let mut motion = Program::default();
+        let mut env = KernelEnv::new(self.model);
+        let (origin, rotation) = {
+            let dag = &mut motion.dag;
+            let origin = match Self::field(item, "origin") {
+                Some(e) => match self.lower.value(dag, &mut env, e)? {
+                    SymVal::Vec3(v) => v,
+                    _ => return Err(LowerError::Internal("frame origin".into())),
+                },
+                None => Sym { dag: &mut *dag }.cv([0.0; 3]),
+            };
+            let rotation = match Self::field(item, "orientation") {
+                Some(e) => match self.lower.value(dag, &mut env, e)? {
+                    SymVal::Rot(q) => q,
+                    _ => return Err(LowerError::Internal("frame orientation".into())),
+                },
+                None => identity(dag),
+            };
+            (origin, rotation)
+        };
+        let q: Vec<ExprId> = origin.iter().chain(rotation.iter()).copied().collect();
+        let t = env.time_var(&mut motion.dag);
+        let one = motion.dag.constant(1.0);
+        let seeds = HashMap::from([(t, one)]);
+        let v = motion.dag.tangent(&q, &seeds);
+        let a = motion.dag.tangent(&v, &seeds);
+        motion.outputs = q.iter().chain(&v).chain(&a).copied().collect();
+        motion.inputs = env.inputs;
+        self.frames.push(FrameLayout { name, motion });
+        // Its orientation at t = 0, for joints that lock relative orientations.
+        if let Some(e) = Self::field(item, "orientation") {
+            if let SymVal::Rot(q) = self.data_value(e)? {
+                self.initial_rotation.insert(Owner::Frame(Some(index)), q);
+            }
+        }
+        Ok(())
+    }
+
+    fn body(&mut self, index: usize, item: &Item, gravity: V3) -> Result<(), LowerError> {
+        let name = item.name.as_ref().map_or(String::new(), |n| n.text.clone());
+        let scalar = |v: Option<SymVal>| match v {
+            Some(SymVal::Scalar(x)) => Ok(x),
+            _ => Err(LowerError::Internal("a body's mass".into())),
+        };
+        let mass = scalar(self.data_field(item, "mass")?)?;
+        let inertia = match self.data_field(item, "inertia")? {
+            Some(SymVal::Mat3(m)) => m,
+            _ => return Err(LowerError::Internal("a body's inertia".into())),
+        };
+        let dag = &mut self.data.dag;
+        let position = match Self::field(item, "position") {
+            Some(_) => None,
+            None => Some(Sym { dag: &mut *dag }.cv([0.0; 3])),
+        };
+        let position = match position {
+            Some(p) => p,
+            None => match self.data_field(item, "position")? {
+                Some(SymVal::Vec3(v)) => v,
+                _ => return Err(LowerError::Internal("a body's position".into())),
+            },
+        };
+        let orientation = match self.data_field(item, "orientation")? {
+            Some(SymVal::Rot(q)) => q,
+            None => identity(&mut self.data.dag),
+            _ => return Err(LowerError::Internal("a body's orientation".into())),
+        };
+        let zero3 = Sym { dag: &mut self.data.dag }.cv([0.0; 3]);
+        let velocity = match self.data_field(item, "velocity")? {
+            Some(SymVal::Vec3(v)) => v,
+            _ => zero3,
+        };
+        let omega = match self.data_field(item, "angular_velocity")? {
+            Some(SymVal::Vec3(v)) => v,
+            _ => zero3,
+        };
+        // λ̇ = ½ Gᵀ ω' with ω' = Aᵀ ω (body frame).
+        let mut s = Sym { dag: &mut self.data.dag };
+        let a = s.rotation(orientation);
+        let omega_body = s.mat_t_vec(&a, omega);
+        let g = s.g_matrix(orientation);
+        let ld = s.g_t_times(&g, omega_body);
+        let half = s.c(0.5);
+        let ldot = ld.map(|x| s.dag.mul(half, x));
+        let initial: Vec<ExprId> = position.iter().chain(&orientation).chain(&velocity).chain(&ldot).copied().collect();
+        let initial = self.data_slots(&initial);
+        let body = self.bodies.len();
+        self.body_index.insert(BodyRef::Declared(index), body);
+        self.initial_rotation.insert(Owner::Body(BodyRef::Declared(index)), orientation);
+        self.bodies.push(BodyLayout { name: name.clone(), q: 14 * body, initial });
+        // Per-instance data: m, J (xx, yy, zz, xy, xz, yz), g.
+        let j = [inertia[0][0], inertia[1][1], inertia[2][2], inertia[0][1], inertia[0][2], inertia[1][2]];
+        let data: Vec<ExprId> = std::iter::once(mass).chain(j).chain(gravity).collect();
+        let first = self.data_slots(&data);
+        let kernel = self.kernel("body", body_kernel);
+        let constraint = self.constraints;
+        self.constraints += 1;
+        self.instances.push(Instance {
+            kernel,
+            name,
+            sides: vec![SideRef::Body(body)],
+            own: Vec::new(),
+            data: (first..first + data.len()).collect(),
+            constraint,
+            output: 0,
+        });
+        Ok(())
+    }
+
+    /// The kernel called `name`, built on first use.
+    fn kernel(&mut self, name: &str, build: fn() -> Kernel) -> usize {
+        if let Some(&k) = self.kernel_index.get(name) {
+            return k;
+        }
+        let k = self.kernels.len();
+        self.kernels.push(build());
+        self.kernel_index.insert(name.to_string(), k);
+        k
+    }
+
+    fn side_of(&self, owner: Owner) -> Result<SideRef, LowerError> {
+        match owner {
+            Owner::Frame(None) => Ok(SideRef::Frame(0)),
+            Owner::Frame(Some(i)) => Ok(SideRef::Frame(i + 1)),
+            Owner::Body(b) => self.body_index.get(&b).map(|&i| SideRef::Body(i)).ok_or_else(|| LowerError::Unsupported("shaft nodes".into())),
+        }
+    }
+
+    fn joint(&mut self, kind: JointKind, name: &str, a: &Marker, b: &Marker) -> Result<(), LowerError> {
+        let item = self.model.file.items.iter().find(|i| i.kind == ItemKind::Joint && i.name.as_ref().is_some_and(|n| n.text == name));
+        let axis_expr = item.and_then(|i| match &i.value.as_ref()?.kind {
+            mbd_dsl::ast::ExprKind::Call { args, .. } => args.iter().find(|a| a.name.as_ref().is_some_and(|n| n.text == "axis")).map(|a| a.value.clone()),
+            _ => None,
+        });
+        let mut env = DataEnv { inputs: &mut self.data.inputs, params: HashMap::new() };
+        for (k, input) in env.inputs.iter().enumerate() {
+            if let Input::Param(p) = input {
+                env.params.insert(*p, self.data.dag.var_expr(VarId::from_index(k)));
+            }
+        }
+        let dag = &mut self.data.dag;
+        let sa = self.lower.offset(dag, &mut env, a)?;
+        let sb = self.lower.offset(dag, &mut env, b)?;
+        let axis = match &axis_expr {
+            Some(e) => match self.lower.value(dag, &mut env, e)? {
+                SymVal::Vec3(v) => Some(v),
+                _ => return Err(LowerError::Internal("a joint axis".into())),
+            },
+            None => None,
+        };
+        let qa = self.initial_rotation.get(&a.owner).copied().unwrap_or_else(|| identity(dag));
+        let qb = self.initial_rotation.get(&b.owner).copied().unwrap_or_else(|| identity(dag));
+        let mut s = Sym { dag };
+        // A triad in A's frame with h along the axis (e3 without one), and the same global
+        // directions at t = 0 expressed in B's frame.
+        let (f, g, h) = match axis {
+            None => (s.cv([1.0, 0.0, 0.0]), s.cv([0.0, 1.0, 0.0]), s.cv([0.0, 0.0, 1.0])),
+            Some(v) => {
+                let n = s.norm(v);
+                let h = v.map(|c| s.dag.div(c, n));
+                // The global unit vector least aligned with the axis at the defaults.
+                let defaults: Vec<f64> = self.params.iter().map(|p| p.1).collect();
+                let values: Vec<f64> = env.inputs.iter().map(|i| if let Input::Param(p) = i { defaults[*p] } else { 0.0 }).collect();
+                let hv = h.map(|c| s.dag.eval(c, &values).abs());
+                let least = (0..3).min_by(|&i, &j| hv[i].total_cmp(&hv[j])).unwrap_or(0);
+                let mut e = [0.0; 3];
+                e[least] = 1.0;
+                let e = s.cv(e);
+                let fu = s.cross(h, e);
+                let fnorm = s.norm(fu);
+                let f = fu.map(|c| s.dag.div(c, fnorm));
+                let g = s.cross(h, f);
+                (f, g, h)
+            }
+        };
+        let aa = s.rotation(qa);
+        let ab = s.rotation(qb);
+        let to_b = |s: &mut Sym<'_>, v: V3| {
+            let global = s.mat_vec(&aa, v);
+            s.mat_t_vec(&ab, global)
+        };
+        let (fb, gb, hb) = (to_b(&mut s, f), to_b(&mut s, g), to_b(&mut s, h));
+        let data: Vec<ExprId> = [sa, sb, f, g, h, fb, gb, hb].concat();
+        let first = self.data_slots(&data);
+        let (kernel_name, builder): (&str, fn() -> Kernel) = match kind {
+            JointKind::Fixed => ("joint_fixed", || joint_kernel(JointKind::Fixed)),
+            JointKind::Revolute => ("joint_revolute", || joint_kernel(JointKind::Revolute)),
+            JointKind::Prismatic => ("joint_prismatic", || joint_kernel(JointKind::Prismatic)),
+            JointKind::Spherical => ("joint_spherical", || joint_kernel(JointKind::Spherical)),
+        };
+        let kernel = self.kernel(kernel_name, builder);
+        let sides = vec![self.side_of(a.owner)?, self.side_of(b.owner)?];
+        let constraint = self.constraints;
+        self.constraints += kind.equations();
+        self.instances.push(Instance { kernel, name: name.to_string(), sides, own: Vec::new(), data: (first..first + data.len()).collect(), constraint, output: 0 });
+        Ok(())
+    }
+
+    fn load(&mut self, item: &Item) -> Result<(), LowerError> {
+        let name = item.name.as_ref().map_or(String::new(), |n| n.text.clone());
+        let mut dag = Dag::new();
+        let mut env = KernelEnv::new(self.model);
+        let on = match &item.on {
+            Some(e) => self.lower.marker(&mut dag, &mut env, e)?,
+            None => return Err(LowerError::Internal("a load without a marker".into())),
+        };
+        let side = env.side(&mut dag, on.owner);
+        let value = match item.value.as_ref().map(|e| self.lower.value(&mut dag, &mut env, e)).transpose()? {
+            Some(SymVal::Vec3(v)) => v,
+            _ => return Err(LowerError::Internal("a load that is no vector".into())),
+        };
+        let offset = self.lower.offset(&mut dag, &mut env, &on)?;
+        let syms = env.sides[side].1;
+        let mut s = Sym { dag: &mut dag };
+        let lambda = [syms.q[3], syms.q[4], syms.q[5], syms.q[6]];
+        let a = s.rotation(lambda);
+        let g = s.g_matrix(lambda);
+        // P = [F; 2 Gᵀ (s̃' Aᵀ F)] for a force; [0; 2 Gᵀ Aᵀ T] for a torque (Eq. 5, 8).
+        let zero = s.c(0.0);
+        let two = s.c(2.0);
+        let (pr, body_moment) = if item.kind == ItemKind::Force {
+            let local = s.mat_t_vec(&a, value);
+            (value, s.cross(offset, local))
+        } else {
+            ([zero; 3], s.mat_t_vec(&a, value))
+        };
+        let pl = s.g_t_times(&g, body_moment);
+        let pl = pl.map(|x| s.dag.mul(two, x));
+        // The residual holds −P.
+        let residual: Vec<(Row, ExprId)> = pr.iter().chain(&pl).enumerate().map(|(k, &p)| (Row::Dyn { side, k }, s.dag.neg(p))).collect();
+        let doc = format!("{} `{name}`", item.kind.keyword());
+        self.per_instance_kernel(format!("{}_{name}", item.kind.keyword()), doc, dag, env, residual, &name, 0)
+    }
+
+    fn output(&mut self, item: &Item) -> Result<(), LowerError> {
+        let name = item.name.as_ref().map_or(String::new(), |n| n.text.clone());
+        let mut dag = Dag::new();
+        let mut env = KernelEnv::new(self.model);
+        let value = match item.value.as_ref().map(|e| self.lower.value(&mut dag, &mut env, e)).transpose()? {
+            Some(v) => v,
+            None => return Err(LowerError::Internal("an output without a value".into())),
+        };
+        let first = self.outputs.len();
+        let values: Vec<ExprId> = match value {
+            SymVal::Scalar(x) => {
+                self.outputs.push(name.clone());
+                vec![x]
+            }
+            SymVal::Vec3(v) => {
+                self.outputs.extend(["x", "y", "z"].map(|c| format!("{name}.{c}")));
+                v.to_vec()
+            }
+            _ => return Err(LowerError::Internal("an output that is no scalar or vector".into())),
+        };
+        let residual = values.into_iter().enumerate().map(|(k, e)| (Row::Output(k), e)).collect();
+        self.per_instance_kernel(format!("output_{name}"), format!("output `{name}`"), dag, env, residual, &name, first)
+    }
+
+    #[allow(clippy::too_many_arguments, reason = "the parts of one kernel, named at the call")]
+    fn per_instance_kernel(
+        &mut self,
+        name: String,
+        doc: String,
+        dag: Dag,
+        env: KernelEnv<'_>,
+        residual: Vec<(Row, ExprId)>,
+        instance: &str,
+        output: usize,
+    ) -> Result<(), LowerError> {
+        let sides = env.sides.iter().map(|(o, _)| self.side_of(*o)).collect::<Result<Vec<_>, _>>()?;
+        let mut kernel = Kernel { name, doc, dag, inputs: env.inputs, residual, jacobian: Vec::new(), accel: Vec::new(), sides: sides.len(), own: 0, data: 0 };
+        differentiate(&mut kernel);
+        let k = self.kernels.len();
+        self.kernels.push(kernel);
+        self.instances.push(Instance { kernel: k, name: instance.to_string(), sides, own: Vec::new(), data: Vec::new(), constraint: 0, output });
+        Ok(())
+    }
+}
+
+/// The items of one kind, in source order.
+fn items(model: &CheckedModel, kind: ItemKind) -> impl Iterator<Item = &Item> {
+    model.file.items.iter().filter(move |i| i.kind == kind)
+}
+
+/// The symbols of one side of a kernel.
+#[derive(Clone, Copy, Debug)]
+pub struct SideSyms {
+    /// Pose.
+    pub q: [ExprId; 7],
+    /// Its rate.
+    pub qdot: [ExprId; 7],
+    /// Velocity variable.
+    pub v: [ExprId; 7],
+    /// Its rate.
+    pub a: [ExprId; 7],
+    /// The input ids of q, v, a (for tangent seeds).
+    pub vars: [[VarId; 7]; 4],
+}
+
+/// A kernel's environment: it makes inputs for sides, params and time as they are needed.
+pub struct KernelEnv<'m> {
+    model: &'m CheckedModel,
+    inputs: Vec<Input>,
+    sides: Vec<(Owner, SideSyms)>,
+    params: HashMap<usize, ExprId>,
+    time: Option<VarId>,
+}
+
+impl<'m> KernelEnv<'m> {
+    fn new(model: &'m CheckedModel) -> Self {
+        KernelEnv { model, inputs: Vec::new(), sides: Vec::new(), params: HashMap::new(), time: None }
+    }
+
+    fn input(&mut self, dag: &mut Dag, name: String, input: Input) -> (VarId, ExprId) {
+        let v = dag.var(name);
+        self.inputs.push(input);
+        v
+    }
+
+    fn time_var(&mut self, dag: &mut Dag) -> VarId {
+        if let Some(t) = self.time {
+            return t;
+        }
+        let (t, _) = self.input(dag, "t".into(), Input::Time);
+        self.time = Some(t);
+        t
+    }
+
+    /// The side for `owner`, made on first use.
+    fn side(&mut self, dag: &mut Dag, owner: Owner) -> usize {
+        if let Some(i) = self.sides.iter().position(|(o, _)| *o == owner) {
+            return i;
+        }
+        let side = self.sides.len();
+        let mut vars = [[VarId::from_index(0); 7]; 4];
+        let mut exprs = [[dag.constant(0.0); 7]; 4];
+        for (p, part) in [Part::Q, Part::QDot, Part::V, Part::A].into_iter().enumerate() {
+            for k in 0..7 {
+                let (v, e) = self.input(dag, format!("s{side}{part:?}{k}"), Input::Side { side, part, k });
+                vars[p][k] = v;
+                exprs[p][k] = e;
+            }
+        }
+        let _ = self.model;
+        self.sides.push((owner, SideSyms { q: exprs[0], qdot: exprs[1], v: exprs[2], a: exprs[3], vars }));
+        side
+    }
+}
+
+impl Env for KernelEnv<'_> {
+    fn param(&mut self, dag: &mut Dag, index: usize) -> ExprId {
+        if let Some(&e) = self.params.get(&index) {
+            return e;
+        }
+        let (_, e) = self.input(dag, format!("param{index}"), Input::Param(index));
+        self.params.insert(index, e);
+        e
+    }
+
+    fn time(&mut self, dag: &mut Dag) -> Result<ExprId, LowerError> {
+        let t = self.time_var(dag);
+        Ok(dag.var_expr(t))
+    }
+
+    fn kinematics(&mut self, dag: &mut Dag, lower: &Lowerer<'_>, marker: &Marker) -> Result<Kinematics, LowerError> {
+        let side = self.side(dag, marker.owner);
+        let offset = lower.offset(dag, self, marker)?;
+        let syms = self.sides[side].1;
+        Ok(side_kinematics(dag, &syms, offset))
+    }
+}
+
+/// Position, velocity, angular velocity and axes of the point `offset` of a side.
+fn side_kinematics(dag: &mut Dag, syms: &SideSyms, offset: V3) -> Kinematics {
+    let lambda = [syms.q[3], syms.q[4], syms.q[5], syms.q[6]];
+    let mut s = Sym { dag };
+    let a = s.rotation(lambda);
+    let arm = s.mat_vec(&a, offset);
+    let position = s.add([syms.q[0], syms.q[1], syms.q[2]], arm);
+    // Velocities along the motion: q̇ = v.
+    let seeds: HashMap<VarId, ExprId> = (0..7).map(|k| (syms.vars[0][k], syms.v[k])).collect();
+    let velocity = s.dag.tangent(&position, &seeds);
+    let g = s.g_matrix(lambda);
+    let two = s.c(2.0);
+    let w_body = s.g_times(&g, [syms.v[3], syms.v[4], syms.v[5], syms.v[6]]);
+    let w_body = w_body.map(|x| s.dag.mul(two, x));
+    let angular_velocity = s.mat_vec(&a, w_body);
+    Kinematics { position, velocity: [velocity[0], velocity[1], velocity[2]], angular_velocity, rotation: a }
+}
+
+fn identity(dag: &mut Dag) -> Quat {
+    let one = dag.constant(1.0);
+    let zero = dag.constant(0.0);
+    [one, zero, zero, zero]
+}
+
+/// Fills a kernel's Jacobian: ∂residual/∂input for every input that is an unknown or a rate.
+fn differentiate(kernel: &mut Kernel) {
+    let outputs: Vec<ExprId> = kernel.residual.iter().map(|r| r.1).collect();
+    let one = kernel.dag.constant(1.0);
+    for (index, input) in kernel.inputs.clone().into_iter().enumerate() {
+        if matches!(kernel.residual.first(), Some((Row::Output(_), _))) {
+            break; // outputs have no Jacobian
+        }
+        if !matches!(input, Input::Side { .. } | Input::Own { .. }) {
+            continue;
+        }
+        let seeds = HashMap::from([(VarId::from_index(index), one)]);
+        let d = kernel.dag.tangent(&outputs, &seeds);
+        for (row, e) in d.into_iter().enumerate() {
+            if kernel.dag.as_const(e) != Some(0.0) {
+                kernel.jacobian.push((row, index, e));
+            }
+        }
+    }
+}
+
+/// Own-unknown inputs μ_k, η_k (k < m) of a constraint kernel, appended after its sides.
+fn multipliers(dag: &mut Dag, inputs: &mut Vec<Input>, m: usize) -> (Vec<ExprId>, Vec<ExprId>) {
+    let mut make = |dag: &mut Dag, base: usize, name: &str| -> Vec<ExprId> {
+        (0..m)
+            .map(|k| {
+                let (_, e) = dag.var(format!("{name}{k}"));
+                inputs.push(Input::Own { k: base + k, rate: false });
+                e
+            })
+            .collect()
+    };
+    let mu = make(dag, 0, "mu");
+    let eta = make(dag, m, "eta");
+    (mu, eta)
+}
+
+/// A kernel builder's state: a DAG with side inputs.
+struct KernelDraft {
+    dag: Dag,
+    inputs: Vec<Input>,
+    sides: Vec<SideSyms>,
+}
+
+impl KernelDraft {
+    fn new(sides: usize) -> Self {
+        let mut dag = Dag::new();
+        let mut inputs = Vec::new();
+        let mut syms = Vec::new();
+        for side in 0..sides {
+            let mut vars = [[VarId::from_index(0); 7]; 4];
+            let mut exprs = [[dag.constant(0.0); 7]; 4];
+            for (p, part) in [Part::Q, Part::QDot, Part::V, Part::A].into_iter().enumerate() {
+                for k in 0..7 {
+                    let (v, e) = dag.var(format!("s{side}{part:?}{k}"));
+                    inputs.push(Input::Side { side, part, k });
+                    vars[p][k] = v;
+                    exprs[p][k] = e;
+                }
+            }
+            syms.push(SideSyms { q: exprs[0], qdot: exprs[1], v: exprs[2], a: exprs[3], vars });
+        }
+        KernelDraft { dag, inputs, sides: syms }
+    }
+
+    fn data(&mut self, n: usize) -> Vec<ExprId> {
+        (0..n)
+            .map(|k| {
+                let (_, e) = self.dag.var(format!("data{k}"));
+                self.inputs.push(Input::Data(k));
+                e
+            })
+            .collect()
+    }
+
+    /// Adds the constraint equations `phi` of the sides: Φ, Φ_q w + Φ_t, the multiplier
+    /// terms −Φ_qᵀη (kinematic rows) and Φ_qᵀμ (dynamic rows), and the acceleration level.
+    fn constraints(&mut self, phi: &[ExprId], residual: &mut Vec<(Row, ExprId)>, accel: &mut Vec<(usize, ExprId)>) {
+        let m = phi.len();
+        let (mu, eta) = multipliers(&mut self.dag, &mut self.inputs, m);
+        let along_v: HashMap<VarId, ExprId> = self.sides.iter().flat_map(|s| (0..7).map(move |k| (s.vars[0][k], s.v[k]))).collect();
+        let g = self.dag.tangent(phi, &along_v);
+        let mut along_a = along_v.clone();
+        along_a.extend(self.sides.iter().flat_map(|s| (0..7).map(move |k| (s.vars[2][k], s.a[k]))));
+        let gdot = self.dag.tangent(&g, &along_a);
+        for k in 0..m {
+            residual.push((Row::Position(k), phi[k]));
+            residual.push((Row::Velocity(k), g[k]));
+            accel.push((k, gdot[k]));
+        }
+        let one = self.dag.constant(1.0);
+        for (side, s) in self.sides.clone().iter().enumerate() {
+            for k in 0..7 {
+                let seeds = HashMap::from([(s.vars[0][k], one)]);
+                let dphi = self.dag.tangent(phi, &seeds);
+                let mu_terms: Vec<ExprId> = dphi.iter().zip(&mu).map(|(&d, &l)| self.dag.mul(d, l)).collect();
+                let eta_terms: Vec<ExprId> = dphi.iter().zip(&eta).map(|(&d, &l)| self.dag.mul(d, l)).collect();
+                let dyn_term = self.dag.sum(mu_terms);
+                let kin_sum = self.dag.sum(eta_terms);
+                let kin_term = self.dag.neg(kin_sum);
+                residual.push((Row::Kin { side, k }, kin_term));
+                residual.push((Row::Dyn { side, k }, dyn_term));
+            }
+        }
+    }
+
+    fn finish(self, name: &str, doc: &str, residual: Vec<(Row, ExprId)>, accel: Vec<(usize, ExprId)>, own: usize, data: usize) -> Kernel {
+        let sides = self.sides.len();
+        let mut k = Kernel { name: name.into(), doc: doc.into(), dag: self.dag, inputs: self.inputs, residual, jacobian: Vec::new(), accel, sides, own, data };
+        differentiate(&mut k);
+        k
+    }
+}
+
+/// The free rigid body (Eq. 1-5): kinematic rows q̇ − w, dynamic rows M ẇ + Q − P_gravity, and
+/// the quaternion's normalisation constraint (Eq. 2). Data: m, J (xx, yy, zz, xy, xz, yz), g.
+fn body_kernel() -> Kernel {
+    let mut d = KernelDraft::new(1);
+    let data = d.data(10);
+    let b = d.sides[0];
+    let (m, j, grav) = (data[0], &data[1..7], [data[7], data[8], data[9]]);
+    let jm: M3 = [[j[0], j[3], j[4]], [j[3], j[1], j[5]], [j[4], j[5], j[2]]];
+    let mut residual = Vec::new();
+    for k in 0..7 {
+        let r = d.dag.sub(b.qdot[k], b.v[k]);
+        residual.push((Row::Kin { side: 0, k }, r));
+    }
+    // M(q) ẇ, and M(q) w for V = ∂(M w)/∂q.
+    let lambda = [b.q[3], b.q[4], b.q[5], b.q[6]];
+    let mass_times = |dag: &mut Dag, x: &[ExprId; 7]| -> [ExprId; 7] {
+        let mut s = Sym { dag };
+        let g = s.g_matrix(lambda);
+        let gx = s.g_times(&g, [x[3], x[4], x[5], x[6]]);
+        let jgx = s.mat_vec(&jm, gx);
+        let rot = s.g_t_times(&g, jgx);
+        let four = s.c(4.0);
+        let r = rot.map(|e| s.dag.mul(four, e));
+        let t = [x[0], x[1], x[2]].map(|e| s.dag.mul(m, e));
+        [t[0], t[1], t[2], r[0], r[1], r[2], r[3]]
+    };
+    let ma = mass_times(&mut d.dag, &b.a);
+    let mw = mass_times(&mut d.dag, &b.v);
+    // V[j][k] = ∂(M w)_j / ∂q_k; Q = V w − ½ Vᵀ w.
+    let one = d.dag.constant(1.0);
+    let mut v = [[d.dag.constant(0.0); 7]; 7];
+    for k in 3..7 {
+        let seeds = HashMap::from([(b.vars[0][k], one)]);
+        let col = d.dag.tangent(&mw, &seeds);
+        for jrow in 0..7 {
+            v[jrow][k] = col[jrow];
+        }
+    }
+    let half = d.dag.constant(0.5);
+    for jrow in 0..7 {
+        let vw: Vec<ExprId> = (0..7).map(|k| d.dag.mul(v[jrow][k], b.v[k])).collect();
+        let vtw: Vec<ExprId> = (0..7).map(|k| d.dag.mul(v[k][jrow], b.v[k])).collect();
+        let vw = d.dag.sum(vw);
+        let vtw = d.dag.sum(vtw);
+        let hv = d.dag.mul(half, vtw);
+        let q = d.dag.sub(vw, hv);
+        let p = if jrow < 3 { d.dag.mul(m, grav[jrow]) } else { d.dag.constant(0.0) };
+        let lhs = d.dag.add(ma[jrow], q);
+        let r = d.dag.sub(lhs, p);
+        residual.push((Row::Dyn { side: 0, k: jrow }, r));
+    }
+    // Φ = λᵀλ − 1.
+    let ll: Vec<ExprId> = lambda.iter().map(|&l| d.dag.mul(l, l)).collect();
+    let ll = d.dag.sum(ll);
+    let phi = d.dag.sub(ll, one);
+    let mut accel = Vec::new();
+    d.constraints(&[phi], &mut residual, &mut accel);
+    d.finish("body", "a free rigid body in position and quaternion coordinates (Eq. 1-5) with its normalisation constraint (Eq. 2)", residual, accel, 2, 10)
+}
+
+/// A joint between sides A and B (Eq. 3). Data: s_A, s_B (marker points), a triad f, g, h in
+/// A's frame (h along the axis) and the same directions at t = 0 in B's frame.
+fn joint_kernel(kind: JointKind) -> Kernel {
+    let mut d = KernelDraft::new(2);
+    let data = d.data(24);
+    let v3 = |i: usize| [data[3 * i], data[3 * i + 1], data[3 * i + 2]];
+    let (sa, sb) = (v3(0), v3(1));
+    let (fa, ga, ha, fb, gb, hb) = (v3(2), v3(3), v3(4), v3(5), v3(6), v3(7));
+    let (a, b) = (d.sides[0], d.sides[1]);
+    let mut s = Sym { dag: &mut d.dag };
+    let la = [a.q[3], a.q[4], a.q[5], a.q[6]];
+    let lb = [b.q[3], b.q[4], b.q[5], b.q[6]];
+    let ra = s.rotation(la);
+    let rb = s.rotation(lb);
+    let arm_a = s.mat_vec(&ra, sa);
+    let arm_b = s.mat_vec(&rb, sb);
+    let pa = s.add([a.q[0], a.q[1], a.q[2]], arm_a);
+    let pb = s.add([b.q[0], b.q[1], b.q[2]], arm_b);
+    let d_ab = s.sub(pb, pa);
+    let global = |s: &mut Sym<'_>, r: &M3, v: V3| s.mat_vec(r, v);
+    let (fa_g, ga_g, ha_g) = (global(&mut s, &ra, fa), global(&mut s, &ra, ga), global(&mut s, &ra, ha));
+    let (fb_g, gb_g, hb_g) = (global(&mut s, &rb, fb), global(&mut s, &rb, gb), global(&mut s, &rb, hb));
+    let mut phi = Vec::new();
+    if kind != JointKind::Prismatic {
+        phi.extend(d_ab);
+    }
+    match kind {
+        JointKind::Revolute => {
+            phi.push(s.dot(fa_g, hb_g));
+            phi.push(s.dot(ga_g, hb_g));
+        }
+        JointKind::Prismatic => {
+            phi.push(s.dot(fa_g, d_ab));
+            phi.push(s.dot(ga_g, d_ab));
+        }
+        _ => {}
+    }
+    if matches!(kind, JointKind::Fixed | JointKind::Prismatic) {
+        phi.push(s.dot(fa_g, gb_g));
+        phi.push(s.dot(ga_g, hb_g));
+        phi.push(s.dot(ha_g, fb_g));
+    }
+    let mut residual = Vec::new();
+    let mut accel = Vec::new();
+    let m = phi.len();
+    d.constraints(&phi, &mut residual, &mut accel);
+    let name = format!("joint_{}", format!("{kind:?}").to_lowercase());
+    let doc = format!("a {} joint (Eq. 3, GGL index-2 form): {m} constraint equations", format!("{kind:?}").to_lowercase());
+    d.finish(&name, &doc, residual, accel, 2 * m, 24)
+}
