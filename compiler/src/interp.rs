@@ -71,8 +71,16 @@ impl Interpreter {
         let n = dae.unknowns.len();
         let params: Vec<f64> = dae.params.iter().map(|p| p.1).collect();
         let data_tape = Tape::new(&dae.data.dag, &dae.data.outputs);
-        let frame_tapes: Vec<(Tape, Vec<Input>)> =
-            dae.frames.iter().map(|f| (Tape::new(&f.motion.dag, &f.motion.outputs), f.motion.inputs.clone())).collect();
+        let frame_tapes: Vec<(Tape, Vec<Input>)> = dae
+            .frames
+            .iter()
+            .map(|f| {
+                (
+                    Tape::new(&f.motion.dag, &f.motion.outputs),
+                    f.motion.inputs.clone(),
+                )
+            })
+            .collect();
         let tapes: Vec<KernelTapes> = dae
             .kernels
             .iter()
@@ -80,7 +88,11 @@ impl Interpreter {
                 let residual: Vec<ExprId> = k.residual.iter().map(|r| r.1).collect();
                 let jacobian: Vec<ExprId> = k.jacobian.iter().map(|j| j.2).collect();
                 let accel: Vec<ExprId> = k.accel.iter().map(|a| a.1).collect();
-                KernelTapes { residual: Tape::new(&k.dag, &residual), jacobian: Tape::new(&k.dag, &jacobian), accel: Tape::new(&k.dag, &accel) }
+                KernelTapes {
+                    residual: Tape::new(&k.dag, &residual),
+                    jacobian: Tape::new(&k.dag, &jacobian),
+                    accel: Tape::new(&k.dag, &accel),
+                }
             })
             .collect();
         let eta = dae.eta();
@@ -156,7 +168,8 @@ impl Interpreter {
             let accel = k.accel.iter().map(|(c, _)| inst.constraint + c).collect();
             bound.push((inst.kernel, inputs, rows, output_cols, jac_cells, accel));
         }
-        let pattern = CscPattern::from_entries(n, entries).map_err(|e| LowerError::Internal(format!("the Jacobian pattern: {e}")))?;
+        let pattern = CscPattern::from_entries(n, entries)
+            .map_err(|e| LowerError::Internal(format!("the Jacobian pattern: {e}")))?;
         let bound = bound
             .into_iter()
             .map(|(kernel, inputs, rows, output_cols, cells, accel)| Bound {
@@ -164,16 +177,58 @@ impl Interpreter {
                 inputs,
                 rows,
                 output_cols,
-                jac: cells.into_iter().map(|c| c.and_then(|(r, col, rate)| pattern.find(r, col).map(|slot| (slot, rate)))).collect(),
+                jac: cells
+                    .into_iter()
+                    .map(|c| {
+                        c.and_then(|(r, col, rate)| pattern.find(r, col).map(|slot| (slot, rate)))
+                    })
+                    .collect(),
                 accel,
             })
             .collect::<Vec<_>>();
         let inputs = bound.iter().map(|b| b.inputs.len()).max().unwrap_or(0);
-        let tape = tapes.iter().map(|t| t.residual.ops.len().max(t.jacobian.ops.len()).max(t.accel.ops.len())).max().unwrap_or(0);
-        let tape = tape.max(data_tape.ops.len()).max(frame_tapes.iter().map(|f| f.0.ops.len()).max().unwrap_or(0));
-        let out = tapes.iter().map(|t| t.residual.outputs.len().max(t.jacobian.outputs.len()).max(t.accel.outputs.len())).max().unwrap_or(0);
-        let scratch = Scratch { inputs: vec![0.0; inputs.max(dae.params.len() + 1)], tape: vec![0.0; tape], out: vec![0.0; out.max(21)], frames: vec![0.0; 21 * dae.frames.len()] };
-        let mut interp = Interpreter { data: vec![0.0; dae.data.outputs.len()], dae, params, data_tape, frame_tapes, tapes, bound, pattern, scratch: RefCell::new(scratch) };
+        let tape = tapes
+            .iter()
+            .map(|t| {
+                t.residual
+                    .ops
+                    .len()
+                    .max(t.jacobian.ops.len())
+                    .max(t.accel.ops.len())
+            })
+            .max()
+            .unwrap_or(0);
+        let tape = tape
+            .max(data_tape.ops.len())
+            .max(frame_tapes.iter().map(|f| f.0.ops.len()).max().unwrap_or(0));
+        let out = tapes
+            .iter()
+            .map(|t| {
+                t.residual
+                    .outputs
+                    .len()
+                    .max(t.jacobian.outputs.len())
+                    .max(t.accel.outputs.len())
+            })
+            .max()
+            .unwrap_or(0);
+        let scratch = Scratch {
+            inputs: vec![0.0; inputs.max(dae.params.len() + 1)],
+            tape: vec![0.0; tape],
+            out: vec![0.0; out.max(21)],
+            frames: vec![0.0; 21 * dae.frames.len()],
+        };
+        let mut interp = Interpreter {
+            data: vec![0.0; dae.data.outputs.len()],
+            dae,
+            params,
+            data_tape,
+            frame_tapes,
+            tapes,
+            bound,
+            pattern,
+            scratch: RefCell::new(scratch),
+        };
         interp.update_data();
         Ok(interp)
     }
@@ -185,7 +240,19 @@ impl Interpreter {
 
     /// Recomputes the per-instance data from the params.
     fn update_data(&mut self) {
-        let values: Vec<f64> = self.dae.data.inputs.iter().map(|i| if let Input::Param(p) = i { self.params[*p] } else { 0.0 }).collect();
+        let values: Vec<f64> = self
+            .dae
+            .data
+            .inputs
+            .iter()
+            .map(|i| {
+                if let Input::Param(p) = i {
+                    self.params[*p]
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         let mut tape = vec![0.0; self.data_tape.ops.len()];
         self.data_tape.eval(&values, &mut tape, &mut self.data);
     }
@@ -205,7 +272,14 @@ impl Interpreter {
     }
 
     /// Runs `which` tape of every instance; `sink(bound, outputs)` takes the results.
-    fn each(&self, t: f64, y: &[f64], yp: &[f64], which: fn(&KernelTapes) -> &Tape, mut sink: impl FnMut(&Bound, &[f64])) {
+    fn each(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        which: fn(&KernelTapes) -> &Tape,
+        mut sink: impl FnMut(&Bound, &[f64]),
+    ) {
         let mut guard = self.scratch.borrow_mut();
         let s = &mut *guard;
         self.eval_frames(t, s);
@@ -230,11 +304,17 @@ impl Interpreter {
     /// The acceleration-level constraints at (t, y, y'), one per scalar constraint.
     fn accel(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         out.fill(0.0);
-        self.each(t, y, yp, |k| &k.accel, |b, v| {
-            for (c, x) in b.accel.iter().zip(v) {
-                out[*c] += x;
-            }
-        });
+        self.each(
+            t,
+            y,
+            yp,
+            |k| &k.accel,
+            |b, v| {
+                for (c, x) in b.accel.iter().zip(v) {
+                    out[*c] += x;
+                }
+            },
+        );
     }
 }
 
@@ -245,13 +325,19 @@ impl Model for Interpreter {
 
     fn residual(&self, t: f64, y: &[f64], yp: &[f64], r: &mut [f64]) {
         r.fill(0.0);
-        self.each(t, y, yp, |k| &k.residual, |b, v| {
-            for (row, x) in b.rows.iter().zip(v) {
-                if let Some(row) = row {
-                    r[*row] += x;
+        self.each(
+            t,
+            y,
+            yp,
+            |k| &k.residual,
+            |b, v| {
+                for (row, x) in b.rows.iter().zip(v) {
+                    if let Some(row) = row {
+                        r[*row] += x;
+                    }
                 }
-            }
-        });
+            },
+        );
     }
 
     fn pattern(&self) -> &CscPattern {
@@ -260,13 +346,19 @@ impl Model for Interpreter {
 
     fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], cj: f64, values: &mut [f64]) {
         values.fill(0.0);
-        self.each(t, y, yp, |k| &k.jacobian, |b, v| {
-            for (cell, x) in b.jac.iter().zip(v) {
-                if let Some((slot, rate)) = cell {
-                    values[*slot] += if *rate { cj * x } else { *x };
+        self.each(
+            t,
+            y,
+            yp,
+            |k| &k.jacobian,
+            |b, v| {
+                for (cell, x) in b.jac.iter().zip(v) {
+                    if let Some((slot, rate)) = cell {
+                        values[*slot] += if *rate { cj * x } else { *x };
+                    }
                 }
-            }
-        });
+            },
+        );
     }
 
     fn differential(&self) -> &[bool] {
@@ -282,11 +374,17 @@ impl Model for Interpreter {
     }
 
     fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
-        self.each(t, y, yp, |k| &k.residual, |b, v| {
-            for (col, x) in b.output_cols.iter().zip(v) {
-                out[*col] = *x;
-            }
-        });
+        self.each(
+            t,
+            y,
+            yp,
+            |k| &k.residual,
+            |b, v| {
+                for (col, x) in b.output_cols.iter().zip(v) {
+                    out[*col] = *x;
+                }
+            },
+        );
     }
 
     fn unknown_names(&self) -> Vec<String> {
@@ -303,10 +401,16 @@ impl Model for Interpreter {
 
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         let Some(i) = self.dae.params.iter().position(|p| p.0 == name) else {
-            return Err(ParamError::Unknown { name: name.into(), known: self.param_names() });
+            return Err(ParamError::Unknown {
+                name: name.into(),
+                known: self.param_names(),
+            });
         };
         if !value.is_finite() {
-            return Err(ParamError::NonFinite { name: name.into(), value });
+            return Err(ParamError::NonFinite {
+                name: name.into(),
+                value,
+            });
         }
         self.params[i] = value;
         self.update_data();
@@ -334,32 +438,42 @@ mod initial {
         let mut r = vec![0.0; n];
         let mut values = vec![0.0; m.pattern.nnz()];
         // Φ_q of the position rows (the same matrix is ∂(Φ_q w + Φ_t)/∂w).
-        let phi_q = |y: &[f64], yp: &[f64], values: &mut [f64], cols: &[usize], rows0: usize| -> Vec<f64> {
-            m.jacobian(t0, y, yp, 0.0, values);
-            let mut a = vec![0.0; c * cols.len()];
-            for (j, &col) in cols.iter().enumerate() {
-                for k in m.pattern.col_range(col) {
-                    let row = m.pattern.row_idx()[k];
-                    if (rows0..rows0 + c).contains(&row) {
-                        a[(row - rows0) * cols.len() + j] = values[k];
+        let phi_q =
+            |y: &[f64], yp: &[f64], values: &mut [f64], cols: &[usize], rows0: usize| -> Vec<f64> {
+                m.jacobian(t0, y, yp, 0.0, values);
+                let mut a = vec![0.0; c * cols.len()];
+                for (j, &col) in cols.iter().enumerate() {
+                    for k in m.pattern.col_range(col) {
+                        let row = m.pattern.row_idx()[k];
+                        if (rows0..rows0 + c).contains(&row) {
+                            a[(row - rows0) * cols.len() + j] = values[k];
+                        }
                     }
                 }
-            }
-            a
-        };
+                a
+            };
         // Minimal-norm correction x = −Aᵀ (A Aᵀ)⁻¹ b for the rows of `a` (c × cols).
         let correct = |a: &[f64], b: &[f64], ncols: usize| -> Result<Vec<f64>, ModelError> {
             let mut aat = vec![0.0; c * c];
             for i in 0..c {
                 for j in 0..c {
-                    aat[j * c + i] = (0..ncols).map(|k| a[i * ncols + k] * a[j * ncols + k]).sum();
+                    aat[j * c + i] = (0..ncols)
+                        .map(|k| a[i * ncols + k] * a[j * ncols + k])
+                        .sum();
                 }
             }
             let mut lu = DenseLu::new(&CscPattern::dense(c));
-            lu.factor(&aat).map_err(|_| ModelError::new("the constraints are redundant or singular at the initial configuration"))?;
+            lu.factor(&aat).map_err(|_| {
+                ModelError::new(
+                    "the constraints are redundant or singular at the initial configuration",
+                )
+            })?;
             let mut z = b.to_vec();
-            lu.solve(&mut z).map_err(|_| ModelError::new("the constraint projection is singular"))?;
-            Ok((0..ncols).map(|k| -(0..c).map(|i| a[i * ncols + k] * z[i]).sum::<f64>()).collect())
+            lu.solve(&mut z)
+                .map_err(|_| ModelError::new("the constraint projection is singular"))?;
+            Ok((0..ncols)
+                .map(|k| -(0..c).map(|i| a[i * ncols + k] * z[i]).sum::<f64>())
+                .collect())
         };
         if c > 0 {
             for iteration in 0.. {
@@ -370,7 +484,9 @@ mod initial {
                     break;
                 }
                 if iteration == 50 || !norm.is_finite() {
-                    return Err(ModelError::new(format!("the initial positions cannot be made to satisfy the constraints (residual {norm:e})")));
+                    return Err(ModelError::new(format!(
+                        "the initial positions cannot be made to satisfy the constraints (residual {norm:e})"
+                    )));
                 }
                 let a = phi_q(&y, &yp, &mut values, &q_cols, dae.mu);
                 let dq = correct(&a, &phi, q_cols.len())?;
@@ -397,7 +513,11 @@ mod initial {
         let eval = |y: &[f64], yp: &[f64], r: &mut Vec<f64>, acc: &mut Vec<f64>| -> Vec<f64> {
             m.residual(t0, y, yp, r);
             m.accel(t0, y, yp, acc);
-            w_cols.iter().map(|&w| r[w]).chain(acc.iter().copied()).collect()
+            w_cols
+                .iter()
+                .map(|&w| r[w])
+                .chain(acc.iter().copied())
+                .collect()
         };
         let base = eval(&y, &yp, &mut r, &mut acc);
         let mut a = vec![0.0; nz * nz];
@@ -414,9 +534,12 @@ mod initial {
             }
         }
         let mut lu = DenseLu::new(&CscPattern::dense(nz));
-        lu.factor(&a).map_err(|_| ModelError::new("the acceleration-level system is singular at the initial state"))?;
+        lu.factor(&a).map_err(|_| {
+            ModelError::new("the acceleration-level system is singular at the initial state")
+        })?;
         let mut z: Vec<f64> = base.iter().map(|x| -x).collect();
-        lu.solve(&mut z).map_err(|_| ModelError::new("the acceleration-level system is singular"))?;
+        lu.solve(&mut z)
+            .map_err(|_| ModelError::new("the acceleration-level system is singular"))?;
         for (j, &w) in w_cols.iter().enumerate() {
             yp[w] = z[j];
         }

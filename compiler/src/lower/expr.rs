@@ -42,10 +42,17 @@ pub trait Env {
     /// Time, when the context has it.
     fn time(&mut self, dag: &mut Dag) -> Result<ExprId, LowerError>;
     /// The global position, velocity and angular velocity of a point of an owner.
-    fn kinematics(&mut self, dag: &mut Dag, lower: &Lowerer<'_>, marker: &Marker) -> Result<Kinematics, LowerError>;
+    fn kinematics(
+        &mut self,
+        dag: &mut Dag,
+        lower: &Lowerer<'_>,
+        marker: &Marker,
+    ) -> Result<Kinematics, LowerError>;
     /// A function of a bearing's state (`gap`, `current`, `force`).
     fn bearing(&mut self, _dag: &mut Dag, func: &str, _index: usize) -> Result<ExprId, LowerError> {
-        Err(LowerError::Unsupported(format!("`{func}(..)` of a bearing (magnetic bearings arrive with the rotor-bearing elements)")))
+        Err(LowerError::Unsupported(format!(
+            "`{func}(..)` of a bearing (magnetic bearings arrive with the rotor-bearing elements)"
+        )))
     }
 }
 
@@ -71,7 +78,9 @@ pub struct Lowerer<'m> {
 type R<T> = Result<T, LowerError>;
 
 fn internal(what: &str) -> LowerError {
-    LowerError::Internal(format!("lowering met {what}, which the checker should have rejected"))
+    LowerError::Internal(format!(
+        "lowering met {what}, which the checker should have rejected"
+    ))
 }
 
 impl<'m> Lowerer<'m> {
@@ -86,27 +95,45 @@ impl<'m> Lowerer<'m> {
                 SymVal::Mat3(m) => SymVal::Mat3(m.map(|r| Sym { dag: &mut *dag }.neg(r))),
                 _ => return Err(internal("a negated non-number")),
             }),
-            ExprKind::Binary { op: BinOp::At, lhs, rhs } => {
-                match self.value(dag, env, lhs)? {
-                    SymVal::Owner(owner) => {
-                        let marker = Marker { owner, offset: Some((**rhs).clone()), offset_value: [0.0; 3] };
-                        Ok(SymVal::Marker(Box::new(marker)))
-                    }
-                    SymVal::Shaft(shaft) => {
-                        let x = match self.value(dag, env, rhs)? {
-                            SymVal::Scalar(x) => dag.as_const(x),
-                            _ => None,
-                        };
-                        let nodes = self.model.shafts.get(shaft).map(|s| s.nodes.as_slice()).unwrap_or_default();
-                        let length = nodes.last().copied().unwrap_or(0.0);
-                        let node = x
-                            .and_then(|x| nodes.iter().position(|n| (n - x).abs() <= 1e-9 * length.max(1.0)))
-                            .ok_or_else(|| internal("a shaft position off its nodes"))?;
-                        Ok(SymVal::Owner(Owner::Body(BodyRef::ShaftNode { shaft, node })))
-                    }
-                    _ => Err(internal("`@` on a non-body")),
+            ExprKind::Binary {
+                op: BinOp::At,
+                lhs,
+                rhs,
+            } => match self.value(dag, env, lhs)? {
+                SymVal::Owner(owner) => {
+                    let marker = Marker {
+                        owner,
+                        offset: Some((**rhs).clone()),
+                        offset_value: [0.0; 3],
+                    };
+                    Ok(SymVal::Marker(Box::new(marker)))
                 }
-            }
+                SymVal::Shaft(shaft) => {
+                    let x = match self.value(dag, env, rhs)? {
+                        SymVal::Scalar(x) => dag.as_const(x),
+                        _ => None,
+                    };
+                    let nodes = self
+                        .model
+                        .shafts
+                        .get(shaft)
+                        .map(|s| s.nodes.as_slice())
+                        .unwrap_or_default();
+                    let length = nodes.last().copied().unwrap_or(0.0);
+                    let node = x
+                        .and_then(|x| {
+                            nodes
+                                .iter()
+                                .position(|n| (n - x).abs() <= 1e-9 * length.max(1.0))
+                        })
+                        .ok_or_else(|| internal("a shaft position off its nodes"))?;
+                    Ok(SymVal::Owner(Owner::Body(BodyRef::ShaftNode {
+                        shaft,
+                        node,
+                    })))
+                }
+                _ => Err(internal("`@` on a non-body")),
+            },
             ExprKind::Binary { op, lhs, rhs } => {
                 let a = self.value(dag, env, lhs)?;
                 let b = self.value(dag, env, rhs)?;
@@ -114,10 +141,17 @@ impl<'m> Lowerer<'m> {
             }
             ExprKind::Call { func, args } => self.call(dag, env, &func.text, args),
             ExprKind::Vector(items) => {
-                let vals = items.iter().map(|i| self.value(dag, env, i)).collect::<R<Vec<_>>>()?;
+                let vals = items
+                    .iter()
+                    .map(|i| self.value(dag, env, i))
+                    .collect::<R<Vec<_>>>()?;
                 match vals.as_slice() {
-                    [SymVal::Scalar(a), SymVal::Scalar(b), SymVal::Scalar(c)] => Ok(SymVal::Vec3([*a, *b, *c])),
-                    [SymVal::Vec3(a), SymVal::Vec3(b), SymVal::Vec3(c)] => Ok(SymVal::Mat3([*a, *b, *c])),
+                    [SymVal::Scalar(a), SymVal::Scalar(b), SymVal::Scalar(c)] => {
+                        Ok(SymVal::Vec3([*a, *b, *c]))
+                    }
+                    [SymVal::Vec3(a), SymVal::Vec3(b), SymVal::Vec3(c)] => {
+                        Ok(SymVal::Mat3([*a, *b, *c]))
+                    }
                     _ => Err(internal("a malformed vector")),
                 }
             }
@@ -132,11 +166,17 @@ impl<'m> Lowerer<'m> {
             ExprKind::Index { base, index } => {
                 let b = self.value(dag, env, base)?;
                 let i = match self.value(dag, env, index)? {
-                    SymVal::Scalar(x) => dag.as_const(x).ok_or_else(|| internal("a non-constant index"))? as usize,
+                    SymVal::Scalar(x) => dag
+                        .as_const(x)
+                        .ok_or_else(|| internal("a non-constant index"))?
+                        as usize,
                     _ => return Err(internal("a non-scalar index")),
                 };
                 if let SymVal::Shaft(shaft) = b {
-                    return Ok(SymVal::Owner(Owner::Body(BodyRef::ShaftNode { shaft, node: i })));
+                    return Ok(SymVal::Owner(Owner::Body(BodyRef::ShaftNode {
+                        shaft,
+                        node: i,
+                    })));
                 }
                 component(b, i)
             }
@@ -151,20 +191,56 @@ impl<'m> Lowerer<'m> {
             "s" => return Err(internal("`s` outside a transfer function")),
             _ => {}
         }
-        let symbol = self.model.symbols.get(name).ok_or_else(|| internal(&format!("the unknown name `{name}`")))?;
+        let symbol = self
+            .model
+            .symbols
+            .get(name)
+            .ok_or_else(|| internal(&format!("the unknown name `{name}`")))?;
         match symbol {
-            Symbol::Item { kind: ItemKind::Param, index, .. } => Ok(SymVal::Scalar(env.param(dag, index))),
-            Symbol::Item { kind: ItemKind::Const, item, .. } => {
-                let e = self.model.file.items[item].value.as_ref().ok_or_else(|| internal("a const without a value"))?;
+            Symbol::Item {
+                kind: ItemKind::Param,
+                index,
+                ..
+            } => Ok(SymVal::Scalar(env.param(dag, index))),
+            Symbol::Item {
+                kind: ItemKind::Const,
+                item,
+                ..
+            } => {
+                let e = self.model.file.items[item]
+                    .value
+                    .as_ref()
+                    .ok_or_else(|| internal("a const without a value"))?;
                 self.value(dag, env, e)
             }
-            Symbol::Item { kind: ItemKind::Body, index, .. } => Ok(SymVal::Owner(Owner::Body(BodyRef::Declared(index)))),
-            Symbol::Item { kind: ItemKind::Frame, index, .. } => Ok(SymVal::Owner(Owner::Frame(Some(index)))),
-            Symbol::Item { kind: ItemKind::Shaft, index, .. } => Ok(SymVal::Shaft(index)),
+            Symbol::Item {
+                kind: ItemKind::Body,
+                index,
+                ..
+            } => Ok(SymVal::Owner(Owner::Body(BodyRef::Declared(index)))),
+            Symbol::Item {
+                kind: ItemKind::Frame,
+                index,
+                ..
+            } => Ok(SymVal::Owner(Owner::Frame(Some(index)))),
+            Symbol::Item {
+                kind: ItemKind::Shaft,
+                index,
+                ..
+            } => Ok(SymVal::Shaft(index)),
             Symbol::Item { kind, index, .. } => Ok(SymVal::Item(kind, index)),
             Symbol::Disk { shaft, disk } => {
-                let node = self.model.shafts.get(shaft).and_then(|s| s.disks.get(disk)).map(|d| d.1).ok_or_else(|| internal("a disk"))?;
-                Ok(SymVal::Owner(Owner::Body(BodyRef::ShaftNode { shaft, node })))
+                let node = self
+                    .model
+                    .shafts
+                    .get(shaft)
+                    .and_then(|s| s.disks.get(disk))
+                    .map(|d| d.1)
+                    .ok_or_else(|| internal("a disk"))?;
+                Ok(SymVal::Owner(Owner::Body(BodyRef::ShaftNode {
+                    shaft,
+                    node,
+                })))
             }
         }
     }
@@ -184,13 +260,21 @@ impl<'m> Lowerer<'m> {
     pub fn marker(&self, dag: &mut Dag, env: &mut dyn Env, e: &Expr) -> R<Marker> {
         match self.value(dag, env, e)? {
             SymVal::Marker(m) => Ok(*m),
-            SymVal::Owner(owner) => Ok(Marker { owner, offset: None, offset_value: [0.0; 3] }),
+            SymVal::Owner(owner) => Ok(Marker {
+                owner,
+                offset: None,
+                offset_value: [0.0; 3],
+            }),
             _ => Err(internal("a marker that is no marker")),
         }
     }
 
     fn call(&self, dag: &mut Dag, env: &mut dyn Env, name: &str, args: &[Arg]) -> R<SymVal> {
-        let positional: Vec<&Expr> = args.iter().filter(|a| a.name.is_none()).map(|a| &a.value).collect();
+        let positional: Vec<&Expr> = args
+            .iter()
+            .filter(|a| a.name.is_none())
+            .map(|a| &a.value)
+            .collect();
         match name {
             "position" | "velocity" | "angular_velocity" => {
                 let m = self.marker(dag, env, positional[0])?;
@@ -207,7 +291,11 @@ impl<'m> Lowerer<'m> {
                 let ka = env.kinematics(dag, self, &a)?;
                 let kb = env.kinematics(dag, self, &b)?;
                 let d = Sym { dag: &mut *dag }.sub(ka.position, kb.position);
-                let frame = args.iter().find(|a| a.name.is_some()).map(|a| self.marker(dag, env, &a.value)).transpose()?;
+                let frame = args
+                    .iter()
+                    .find(|a| a.name.is_some())
+                    .map(|a| self.marker(dag, env, &a.value))
+                    .transpose()?;
                 return Ok(SymVal::Vec3(match frame {
                     None => d,
                     Some(f) => {
@@ -232,7 +320,10 @@ impl<'m> Lowerer<'m> {
             }
             _ => {}
         }
-        let vals = positional.iter().map(|a| self.value(dag, env, a)).collect::<R<Vec<_>>>()?;
+        let vals = positional
+            .iter()
+            .map(|a| self.value(dag, env, a))
+            .collect::<R<Vec<_>>>()?;
         let scalar = |i: usize| match vals.get(i) {
             Some(SymVal::Scalar(x)) => Ok(*x),
             _ => Err(internal("a non-scalar argument")),
@@ -241,8 +332,11 @@ impl<'m> Lowerer<'m> {
             Some(SymVal::Vec3(v)) => Ok(*v),
             _ => Err(internal("a non-vector argument")),
         };
-        let f1 = |f: Func, dag: &mut Dag| -> R<SymVal> { Ok(SymVal::Scalar(dag.call(f, scalar(0)?))) };
-        let f2 = |f: Func2, dag: &mut Dag| -> R<SymVal> { Ok(SymVal::Scalar(dag.call2(f, scalar(0)?, scalar(1)?))) };
+        let f1 =
+            |f: Func, dag: &mut Dag| -> R<SymVal> { Ok(SymVal::Scalar(dag.call(f, scalar(0)?))) };
+        let f2 = |f: Func2, dag: &mut Dag| -> R<SymVal> {
+            Ok(SymVal::Scalar(dag.call2(f, scalar(0)?, scalar(1)?)))
+        };
         match name {
             "sin" => f1(Func::Sin, dag),
             "cos" => f1(Func::Cos, dag),
@@ -324,7 +418,9 @@ fn binary(dag: &mut Dag, op: BinOp, a: SymVal, b: SymVal) -> R<SymVal> {
             let ny = y.map(|r| s.neg(r));
             Mat3(s.mat_add(&x, &ny))
         }
-        (BinOp::Mul, Scalar(k), Mat3(m)) | (BinOp::Mul, Mat3(m), Scalar(k)) => Mat3(s.mat_scale(k, &m)),
+        (BinOp::Mul, Scalar(k), Mat3(m)) | (BinOp::Mul, Mat3(m), Scalar(k)) => {
+            Mat3(s.mat_scale(k, &m))
+        }
         (BinOp::Div, Mat3(m), Scalar(k)) => Mat3(m.map(|r| r.map(|c| s.dag.div(c, k)))),
         (BinOp::Mul, Mat3(m), Vec3(v)) => Vec3(s.mat_vec(&m, v)),
         (BinOp::Mul, Rot(q), Vec3(v)) => {

@@ -281,8 +281,15 @@ impl Env for DataEnv<'_> {
     fn time(&mut self, dag: &mut Dag) -> Result<ExprId, LowerError> {
         Ok(dag.constant(0.0))
     }
-    fn kinematics(&mut self, _: &mut Dag, _: &Lowerer<'_>, _: &Marker) -> Result<Kinematics, LowerError> {
-        Err(LowerError::Internal("a kinematic function in a constant".into()))
+    fn kinematics(
+        &mut self,
+        _: &mut Dag,
+        _: &Lowerer<'_>,
+        _: &Marker,
+    ) -> Result<Kinematics, LowerError> {
+        Err(LowerError::Internal(
+            "a kinematic function in a constant".into(),
+        ))
     }
 }
 
@@ -292,7 +299,11 @@ impl<'m> Builder<'m> {
             model,
             lower: Lowerer { model },
             data: Program::default(),
-            params: model.params.iter().map(|p| (p.name.clone(), p.default)).collect(),
+            params: model
+                .params
+                .iter()
+                .map(|p| (p.name.clone(), p.default))
+                .collect(),
             frames: Vec::new(),
             bodies: Vec::new(),
             body_index: HashMap::new(),
@@ -308,14 +319,19 @@ impl<'m> Builder<'m> {
         let zero = ground.dag.constant(0.0);
         let one = ground.dag.constant(1.0);
         ground.outputs = (0..21).map(|k| if k == 3 { one } else { zero }).collect();
-        b.frames.push(FrameLayout { name: "ground".into(), motion: ground });
+        b.frames.push(FrameLayout {
+            name: "ground".into(),
+            motion: ground,
+        });
         Ok(b)
     }
 
-
     /// Lowers `e` into the data program and returns its output slots.
     fn data_value(&mut self, e: &Expr) -> Result<SymVal, LowerError> {
-        let mut env = DataEnv { inputs: &mut self.data.inputs, params: HashMap::new() };
+        let mut env = DataEnv {
+            inputs: &mut self.data.inputs,
+            params: HashMap::new(),
+        };
         // Reuse the param inputs already made.
         for (k, input) in env.inputs.iter().enumerate() {
             if let Input::Param(p) = input {
@@ -333,7 +349,9 @@ impl<'m> Builder<'m> {
     }
 
     fn field<'i>(item: &'i Item, name: &str) -> Option<&'i Expr> {
-        item.fields().find(|f| f.name.text == name).map(|f| &f.value)
+        item.fields()
+            .find(|f| f.name.text == name)
+            .map(|f| &f.value)
     }
 
     fn data_field(&mut self, item: &Item, name: &str) -> Result<Option<SymVal>, LowerError> {
@@ -344,18 +362,34 @@ impl<'m> Builder<'m> {
     }
 
     fn build(mut self) -> Result<Dae, LowerError> {
-        for kind in [ItemKind::Shaft, ItemKind::Beam, ItemKind::Bearing, ItemKind::Mount, ItemKind::Unbalance] {
+        for kind in [
+            ItemKind::Shaft,
+            ItemKind::Beam,
+            ItemKind::Bearing,
+            ItemKind::Mount,
+            ItemKind::Unbalance,
+        ] {
             if let Some(item) = items(self.model, kind).next() {
                 let name = item.name.as_ref().map_or("", |n| n.text.as_str());
-                return Err(LowerError::Unsupported(format!("`{} {name}`: {}s arrive with the rotor-bearing elements", kind.keyword(), kind.keyword())));
+                return Err(LowerError::Unsupported(format!(
+                    "`{} {name}`: {}s arrive with the rotor-bearing elements",
+                    kind.keyword(),
+                    kind.keyword()
+                )));
             }
         }
-        let gravity = match items(self.model, ItemKind::Gravity).next().and_then(|g| g.value.as_ref()) {
+        let gravity = match items(self.model, ItemKind::Gravity)
+            .next()
+            .and_then(|g| g.value.as_ref())
+        {
             Some(e) => match self.data_value(e)? {
                 SymVal::Vec3(v) => v,
                 _ => return Err(LowerError::Internal("gravity is no vector".into())),
             },
-            None => Sym { dag: &mut self.data.dag }.cv([0.0, 0.0, -9.81]),
+            None => Sym {
+                dag: &mut self.data.dag,
+            }
+            .cv([0.0, 0.0, -9.81]),
         };
         for (i, item) in items(self.model, ItemKind::Frame).enumerate() {
             self.frame(i, item)?;
@@ -377,7 +411,10 @@ impl<'m> Builder<'m> {
         let n = mu + 2 * self.constraints;
         for inst in &mut self.instances {
             let m = self.kernels[inst.kernel].own / 2;
-            let (c, eta) = (mu + inst.constraint, mu + self.constraints + inst.constraint);
+            let (c, eta) = (
+                mu + inst.constraint,
+                mu + self.constraints + inst.constraint,
+            );
             inst.own = (c..c + m).chain(eta..eta + m).collect();
         }
         let mut unknowns = Vec::with_capacity(n);
@@ -450,10 +487,10 @@ impl<'m> Builder<'m> {
         motion.inputs = env.inputs;
         self.frames.push(FrameLayout { name, motion });
         // Its orientation at t = 0, for joints that lock relative orientations.
-        if let Some(e) = Self::field(item, "orientation") {
-            if let SymVal::Rot(q) = self.data_value(e)? {
-                self.initial_rotation.insert(Owner::Frame(Some(index)), q);
-            }
+        if let Some(e) = Self::field(item, "orientation")
+            && let SymVal::Rot(q) = self.data_value(e)?
+        {
+            self.initial_rotation.insert(Owner::Frame(Some(index)), q);
         }
         Ok(())
     }
@@ -486,7 +523,10 @@ impl<'m> Builder<'m> {
             None => identity(&mut self.data.dag),
             _ => return Err(LowerError::Internal("a body's orientation".into())),
         };
-        let zero3 = Sym { dag: &mut self.data.dag }.cv([0.0; 3]);
+        let zero3 = Sym {
+            dag: &mut self.data.dag,
+        }
+        .cv([0.0; 3]);
         let velocity = match self.data_field(item, "velocity")? {
             Some(SymVal::Vec3(v)) => v,
             _ => zero3,
@@ -496,21 +536,41 @@ impl<'m> Builder<'m> {
             _ => zero3,
         };
         // λ̇ = ½ Gᵀ ω' with ω' = Aᵀ ω (body frame).
-        let mut s = Sym { dag: &mut self.data.dag };
+        let mut s = Sym {
+            dag: &mut self.data.dag,
+        };
         let a = s.rotation(orientation);
         let omega_body = s.mat_t_vec(&a, omega);
         let g = s.g_matrix(orientation);
         let ld = s.g_t_times(&g, omega_body);
         let half = s.c(0.5);
         let ldot = ld.map(|x| s.dag.mul(half, x));
-        let initial: Vec<ExprId> = position.iter().chain(&orientation).chain(&velocity).chain(&ldot).copied().collect();
+        let initial: Vec<ExprId> = position
+            .iter()
+            .chain(&orientation)
+            .chain(&velocity)
+            .chain(&ldot)
+            .copied()
+            .collect();
         let initial = self.data_slots(&initial);
         let body = self.bodies.len();
         self.body_index.insert(BodyRef::Declared(index), body);
-        self.initial_rotation.insert(Owner::Body(BodyRef::Declared(index)), orientation);
-        self.bodies.push(BodyLayout { name: name.clone(), q: 14 * body, initial });
+        self.initial_rotation
+            .insert(Owner::Body(BodyRef::Declared(index)), orientation);
+        self.bodies.push(BodyLayout {
+            name: name.clone(),
+            q: 14 * body,
+            initial,
+        });
         // Per-instance data: m, J (xx, yy, zz, xy, xz, yz), g.
-        let j = [inertia[0][0], inertia[1][1], inertia[2][2], inertia[0][1], inertia[0][2], inertia[1][2]];
+        let j = [
+            inertia[0][0],
+            inertia[1][1],
+            inertia[2][2],
+            inertia[0][1],
+            inertia[0][2],
+            inertia[1][2],
+        ];
         let data: Vec<ExprId> = std::iter::once(mass).chain(j).chain(gravity).collect();
         let first = self.data_slots(&data);
         let kernel = self.kernel("body", body_kernel);
@@ -543,20 +603,40 @@ impl<'m> Builder<'m> {
         match owner {
             Owner::Frame(None) => Ok(SideRef::Frame(0)),
             Owner::Frame(Some(i)) => Ok(SideRef::Frame(i + 1)),
-            Owner::Body(b) => self.body_index.get(&b).map(|&i| SideRef::Body(i)).ok_or_else(|| LowerError::Unsupported("shaft nodes".into())),
+            Owner::Body(b) => self
+                .body_index
+                .get(&b)
+                .map(|&i| SideRef::Body(i))
+                .ok_or_else(|| LowerError::Unsupported("shaft nodes".into())),
         }
     }
 
-    fn joint(&mut self, kind: JointKind, name: &str, a: &Marker, b: &Marker) -> Result<(), LowerError> {
-        let item = self.model.file.items.iter().find(|i| i.kind == ItemKind::Joint && i.name.as_ref().is_some_and(|n| n.text == name));
+    fn joint(
+        &mut self,
+        kind: JointKind,
+        name: &str,
+        a: &Marker,
+        b: &Marker,
+    ) -> Result<(), LowerError> {
+        let item =
+            self.model.file.items.iter().find(|i| {
+                i.kind == ItemKind::Joint && i.name.as_ref().is_some_and(|n| n.text == name)
+            });
         let axis_expr = item.and_then(|i| match &i.value.as_ref()?.kind {
-            mbd_dsl::ast::ExprKind::Call { args, .. } => args.iter().find(|a| a.name.as_ref().is_some_and(|n| n.text == "axis")).map(|a| a.value.clone()),
+            mbd_dsl::ast::ExprKind::Call { args, .. } => args
+                .iter()
+                .find(|a| a.name.as_ref().is_some_and(|n| n.text == "axis"))
+                .map(|a| a.value.clone()),
             _ => None,
         });
-        let mut env = DataEnv { inputs: &mut self.data.inputs, params: HashMap::new() };
+        let mut env = DataEnv {
+            inputs: &mut self.data.inputs,
+            params: HashMap::new(),
+        };
         for (k, input) in env.inputs.iter().enumerate() {
             if let Input::Param(p) = input {
-                env.params.insert(*p, self.data.dag.var_expr(VarId::from_index(k)));
+                env.params
+                    .insert(*p, self.data.dag.var_expr(VarId::from_index(k)));
             }
         }
         let dag = &mut self.data.dag;
@@ -569,19 +649,41 @@ impl<'m> Builder<'m> {
             },
             None => None,
         };
-        let qa = self.initial_rotation.get(&a.owner).copied().unwrap_or_else(|| identity(dag));
-        let qb = self.initial_rotation.get(&b.owner).copied().unwrap_or_else(|| identity(dag));
+        let qa = self
+            .initial_rotation
+            .get(&a.owner)
+            .copied()
+            .unwrap_or_else(|| identity(dag));
+        let qb = self
+            .initial_rotation
+            .get(&b.owner)
+            .copied()
+            .unwrap_or_else(|| identity(dag));
         let mut s = Sym { dag };
         // A triad in A's frame with h along the axis (e3 without one), and the same global
         // directions at t = 0 expressed in B's frame.
         let (f, g, h) = match axis {
-            None => (s.cv([1.0, 0.0, 0.0]), s.cv([0.0, 1.0, 0.0]), s.cv([0.0, 0.0, 1.0])),
+            None => (
+                s.cv([1.0, 0.0, 0.0]),
+                s.cv([0.0, 1.0, 0.0]),
+                s.cv([0.0, 0.0, 1.0]),
+            ),
             Some(v) => {
                 let n = s.norm(v);
                 let h = v.map(|c| s.dag.div(c, n));
                 // The global unit vector least aligned with the axis at the defaults.
                 let defaults: Vec<f64> = self.params.iter().map(|p| p.1).collect();
-                let values: Vec<f64> = env.inputs.iter().map(|i| if let Input::Param(p) = i { defaults[*p] } else { 0.0 }).collect();
+                let values: Vec<f64> = env
+                    .inputs
+                    .iter()
+                    .map(|i| {
+                        if let Input::Param(p) = i {
+                            defaults[*p]
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
                 let hv = h.map(|c| s.dag.eval(c, &values).abs());
                 let least = (0..3).min_by(|&i, &j| hv[i].total_cmp(&hv[j])).unwrap_or(0);
                 let mut e = [0.0; 3];
@@ -613,7 +715,15 @@ impl<'m> Builder<'m> {
         let sides = vec![self.side_of(a.owner)?, self.side_of(b.owner)?];
         let constraint = self.constraints;
         self.constraints += kind.equations();
-        self.instances.push(Instance { kernel, name: name.to_string(), sides, own: Vec::new(), data: (first..first + data.len()).collect(), constraint, output: 0 });
+        self.instances.push(Instance {
+            kernel,
+            name: name.to_string(),
+            sides,
+            own: Vec::new(),
+            data: (first..first + data.len()).collect(),
+            constraint,
+            output: 0,
+        });
         Ok(())
     }
 
@@ -626,7 +736,12 @@ impl<'m> Builder<'m> {
             None => return Err(LowerError::Internal("a load without a marker".into())),
         };
         let side = env.side(&mut dag, on.owner);
-        let value = match item.value.as_ref().map(|e| self.lower.value(&mut dag, &mut env, e)).transpose()? {
+        let value = match item
+            .value
+            .as_ref()
+            .map(|e| self.lower.value(&mut dag, &mut env, e))
+            .transpose()?
+        {
             Some(SymVal::Vec3(v)) => v,
             _ => return Err(LowerError::Internal("a load that is no vector".into())),
         };
@@ -648,16 +763,34 @@ impl<'m> Builder<'m> {
         let pl = s.g_t_times(&g, body_moment);
         let pl = pl.map(|x| s.dag.mul(two, x));
         // The residual holds −P.
-        let residual: Vec<(Row, ExprId)> = pr.iter().chain(&pl).enumerate().map(|(k, &p)| (Row::Dyn { side, k }, s.dag.neg(p))).collect();
+        let residual: Vec<(Row, ExprId)> = pr
+            .iter()
+            .chain(&pl)
+            .enumerate()
+            .map(|(k, &p)| (Row::Dyn { side, k }, s.dag.neg(p)))
+            .collect();
         let doc = format!("{} `{name}`", item.kind.keyword());
-        self.per_instance_kernel(format!("{}_{name}", item.kind.keyword()), doc, dag, env, residual, &name, 0)
+        self.per_instance_kernel(
+            format!("{}_{name}", item.kind.keyword()),
+            doc,
+            dag,
+            env,
+            residual,
+            &name,
+            0,
+        )
     }
 
     fn output(&mut self, item: &Item) -> Result<(), LowerError> {
         let name = item.name.as_ref().map_or(String::new(), |n| n.text.clone());
         let mut dag = Dag::new();
         let mut env = KernelEnv::new(self.model);
-        let value = match item.value.as_ref().map(|e| self.lower.value(&mut dag, &mut env, e)).transpose()? {
+        let value = match item
+            .value
+            .as_ref()
+            .map(|e| self.lower.value(&mut dag, &mut env, e))
+            .transpose()?
+        {
             Some(v) => v,
             None => return Err(LowerError::Internal("an output without a value".into())),
         };
@@ -668,16 +801,36 @@ impl<'m> Builder<'m> {
                 vec![x]
             }
             SymVal::Vec3(v) => {
-                self.outputs.extend(["x", "y", "z"].map(|c| format!("{name}.{c}")));
+                self.outputs
+                    .extend(["x", "y", "z"].map(|c| format!("{name}.{c}")));
                 v.to_vec()
             }
-            _ => return Err(LowerError::Internal("an output that is no scalar or vector".into())),
+            _ => {
+                return Err(LowerError::Internal(
+                    "an output that is no scalar or vector".into(),
+                ));
+            }
         };
-        let residual = values.into_iter().enumerate().map(|(k, e)| (Row::Output(k), e)).collect();
-        self.per_instance_kernel(format!("output_{name}"), format!("output `{name}`"), dag, env, residual, &name, first)
+        let residual = values
+            .into_iter()
+            .enumerate()
+            .map(|(k, e)| (Row::Output(k), e))
+            .collect();
+        self.per_instance_kernel(
+            format!("output_{name}"),
+            format!("output `{name}`"),
+            dag,
+            env,
+            residual,
+            &name,
+            first,
+        )
     }
 
-    #[allow(clippy::too_many_arguments, reason = "the parts of one kernel, named at the call")]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the parts of one kernel, named at the call"
+    )]
     fn per_instance_kernel(
         &mut self,
         name: String,
@@ -688,12 +841,35 @@ impl<'m> Builder<'m> {
         instance: &str,
         output: usize,
     ) -> Result<(), LowerError> {
-        let sides = env.sides.iter().map(|(o, _)| self.side_of(*o)).collect::<Result<Vec<_>, _>>()?;
-        let mut kernel = Kernel { name, doc, dag, inputs: env.inputs, residual, jacobian: Vec::new(), accel: Vec::new(), sides: sides.len(), own: 0, data: 0 };
+        let sides = env
+            .sides
+            .iter()
+            .map(|(o, _)| self.side_of(*o))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut kernel = Kernel {
+            name,
+            doc,
+            dag,
+            inputs: env.inputs,
+            residual,
+            jacobian: Vec::new(),
+            accel: Vec::new(),
+            sides: sides.len(),
+            own: 0,
+            data: 0,
+        };
         differentiate(&mut kernel);
         let k = self.kernels.len();
         self.kernels.push(kernel);
-        self.instances.push(Instance { kernel: k, name: instance.to_string(), sides, own: Vec::new(), data: Vec::new(), constraint: 0, output });
+        self.instances.push(Instance {
+            kernel: k,
+            name: instance.to_string(),
+            sides,
+            own: Vec::new(),
+            data: Vec::new(),
+            constraint: 0,
+            output,
+        });
         Ok(())
     }
 }
@@ -729,7 +905,13 @@ pub struct KernelEnv<'m> {
 
 impl<'m> KernelEnv<'m> {
     fn new(model: &'m CheckedModel) -> Self {
-        KernelEnv { model, inputs: Vec::new(), sides: Vec::new(), params: HashMap::new(), time: None }
+        KernelEnv {
+            model,
+            inputs: Vec::new(),
+            sides: Vec::new(),
+            params: HashMap::new(),
+            time: None,
+        }
     }
 
     fn input(&mut self, dag: &mut Dag, name: String, input: Input) -> (VarId, ExprId) {
@@ -755,15 +937,31 @@ impl<'m> KernelEnv<'m> {
         let side = self.sides.len();
         let mut vars = [[VarId::from_index(0); 7]; 4];
         let mut exprs = [[dag.constant(0.0); 7]; 4];
-        for (p, part) in [Part::Q, Part::QDot, Part::V, Part::A].into_iter().enumerate() {
+        for (p, part) in [Part::Q, Part::QDot, Part::V, Part::A]
+            .into_iter()
+            .enumerate()
+        {
             for k in 0..7 {
-                let (v, e) = self.input(dag, format!("s{side}{part:?}{k}"), Input::Side { side, part, k });
+                let (v, e) = self.input(
+                    dag,
+                    format!("s{side}{part:?}{k}"),
+                    Input::Side { side, part, k },
+                );
                 vars[p][k] = v;
                 exprs[p][k] = e;
             }
         }
         let _ = self.model;
-        self.sides.push((owner, SideSyms { q: exprs[0], qdot: exprs[1], v: exprs[2], a: exprs[3], vars }));
+        self.sides.push((
+            owner,
+            SideSyms {
+                q: exprs[0],
+                qdot: exprs[1],
+                v: exprs[2],
+                a: exprs[3],
+                vars,
+            },
+        ));
         side
     }
 }
@@ -783,7 +981,12 @@ impl Env for KernelEnv<'_> {
         Ok(dag.var_expr(t))
     }
 
-    fn kinematics(&mut self, dag: &mut Dag, lower: &Lowerer<'_>, marker: &Marker) -> Result<Kinematics, LowerError> {
+    fn kinematics(
+        &mut self,
+        dag: &mut Dag,
+        lower: &Lowerer<'_>,
+        marker: &Marker,
+    ) -> Result<Kinematics, LowerError> {
         let side = self.side(dag, marker.owner);
         let offset = lower.offset(dag, self, marker)?;
         let syms = self.sides[side].1;
@@ -806,7 +1009,12 @@ fn side_kinematics(dag: &mut Dag, syms: &SideSyms, offset: V3) -> Kinematics {
     let w_body = s.g_times(&g, [syms.v[3], syms.v[4], syms.v[5], syms.v[6]]);
     let w_body = w_body.map(|x| s.dag.mul(two, x));
     let angular_velocity = s.mat_vec(&a, w_body);
-    Kinematics { position, velocity: [velocity[0], velocity[1], velocity[2]], angular_velocity, rotation: a }
+    Kinematics {
+        position,
+        velocity: [velocity[0], velocity[1], velocity[2]],
+        angular_velocity,
+        rotation: a,
+    }
 }
 
 fn identity(dag: &mut Dag) -> Quat {
@@ -842,7 +1050,10 @@ fn multipliers(dag: &mut Dag, inputs: &mut Vec<Input>, m: usize) -> (Vec<ExprId>
         (0..m)
             .map(|k| {
                 let (_, e) = dag.var(format!("{name}{k}"));
-                inputs.push(Input::Own { k: base + k, rate: false });
+                inputs.push(Input::Own {
+                    k: base + k,
+                    rate: false,
+                });
                 e
             })
             .collect()
@@ -867,7 +1078,10 @@ impl KernelDraft {
         for side in 0..sides {
             let mut vars = [[VarId::from_index(0); 7]; 4];
             let mut exprs = [[dag.constant(0.0); 7]; 4];
-            for (p, part) in [Part::Q, Part::QDot, Part::V, Part::A].into_iter().enumerate() {
+            for (p, part) in [Part::Q, Part::QDot, Part::V, Part::A]
+                .into_iter()
+                .enumerate()
+            {
                 for k in 0..7 {
                     let (v, e) = dag.var(format!("s{side}{part:?}{k}"));
                     inputs.push(Input::Side { side, part, k });
@@ -875,9 +1089,19 @@ impl KernelDraft {
                     exprs[p][k] = e;
                 }
             }
-            syms.push(SideSyms { q: exprs[0], qdot: exprs[1], v: exprs[2], a: exprs[3], vars });
+            syms.push(SideSyms {
+                q: exprs[0],
+                qdot: exprs[1],
+                v: exprs[2],
+                a: exprs[3],
+                vars,
+            });
         }
-        KernelDraft { dag, inputs, sides: syms }
+        KernelDraft {
+            dag,
+            inputs,
+            sides: syms,
+        }
     }
 
     fn data(&mut self, n: usize) -> Vec<ExprId> {
@@ -892,13 +1116,26 @@ impl KernelDraft {
 
     /// Adds the constraint equations `phi` of the sides: Φ, Φ_q w + Φ_t, the multiplier
     /// terms −Φ_qᵀη (kinematic rows) and Φ_qᵀμ (dynamic rows), and the acceleration level.
-    fn constraints(&mut self, phi: &[ExprId], residual: &mut Vec<(Row, ExprId)>, accel: &mut Vec<(usize, ExprId)>) {
+    fn constraints(
+        &mut self,
+        phi: &[ExprId],
+        residual: &mut Vec<(Row, ExprId)>,
+        accel: &mut Vec<(usize, ExprId)>,
+    ) {
         let m = phi.len();
         let (mu, eta) = multipliers(&mut self.dag, &mut self.inputs, m);
-        let along_v: HashMap<VarId, ExprId> = self.sides.iter().flat_map(|s| (0..7).map(move |k| (s.vars[0][k], s.v[k]))).collect();
+        let along_v: HashMap<VarId, ExprId> = self
+            .sides
+            .iter()
+            .flat_map(|s| (0..7).map(move |k| (s.vars[0][k], s.v[k])))
+            .collect();
         let g = self.dag.tangent(phi, &along_v);
         let mut along_a = along_v.clone();
-        along_a.extend(self.sides.iter().flat_map(|s| (0..7).map(move |k| (s.vars[2][k], s.a[k]))));
+        along_a.extend(
+            self.sides
+                .iter()
+                .flat_map(|s| (0..7).map(move |k| (s.vars[2][k], s.a[k]))),
+        );
         let gdot = self.dag.tangent(&g, &along_a);
         for k in 0..m {
             residual.push((Row::Position(k), phi[k]));
@@ -910,8 +1147,16 @@ impl KernelDraft {
             for k in 0..7 {
                 let seeds = HashMap::from([(s.vars[0][k], one)]);
                 let dphi = self.dag.tangent(phi, &seeds);
-                let mu_terms: Vec<ExprId> = dphi.iter().zip(&mu).map(|(&d, &l)| self.dag.mul(d, l)).collect();
-                let eta_terms: Vec<ExprId> = dphi.iter().zip(&eta).map(|(&d, &l)| self.dag.mul(d, l)).collect();
+                let mu_terms: Vec<ExprId> = dphi
+                    .iter()
+                    .zip(&mu)
+                    .map(|(&d, &l)| self.dag.mul(d, l))
+                    .collect();
+                let eta_terms: Vec<ExprId> = dphi
+                    .iter()
+                    .zip(&eta)
+                    .map(|(&d, &l)| self.dag.mul(d, l))
+                    .collect();
                 let dyn_term = self.dag.sum(mu_terms);
                 let kin_sum = self.dag.sum(eta_terms);
                 let kin_term = self.dag.neg(kin_sum);
@@ -921,9 +1166,28 @@ impl KernelDraft {
         }
     }
 
-    fn finish(self, name: &str, doc: &str, residual: Vec<(Row, ExprId)>, accel: Vec<(usize, ExprId)>, own: usize, data: usize) -> Kernel {
+    fn finish(
+        self,
+        name: &str,
+        doc: &str,
+        residual: Vec<(Row, ExprId)>,
+        accel: Vec<(usize, ExprId)>,
+        own: usize,
+        data: usize,
+    ) -> Kernel {
         let sides = self.sides.len();
-        let mut k = Kernel { name: name.into(), doc: doc.into(), dag: self.dag, inputs: self.inputs, residual, jacobian: Vec::new(), accel, sides, own, data };
+        let mut k = Kernel {
+            name: name.into(),
+            doc: doc.into(),
+            dag: self.dag,
+            inputs: self.inputs,
+            residual,
+            jacobian: Vec::new(),
+            accel,
+            sides,
+            own,
+            data,
+        };
         differentiate(&mut k);
         k
     }
@@ -963,8 +1227,8 @@ fn body_kernel() -> Kernel {
     for k in 3..7 {
         let seeds = HashMap::from([(b.vars[0][k], one)]);
         let col = d.dag.tangent(&mw, &seeds);
-        for jrow in 0..7 {
-            v[jrow][k] = col[jrow];
+        for (row, entry) in v.iter_mut().zip(col) {
+            row[k] = entry;
         }
     }
     let half = d.dag.constant(0.5);
@@ -975,7 +1239,11 @@ fn body_kernel() -> Kernel {
         let vtw = d.dag.sum(vtw);
         let hv = d.dag.mul(half, vtw);
         let q = d.dag.sub(vw, hv);
-        let p = if jrow < 3 { d.dag.mul(m, grav[jrow]) } else { d.dag.constant(0.0) };
+        let p = if jrow < 3 {
+            d.dag.mul(m, grav[jrow])
+        } else {
+            d.dag.constant(0.0)
+        };
         let lhs = d.dag.add(ma[jrow], q);
         let r = d.dag.sub(lhs, p);
         residual.push((Row::Dyn { side: 0, k: jrow }, r));
@@ -1009,8 +1277,16 @@ fn joint_kernel(kind: JointKind) -> Kernel {
     let pb = s.add([b.q[0], b.q[1], b.q[2]], arm_b);
     let d_ab = s.sub(pb, pa);
     let global = |s: &mut Sym<'_>, r: &M3, v: V3| s.mat_vec(r, v);
-    let (fa_g, ga_g, ha_g) = (global(&mut s, &ra, fa), global(&mut s, &ra, ga), global(&mut s, &ra, ha));
-    let (fb_g, gb_g, hb_g) = (global(&mut s, &rb, fb), global(&mut s, &rb, gb), global(&mut s, &rb, hb));
+    let (fa_g, ga_g, ha_g) = (
+        global(&mut s, &ra, fa),
+        global(&mut s, &ra, ga),
+        global(&mut s, &ra, ha),
+    );
+    let (fb_g, gb_g, hb_g) = (
+        global(&mut s, &rb, fb),
+        global(&mut s, &rb, gb),
+        global(&mut s, &rb, hb),
+    );
     let mut phi = Vec::new();
     if kind != JointKind::Prismatic {
         phi.extend(d_ab);
@@ -1036,6 +1312,9 @@ fn joint_kernel(kind: JointKind) -> Kernel {
     let m = phi.len();
     d.constraints(&phi, &mut residual, &mut accel);
     let name = format!("joint_{}", format!("{kind:?}").to_lowercase());
-    let doc = format!("a {} joint (Eq. 3, GGL index-2 form): {m} constraint equations", format!("{kind:?}").to_lowercase());
+    let doc = format!(
+        "a {} joint (Eq. 3, GGL index-2 form): {m} constraint equations",
+        format!("{kind:?}").to_lowercase()
+    );
     d.finish(&name, &doc, residual, accel, 2 * m, 24)
 }

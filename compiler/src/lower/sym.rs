@@ -154,7 +154,11 @@ impl Sym<'_> {
                     None => ee,
                 };
                 let twice = self.dag.mul(two, inner);
-                *x = if i == j { self.dag.add(diag, twice) } else { twice };
+                *x = if i == j {
+                    self.dag.add(diag, twice)
+                } else {
+                    twice
+                };
             }
         }
         m
@@ -164,7 +168,11 @@ impl Sym<'_> {
     pub fn g_matrix(&mut self, l: Quat) -> [[ExprId; 4]; 3] {
         let n = |s: &mut Self, x: ExprId| s.dag.neg(x);
         let (m1, m2, m3) = (n(self, l[1]), n(self, l[2]), n(self, l[3]));
-        [[m1, l[0], l[3], m2], [m2, m3, l[0], l[1]], [m3, l[2], m1, l[0]]]
+        [
+            [m1, l[0], l[3], m2],
+            [m2, m3, l[0], l[1]],
+            [m3, l[2], m1, l[0]],
+        ]
     }
 
     /// `G x` for a 4-vector `x`.
