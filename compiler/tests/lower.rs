@@ -2,7 +2,10 @@
 //! differences of the residual, consistent initial values, and mechanisms with known motion
 //! (a compound pendulum, a mass on a prismatic joint and a spring, a free asymmetric top).
 
-#![allow(clippy::needless_range_loop, reason = "matrix formulas read best with explicit indices")]
+#![allow(
+    clippy::needless_range_loop,
+    reason = "matrix formulas read best with explicit indices"
+)]
 
 use mbd_compiler::interp::Interpreter;
 use mbd_runtime::{Integrator, Model, Options, Solution};
@@ -11,7 +14,7 @@ fn interpreter(text: &str) -> Interpreter {
     let model = mbd_compiler::check_source(&mbd_compiler::Source::new("test.mbd", text))
         .unwrap_or_else(|f| panic!("{}", f.render(mbd_compiler::Style::Plain)));
     let dae = mbd_compiler::lower::lower(&model).unwrap_or_else(|e| panic!("{e}"));
-    Interpreter::new(dae).unwrap_or_else(|e| panic!("{e}"))
+    mbd_compiler::interp::interpret(&dae).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// A compound pendulum: its centre of mass L from a pivot on the global y axis.

@@ -55,6 +55,7 @@ macro_rules! include_model {
     };
 }
 
+pub mod assembly;
 mod bdf;
 mod error;
 mod fd;

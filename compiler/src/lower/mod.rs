@@ -22,7 +22,10 @@
 //! each.
 
 pub mod expr;
+mod layout;
 pub mod sym;
+
+pub use layout::layout;
 
 use std::collections::HashMap;
 use std::fmt;

@@ -1,0 +1,113 @@
+//! From a [`Dae`] to the [`Layout`] that assembles it: each instance's index tables (where its
+//! kernel's inputs come from, where its outputs go) and the Jacobian's pattern, the union of
+//! every instance's blocks.
+
+use super::{Dae, Input, LowerError, Part, Row, SideRef};
+use mbd_runtime::CscPattern;
+use mbd_runtime::assembly::{InstanceLayout, Layout, Src};
+
+/// The layout of a lowered model.
+pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
+    let n = dae.unknowns.len();
+    let eta = dae.eta();
+    let mut entries = Vec::new();
+    let mut draft = Vec::new();
+    for inst in &dae.instances {
+        let k = &dae.kernels[inst.kernel];
+        let side_src = |side: usize, part: Part, c: usize| match inst.sides[side] {
+            SideRef::Body(b) => {
+                let q = dae.bodies[b].q;
+                match part {
+                    Part::Q => Src::Y(q + c),
+                    Part::QDot => Src::Yp(q + c),
+                    Part::V => Src::Y(q + 7 + c),
+                    Part::A => Src::Yp(q + 7 + c),
+                }
+            }
+            SideRef::Frame(f) => match part {
+                Part::Q => Src::Frame(21 * f + c),
+                Part::QDot | Part::V => Src::Frame(21 * f + 7 + c),
+                Part::A => Src::Frame(21 * f + 14 + c),
+            },
+        };
+        let inputs: Vec<Src> = k
+            .inputs
+            .iter()
+            .map(|i| match *i {
+                Input::Side { side, part, k } => side_src(side, part, k),
+                Input::Own { k, rate: false } => Src::Y(inst.own[k]),
+                Input::Own { k, rate: true } => Src::Yp(inst.own[k]),
+                Input::Data(d) => Src::Data(inst.data[d]),
+                Input::Param(p) => Src::Param(p),
+                Input::Time => Src::Time,
+            })
+            .collect();
+        let side_row = |side: usize, offset: usize| match inst.sides[side] {
+            SideRef::Body(b) => Some(dae.bodies[b].q + offset),
+            SideRef::Frame(_) => None,
+        };
+        let mut output_cols = Vec::new();
+        let rows: Vec<Option<usize>> = k
+            .residual
+            .iter()
+            .map(|(row, _)| match *row {
+                Row::Kin { side, k } => side_row(side, k),
+                Row::Dyn { side, k } => side_row(side, 7 + k),
+                Row::Position(c) => Some(dae.mu + inst.constraint + c),
+                Row::Velocity(c) => Some(eta + inst.constraint + c),
+                Row::Output(c) => {
+                    output_cols.push(inst.output + c);
+                    None
+                }
+            })
+            .collect();
+        let cells: Vec<Option<(usize, usize, bool)>> = k
+            .jacobian
+            .iter()
+            .map(|&(row, input, _)| {
+                let r = rows[row]?;
+                match inputs[input] {
+                    Src::Y(c) => Some((r, c, false)),
+                    Src::Yp(c) => Some((r, c, true)),
+                    _ => None,
+                }
+            })
+            .collect();
+        entries.extend(cells.iter().flatten().map(|&(r, c, _)| (r, c)));
+        let accel = k.accel.iter().map(|(c, _)| inst.constraint + c).collect();
+        draft.push((inst.kernel, inputs, rows, output_cols, cells, accel));
+    }
+    let pattern = CscPattern::from_entries(n, entries)
+        .map_err(|e| LowerError::Internal(format!("the Jacobian pattern: {e}")))?;
+    let instances = draft
+        .into_iter()
+        .map(
+            |(kernel, inputs, rows, output_cols, cells, accel)| InstanceLayout {
+                kernel,
+                inputs,
+                rows,
+                output_cols,
+                jac: cells
+                    .into_iter()
+                    .map(|c| {
+                        c.and_then(|(r, col, rate)| pattern.find(r, col).map(|slot| (slot, rate)))
+                    })
+                    .collect(),
+                accel,
+            },
+        )
+        .collect();
+    Ok(Layout {
+        unknowns: dae.unknowns.clone(),
+        differential: dae.differential.clone(),
+        params: dae.params.clone(),
+        outputs: dae.outputs.clone(),
+        data: dae.data.outputs.len(),
+        frames: dae.frames.len(),
+        instances,
+        pattern,
+        bodies: dae.bodies.iter().map(|b| (b.q, b.initial)).collect(),
+        constraints: dae.constraints,
+        mu: dae.mu,
+    })
+}

@@ -1,0 +1,426 @@
+//! Assembly of element kernels into a [`Model`]: the index tables that say where each kernel
+//! input comes from and where each output goes, the residual and Jacobian assembly, and
+//! consistent initial values. Shared by the interpreter and by generated simulators, which
+//! differ only in how they evaluate a kernel ([`Kernels`]).
+//!
+//! The model is `F(t, y, y') = Σ_instances scatter(kernel(gather(t, y, y', data, params,
+//! frames)))`: each instance gathers its inputs, its kernel computes its residual
+//! contributions, which are added into global rows; the Jacobian
+//! `∂F/∂y + c_j ∂F/∂y'` is assembled the same way from the kernels' derivative outputs, each
+//! entry scaled by `c_j` when it is a derivative with respect to a rate.
+
+use std::cell::RefCell;
+
+use crate::linear::{DenseLu, LinearSolver};
+use crate::{CscPattern, Model, ModelError, ParamError};
+
+/// Where a kernel input's value comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Src {
+    /// Unknown `i`.
+    Y(usize),
+    /// The rate of unknown `i`.
+    Yp(usize),
+    /// Per-instance data slot `i`.
+    Data(usize),
+    /// Param `i`.
+    Param(usize),
+    /// Time.
+    Time,
+    /// Frame value `i` (21 per frame: q, q̇, q̈).
+    Frame(usize),
+}
+
+/// One element instance: its kernel and index tables.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InstanceLayout {
+    /// Which kernel.
+    pub kernel: usize,
+    /// Where each input comes from.
+    pub inputs: Vec<Src>,
+    /// The global row of each residual output (`None`: not a residual row — a frame's row,
+    /// or an output column).
+    pub rows: Vec<Option<usize>>,
+    /// For output kernels: the output column of each residual output.
+    pub output_cols: Vec<usize>,
+    /// For each Jacobian output: its value slot in the pattern and whether it is a
+    /// derivative with respect to a rate (scaled by `c_j`).
+    pub jac: Vec<Option<(usize, bool)>>,
+    /// The global constraint index of each acceleration-level output.
+    pub accel: Vec<usize>,
+}
+
+/// Everything about a model except its kernels' formulas.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    /// Names of the unknowns.
+    pub unknowns: Vec<String>,
+    /// Which unknowns are differential.
+    pub differential: Vec<bool>,
+    /// Params: names and defaults.
+    pub params: Vec<(String, f64)>,
+    /// Output column names.
+    pub outputs: Vec<String>,
+    /// Number of per-instance data slots.
+    pub data: usize,
+    /// Number of frames (ground included).
+    pub frames: usize,
+    /// The instances.
+    pub instances: Vec<InstanceLayout>,
+    /// The Jacobian's pattern.
+    pub pattern: CscPattern,
+    /// For each body: index of its q block and data slot of its initial q, w (14 values).
+    pub bodies: Vec<(usize, usize)>,
+    /// Number of scalar constraints.
+    pub constraints: usize,
+    /// Index of μ_0 (η_0 is `mu + constraints`).
+    pub mu: usize,
+}
+
+/// How a model evaluates its kernels.
+pub trait Kernels {
+    /// The per-instance data from the params.
+    fn data(&self, params: &[f64], data: &mut [f64]);
+    /// The motion of every frame at `t` (21 values each: q, q̇, q̈).
+    fn frames(&self, t: f64, params: &[f64], frames: &mut [f64]);
+    /// Kernel `kernel`'s residual outputs.
+    fn residual(&self, kernel: usize, inputs: &[f64], out: &mut [f64]);
+    /// Kernel `kernel`'s Jacobian outputs.
+    fn jacobian(&self, kernel: usize, inputs: &[f64], out: &mut [f64]);
+    /// Kernel `kernel`'s acceleration-level constraint outputs.
+    fn accel(&self, kernel: usize, inputs: &[f64], out: &mut [f64]);
+    /// The largest number of inputs and of outputs of any kernel (scratch sizes).
+    fn sizes(&self) -> (usize, usize);
+}
+
+struct Scratch {
+    inputs: Vec<f64>,
+    out: Vec<f64>,
+    frames: Vec<f64>,
+}
+
+/// A model made of kernels and a layout.
+pub struct Assembled<K> {
+    layout: Layout,
+    kernels: K,
+    params: Vec<f64>,
+    data: Vec<f64>,
+    scratch: RefCell<Scratch>,
+}
+
+#[derive(Clone, Copy)]
+enum Which {
+    Residual,
+    Jacobian,
+    Accel,
+}
+
+impl<K: Kernels> Assembled<K> {
+    /// A model from its layout and kernels, with the params at their defaults.
+    pub fn new(layout: Layout, kernels: K) -> Self {
+        let (inputs, out) = kernels.sizes();
+        let scratch = Scratch {
+            inputs: vec![0.0; inputs],
+            out: vec![0.0; out],
+            frames: vec![0.0; 21 * layout.frames],
+        };
+        let params = layout.params.iter().map(|p| p.1).collect();
+        let mut model = Assembled {
+            data: vec![0.0; layout.data],
+            layout,
+            kernels,
+            params,
+            scratch: RefCell::new(scratch),
+        };
+        model.kernels.data(&model.params, &mut model.data);
+        model
+    }
+
+    /// The layout.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// The kernels.
+    pub fn kernels(&self) -> &K {
+        &self.kernels
+    }
+
+    /// The current param values.
+    pub fn params(&self) -> &[f64] {
+        &self.params
+    }
+
+    /// Runs one kind of kernel output for every instance; `sink` takes the results.
+    fn each(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        which: Which,
+        mut sink: impl FnMut(&InstanceLayout, &[f64]),
+    ) {
+        let mut guard = self.scratch.borrow_mut();
+        let s = &mut *guard;
+        self.kernels.frames(t, &self.params, &mut s.frames);
+        for inst in &self.layout.instances {
+            let n_in = inst.inputs.len();
+            for (slot, src) in s.inputs[..n_in].iter_mut().zip(&inst.inputs) {
+                *slot = match *src {
+                    Src::Y(i) => y[i],
+                    Src::Yp(i) => yp[i],
+                    Src::Data(i) => self.data[i],
+                    Src::Param(i) => self.params[i],
+                    Src::Time => t,
+                    Src::Frame(i) => s.frames[i],
+                };
+            }
+            let n_out = match which {
+                Which::Residual => inst.rows.len(),
+                Which::Jacobian => inst.jac.len(),
+                Which::Accel => inst.accel.len(),
+            };
+            if n_out == 0 {
+                continue;
+            }
+            let (inputs, out) = (&s.inputs[..n_in], &mut s.out[..n_out]);
+            match which {
+                Which::Residual => self.kernels.residual(inst.kernel, inputs, out),
+                Which::Jacobian => self.kernels.jacobian(inst.kernel, inputs, out),
+                Which::Accel => self.kernels.accel(inst.kernel, inputs, out),
+            }
+            sink(inst, out);
+        }
+    }
+
+    /// The acceleration-level constraints at (t, y, y'), one per scalar constraint.
+    pub fn accel(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        self.each(t, y, yp, Which::Accel, |inst, v| {
+            for (c, x) in inst.accel.iter().zip(v) {
+                out[*c] += x;
+            }
+        });
+    }
+}
+
+impl<K: Kernels> Model for Assembled<K> {
+    fn n_unknowns(&self) -> usize {
+        self.layout.unknowns.len()
+    }
+
+    fn residual(&self, t: f64, y: &[f64], yp: &[f64], r: &mut [f64]) {
+        r.fill(0.0);
+        self.each(t, y, yp, Which::Residual, |inst, v| {
+            for (row, x) in inst.rows.iter().zip(v) {
+                if let Some(row) = row {
+                    r[*row] += x;
+                }
+            }
+        });
+    }
+
+    fn pattern(&self) -> &CscPattern {
+        &self.layout.pattern
+    }
+
+    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], cj: f64, values: &mut [f64]) {
+        values.fill(0.0);
+        self.each(t, y, yp, Which::Jacobian, |inst, v| {
+            for (cell, x) in inst.jac.iter().zip(v) {
+                if let Some((slot, rate)) = cell {
+                    values[*slot] += if *rate { cj * x } else { *x };
+                }
+            }
+        });
+    }
+
+    fn differential(&self) -> &[bool] {
+        &self.layout.differential
+    }
+
+    fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
+        consistent_initial(self, t0)
+    }
+
+    fn n_outputs(&self) -> usize {
+        self.layout.outputs.len()
+    }
+
+    fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        self.each(t, y, yp, Which::Residual, |inst, v| {
+            for (col, x) in inst.output_cols.iter().zip(v) {
+                out[*col] = *x;
+            }
+        });
+    }
+
+    fn unknown_names(&self) -> Vec<String> {
+        self.layout.unknowns.clone()
+    }
+
+    fn output_names(&self) -> Vec<String> {
+        self.layout.outputs.clone()
+    }
+
+    fn param_names(&self) -> Vec<String> {
+        self.layout.params.iter().map(|p| p.0.clone()).collect()
+    }
+
+    fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        let Some(i) = self.layout.params.iter().position(|p| p.0 == name) else {
+            return Err(ParamError::Unknown {
+                name: name.into(),
+                known: self.param_names(),
+            });
+        };
+        if !value.is_finite() {
+            return Err(ParamError::NonFinite {
+                name: name.into(),
+                value,
+            });
+        }
+        self.params[i] = value;
+        self.kernels.data(&self.params, &mut self.data);
+        Ok(())
+    }
+}
+
+/// Consistent initial values (DESIGN §3): the bodies' initial poses projected onto Φ = 0 by
+/// minimal-norm Newton corrections Δq = −Φ_qᵀ(Φ_q Φ_qᵀ)⁻¹ Φ, their velocities onto
+/// Φ_q w + Φ_t = 0 the same way, η = 0, q̇ = w, then the acceleration-level system
+/// [M Φ_qᵀ; Φ_q 0] [ẇ; μ] = [P − Q; −γ] solved for ẇ and μ (its matrix and right-hand side
+/// come from the residual's dynamic rows and the acceleration-level constraints, both linear
+/// in ẇ and μ, evaluated at unit vectors).
+fn consistent_initial<K: Kernels>(
+    m: &Assembled<K>,
+    t0: f64,
+) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
+    let layout = &m.layout;
+    let n = layout.unknowns.len();
+    let c = layout.constraints;
+    let eta = layout.mu + c;
+    let mut y = vec![0.0; n];
+    let mut yp = vec![0.0; n];
+    for &(q, initial) in &layout.bodies {
+        y[q..q + 14].copy_from_slice(&m.data[initial..initial + 14]);
+    }
+    let q_cols: Vec<usize> = layout.bodies.iter().flat_map(|&(q, _)| q..q + 7).collect();
+    let w_cols: Vec<usize> = layout
+        .bodies
+        .iter()
+        .flat_map(|&(q, _)| q + 7..q + 14)
+        .collect();
+    let mut r = vec![0.0; n];
+    let mut values = vec![0.0; layout.pattern.nnz()];
+    // Rows `rows0..rows0 + c` of the Jacobian restricted to `cols`, dense, row-major.
+    let block =
+        |y: &[f64], yp: &[f64], values: &mut [f64], cols: &[usize], rows0: usize| -> Vec<f64> {
+            m.jacobian(t0, y, yp, 0.0, values);
+            let mut a = vec![0.0; c * cols.len()];
+            for (j, &col) in cols.iter().enumerate() {
+                for k in layout.pattern.col_range(col) {
+                    let row = layout.pattern.row_idx()[k];
+                    if (rows0..rows0 + c).contains(&row) {
+                        a[(row - rows0) * cols.len() + j] = values[k];
+                    }
+                }
+            }
+            a
+        };
+    // The minimal-norm x with A x = −b, x = −Aᵀ (A Aᵀ)⁻¹ b.
+    let correct = |a: &[f64], b: &[f64], ncols: usize| -> Result<Vec<f64>, ModelError> {
+        let mut aat = vec![0.0; c * c];
+        for i in 0..c {
+            for j in 0..c {
+                aat[j * c + i] = (0..ncols)
+                    .map(|k| a[i * ncols + k] * a[j * ncols + k])
+                    .sum();
+            }
+        }
+        let mut lu = DenseLu::new(&CscPattern::dense(c));
+        lu.factor(&aat).map_err(|_| {
+            ModelError::new(
+                "the constraints are redundant or singular at the initial configuration",
+            )
+        })?;
+        let mut z = b.to_vec();
+        lu.solve(&mut z)
+            .map_err(|_| ModelError::new("the constraint projection is singular"))?;
+        Ok((0..ncols)
+            .map(|k| -(0..c).map(|i| a[i * ncols + k] * z[i]).sum::<f64>())
+            .collect())
+    };
+    if c > 0 {
+        for iteration in 0.. {
+            m.residual(t0, &y, &yp, &mut r);
+            let phi = r[layout.mu..layout.mu + c].to_vec();
+            let norm = phi.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+            if norm < 1e-13 {
+                break;
+            }
+            if iteration == 50 || !norm.is_finite() {
+                return Err(ModelError::new(format!(
+                    "the initial positions cannot be made to satisfy the constraints (residual {norm:e})"
+                )));
+            }
+            let a = block(&y, &yp, &mut values, &q_cols, layout.mu);
+            let dq = correct(&a, &phi, q_cols.len())?;
+            for (&col, d) in q_cols.iter().zip(dq) {
+                y[col] += d;
+            }
+        }
+        // The velocity constraint is linear in w: one correction, a second to polish.
+        for _ in 0..2 {
+            m.residual(t0, &y, &yp, &mut r);
+            let g = r[eta..eta + c].to_vec();
+            let a = block(&y, &yp, &mut values, &w_cols, eta);
+            let dw = correct(&a, &g, w_cols.len())?;
+            for (&col, d) in w_cols.iter().zip(dw) {
+                y[col] += d;
+            }
+        }
+    }
+    for (&q, &w) in q_cols.iter().zip(&w_cols) {
+        yp[q] = y[w];
+    }
+    let nz = w_cols.len() + c;
+    let mut acc = vec![0.0; c];
+    let mut eval = |y: &[f64], yp: &[f64]| -> Vec<f64> {
+        m.residual(t0, y, yp, &mut r);
+        m.accel(t0, y, yp, &mut acc);
+        w_cols
+            .iter()
+            .map(|&w| r[w])
+            .chain(acc.iter().copied())
+            .collect()
+    };
+    let base = eval(&y, &yp);
+    let mut a = vec![0.0; nz * nz];
+    for j in 0..nz {
+        let (mut yj, mut ypj) = (y.clone(), yp.clone());
+        if j < w_cols.len() {
+            ypj[w_cols[j]] = 1.0;
+        } else {
+            yj[layout.mu + j - w_cols.len()] = 1.0;
+        }
+        let col = eval(&yj, &ypj);
+        for i in 0..nz {
+            a[j * nz + i] = col[i] - base[i];
+        }
+    }
+    let mut lu = DenseLu::new(&CscPattern::dense(nz));
+    lu.factor(&a).map_err(|_| {
+        ModelError::new("the acceleration-level system is singular at the initial state")
+    })?;
+    let mut z: Vec<f64> = base.iter().map(|x| -x).collect();
+    lu.solve(&mut z)
+        .map_err(|_| ModelError::new("the acceleration-level system is singular"))?;
+    for (j, &w) in w_cols.iter().enumerate() {
+        yp[w] = z[j];
+    }
+    for k in 0..c {
+        y[layout.mu + k] = z[w_cols.len() + k];
+    }
+    Ok((y, yp))
+}
