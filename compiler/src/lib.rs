@@ -20,6 +20,7 @@
 
 pub mod check;
 pub mod dag;
+pub mod emit;
 pub mod diagnostics;
 pub mod interp;
 pub mod lower;

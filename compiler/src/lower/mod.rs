@@ -174,6 +174,8 @@ pub struct Instance {
     pub constraint: usize,
     /// First output column.
     pub output: usize,
+    /// The item it comes from.
+    pub span: mbd_dsl::Span,
 }
 
 /// A straight-line program over params (and time, for frames).
@@ -587,6 +589,7 @@ impl<'m> Builder<'m> {
             data: (first..first + data.len()).collect(),
             constraint,
             output: 0,
+            span: item.span,
         });
         Ok(())
     }
@@ -726,6 +729,7 @@ impl<'m> Builder<'m> {
             data: (first..first + data.len()).collect(),
             constraint,
             output: 0,
+            span: item.map_or_else(mbd_dsl::Span::default, |i| i.span),
         });
         Ok(())
     }
@@ -778,10 +782,7 @@ impl<'m> Builder<'m> {
             doc,
             dag,
             env,
-            residual,
-            &name,
-            0,
-        )
+            residual, item, 0)
     }
 
     fn output(&mut self, item: &Item) -> Result<(), LowerError> {
@@ -824,10 +825,7 @@ impl<'m> Builder<'m> {
             format!("output `{name}`"),
             dag,
             env,
-            residual,
-            &name,
-            first,
-        )
+            residual, item, first)
     }
 
     #[allow(
@@ -841,7 +839,7 @@ impl<'m> Builder<'m> {
         dag: Dag,
         env: KernelEnv<'_>,
         residual: Vec<(Row, ExprId)>,
-        instance: &str,
+        item: &Item,
         output: usize,
     ) -> Result<(), LowerError> {
         let sides = env
@@ -866,12 +864,13 @@ impl<'m> Builder<'m> {
         self.kernels.push(kernel);
         self.instances.push(Instance {
             kernel: k,
-            name: instance.to_string(),
+            name: item.name.as_ref().map_or(String::new(), |n| n.text.clone()),
             sides,
             own: Vec::new(),
             data: Vec::new(),
             constraint: 0,
             output,
+            span: item.span,
         });
         Ok(())
     }
