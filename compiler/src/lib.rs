@@ -18,10 +18,11 @@
 //! assert_eq!(model.summary.unknowns, 16); // q and w (7 + 7), the quaternion's μ and η
 //! ```
 
+mod build;
 pub mod check;
 pub mod dag;
-pub mod emit;
 pub mod diagnostics;
+pub mod emit;
 pub mod interp;
 pub mod lower;
 pub mod model;
@@ -29,6 +30,7 @@ pub mod resolve;
 
 use mbd_dsl::Diagnostic;
 
+pub use build::{Builder, CompileError, compile_source};
 pub use check::check;
 pub use diagnostics::{Style, render};
 pub use model::CheckedModel;

@@ -782,7 +782,10 @@ impl<'m> Builder<'m> {
             doc,
             dag,
             env,
-            residual, item, 0)
+            residual,
+            item,
+            0,
+        )
     }
 
     fn output(&mut self, item: &Item) -> Result<(), LowerError> {
@@ -825,7 +828,10 @@ impl<'m> Builder<'m> {
             format!("output `{name}`"),
             dag,
             env,
-            residual, item, first)
+            residual,
+            item,
+            first,
+        )
     }
 
     #[allow(

@@ -1,0 +1,144 @@
+//! Compiling models from a build script, and the one-call pipeline that the build script, the
+//! proc-macro and `mbd emit` share.
+//!
+//! ```no_run
+//! // build.rs of a crate with `mbd-compiler` as a build-dependency and `mbd-runtime` as a
+//! // dependency:
+//! fn main() {
+//!     if let Err(e) = mbd_compiler::Builder::new().model("models/pendulum.mbd").compile() {
+//!         eprintln!("{e}");
+//!         std::process::exit(1);
+//!     }
+//! }
+//! // src/lib.rs:
+//! // pub mod pendulum { mbd_runtime::include_model!("pendulum"); }
+//! ```
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use crate::emit::{Origin, emit};
+use crate::lower::{LowerError, lower};
+use crate::{Failed, Source, Style, check_source};
+
+/// Why a model did not compile.
+#[derive(Debug)]
+pub enum CompileError {
+    /// The model has errors; the diagnostics, rendered.
+    Diagnostics(String),
+    /// The model checks but cannot be lowered yet, or the compiler failed.
+    Lower {
+        /// The model's path.
+        path: String,
+        /// Why.
+        error: LowerError,
+    },
+    /// A file could not be read or written.
+    Io {
+        /// Which.
+        path: PathBuf,
+        /// Why.
+        error: std::io::Error,
+    },
+    /// No output directory: neither `out_dir` nor the `OUT_DIR` variable.
+    NoOutDir,
+}
+
+impl fmt::Display for CompileError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CompileError::Diagnostics(text) => write!(f, "{text}"),
+            CompileError::Lower { path, error } => write!(f, "{path}: {error}"),
+            CompileError::Io { path, error } => write!(f, "{}: {error}", path.display()),
+            CompileError::NoOutDir => write!(
+                f,
+                "no output directory: set `out_dir` or run from a build script (OUT_DIR)"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for CompileError {}
+
+/// A model's source → the Rust module that simulates it (parse, resolve, check, lower, emit).
+pub fn compile_source(source: &Source, style: Style) -> Result<String, CompileError> {
+    let model = check_source(source)
+        .map_err(|f: Box<Failed>| CompileError::Diagnostics(f.render(style)))?;
+    let lowered = |e| CompileError::Lower {
+        path: source.name.clone(),
+        error: e,
+    };
+    let dae = lower(&model).map_err(lowered)?;
+    emit(
+        &dae,
+        &Origin {
+            path: &source.name,
+            text: &source.text,
+        },
+    )
+    .map_err(lowered)
+}
+
+/// Compiles models from a build script into `OUT_DIR/<file stem>.rs`, for
+/// `mbd_runtime::include_model!("<file stem>")`.
+#[derive(Clone, Debug, Default)]
+pub struct Builder {
+    models: Vec<PathBuf>,
+    out_dir: Option<PathBuf>,
+}
+
+impl Builder {
+    /// A builder with no models.
+    pub fn new() -> Self {
+        Builder::default()
+    }
+
+    /// Adds a model, by its path relative to the crate (the build script's directory).
+    pub fn model(mut self, path: impl Into<PathBuf>) -> Self {
+        self.models.push(path.into());
+        self
+    }
+
+    /// Writes to `dir` instead of `OUT_DIR`.
+    pub fn out_dir(mut self, dir: impl Into<PathBuf>) -> Self {
+        self.out_dir = Some(dir.into());
+        self
+    }
+
+    /// Compiles every model. Prints `cargo:rerun-if-changed` for each file read; returns the
+    /// files written, or the first failure (with every diagnostic of that model rendered).
+    pub fn compile(self) -> Result<Vec<PathBuf>, CompileError> {
+        let out_dir = self
+            .out_dir
+            .or_else(|| std::env::var_os("OUT_DIR").map(PathBuf::from))
+            .ok_or(CompileError::NoOutDir)?;
+        let mut written = Vec::new();
+        for path in &self.models {
+            println!("cargo:rerun-if-changed={}", path.display());
+            let text = std::fs::read_to_string(path).map_err(|error| CompileError::Io {
+                path: path.clone(),
+                error,
+            })?;
+            let name = display(path);
+            let code = compile_source(&Source::new(name, text), Style::Plain)?;
+            let stem = path
+                .file_stem()
+                .map_or_else(|| "model".into(), |s| s.to_string_lossy().into_owned());
+            let target = out_dir.join(format!("{stem}.rs"));
+            std::fs::write(&target, code).map_err(|error| CompileError::Io {
+                path: target.clone(),
+                error,
+            })?;
+            written.push(target);
+        }
+        Ok(written)
+    }
+}
+
+/// A path as written, with `/` separators (what generated headers show).
+fn display(path: &Path) -> String {
+    path.components()
+        .map(|c| c.as_os_str().to_string_lossy())
+        .collect::<Vec<_>>()
+        .join("/")
+}

@@ -1,0 +1,172 @@
+//! The compiled models against the interpreter (the same kernels from tapes), their Jacobians
+//! against finite differences, and the checked-in copies of the generated code against a fresh
+//! emission.
+
+use std::path::Path;
+
+use mbd_runtime::Model;
+
+fn source(name: &str) -> mbd_compiler::Source {
+    let path = format!("models/{name}.mbd");
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(&path))
+        .unwrap_or_default();
+    mbd_compiler::Source::new(path, text)
+}
+
+fn interpreted(name: &str) -> mbd_compiler::interp::Interpreter {
+    let model = mbd_compiler::check_source(&source(name))
+        .unwrap_or_else(|f| panic!("{}", f.render(mbd_compiler::Style::Plain)));
+    let dae = mbd_compiler::lower::lower(&model).unwrap_or_else(|e| panic!("{e}"));
+    mbd_compiler::interp::interpret(&dae).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn compiled(name: &str) -> Box<dyn Model> {
+    match name {
+        "double_pendulum" => {
+            Box::new(mbd_models::double_pendulum::model(&Default::default()).expect("pattern"))
+        }
+        "chain20" => Box::new(mbd_models::chain20::model(&Default::default()).expect("pattern")),
+        other => panic!("no compiled model {other}"),
+    }
+}
+
+const MODELS: &[&str] = &["double_pendulum", "chain20"];
+
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
+fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+    let scale = a.iter().chain(b).fold(1e-300_f64, |m, x| m.max(x.abs()));
+    a.iter()
+        .zip(b)
+        .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
+        / scale
+}
+
+#[test]
+fn compiled_models_equal_the_interpreter() {
+    for name in MODELS {
+        let (c, i) = (compiled(name), interpreted(name));
+        let n = c.n_unknowns();
+        assert_eq!(n, i.n_unknowns());
+        assert_eq!(c.unknown_names(), i.unknown_names());
+        assert_eq!(c.output_names(), i.output_names());
+        assert_eq!(c.pattern(), i.pattern());
+        let mut rng = Lcg(3);
+        for _ in 0..5 {
+            let y: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+            let yp: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+            let (t, cj) = (rng.next(), 20.0 + rng.next());
+            let (mut rc, mut ri) = (vec![0.0; n], vec![0.0; n]);
+            c.residual(t, &y, &yp, &mut rc);
+            i.residual(t, &y, &yp, &mut ri);
+            assert!(
+                rel_diff(&rc, &ri) <= 1e-12,
+                "{name}: residuals differ by {:e}",
+                rel_diff(&rc, &ri)
+            );
+            let (mut jc, mut ji) = (vec![0.0; c.pattern().nnz()], vec![0.0; c.pattern().nnz()]);
+            c.jacobian(t, &y, &yp, cj, &mut jc);
+            i.jacobian(t, &y, &yp, cj, &mut ji);
+            assert!(
+                rel_diff(&jc, &ji) <= 1e-12,
+                "{name}: Jacobians differ by {:e}",
+                rel_diff(&jc, &ji)
+            );
+            let (mut oc, mut oi) = (vec![0.0; c.n_outputs()], vec![0.0; c.n_outputs()]);
+            c.outputs(t, &y, &yp, &mut oc);
+            i.outputs(t, &y, &yp, &mut oi);
+            assert!(rel_diff(&oc, &oi) <= 1e-12, "{name}: outputs differ");
+        }
+        let (yc, ypc) = c.initial(0.0).expect("initial values");
+        let (yi, ypi) = i.initial(0.0).expect("initial values");
+        assert!(
+            rel_diff(&yc, &yi) <= 1e-12 && rel_diff(&ypc, &ypi) <= 1e-12,
+            "{name}: initial values differ"
+        );
+    }
+}
+
+#[test]
+fn compiled_jacobians_equal_central_differences() {
+    for name in MODELS {
+        let m = compiled(name);
+        let n = m.n_unknowns();
+        let mut rng = Lcg(5);
+        let y: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        let yp: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        let cj = 15.0;
+        let mut values = vec![0.0; m.pattern().nnz()];
+        m.jacobian(0.2, &y, &yp, cj, &mut values);
+        let (mut r1, mut r2) = (vec![0.0; n], vec![0.0; n]);
+        let mut worst = 0.0_f64;
+        let mut scale = 1.0_f64;
+        let h = 1e-6;
+        for col in 0..n {
+            let mut fd = vec![0.0; n];
+            for (rate, weight) in [(false, 1.0), (true, cj)] {
+                let (mut ya, mut yb, mut pa, mut pb) =
+                    (y.clone(), y.clone(), yp.clone(), yp.clone());
+                if rate {
+                    pa[col] += h;
+                    pb[col] -= h;
+                } else {
+                    ya[col] += h;
+                    yb[col] -= h;
+                }
+                m.residual(0.2, &ya, &pa, &mut r1);
+                m.residual(0.2, &yb, &pb, &mut r2);
+                for row in 0..n {
+                    fd[row] += weight * (r1[row] - r2[row]) / (2.0 * h);
+                }
+            }
+            for (row, &d) in fd.iter().enumerate() {
+                let sym = m.pattern().find(row, col).map_or(0.0, |k| values[k]);
+                assert!(
+                    m.pattern().find(row, col).is_some() || d.abs() < 1e-7,
+                    "{name}: ({row}, {col}) missing from the pattern"
+                );
+                worst = worst.max((sym - d).abs());
+                scale = scale.max(d.abs());
+            }
+        }
+        assert!(
+            worst <= 1e-6 * scale,
+            "{name}: Jacobian vs differences {worst:e} (scale {scale:e})"
+        );
+    }
+}
+
+#[test]
+fn checked_in_copies_of_the_generated_code_are_current_and_emission_is_deterministic() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("emitted");
+    let mut stale = Vec::new();
+    for name in MODELS {
+        let code = mbd_compiler::compile_source(&source(name), mbd_compiler::Style::Plain)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let again = mbd_compiler::compile_source(&source(name), mbd_compiler::Style::Plain)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(code == again, "{name}: two emissions differ");
+        let path = dir.join(format!("{name}.rs"));
+        if std::env::var_os("MBD_BLESS").is_some() {
+            std::fs::write(&path, &code).unwrap_or_else(|e| panic!("{e}"));
+            continue;
+        }
+        if std::fs::read_to_string(&path).ok().as_deref() != Some(code.as_str()) {
+            stale.push(format!("generated/emitted/{name}.rs"));
+        }
+    }
+    assert!(
+        stale.is_empty(),
+        "stale generated code: {}. Refresh with `MBD_BLESS=1 cargo test -p mbd-models`.",
+        stale.join(", ")
+    );
+}
