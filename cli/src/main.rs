@@ -1,4 +1,5 @@
-//! The `mbd` command: checks models (and, as the product grows, emits, simulates and plots them).
+//! The `mbd` command: checks models and prints the simulators generated for them (simulate,
+//! plot and the pump study follow).
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -30,12 +31,47 @@ enum Command {
         #[arg(long)]
         plain: bool,
     },
+    /// Print the Rust simulator generated for a model (what build.rs and the proc-macro
+    /// compile).
+    Emit {
+        /// The .mbd file.
+        file: PathBuf,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Check { files, plain } => check(&files, plain),
+        Command::Emit { file } => emit(&file),
+    }
+}
+
+fn emit(path: &std::path::Path) -> ExitCode {
+    let source = match Source::read(path) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: cannot read {}: {e}", path.display());
+            return ExitCode::FAILURE;
+        }
+    };
+    let style = if std::io::stderr().is_terminal() {
+        Style::Fancy
+    } else {
+        Style::Plain
+    };
+    match mbd_compiler::compile_source(&source, style) {
+        Ok(code) => {
+            print!("{code}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprint!("{e}");
+            if !e.to_string().ends_with('\n') {
+                eprintln!();
+            }
+            ExitCode::FAILURE
+        }
     }
 }
 

@@ -1,2 +1,56 @@
-//! `mbd::model!("path.mbd")`: compiles a model at build time. A thin wrapper over
-//! `mbd-compiler`; all logic lives there. (The macro itself lands with code generation.)
+//! `mbd_macros::model!("path.mbd")`: compiles a model where the macro is invoked, into a module
+//! named after the file. A thin wrapper over [`mbd_compiler::compile_source`]; all logic lives
+//! there. The path is relative to the invoking crate's manifest directory; the file is tracked,
+//! so editing it rebuilds. A model with errors becomes a `compile_error!` carrying the rendered
+//! diagnostics.
+//!
+//! ```text
+//! mbd_macros::model!("models/pendulum.mbd");
+//! let model = pendulum::model(&pendulum::Params::default())?;
+//! ```
+
+use proc_macro::TokenStream;
+use quote::{format_ident, quote};
+
+/// Compiles the `.mbd` file at the given path into `pub mod <file stem> { ... }`.
+#[proc_macro]
+pub fn model(input: TokenStream) -> TokenStream {
+    let path: syn::LitStr = match syn::parse(input) {
+        Ok(p) => p,
+        Err(e) => return e.to_compile_error().into(),
+    };
+    expand(&path)
+        .unwrap_or_else(|message| quote!(::core::compile_error!(#message);))
+        .into()
+}
+
+fn expand(lit: &syn::LitStr) -> Result<proc_macro2::TokenStream, String> {
+    let relative = lit.value();
+    let dir = std::env::var("CARGO_MANIFEST_DIR")
+        .map_err(|_| "CARGO_MANIFEST_DIR is not set".to_string())?;
+    let path = std::path::Path::new(&dir).join(&relative);
+    let text =
+        std::fs::read_to_string(&path).map_err(|e| format!("cannot read {relative}: {e}"))?;
+    let code = mbd_compiler::compile_source(
+        &mbd_compiler::Source::new(relative.clone(), text),
+        mbd_compiler::Style::Plain,
+    )
+    .map_err(|e| e.to_string())?;
+    let tokens: proc_macro2::TokenStream = code
+        .parse()
+        .map_err(|e| format!("generated code for {relative} does not tokenize: {e}"))?;
+    let stem = path
+        .file_stem()
+        .map_or_else(|| "model".to_string(), |s| s.to_string_lossy().into_owned());
+    let name = syn::parse_str::<syn::Ident>(&stem).unwrap_or_else(|_| format_ident!("model"));
+    let tracked = path.to_string_lossy().into_owned();
+    let doc = format!(" The model compiled from `{relative}`.");
+    Ok(quote! {
+        #[doc = #doc]
+        #[allow(clippy::all, reason = "generated")]
+        pub mod #name {
+            #tokens
+            const _: &[u8] = include_bytes!(#tracked);
+        }
+    })
+}
