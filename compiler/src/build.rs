@@ -1,18 +1,17 @@
 //! Compiling models from a build script, and the one-call pipeline that the build script, the
 //! proc-macro and `mbd emit` share.
 //!
+//! In the `main` of the `build.rs` of a crate with `mbd-compiler` as a build-dependency and
+//! `mbd-runtime` as a dependency:
+//!
 //! ```no_run
-//! // build.rs of a crate with `mbd-compiler` as a build-dependency and `mbd-runtime` as a
-//! // dependency:
-//! fn main() {
-//!     if let Err(e) = mbd_compiler::Builder::new().model("models/pendulum.mbd").compile() {
-//!         eprintln!("{e}");
-//!         std::process::exit(1);
-//!     }
+//! if let Err(e) = mbd_compiler::Builder::new().model("models/pendulum.mbd").compile() {
+//!     eprintln!("{e}");
+//!     std::process::exit(1);
 //! }
-//! // src/lib.rs:
-//! // pub mod pendulum { mbd_runtime::include_model!("pendulum"); }
 //! ```
+//!
+//! and in its `src/lib.rs`: `pub mod pendulum { mbd_runtime::include_model!("pendulum"); }`.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
