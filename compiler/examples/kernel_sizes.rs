@@ -17,12 +17,25 @@ fn main() {
             std::process::exit(1);
         }
     };
-    println!("{:<24} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8}", "kernel", "inputs", "rows", "res ops", "jac nnz", "jac ops", "acc ops");
+    println!(
+        "{:<24} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8}",
+        "kernel", "inputs", "rows", "res ops", "jac nnz", "jac ops", "acc ops"
+    );
     for k in &dae.kernels {
-        let tape = |e: Vec<mbd_compiler::dag::ExprId>| mbd_compiler::dag::Tape::new(&k.dag, &e).ops.len();
+        let tape =
+            |e: Vec<mbd_compiler::dag::ExprId>| mbd_compiler::dag::Tape::new(&k.dag, &e).ops.len();
         let res = tape(k.residual.iter().map(|r| r.1).collect());
         let jac = tape(k.jacobian.iter().map(|j| j.2).collect());
         let acc = tape(k.accel.iter().map(|a| a.1).collect());
-        println!("{:<24} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8}", k.name, k.inputs.len(), k.residual.len(), res, k.jacobian.len(), jac, acc);
+        println!(
+            "{:<24} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8}",
+            k.name,
+            k.inputs.len(),
+            k.residual.len(),
+            res,
+            k.jacobian.len(),
+            jac,
+            acc
+        );
     }
 }

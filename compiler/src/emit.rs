@@ -22,10 +22,35 @@ pub struct Origin<'a> {
     pub text: &'a str,
 }
 
+/// How kernels map to generated functions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Granularity {
+    /// One set of functions per element kind, called per instance through index tables (the
+    /// default: code size grows with the number of kinds, params stay settable).
+    PerKind,
+    /// Full flattening, for comparison: one set of functions per instance, with the
+    /// instance's data folded in as constants at the params' defaults.
+    PerInstance,
+}
+
 /// The generated module's source text.
 pub fn emit(dae: &Dae, origin: &Origin<'_>) -> Result<String, LowerError> {
-    let layout = layout(dae)?;
-    let tokens = module(dae, &layout, origin);
+    emit_with(dae, origin, Granularity::PerKind)
+}
+
+/// The generated module's source text at a given granularity.
+pub fn emit_with(
+    dae: &Dae,
+    origin: &Origin<'_>,
+    granularity: Granularity,
+) -> Result<String, LowerError> {
+    let mut layout = layout(dae)?;
+    if granularity == Granularity::PerInstance {
+        for (i, inst) in layout.instances.iter_mut().enumerate() {
+            inst.kernel = i;
+        }
+    }
+    let tokens = module(dae, &layout, origin, granularity);
     let file: syn::File = syn::parse2(tokens)
         .map_err(|e| LowerError::Internal(format!("generated code does not parse: {e}")))?;
     let body = prettyplease::unparse(&file);
@@ -225,12 +250,79 @@ fn ident(name: &str) -> syn::Ident {
     syn::parse_str::<syn::Ident>(&clean).unwrap_or_else(|_| format_ident!("{}_", clean))
 }
 
-fn module(dae: &Dae, layout: &Layout, origin: &Origin<'_>) -> TokenStream {
+/// The tapes of one generated function set: per kernel, or per instance with its data folded.
+fn units(dae: &Dae, granularity: Granularity) -> Vec<(usize, String, [Tape; 3])> {
+    let defaults: Vec<f64> = dae.params.iter().map(|p| p.1).collect();
+    let data_values = {
+        let tape = Tape::new(&dae.data.dag, &dae.data.outputs);
+        let inputs: Vec<f64> = dae
+            .data
+            .inputs
+            .iter()
+            .map(|i| {
+                if let Input::Param(p) = i {
+                    defaults[*p]
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut scratch = vec![0.0; tape.ops.len()];
+        let mut out = vec![0.0; tape.outputs.len()];
+        tape.eval(&inputs, &mut scratch, &mut out);
+        out
+    };
+    let exprs = |k: &crate::lower::Kernel| -> [Vec<crate::dag::ExprId>; 3] {
+        [
+            k.residual.iter().map(|r| r.1).collect(),
+            k.jacobian.iter().map(|j| j.2).collect(),
+            k.accel.iter().map(|a| a.1).collect(),
+        ]
+    };
+    match granularity {
+        Granularity::PerKind => dae
+            .kernels
+            .iter()
+            .enumerate()
+            .map(|(k, kernel)| {
+                (
+                    k,
+                    kernel.name.clone(),
+                    exprs(kernel).map(|e| Tape::new(&kernel.dag, &e)),
+                )
+            })
+            .collect(),
+        Granularity::PerInstance => dae
+            .instances
+            .iter()
+            .map(|inst| {
+                let kernel = &dae.kernels[inst.kernel];
+                let value = |v: crate::dag::VarId| match kernel.inputs[v.index()] {
+                    Input::Data(d) => data_values.get(inst.data[d]).copied(),
+                    _ => None,
+                };
+                let tapes = exprs(kernel).map(|e| {
+                    let (dag, outs) = kernel.dag.specialise(&e, value);
+                    Tape::new(&dag, &outs)
+                });
+                (inst.kernel, format!("{}_{}", kernel.name, inst.name), tapes)
+            })
+            .collect(),
+    }
+}
+
+fn module(
+    dae: &Dae,
+    layout: &Layout,
+    origin: &Origin<'_>,
+    granularity: Granularity,
+) -> TokenStream {
     let line = |span: mbd_dsl::Span| mbd_dsl::line_col(origin.text, span.start).0;
     let mut fns = Vec::new();
     let (mut res_arms, mut jac_arms, mut acc_arms) = (Vec::new(), Vec::new(), Vec::new());
     let (mut max_in, mut max_out) = (dae.params.len() + 1, 21);
-    for (k, kernel) in dae.kernels.iter().enumerate() {
+    for (unit, (k, unit_name, unit_tapes)) in units(dae, granularity).into_iter().enumerate() {
+        let kernel = &dae.kernels[k];
         let users: Vec<String> = dae
             .instances
             .iter()
@@ -244,21 +336,15 @@ fn module(dae: &Dae, layout: &Layout, origin: &Origin<'_>) -> TokenStream {
             users.join(", ")
         );
         let n_in = kernel.inputs.len();
-        let tapes = [
-            (
-                "residual",
-                kernel.residual.iter().map(|r| r.1).collect::<Vec<_>>(),
-            ),
-            ("jacobian", kernel.jacobian.iter().map(|j| j.2).collect()),
-            ("accel", kernel.accel.iter().map(|a| a.1).collect()),
-        ];
-        for (what, exprs) in tapes {
-            let tape = Tape::new(&kernel.dag, &exprs);
-            let name = format_ident!("{}_{}", ident(&kernel.name), what);
+        for (what, tape) in ["residual", "jacobian", "accel"]
+            .into_iter()
+            .zip(unit_tapes)
+        {
+            let name = format_ident!("{}_{}", ident(&unit_name), what);
             let n_out = tape.outputs.len();
             max_in = max_in.max(n_in);
             max_out = max_out.max(n_out);
-            let arm = dispatch_arm(k, &name, n_in, n_out);
+            let arm = dispatch_arm(unit, &name, n_in, n_out);
             match what {
                 "residual" => res_arms.push(arm),
                 "jacobian" => jac_arms.push(arm),
