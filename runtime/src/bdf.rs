@@ -30,6 +30,11 @@ pub struct Statistics {
     pub jacobian_evaluations: usize,
     /// Numeric LU factorisations.
     pub factorizations: usize,
+    /// Polishing iterations after accepted steps (one residual evaluation and one linear
+    /// solve each, also counted in `residual_evaluations`; the Jacobian evaluations and
+    /// factorisations they need are counted in `jacobian_evaluations` and
+    /// `factorizations`). See [`crate::Options::polish_algebraic`].
+    pub polish_iterations: usize,
     /// The order used in the last step.
     pub last_order: usize,
 }
@@ -47,6 +52,11 @@ enum Failure {
 
 const MAX_ORDER: usize = 5;
 const UROUND: f64 = f64::EPSILON;
+/// Most polishing iterations after an accepted step ([`crate::Options::polish_algebraic`]).
+const POLISH_ITERATIONS: usize = 3;
+/// A reused iteration matrix is kept for polishing if the first polishing correction is at
+/// most this fraction of the last corrector correction; otherwise it is re-evaluated.
+const POLISH_REUSE_RATE: f64 = 1e-3;
 
 /// A BDF integrator for one [`Model`].
 ///
@@ -75,7 +85,18 @@ const UROUND: f64 = f64::EPSILON;
 ///    `1 < r < 2`, reduced to `max(0.5, min(0.9, r))` if `r ≤ 1`. During the initial phase
 ///    the order is raised and the step doubled after every step until the first failure or
 ///    order reduction.
-/// 6. Failures: an error test failure retries with `r = 0.9 (2 ERK + 10⁻⁴)^(−1/(k+1))`
+/// 6. Polishing (when [`crate::Options::polish_algebraic`] is set and the model has
+///    algebraic unknowns): after the error test has passed, up to 3 more full Newton
+///    iterations `y ← y − J⁻¹ G(y)` (no `2/(1+ratio)` scaling), until the correction
+///    reaches round-off (`‖δ‖ ≤ 10 ε ‖y‖`) or stops shrinking (`‖δ‖ > ‖δ_prev‖/4`; a
+///    correction that does not shrink at all is not applied). A matrix reused from an
+///    earlier step is kept if the first polishing correction is at most 10⁻³ of the last
+///    corrector correction, or at round-off (a linear model with `c_j` unchanged);
+///    otherwise `J` is re-evaluated and refactorised at the current iterate and the same
+///    residual solved again. The algebraic equations (the
+///    constraints of an index-2 model) then hold to round-off at every accepted step
+///    instead of to a fraction of the tolerance.
+/// 7. Failures: an error test failure retries with `r = 0.9 (2 ERK + 10⁻⁴)^(−1/(k+1))`
 ///    clamped to `[0.25, 0.9]` (first failure), `r = 0.25` (second), order 1 and `r = 0.25`
 ///    (later ones); a Newton failure retries with `r = 0.25`.
 ///
@@ -90,6 +111,7 @@ const UROUND: f64 = f64::EPSILON;
 ///   [`Model::differential`]) are weighted by `min(1, h)`: index-2 multipliers absorb the
 ///   round-off `ε c_j |y|` of `y'`, which otherwise stalls Newton at small steps and tight
 ///   absolute tolerances (the scaling RADAU5 applies to index-2 variables).
+/// * Polishing (step 6) is not in IDA, which leaves the corrector at its convergence test.
 /// * A NaN or infinity from the residual or the Jacobian stops the run at once with
 ///   [`IntegrateError::NonFiniteResidual`] / [`IntegrateError::NonFiniteJacobian`] (IDA
 ///   would treat a "recoverable" residual error by cutting the step).
@@ -113,6 +135,10 @@ pub struct Integrator<M: Model> {
     output_names: Vec<String>,
     lin: Box<dyn LinearSolver>,
     jac_values: Vec<f64>,
+    /// Polishing is on and the model has algebraic unknowns.
+    polish: bool,
+    /// The iteration matrix was evaluated during the current step attempt.
+    jac_this_step: bool,
 
     // History and coefficients (IDA's names).
     phi: Vec<Vec<f64>>,
@@ -151,6 +177,8 @@ pub struct Integrator<M: Model> {
     cjratio: f64,
     ss: f64,
     oldnrm: f64,
+    /// The last corrector correction's norm.
+    lastnrm: f64,
     err_k: f64,
     err_km1: f64,
     started: bool,
@@ -229,6 +257,7 @@ impl<M: Model> Integrator<M> {
             LinearError::Structure(s) => IntegrateError::InvalidInput(s),
         })?;
         let nnz = pattern.nnz();
+        let polish = options.polish_algebraic && differential.iter().any(|d| !d);
         let unknown_names = model.unknown_names();
         let output_names = model.output_names();
         let n_out = model.n_outputs();
@@ -243,6 +272,8 @@ impl<M: Model> Integrator<M> {
             output_names,
             lin,
             jac_values: vec![0.0; nnz],
+            polish,
+            jac_this_step: false,
             phi,
             psi: [0.0; MAX_ORDER + 1],
             alpha: [0.0; MAX_ORDER + 1],
@@ -276,6 +307,7 @@ impl<M: Model> Integrator<M> {
             cjratio: 1.0,
             ss: 20.0,
             oldnrm: 0.0,
+            lastnrm: 0.0,
             err_k: 0.0,
             err_km1: 0.0,
             started: false,
@@ -433,6 +465,7 @@ impl<M: Model> Integrator<M> {
             });
         }
         self.cjold = self.cj;
+        self.jac_this_step = true;
         self.cjratio = 1.0;
         self.ss = 20.0;
         self.stats.factorizations += 1;
@@ -580,6 +613,13 @@ impl<M: Model> Integrator<M> {
             if outcome.is_ok() {
                 outcome = self.test_error(ck);
             }
+            if outcome.is_ok()
+                && self.polish
+                && let Err(e) = self.polish()
+            {
+                self.restore(saved_t);
+                return Err(e);
+            }
             let Err(failure) = outcome else { break };
             self.restore(saved_t);
             self.stats.rejected_steps += 1;
@@ -723,6 +763,7 @@ impl<M: Model> Integrator<M> {
                 self.yppred[i] += g * self.phi[j][i];
             }
         }
+        self.jac_this_step = false;
         // Decide whether the iteration matrix must be re-evaluated.
         self.cjratio = self.cj / self.cjold;
         let mut call_setup = !(0.6..=1.0 / 0.6).contains(&self.cjratio);
@@ -779,6 +820,7 @@ impl<M: Model> Integrator<M> {
                 self.yp[i] -= cj * d;
             }
             let delnrm = self.wrms(&self.delta);
+            self.lastnrm = delnrm;
             if !delnrm.is_finite() {
                 return Ok(Err(Failure::Newton {
                     worst: self.worst_correction(),
@@ -809,6 +851,72 @@ impl<M: Model> Integrator<M> {
             }
             self.residual_into_delta()?;
         }
+    }
+
+    /// Polishing of an accepted corrector solution (step 6 of the method): Newton
+    /// iterations until the correction is at round-off.
+    ///
+    /// Why the reused `J` is often not good enough: on an index-2 model, with `J` evaluated
+    /// some steps back (`c_j` unchanged, so the `2/(1+ratio)` scaling plays no part; nor
+    /// does the `min(1, h)` weight of the multipliers, which only enters the norm), the
+    /// iteration contracts slowly and erratically (measured on the pendulum: factors mostly
+    /// 0.4 to 0.9 per iteration, sometimes above 1). The constraint gradient `Φ_q` in `J` is off
+    /// by the motion since that evaluation, and for index 2 `J⁻¹` maps residuals of the
+    /// differential equations into the multipliers with a factor `O(c_j)`, so the
+    /// contraction factor is `O(c_j |Δq|)`: the number of steps since the evaluation times
+    /// the velocity, not small. A `J` evaluated at the converged solution gives Newton's
+    /// quadratic rate, and one or two iterations reach round-off. On a linear model with an
+    /// unchanged `c_j` the reused `J` is exact and is kept.
+    fn polish(&mut self) -> Result<(), IntegrateError> {
+        // A correction with |δᵢ| ≈ 10 ε |yᵢ| is round-off.
+        let floor = 10.0 * UROUND * self.wrms(&self.yy);
+        let reused = !self.jac_this_step;
+        // For a reused matrix, the last corrector correction, to measure its rate against.
+        let mut prev = if reused { self.lastnrm } else { f64::INFINITY };
+        for iteration in 0..POLISH_ITERATIONS {
+            self.residual_into_delta()?;
+            self.stats.polish_iterations += 1;
+            self.tmp.copy_from_slice(&self.delta);
+            if self.lin.solve(&mut self.delta).is_err() {
+                break;
+            }
+            let mut nrm = self.wrms(&self.delta);
+            let contracts = nrm.is_finite() && (nrm <= floor || nrm <= POLISH_REUSE_RATE * prev);
+            if iteration == 0 && reused && !contracts {
+                // The reused matrix contracts too slowly: re-evaluate it here and solve
+                // again for the same residual.
+                let ss = self.ss;
+                if let Err(_singular) = self.setup_jacobian()? {
+                    // Leave the step as it is; the next step re-evaluates `J`.
+                    self.cjold = f64::NAN;
+                    return Ok(());
+                }
+                // The corrector's rate estimate carries over to the fresh matrix.
+                self.ss = ss;
+                prev = f64::INFINITY;
+                self.delta.copy_from_slice(&self.tmp);
+                if self.lin.solve(&mut self.delta).is_err() {
+                    break;
+                }
+                nrm = self.wrms(&self.delta);
+            }
+            // Not shrinking (or not finite): noise, not applied.
+            if !(nrm.is_finite() && nrm < prev) {
+                break;
+            }
+            let cj = self.cj;
+            for i in 0..self.n {
+                let d = self.delta[i];
+                self.yy[i] -= d;
+                self.ee[i] -= d;
+                self.yp[i] -= cj * d;
+            }
+            if nrm <= floor || nrm > 0.25 * prev {
+                break;
+            }
+            prev = nrm;
+        }
+        Ok(())
     }
 
     fn worst_correction(&self) -> usize {

@@ -60,6 +60,32 @@ pub struct Options {
     /// Newton convergence constant: iterate until the estimated remaining correction is
     /// below this in the WRMS norm (IDA's `epcon`, default 0.33).
     pub newton_tolerance: f64,
+    /// Polish the corrector at accepted steps so that algebraic equations (the constraints
+    /// of an index-2 model) hold to round-off (default true). Acts only on models with at
+    /// least one algebraic unknown ([`crate::Model::differential`] `false`); others run
+    /// exactly as without it.
+    ///
+    /// The corrector stops at IDA's convergence test, which leaves a remaining correction
+    /// of up to `newton_tolerance` in the WRMS norm, so a constraint `Φ(q) = 0` is met only
+    /// to about `‖Φ_q‖·0.33·(rtol |q| + atol)`. With polishing, after the error test has
+    /// passed, up to 3 more full Newton iterations are taken, until the correction is at
+    /// round-off (`‖δ‖ ≤ 10 ε ‖y‖`) or stops shrinking. The iteration matrix
+    /// `J = ∂F/∂y + c_j ∂F/∂y'` in hand is kept if it contracts by at least 10⁻³ in the
+    /// first polishing iteration; otherwise (a nonlinear model with `J` from an earlier step: on an index-2
+    /// model that iteration is slow, see the `Integrator` docs) it is re-evaluated and
+    /// refactorised at the corrected solution, and Newton's quadratic rate takes the
+    /// tolerance level to round-off in one or two iterations. The new `J` serves the next
+    /// steps too.
+    ///
+    /// Cost per accepted step: one to three residual evaluations and linear solves, plus
+    /// one Jacobian evaluation and factorisation when the matrix in hand is not good
+    /// enough (most steps of a nonlinear model). The cleaner corrector solutions make the
+    /// error estimates less noisy, so fewer steps are taken. Measured (crate README,
+    /// `benches/polish.rs`): the GGL pendulum takes about 45 % fewer steps for 0.95–1.12×
+    /// the wall time; Robertson with its algebraic unknown flagged 1.6–1.7×; a nearly
+    /// linear chain with one unknown flagged algebraic 0.95–1.4×. Turn it off when the
+    /// algebraic equations need not be met below the tolerance and the time matters more.
+    pub polish_algebraic: bool,
 }
 
 impl Default for Options {
@@ -79,6 +105,7 @@ impl Default for Options {
             max_convergence_failures: 10,
             max_error_test_failures: 10,
             newton_tolerance: 0.33,
+            polish_algebraic: true,
         }
     }
 }

@@ -229,8 +229,11 @@ fn singular_after_half() -> Simple {
 #[test]
 fn a_singular_iteration_matrix_is_reported_by_both_solvers() {
     for solver in [SolverChoice::Dense, SolverChoice::Sparse] {
+        // Without polishing the step across t = 0.5 converges on the matrix evaluated
+        // before it; the next re-evaluation, past 0.5, is singular every time.
         let options = Options {
             solver,
+            polish_algebraic: false,
             ..Options::default()
         };
         let mut sol = Solution::new();
@@ -240,6 +243,30 @@ fn a_singular_iteration_matrix_is_reported_by_both_solvers() {
             panic!("{solver:?}: wrong error: {err}");
         };
         assert!(t >= 0.5, "{solver:?}: t = {t}");
+        assert!(!sol.is_empty(), "{solver:?}: rows before t = 0.5 were lost");
+        assert!(sol.t.iter().all(|&tr| tr <= t));
+    }
+}
+
+/// With polishing (the default) the iteration matrix is re-evaluated at the end of every
+/// accepted step, so no step gets across t = 0.5 on a matrix from before it: the steps
+/// shrink towards the singularity and the run stops just before it.
+#[test]
+fn a_singular_iteration_matrix_stops_a_polished_run_at_the_singularity() {
+    for solver in [SolverChoice::Dense, SolverChoice::Sparse] {
+        let options = Options {
+            solver,
+            ..Options::default()
+        };
+        let mut sol = Solution::new();
+        let mut integrator = Integrator::new(singular_after_half(), 0.0, options).unwrap();
+        let err = integrator.run(&times(), &mut sol, None).unwrap_err();
+        println!("{solver:?}: {err}");
+        let IntegrateError::StepSizeTooSmall { t, .. } = err else {
+            panic!("{solver:?}: wrong error: {err}");
+        };
+        // Measured: t = 0.5 − 4.4e-16, h = 1.7e-16 (the round-off floor 4 ε t).
+        assert!(t < 0.5 && t > 0.5 - 1e-12, "{solver:?}: t = {t}");
         assert!(!sol.is_empty(), "{solver:?}: rows before t = 0.5 were lost");
         assert!(sol.t.iter().all(|&tr| tr <= t));
     }
