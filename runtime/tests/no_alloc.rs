@@ -10,7 +10,8 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use mbd_runtime::{
     CsvSink, Integrator, Model, NullSink, Options, SolverChoice, SparseLu, SparseLuKind,
@@ -18,13 +19,27 @@ use mbd_runtime::{
 
 struct Counting;
 
-static COUNTING: AtomicBool = AtomicBool::new(false);
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    /// Set on the thread inside [`count`] only. The integrator has no threads of its own
+    /// (faer runs with `Par::Seq`), so its allocations are all on this thread; the test
+    /// harness's main thread allocates while the test thread runs (measured: 2 or 4 blocks
+    /// of 48–608 bytes at a random moment), which counted with a process-wide flag made the
+    /// test fail in about half the runs, at a random check.
+    static COUNTING_HERE: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Whether this allocation is on the counting thread (never allocates itself: a `const`
+/// thread-local without a destructor).
+fn counting() -> bool {
+    COUNTING_HERE.try_with(Cell::get).unwrap_or(false)
+}
 
 // SAFETY: forwards to the system allocator; only counts.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
+        if counting() {
             ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
         }
         // SAFETY: same contract as the caller's.
@@ -35,7 +50,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
+        if counting() {
             ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
         }
         // SAFETY: same contract as the caller's.
@@ -46,13 +61,13 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// Counts allocations made by `f` (this test binary runs its tests one at a time: there is
-/// a single test function).
+/// Counts allocations made by `f` on the calling thread (this test binary has a single
+/// test function, so no other counting runs at the same time).
 fn count<R>(f: impl FnOnce() -> R) -> (R, usize) {
     ALLOCATIONS.store(0, Ordering::SeqCst);
-    COUNTING.store(true, Ordering::SeqCst);
+    COUNTING_HERE.with(|c| c.set(true));
     let r = f();
-    COUNTING.store(false, Ordering::SeqCst);
+    COUNTING_HERE.with(|c| c.set(false));
     (r, ALLOCATIONS.load(Ordering::SeqCst))
 }
 
