@@ -93,9 +93,12 @@ const POLISH_REUSE_RATE: f64 = 1e-3;
 ///    earlier step is kept if the first polishing correction is at most 10⁻³ of the last
 ///    corrector correction, or at round-off (a linear model with `c_j` unchanged);
 ///    otherwise `J` is re-evaluated and refactorised at the current iterate and the same
-///    residual solved again. The algebraic equations (the
-///    constraints of an index-2 model) then hold to round-off at every accepted step
-///    instead of to a fraction of the tolerance.
+///    residual solved again. (On an index-2 model a `J` from an earlier step contracts
+///    slowly, at any `c_j` ratio: its constraint gradient is off by the motion since, and
+///    the multipliers amplify that error by `c_j`; a `J` at the converged solution gives
+///    Newton's quadratic rate.) The algebraic equations (the constraints of an index-2
+///    model) then hold to round-off at every accepted step instead of to a fraction of the
+///    tolerance.
 /// 7. Failures: an error test failure retries with `r = 0.9 (2 ERK + 10⁻⁴)^(−1/(k+1))`
 ///    clamped to `[0.25, 0.9]` (first failure), `r = 0.25` (second), order 1 and `r = 0.25`
 ///    (later ones); a Newton failure retries with `r = 0.25`.
