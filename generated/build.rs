@@ -2,7 +2,11 @@
 
 /// The models compiled here, relative to this crate. The reference models of the paper
 /// (`sdof_amb`, `rotating_cantilever`, `maglev_pump`) join when their elements lower.
-pub const MODELS: &[&str] = &["models/double_pendulum.mbd", "models/chain20.mbd"];
+pub const MODELS: &[&str] = &[
+    "models/double_pendulum.mbd",
+    "models/chain20.mbd",
+    "models/mechanism.mbd",
+];
 
 fn main() {
     let builder = MODELS

@@ -81,9 +81,15 @@ fn usize_lit(v: usize) -> Literal {
     Literal::usize_unsuffixed(v)
 }
 
-/// Straight-line code for a tape: `let vK = ...;` per instruction, then the outputs.
+/// Straight-line code for a tape: instruction `k` writes `v[k]` of one local array (a `let`
+/// per instruction would nest thousands of lexical scopes, which debuggers' scope trees, and
+/// LLVM's, do not survive), then the outputs are stored.
 fn tape_body(tape: &Tape, input: &TokenStream, out: &TokenStream) -> TokenStream {
-    let v = |k: usize| format_ident!("v{}", k);
+    let v = |k: usize| {
+        let k = usize_lit(k);
+        quote!(v[#k])
+    };
+    let n = usize_lit(tape.ops.len().max(1));
     let lets = tape.ops.iter().enumerate().map(|(k, op)| {
         let name = v(k);
         let expr = match *op {
@@ -139,13 +145,13 @@ fn tape_body(tape: &Tape, input: &TokenStream, out: &TokenStream) -> TokenStream
                 quote!(#a.#m(#b))
             }
         };
-        quote!(let #name: f64 = #expr;)
+        quote!(#name = #expr;)
     });
     let stores = tape.outputs.iter().enumerate().map(|(k, &slot)| {
         let (k, s) = (usize_lit(k), v(slot));
         quote!(#out[#k] = #s;)
     });
-    quote!(#(#lets)* #(#stores)*)
+    quote!(let mut v = [0.0_f64; #n]; #(#lets)* #(#stores)*)
 }
 
 /// `fn name(x: &[f64; NI], out: &mut [f64; NO])` computing `tape`.
@@ -155,7 +161,7 @@ fn kernel_fn(name: &syn::Ident, doc: &str, tape: &Tape, n_in: usize) -> TokenStr
     let unused = tape.ops.is_empty().then(|| quote!(let _ = x;));
     quote! {
         #[doc = #doc]
-        #[allow(clippy::all, unused_variables, reason = "generated straight-line code")]
+        #[allow(clippy::all, unused_variables, unused_mut, reason = "generated straight-line code")]
         fn #name(x: &[f64; #ni], out: &mut [f64; #no]) {
             #unused
             #body
@@ -190,7 +196,7 @@ fn program_fn(name: &syn::Ident, doc: &str, p: &Program) -> TokenStream {
     let body = tape_body(&tape, &quote!(x), &quote!(out));
     quote! {
         #[doc = #doc]
-        #[allow(clippy::all, unused_variables, reason = "generated straight-line code")]
+        #[allow(clippy::all, unused_variables, unused_mut, reason = "generated straight-line code")]
         fn #name(t: f64, params: &[f64], out: &mut [f64]) {
             let x: [f64; #n_in] = [#(#inputs),*];
             let Ok(out) = <&mut [f64; #n_out]>::try_from(out) else { return };

@@ -16,3 +16,9 @@ pub mod double_pendulum {
 pub mod chain20 {
     mbd_runtime::include_model!("chain20");
 }
+
+/// Every rigid-body element kind at once (`models/mechanism.mbd`).
+#[allow(clippy::all, reason = "generated")]
+pub mod mechanism {
+    mbd_runtime::include_model!("mechanism");
+}

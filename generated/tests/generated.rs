@@ -26,11 +26,14 @@ fn compiled(name: &str) -> Box<dyn Model> {
             Box::new(mbd_models::double_pendulum::model(&Default::default()).expect("pattern"))
         }
         "chain20" => Box::new(mbd_models::chain20::model(&Default::default()).expect("pattern")),
+        "mechanism" => {
+            Box::new(mbd_models::mechanism::model(&Default::default()).expect("pattern"))
+        }
         other => panic!("no compiled model {other}"),
     }
 }
 
-const MODELS: &[&str] = &["double_pendulum", "chain20"];
+const MODELS: &[&str] = &["double_pendulum", "chain20", "mechanism"];
 
 struct Lcg(u64);
 impl Lcg {
