@@ -85,17 +85,17 @@ fn usize_lit(v: usize) -> Literal {
 /// per instruction would nest thousands of lexical scopes, which debuggers' scope trees, and
 /// LLVM's, do not survive), then the outputs are stored.
 fn tape_body(tape: &Tape, input: &TokenStream, out: &TokenStream) -> TokenStream {
-    let v = |k: usize| {
-        let k = usize_lit(k);
+    let v = |k: u32| {
+        let k = usize_lit(k as usize);
         quote!(v[#k])
     };
     let n = usize_lit(tape.ops.len().max(1));
     let lets = tape.ops.iter().enumerate().map(|(k, op)| {
-        let name = v(k);
+        let name = v(k as u32);
         let expr = match *op {
             Op::Const(c) => lit(c),
             Op::Var(i) => {
-                let i = usize_lit(i);
+                let i = usize_lit(i as usize);
                 quote!(#input[#i])
             }
             Op::Add(a, b) => {
@@ -148,7 +148,7 @@ fn tape_body(tape: &Tape, input: &TokenStream, out: &TokenStream) -> TokenStream
         quote!(#name = #expr;)
     });
     let stores = tape.outputs.iter().enumerate().map(|(k, &slot)| {
-        let (k, s) = (usize_lit(k), v(slot));
+        let (k, s) = (usize_lit(k), v(slot as u32));
         quote!(#out[#k] = #s;)
     });
     quote!(let mut v = [0.0_f64; #n]; #(#lets)* #(#stores)*)

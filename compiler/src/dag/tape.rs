@@ -3,29 +3,30 @@
 
 use super::{Dag, ExprId, Func, Func2, Node};
 
-/// One instruction: operands are slots of earlier instructions.
+/// One instruction: operands are slots of earlier instructions (`u32`, so an instruction is
+/// 16 bytes and a tape stays in cache).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Op {
     /// A constant.
     Const(f64),
     /// Input `i` of the value slice.
-    Var(usize),
+    Var(u32),
     /// `a + b`
-    Add(usize, usize),
+    Add(u32, u32),
     /// `a · b`
-    Mul(usize, usize),
+    Mul(u32, u32),
     /// `a / b`
-    Div(usize, usize),
+    Div(u32, u32),
     /// `−a`
-    Neg(usize),
+    Neg(u32),
     /// `a^n`
-    Powi(usize, i32),
+    Powi(u32, i32),
     /// `a^b`
-    Pow(usize, usize),
+    Pow(u32, u32),
     /// `f(a)`
-    Call(Func, usize),
+    Call(Func, u32),
     /// `f(a, b)`
-    Call2(Func2, usize, usize),
+    Call2(Func2, u32, u32),
 }
 
 /// Straight-line code for some outputs of a DAG: instruction `k` writes slot `k`.
@@ -64,10 +65,10 @@ impl Tape {
             if !needed[i] {
                 continue;
             }
-            let s = |e: ExprId| slot[e.index()];
+            let s = |e: ExprId| slot[e.index()] as u32;
             let op = match dag.nodes()[i] {
                 Node::Const(bits) => Op::Const(f64::from_bits(bits)),
-                Node::Var(v) => Op::Var(v.index()),
+                Node::Var(v) => Op::Var(v.index() as u32),
                 Node::Add(a, b) => Op::Add(s(a), s(b)),
                 Node::Mul(a, b) => Op::Mul(s(a), s(b)),
                 Node::Div(a, b) => Op::Div(s(a), s(b)),
@@ -89,10 +90,10 @@ impl Tape {
     /// Runs the tape: `scratch` must hold `ops.len()` values; outputs go to `out`.
     pub fn eval(&self, vars: &[f64], scratch: &mut [f64], out: &mut [f64]) {
         for (k, op) in self.ops.iter().enumerate() {
-            let v = |i: usize| scratch[i];
+            let v = |i: u32| scratch[i as usize];
             scratch[k] = match *op {
                 Op::Const(c) => c,
-                Op::Var(i) => vars.get(i).copied().unwrap_or(f64::NAN),
+                Op::Var(i) => vars.get(i as usize).copied().unwrap_or(f64::NAN),
                 Op::Add(a, b) => v(a) + v(b),
                 Op::Mul(a, b) => v(a) * v(b),
                 Op::Div(a, b) => v(a) / v(b),
