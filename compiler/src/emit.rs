@@ -259,25 +259,7 @@ fn ident(name: &str) -> syn::Ident {
 /// The tapes of one generated function set: per kernel, or per instance with its data folded.
 fn units(dae: &Dae, granularity: Granularity) -> Vec<(usize, String, [Tape; 3])> {
     let defaults: Vec<f64> = dae.params.iter().map(|p| p.1).collect();
-    let data_values = {
-        let tape = Tape::new(&dae.data.dag, &dae.data.outputs);
-        let inputs: Vec<f64> = dae
-            .data
-            .inputs
-            .iter()
-            .map(|i| {
-                if let Input::Param(p) = i {
-                    defaults[*p]
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        let mut scratch = vec![0.0; tape.ops.len()];
-        let mut out = vec![0.0; tape.outputs.len()];
-        tape.eval(&inputs, &mut scratch, &mut out);
-        out
-    };
+    let data_values = dae.data.eval(&defaults, 0.0);
     let exprs = |k: &crate::lower::Kernel| -> [Vec<crate::dag::ExprId>; 3] {
         [
             k.residual.iter().map(|r| r.1).collect(),

@@ -96,11 +96,11 @@ impl Tapes {
     fn run_program(&self, p: &ProgramTape, t: f64, params: &[f64], out: &mut [f64]) {
         let mut guard = self.scratch.borrow_mut();
         let (tape, inputs) = &mut *guard;
-        for (slot, input) in inputs.iter_mut().zip(&p.inputs) {
-            *slot = match input {
-                Input::Param(i) => params[*i],
-                _ => t,
-            };
+        for (slot, value) in inputs
+            .iter_mut()
+            .zip(Program::input_values(&p.inputs, params, t))
+        {
+            *slot = value;
         }
         p.tape.eval(&inputs[..p.inputs.len()], tape, out);
     }

@@ -194,11 +194,13 @@ proptest! {
         prop_assume!(finite_everywhere(&t, &x) && want.abs() < 1e8);
         let got = dag.eval(e, &x);
         prop_assert!(close(got, want, 1e-9, 1e-12), "dag {got} vs naive {want} for {t:?}");
-        let tape = Tape::new(&dag, &[e]);
+        // Scheduled with other outputs that share its inputs, it computes the same.
+        let tape = Tape::new(&dag, &[vars[2], e, vars[0]]);
         let mut scratch = vec![0.0; tape.ops.len()];
-        let mut out = [0.0];
+        let mut out = [0.0; 3];
         tape.eval(&x, &mut scratch, &mut out);
-        prop_assert_eq!(out[0].to_bits(), got.to_bits(), "the tape computes what the dag does");
+        prop_assert_eq!(out[1].to_bits(), got.to_bits(), "a shared tape computes what a single one does");
+        prop_assert_eq!((out[0], out[2]), (x[2], x[0]));
     }
 
     #[test]

@@ -384,29 +384,13 @@ impl Dag {
     }
 
     /// Evaluates `e` with the inputs at `vars` (by [`VarId::index`]). For repeated evaluation of
-    /// several outputs, build a [`Tape`].
+    /// several outputs, build a [`Tape`] once.
     pub fn eval(&self, e: ExprId, vars: &[f64]) -> f64 {
-        let mut values = vec![0.0; e.index() + 1];
-        for i in 0..=e.index() {
-            values[i] = self.eval_node(self.nodes[i], &values, vars);
-        }
-        values[e.index()]
-    }
-
-    fn eval_node(&self, node: Node, values: &[f64], vars: &[f64]) -> f64 {
-        let v = |x: ExprId| values[x.index()];
-        match node {
-            Node::Const(bits) => f64::from_bits(bits),
-            Node::Var(x) => vars.get(x.index()).copied().unwrap_or(f64::NAN),
-            Node::Add(a, b) => v(a) + v(b),
-            Node::Mul(a, b) => v(a) * v(b),
-            Node::Div(a, b) => v(a) / v(b),
-            Node::Neg(a) => -v(a),
-            Node::Powi(a, n) => v(a).powi(n),
-            Node::Pow(a, b) => v(a).powf(v(b)),
-            Node::Call(f, a) => f.apply(v(a)),
-            Node::Call2(f, a, b) => f.apply(v(a), v(b)),
-        }
+        let tape = Tape::new(self, &[e]);
+        let mut scratch = vec![0.0; tape.ops.len()];
+        let mut out = [f64::NAN];
+        tape.eval(vars, &mut scratch, &mut out);
+        out[0]
     }
 
     /// A copy of the part of the DAG that `outputs` need, with the inputs that `value` gives a

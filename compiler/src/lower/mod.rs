@@ -189,6 +189,30 @@ pub struct Program {
     pub outputs: Vec<ExprId>,
 }
 
+impl Program {
+    /// The values of the program's inputs: params from `params`, time `t`.
+    pub fn input_values<'a>(
+        inputs: &'a [Input],
+        params: &'a [f64],
+        t: f64,
+    ) -> impl Iterator<Item = f64> + 'a {
+        inputs.iter().map(move |i| match i {
+            Input::Param(p) => params.get(*p).copied().unwrap_or(f64::NAN),
+            _ => t,
+        })
+    }
+
+    /// Evaluates the program once (allocating; for compile-time use).
+    pub fn eval(&self, params: &[f64], t: f64) -> Vec<f64> {
+        let tape = crate::dag::Tape::new(&self.dag, &self.outputs);
+        let inputs: Vec<f64> = Program::input_values(&self.inputs, params, t).collect();
+        let mut scratch = vec![0.0; tape.ops.len()];
+        let mut out = vec![0.0; tape.outputs.len()];
+        tape.eval(&inputs, &mut scratch, &mut out);
+        out
+    }
+}
+
 /// A free rigid body's place in the unknowns and its initial values.
 #[derive(Clone, Debug)]
 pub struct BodyLayout {
@@ -463,7 +487,7 @@ impl<'m> Builder<'m> {
     fn frame(&mut self, index: usize, item: &Item) -> Result<(), LowerError> {
         let name = item.name.as_ref().map_or(String::new(), |n| n.text.clone());
         let mut motion = Program::default();
-        let mut env = KernelEnv::new(self.model);
+        let mut env = KernelEnv::new();
         let (origin, rotation) = {
             let dag = &mut motion.dag;
             let origin = match Self::field(item, "origin") {
@@ -679,17 +703,7 @@ impl<'m> Builder<'m> {
                 let h = v.map(|c| s.dag.div(c, n));
                 // The global unit vector least aligned with the axis at the defaults.
                 let defaults: Vec<f64> = self.params.iter().map(|p| p.1).collect();
-                let values: Vec<f64> = env
-                    .inputs
-                    .iter()
-                    .map(|i| {
-                        if let Input::Param(p) = i {
-                            defaults[*p]
-                        } else {
-                            0.0
-                        }
-                    })
-                    .collect();
+                let values: Vec<f64> = Program::input_values(env.inputs, &defaults, 0.0).collect();
                 let hv = h.map(|c| s.dag.eval(c, &values).abs());
                 let least = (0..3).min_by(|&i, &j| hv[i].total_cmp(&hv[j])).unwrap_or(0);
                 let mut e = [0.0; 3];
@@ -737,7 +751,7 @@ impl<'m> Builder<'m> {
     fn load(&mut self, item: &Item) -> Result<(), LowerError> {
         let name = item.name.as_ref().map_or(String::new(), |n| n.text.clone());
         let mut dag = Dag::new();
-        let mut env = KernelEnv::new(self.model);
+        let mut env = KernelEnv::new();
         let on = match &item.on {
             Some(e) => self.lower.marker(&mut dag, &mut env, e)?,
             None => return Err(LowerError::Internal("a load without a marker".into())),
@@ -791,7 +805,7 @@ impl<'m> Builder<'m> {
     fn output(&mut self, item: &Item) -> Result<(), LowerError> {
         let name = item.name.as_ref().map_or(String::new(), |n| n.text.clone());
         let mut dag = Dag::new();
-        let mut env = KernelEnv::new(self.model);
+        let mut env = KernelEnv::new();
         let value = match item
             .value
             .as_ref()
@@ -843,7 +857,7 @@ impl<'m> Builder<'m> {
         name: String,
         doc: String,
         dag: Dag,
-        env: KernelEnv<'_>,
+        env: KernelEnv,
         residual: Vec<(Row, ExprId)>,
         item: &Item,
         output: usize,
@@ -903,18 +917,16 @@ pub struct SideSyms {
 }
 
 /// A kernel's environment: it makes inputs for sides, params and time as they are needed.
-pub struct KernelEnv<'m> {
-    model: &'m CheckedModel,
+pub struct KernelEnv {
     inputs: Vec<Input>,
     sides: Vec<(Owner, SideSyms)>,
     params: HashMap<usize, ExprId>,
     time: Option<VarId>,
 }
 
-impl<'m> KernelEnv<'m> {
-    fn new(model: &'m CheckedModel) -> Self {
+impl KernelEnv {
+    fn new() -> Self {
         KernelEnv {
-            model,
             inputs: Vec::new(),
             sides: Vec::new(),
             params: HashMap::new(),
@@ -943,38 +955,13 @@ impl<'m> KernelEnv<'m> {
             return i;
         }
         let side = self.sides.len();
-        let mut vars = [[VarId::from_index(0); 7]; 4];
-        let mut exprs = [[dag.constant(0.0); 7]; 4];
-        for (p, part) in [Part::Q, Part::QDot, Part::V, Part::A]
-            .into_iter()
-            .enumerate()
-        {
-            for k in 0..7 {
-                let (v, e) = self.input(
-                    dag,
-                    format!("s{side}{part:?}{k}"),
-                    Input::Side { side, part, k },
-                );
-                vars[p][k] = v;
-                exprs[p][k] = e;
-            }
-        }
-        let _ = self.model;
-        self.sides.push((
-            owner,
-            SideSyms {
-                q: exprs[0],
-                qdot: exprs[1],
-                v: exprs[2],
-                a: exprs[3],
-                vars,
-            },
-        ));
+        let syms = side_inputs(dag, &mut self.inputs, side);
+        self.sides.push((owner, syms));
         side
     }
 }
 
-impl Env for KernelEnv<'_> {
+impl Env for KernelEnv {
     fn param(&mut self, dag: &mut Dag, index: usize) -> ExprId {
         if let Some(&e) = self.params.get(&index) {
             return e;
@@ -999,6 +986,30 @@ impl Env for KernelEnv<'_> {
         let offset = lower.offset(dag, self, marker)?;
         let syms = self.sides[side].1;
         Ok(side_kinematics(dag, &syms, offset))
+    }
+}
+
+/// New inputs for side `side`: q, q̇, w, ẇ, seven components each.
+fn side_inputs(dag: &mut Dag, inputs: &mut Vec<Input>, side: usize) -> SideSyms {
+    let mut vars = [[VarId::from_index(0); 7]; 4];
+    let mut exprs = [[dag.constant(0.0); 7]; 4];
+    for (p, part) in [Part::Q, Part::QDot, Part::V, Part::A]
+        .into_iter()
+        .enumerate()
+    {
+        for k in 0..7 {
+            let (v, e) = dag.var(format!("s{side}{part:?}{k}"));
+            inputs.push(Input::Side { side, part, k });
+            vars[p][k] = v;
+            exprs[p][k] = e;
+        }
+    }
+    SideSyms {
+        q: exprs[0],
+        qdot: exprs[1],
+        v: exprs[2],
+        a: exprs[3],
+        vars,
     }
 }
 
@@ -1082,29 +1093,9 @@ impl KernelDraft {
     fn new(sides: usize) -> Self {
         let mut dag = Dag::new();
         let mut inputs = Vec::new();
-        let mut syms = Vec::new();
-        for side in 0..sides {
-            let mut vars = [[VarId::from_index(0); 7]; 4];
-            let mut exprs = [[dag.constant(0.0); 7]; 4];
-            for (p, part) in [Part::Q, Part::QDot, Part::V, Part::A]
-                .into_iter()
-                .enumerate()
-            {
-                for k in 0..7 {
-                    let (v, e) = dag.var(format!("s{side}{part:?}{k}"));
-                    inputs.push(Input::Side { side, part, k });
-                    vars[p][k] = v;
-                    exprs[p][k] = e;
-                }
-            }
-            syms.push(SideSyms {
-                q: exprs[0],
-                qdot: exprs[1],
-                v: exprs[2],
-                a: exprs[3],
-                vars,
-            });
-        }
+        let syms = (0..sides)
+            .map(|side| side_inputs(&mut dag, &mut inputs, side))
+            .collect();
         KernelDraft {
             dag,
             inputs,
