@@ -24,6 +24,7 @@
 pub mod expr;
 mod layout;
 pub mod sym;
+pub mod transfer;
 
 pub use layout::layout;
 
