@@ -114,3 +114,26 @@ fn spans_point_at_the_source_text() {
         }
     }
 }
+
+/// Regression: the checker merged the denominators of `1/(1 + Ti*s) + 1/(1 + Td*s)` because
+/// they were equal at the params' defaults, and counted one state where the realisation has two.
+#[test]
+fn equal_default_denominators_of_different_params_are_two_states() {
+    let text = "model lags
+param Ti = 1
+param Td = 1
+transfer two_lags = 1/(1 + Ti*s) + 1/(1 + Td*s)
+transfer one_lag = 1/(1 + 2*s) + 3/(1 + 2*s)
+body b { mass = 1, inertia = diag(1, 1, 1) }
+joint slide = prismatic(ground, b, axis = [1, 0, 0])
+bearing a1 = magnetic(b, ground, axis = [1, 0, 0]) { controller = two_lags, ki = 1, kx = 1 }
+bearing a2 = magnetic(b, ground @ [0, 0, 1], axis = [1, 0, 0]) { controller = one_lag, ki = 1, kx = 1 }
+";
+    let model = mbd_compiler::check_source(&mbd_compiler::Source::new("lags.mbd", text));
+    let model = model.unwrap_or_else(|f| panic!("{}", f.render(mbd_compiler::Style::Plain)));
+    // two_lags: denominators (1 + Ti s)(1 + Td s), 2 states; one_lag: constant (1 + 2s) shared, 1.
+    assert_eq!(
+        model.bearings.iter().map(|b| b.states).collect::<Vec<_>>(),
+        [2, 1]
+    );
+}

@@ -288,7 +288,9 @@ impl Rational {
 
     /// `a + b`.
     pub fn add(&self, o: &Rational) -> Rational {
-        if self.den == o.den {
+        // One denominator for both only when it is the same for every run: equal values at
+        // the params' defaults are not enough (Ti = Td = 1 by default are two lags).
+        if self.den == o.den && self.den.0.iter().all(|c| c.constant) {
             return Rational {
                 num: self.num.add(&o.num),
                 den: self.den.clone(),
