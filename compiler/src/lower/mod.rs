@@ -298,6 +298,21 @@ struct DataEnv<'p> {
     params: HashMap<usize, ExprId>,
 }
 
+impl<'p> DataEnv<'p> {
+    /// The environment of the data program, reusing the param inputs it already has.
+    fn new(inputs: &'p mut Vec<Input>, dag: &Dag) -> Self {
+        let params = inputs
+            .iter()
+            .enumerate()
+            .filter_map(|(k, input)| match input {
+                Input::Param(p) => Some((*p, dag.var_expr(VarId::from_index(k)))),
+                _ => None,
+            })
+            .collect();
+        DataEnv { inputs, params }
+    }
+}
+
 impl Env for DataEnv<'_> {
     fn param(&mut self, dag: &mut Dag, index: usize) -> ExprId {
         if let Some(&e) = self.params.get(&index) {
@@ -358,17 +373,7 @@ impl<'m> Builder<'m> {
 
     /// Lowers `e` into the data program and returns its output slots.
     fn data_value(&mut self, e: &Expr) -> Result<SymVal, LowerError> {
-        let mut env = DataEnv {
-            inputs: &mut self.data.inputs,
-            params: HashMap::new(),
-        };
-        // Reuse the param inputs already made.
-        for (k, input) in env.inputs.iter().enumerate() {
-            if let Input::Param(p) = input {
-                let e = self.data.dag.var_expr(VarId::from_index(k));
-                env.params.insert(*p, e);
-            }
-        }
+        let mut env = DataEnv::new(&mut self.data.inputs, &self.data.dag);
         self.lower.value(&mut self.data.dag, &mut env, e)
     }
 
@@ -660,16 +665,7 @@ impl<'m> Builder<'m> {
                 .map(|a| a.value.clone()),
             _ => None,
         });
-        let mut env = DataEnv {
-            inputs: &mut self.data.inputs,
-            params: HashMap::new(),
-        };
-        for (k, input) in env.inputs.iter().enumerate() {
-            if let Input::Param(p) = input {
-                env.params
-                    .insert(*p, self.data.dag.var_expr(VarId::from_index(k)));
-            }
-        }
+        let mut env = DataEnv::new(&mut self.data.inputs, &self.data.dag);
         let dag = &mut self.data.dag;
         let sa = self.lower.offset(dag, &mut env, a)?;
         let sb = self.lower.offset(dag, &mut env, b)?;
