@@ -417,6 +417,9 @@ fn module(
         usize_lit(layout.constraints),
         usize_lit(layout.mu),
     );
+    let (states_start, states_end) = (usize_lit(layout.states.start), usize_lit(layout.states.end));
+    let guard_slots = layout.guards.iter().map(|g| usize_lit(g.0));
+    let guard_why = layout.guards.iter().map(|g| g.1.as_str());
     let model_doc = format!(
         " The `{}` model ({}): {} unknowns, {} kernels, {} element instances.",
         dae.name,
@@ -488,6 +491,8 @@ fn module(
                 bodies: vec![#(#bodies),*],
                 constraints: #constraints,
                 mu: #mu,
+                states: #states_start..#states_end,
+                guards: vec![#((#guard_slots, #guard_why.to_string())),*],
             })
         }
 

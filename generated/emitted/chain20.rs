@@ -4458,6 +4458,8 @@ pub fn layout(params: &Params) -> Result<Layout, PatternError> {
         ],
         constraints: 120,
         mu: 280,
+        states: 280..280,
+        guards: vec![],
     })
 }
 /// The compiled kernels.

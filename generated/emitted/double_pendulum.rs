@@ -465,6 +465,8 @@ pub fn layout(params: &Params) -> Result<Layout, PatternError> {
         bodies: vec![(0, 0), (14, 24)],
         constraints: 12,
         mu: 28,
+        states: 28..28,
+        guards: vec![],
     })
 }
 /// The compiled kernels.

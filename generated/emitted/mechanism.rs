@@ -886,6 +886,8 @@ pub fn layout(params: &Params) -> Result<Layout, PatternError> {
         bodies: vec![(0, 0), (14, 24), (28, 48), (42, 72)],
         constraints: 23,
         mu: 56,
+        states: 56..56,
+        guards: vec![],
     })
 }
 /// The compiled kernels.

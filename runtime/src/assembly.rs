@@ -75,6 +75,25 @@ pub struct Layout {
     pub constraints: usize,
     /// Index of μ_0 (η_0 is `mu + constraints`).
     pub mu: usize,
+    /// The transfer-function states (differential, initially zero; each one's residual row
+    /// is ẋ − (A x + B u), linear in ẋ with coefficient one).
+    pub states: std::ops::Range<usize>,
+    /// Data slots that must not be zero, each with what a zero would break (the leading
+    /// denominator coefficient of a transfer function whose coefficients use params).
+    pub guards: Vec<(usize, String)>,
+}
+
+impl Layout {
+    /// Why `data` is not a valid model, if it is not: a data slot that is not finite, or a
+    /// guarded slot that is zero.
+    pub fn invalid(&self, data: &[f64]) -> Option<String> {
+        if let Some((slot, why)) = self.guards.iter().find(|(slot, _)| data[*slot] == 0.0) {
+            return Some(format!("{why} (data slot {slot} is zero)"));
+        }
+        data.iter()
+            .position(|x| !x.is_finite())
+            .map(|slot| format!("a value derived from the params is not finite (data slot {slot})"))
+    }
 }
 
 /// How a model evaluates its kernels.
@@ -240,6 +259,11 @@ impl<K: Kernels> Model for Assembled<K> {
     }
 
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
+        if let Some(reason) = self.layout.invalid(&self.data) {
+            return Err(ModelError::new(format!(
+                "the params do not make a valid model: {reason}"
+            )));
+        }
         consistent_initial(self, t0)
     }
 
@@ -280,8 +304,18 @@ impl<K: Kernels> Model for Assembled<K> {
                 value,
             });
         }
-        self.params[i] = value;
-        self.kernels.data(&self.params, &mut self.data);
+        let old = std::mem::replace(&mut self.params[i], value);
+        let mut data = vec![0.0; self.data.len()];
+        self.kernels.data(&self.params, &mut data);
+        if let Some(reason) = self.layout.invalid(&data) {
+            self.params[i] = old;
+            return Err(ParamError::Invalid {
+                name: name.into(),
+                value,
+                reason,
+            });
+        }
+        self.data = data;
         Ok(())
     }
 }
@@ -291,7 +325,8 @@ impl<K: Kernels> Model for Assembled<K> {
 /// Φ_q w + Φ_t = 0 the same way, η = 0, q̇ = w, then the acceleration-level system
 /// [M Φ_qᵀ; Φ_q 0] [ẇ; μ] = [P − Q; −γ] solved for ẇ and μ (its matrix and right-hand side
 /// come from the residual's dynamic rows and the acceleration-level constraints, both linear
-/// in ẇ and μ, evaluated at unit vectors).
+/// in ẇ and μ, evaluated at unit vectors). Transfer-function states start at zero with their
+/// rates from their own rows, ẋ = A x + B u.
 fn consistent_initial<K: Kernels>(
     m: &Assembled<K>,
     t0: f64,
@@ -383,6 +418,12 @@ fn consistent_initial<K: Kernels>(
     }
     for (&q, &w) in q_cols.iter().zip(&w_cols) {
         yp[q] = y[w];
+    }
+    if !layout.states.is_empty() {
+        m.residual(t0, &y, &yp, &mut r);
+        for k in layout.states.clone() {
+            yp[k] = -r[k];
+        }
     }
     let nz = w_cols.len() + c;
     let mut acc = vec![0.0; c];

@@ -221,3 +221,72 @@ mod tests {
         assert_eq!(group_columns(&CscPattern::dense(4)).len(), 4);
     }
 }
+
+/// How a model's Jacobian compares with central differences of its residual
+/// ([`check_jacobian`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JacobianCheck {
+    /// The largest |J_ij − D_ij| / s_j over all entries, with s_j the largest |D_ij| or
+    /// |J_ij| of column j (so each column is compared at its own scale).
+    pub error: f64,
+    /// Where it occurs (row, column).
+    pub at: (usize, usize),
+    /// Entries the differences find (|D_ij| > `tiny` s_j) that the pattern lacks.
+    pub missing: Vec<(usize, usize, f64)>,
+}
+
+/// Compares `m`'s Jacobian `J = ∂F/∂y + c_j ∂F/∂y'` at (t, y, y') with central differences
+/// along each unknown and its rate together:
+/// `D e_j = (F(y + h_j e_j, y' + c_j h_j e_j) − F(y − h_j e_j, y' − c_j h_j e_j)) / (2 h_j)`,
+/// the steps `h` chosen by the caller for the unknowns' scales. A test reference, not for
+/// integration: it costs 2n residuals.
+pub fn check_jacobian<M: Model + ?Sized>(
+    m: &M,
+    t: f64,
+    y: &[f64],
+    yp: &[f64],
+    cj: f64,
+    h: &[f64],
+    tiny: f64,
+) -> JacobianCheck {
+    let n = m.n_unknowns();
+    let pattern = m.pattern();
+    let mut values = vec![0.0; pattern.nnz()];
+    m.jacobian(t, y, yp, cj, &mut values);
+    let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
+    let mut check = JacobianCheck {
+        error: 0.0,
+        at: (0, 0),
+        missing: Vec::new(),
+    };
+    for col in 0..n {
+        let (mut y1, mut y2, mut p1, mut p2) = (y.to_vec(), y.to_vec(), yp.to_vec(), yp.to_vec());
+        y1[col] += h[col];
+        y2[col] -= h[col];
+        p1[col] += cj * h[col];
+        p2[col] -= cj * h[col];
+        m.residual(t, &y1, &p1, &mut rp);
+        m.residual(t, &y2, &p2, &mut rm);
+        let d: Vec<f64> = (0..n).map(|i| (rp[i] - rm[i]) / (2.0 * h[col])).collect();
+        let mut j = vec![0.0; n];
+        for k in pattern.col_range(col) {
+            j[pattern.row_idx()[k]] = values[k];
+        }
+        let scale = d
+            .iter()
+            .chain(&j)
+            .fold(0.0_f64, |a, x| a.max(x.abs()))
+            .max(f64::MIN_POSITIVE);
+        for row in 0..n {
+            if pattern.find(row, col).is_none() && d[row].abs() > tiny * scale {
+                check.missing.push((row, col, d[row]));
+            }
+            let e = (j[row] - d[row]).abs() / scale;
+            if e > check.error {
+                check.error = e;
+                check.at = (row, col);
+            }
+        }
+    }
+    check
+}

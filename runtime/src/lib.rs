@@ -66,7 +66,7 @@ mod output;
 
 pub use bdf::{Integrator, Statistics};
 pub use error::{IntegrateError, Unknown};
-pub use fd::FiniteDifference;
+pub use fd::{FiniteDifference, JacobianCheck, check_jacobian};
 pub use linear::{DenseLu, LinearError, LinearSolver, SolverChoice, SparseLu, SparseLuKind};
 pub use model::{CscPattern, Model, ModelError, ParamError, PatternError};
 pub use options::{Options, Tolerance};

@@ -149,6 +149,16 @@ pub enum ParamError {
         /// The rejected value.
         value: f64,
     },
+    /// The value makes the model invalid (a transfer function's leading coefficient becomes
+    /// zero, a derived quantity is not finite); the model keeps its previous value.
+    Invalid {
+        /// The parameter.
+        name: String,
+        /// The rejected value.
+        value: f64,
+        /// What it breaks.
+        reason: String,
+    },
 }
 
 impl fmt::Display for ParamError {
@@ -165,6 +175,11 @@ impl fmt::Display for ParamError {
             ParamError::NonFinite { name, value } => {
                 write!(f, "parameter `{name}` must be finite, got {value}")
             }
+            ParamError::Invalid {
+                name,
+                value,
+                reason,
+            } => write!(f, "parameter `{name}` = {value} is not allowed: {reason}"),
         }
     }
 }

@@ -48,10 +48,17 @@ pub trait Env {
         lower: &Lowerer<'_>,
         marker: &Marker,
     ) -> Result<Kinematics, LowerError>;
-    /// A function of a bearing's state (`gap`, `current`, `force`).
-    fn bearing(&mut self, _dag: &mut Dag, func: &str, _index: usize) -> Result<ExprId, LowerError> {
-        Err(LowerError::Unsupported(format!(
-            "`{func}(..)` of a bearing (magnetic bearings arrive with the rotor-bearing elements)"
+    /// A function of a bearing's state (`gap`, `current`, `force`), where the context has the
+    /// bearing's unknowns.
+    fn bearing(
+        &mut self,
+        _dag: &mut Dag,
+        _lower: &Lowerer<'_>,
+        func: &str,
+        _index: usize,
+    ) -> Result<ExprId, LowerError> {
+        Err(LowerError::Internal(format!(
+            "`{func}(..)` of a bearing where only constants are allowed"
         )))
     }
 }
@@ -316,7 +323,7 @@ impl<'m> Lowerer<'m> {
                     SymVal::Item(ItemKind::Bearing, i) => i,
                     _ => return Err(internal("a bearing function of a non-bearing")),
                 };
-                return Ok(SymVal::Scalar(env.bearing(dag, name, index)?));
+                return Ok(SymVal::Scalar(env.bearing(dag, self, name, index)?));
             }
             _ => {}
         }

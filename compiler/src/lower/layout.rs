@@ -37,6 +37,7 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
                 Input::Side { side, part, k } => side_src(side, part, k),
                 Input::Own { k, rate: false } => Src::Y(inst.own[k]),
                 Input::Own { k, rate: true } => Src::Yp(inst.own[k]),
+                Input::Other { instance, k } => Src::Y(dae.instances[instance].own[k]),
                 Input::Data(d) => Src::Data(inst.data[d]),
                 Input::Param(p) => Src::Param(p),
                 Input::Time => Src::Time,
@@ -55,6 +56,7 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
                 Row::Dyn { side, k } => side_row(side, 7 + k),
                 Row::Position(c) => Some(dae.mu + inst.constraint + c),
                 Row::Velocity(c) => Some(eta + inst.constraint + c),
+                Row::State(x) => Some(inst.own[2 * k.constraints() + x]),
                 Row::Output(c) => {
                     output_cols.push(inst.output + c);
                     None
@@ -109,5 +111,7 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
         bodies: dae.bodies.iter().map(|b| (b.q, b.initial)).collect(),
         constraints: dae.constraints,
         mu: dae.mu,
+        states: dae.states.clone(),
+        guards: dae.guards.clone(),
     })
 }

@@ -23,6 +23,7 @@
 
 pub mod expr;
 mod layout;
+mod rotor;
 pub mod sym;
 pub mod transfer;
 
@@ -83,12 +84,21 @@ pub enum Input {
         /// Which component.
         k: usize,
     },
-    /// The element's own unknown `k` (its value, or its rate if `rate`).
+    /// The element's own unknown `k` (its value, or its rate if `rate`): multipliers μ, η,
+    /// then transfer-function states.
     Own {
         /// Which.
         k: usize,
         /// y' rather than y.
         rate: bool,
+    },
+    /// Own unknown `k` of another instance (an output or load that reads a bearing's
+    /// control states).
+    Other {
+        /// The instance, by index in [`Dae::instances`].
+        instance: usize,
+        /// Which of its own unknowns.
+        k: usize,
     },
     /// Per-instance data slot `k`.
     Data(usize),
@@ -119,6 +129,8 @@ pub enum Row {
     Position(usize),
     /// The element's velocity constraint `k` (the row of its η_k).
     Velocity(usize),
+    /// The equation of the element's transfer-function state `k` (the row of that unknown).
+    State(usize),
     /// Output column `k` of the element (outputs only).
     Output(usize),
 }
@@ -143,10 +155,21 @@ pub struct Kernel {
     pub accel: Vec<(usize, ExprId)>,
     /// Number of sides.
     pub sides: usize,
-    /// Number of own unknowns.
+    /// Number of own unknowns: 2 m multipliers (μ then η), then the states.
     pub own: usize,
+    /// Number of own transfer-function states (the last of the own unknowns).
+    pub states: usize,
+    /// Their names (`controller.x0`), prefixed with the instance's name in the unknowns.
+    pub state_names: Vec<String>,
     /// Number of data slots.
     pub data: usize,
+}
+
+impl Kernel {
+    /// Number of scalar constraints m of an instance.
+    pub fn constraints(&self) -> usize {
+        (self.own - self.states) / 2
+    }
 }
 
 /// What a side of an instance is bound to.
@@ -173,6 +196,8 @@ pub struct Instance {
     pub data: Vec<usize>,
     /// First global constraint index (its μ_k is unknown `mu + constraint + k`).
     pub constraint: usize,
+    /// First of its transfer-function states, counted over all instances.
+    pub state: usize,
     /// First output column.
     pub output: usize,
     /// The item it comes from.
@@ -259,6 +284,10 @@ pub struct Dae {
     pub constraints: usize,
     /// Index of μ_0 (η_0 follows the μs).
     pub mu: usize,
+    /// The transfer-function states: after the bodies, before the multipliers.
+    pub states: std::ops::Range<usize>,
+    /// Data slots that must not be zero at run time, and why.
+    pub guards: Vec<(usize, String)>,
     /// Output column names.
     pub outputs: Vec<String>,
 }
@@ -287,9 +316,27 @@ struct Builder<'m> {
     kernel_index: HashMap<String, usize>,
     instances: Vec<Instance>,
     constraints: usize,
+    /// Transfer-function states so far.
+    states: usize,
+    /// Data slots that must stay nonzero, and why.
+    guards: Vec<(usize, String)>,
+    /// The instance of each bearing, by bearing index.
+    bearing_instances: Vec<usize>,
     outputs: Vec<String>,
     /// Initial orientation (data slots of λ) of each body, and of each frame at t = 0.
     initial_rotation: HashMap<Owner, Quat>,
+    /// Initial position of each body's origin, and of each frame's at t = 0.
+    initial_position: HashMap<Owner, V3>,
+}
+
+/// A body's mass, inertia (body frame, about the centre of mass) and initial motion (global).
+struct BodyInit {
+    mass: ExprId,
+    inertia: M3,
+    position: V3,
+    orientation: Quat,
+    velocity: V3,
+    omega: V3,
 }
 
 /// The data program's environment: params are its inputs, time is 0 (initial values).
@@ -356,8 +403,12 @@ impl<'m> Builder<'m> {
             kernel_index: HashMap::new(),
             instances: Vec::new(),
             constraints: 0,
+            states: 0,
+            guards: Vec::new(),
+            bearing_instances: Vec::new(),
             outputs: Vec::new(),
             initial_rotation: HashMap::new(),
+            initial_position: HashMap::new(),
         };
         // Ground: at rest at the origin.
         let mut ground = Program::default();
@@ -397,22 +448,6 @@ impl<'m> Builder<'m> {
     }
 
     fn build(mut self) -> Result<Dae, LowerError> {
-        for kind in [
-            ItemKind::Shaft,
-            ItemKind::Beam,
-            ItemKind::Bearing,
-            ItemKind::Mount,
-            ItemKind::Unbalance,
-        ] {
-            if let Some(item) = items(self.model, kind).next() {
-                let name = item.name.as_ref().map_or("", |n| n.text.as_str());
-                return Err(LowerError::Unsupported(format!(
-                    "`{} {name}`: {}s arrive with the rotor-bearing elements",
-                    kind.keyword(),
-                    kind.keyword()
-                )));
-            }
-        }
         let gravity = match items(self.model, ItemKind::Gravity)
             .next()
             .and_then(|g| g.value.as_ref())
@@ -432,8 +467,22 @@ impl<'m> Builder<'m> {
         for (i, item) in items(self.model, ItemKind::Body).enumerate() {
             self.body(i, item, gravity)?;
         }
+        for (i, item) in items(self.model, ItemKind::Shaft).enumerate() {
+            self.shaft(i, item, gravity)?;
+        }
         for joint in &self.model.joints {
             self.joint(joint.kind, &joint.name, &joint.a, &joint.b)?;
+        }
+        for link in &self.model.links {
+            self.link(link)?;
+        }
+        for (i, item) in items(self.model, ItemKind::Bearing).enumerate() {
+            self.bearing(i, item)?;
+        }
+        for load in &self.model.loads {
+            if load.kind == ItemKind::Unbalance {
+                self.unbalance(load)?;
+            }
         }
         for item in items(self.model, ItemKind::Force).chain(items(self.model, ItemKind::Torque)) {
             self.load(item)?;
@@ -442,15 +491,28 @@ impl<'m> Builder<'m> {
             self.output(item)?;
         }
         let n_bodies = self.bodies.len();
-        let mu = 14 * n_bodies;
+        let states = 14 * n_bodies..14 * n_bodies + self.states;
+        let mu = states.end;
         let n = mu + 2 * self.constraints;
+        let mut state_names = Vec::with_capacity(self.states);
         for inst in &mut self.instances {
-            let m = self.kernels[inst.kernel].own / 2;
+            let kernel = &self.kernels[inst.kernel];
+            let m = kernel.constraints();
             let (c, eta) = (
                 mu + inst.constraint,
                 mu + self.constraints + inst.constraint,
             );
-            inst.own = (c..c + m).chain(eta..eta + m).collect();
+            let x = states.start + inst.state;
+            inst.own = (c..c + m)
+                .chain(eta..eta + m)
+                .chain(x..x + kernel.states)
+                .collect();
+            state_names.extend(
+                kernel
+                    .state_names
+                    .iter()
+                    .map(|s| format!("{}.{s}", inst.name)),
+            );
         }
         let mut unknowns = Vec::with_capacity(n);
         for b in &self.bodies {
@@ -470,6 +532,7 @@ impl<'m> Builder<'m> {
                 }
             }
         }
+        unknowns.extend(state_names);
         unknowns.extend(constraint_names.iter().map(|c| format!("mu.{c}")));
         unknowns.extend(constraint_names.iter().map(|c| format!("eta.{c}")));
         let mut differential = vec![true; mu];
@@ -486,6 +549,8 @@ impl<'m> Builder<'m> {
             instances: self.instances,
             constraints: self.constraints,
             mu,
+            states,
+            guards: self.guards,
             outputs: self.outputs,
         })
     }
@@ -521,11 +586,17 @@ impl<'m> Builder<'m> {
         motion.outputs = q.iter().chain(&v).chain(&a).copied().collect();
         motion.inputs = env.inputs;
         self.frames.push(FrameLayout { name, motion });
-        // Its orientation at t = 0, for joints that lock relative orientations.
+        // Its pose at t = 0, for joints that lock relative orientations and for the rest
+        // state of force elements.
         if let Some(e) = Self::field(item, "orientation")
             && let SymVal::Rot(q) = self.data_value(e)?
         {
             self.initial_rotation.insert(Owner::Frame(Some(index)), q);
+        }
+        if let Some(e) = Self::field(item, "origin")
+            && let SymVal::Vec3(v) = self.data_value(e)?
+        {
+            self.initial_position.insert(Owner::Frame(Some(index)), v);
         }
         Ok(())
     }
@@ -570,43 +641,61 @@ impl<'m> Builder<'m> {
             Some(SymVal::Vec3(v)) => v,
             _ => zero3,
         };
+        let init = BodyInit {
+            mass,
+            inertia,
+            position,
+            orientation,
+            velocity,
+            omega,
+        };
+        self.add_body(BodyRef::Declared(index), name, init, gravity, item.span);
+        Ok(())
+    }
+
+    /// A free body (a declared one or a shaft node) with its initial values and its kernel.
+    fn add_body(
+        &mut self,
+        owner: BodyRef,
+        name: String,
+        init: BodyInit,
+        gravity: V3,
+        span: mbd_dsl::Span,
+    ) {
         // λ̇ = ½ Gᵀ ω' with ω' = Aᵀ ω (body frame).
         let mut s = Sym {
             dag: &mut self.data.dag,
         };
-        let a = s.rotation(orientation);
-        let omega_body = s.mat_t_vec(&a, omega);
-        let g = s.g_matrix(orientation);
+        let a = s.rotation(init.orientation);
+        let omega_body = s.mat_t_vec(&a, init.omega);
+        let g = s.g_matrix(init.orientation);
         let ld = s.g_t_times(&g, omega_body);
         let half = s.c(0.5);
         let ldot = ld.map(|x| s.dag.mul(half, x));
-        let initial: Vec<ExprId> = position
+        let initial: Vec<ExprId> = init
+            .position
             .iter()
-            .chain(&orientation)
-            .chain(&velocity)
+            .chain(&init.orientation)
+            .chain(&init.velocity)
             .chain(&ldot)
             .copied()
             .collect();
         let initial = self.data_slots(&initial);
         let body = self.bodies.len();
-        self.body_index.insert(BodyRef::Declared(index), body);
+        self.body_index.insert(owner, body);
         self.initial_rotation
-            .insert(Owner::Body(BodyRef::Declared(index)), orientation);
+            .insert(Owner::Body(owner), init.orientation);
+        self.initial_position
+            .insert(Owner::Body(owner), init.position);
         self.bodies.push(BodyLayout {
             name: name.clone(),
             q: 14 * body,
             initial,
         });
         // Per-instance data: m, J (xx, yy, zz, xy, xz, yz), g.
-        let j = [
-            inertia[0][0],
-            inertia[1][1],
-            inertia[2][2],
-            inertia[0][1],
-            inertia[0][2],
-            inertia[1][2],
-        ];
-        let data: Vec<ExprId> = std::iter::once(mass).chain(j).chain(gravity).collect();
+        let j = init.inertia;
+        let j = [j[0][0], j[1][1], j[2][2], j[0][1], j[0][2], j[1][2]];
+        let data: Vec<ExprId> = std::iter::once(init.mass).chain(j).chain(gravity).collect();
         let first = self.data_slots(&data);
         let kernel = self.kernel("body", body_kernel);
         let constraint = self.constraints;
@@ -618,10 +707,10 @@ impl<'m> Builder<'m> {
             own: Vec::new(),
             data: (first..first + data.len()).collect(),
             constraint,
+            state: 0,
             output: 0,
-            span: item.span,
+            span,
         });
-        Ok(())
     }
 
     /// The kernel called `name`, built on first use.
@@ -739,6 +828,7 @@ impl<'m> Builder<'m> {
             own: Vec::new(),
             data: (first..first + data.len()).collect(),
             constraint,
+            state: 0,
             output: 0,
             span: item.map_or_else(mbd_dsl::Span::default, |i| i.span),
         });
@@ -749,6 +839,7 @@ impl<'m> Builder<'m> {
         let name = item.name.as_ref().map_or(String::new(), |n| n.text.clone());
         let mut dag = Dag::new();
         let mut env = KernelEnv::new();
+        env.bearings = self.bearing_instances.clone();
         let on = match &item.on {
             Some(e) => self.lower.marker(&mut dag, &mut env, e)?,
             None => return Err(LowerError::Internal("a load without a marker".into())),
@@ -768,24 +859,18 @@ impl<'m> Builder<'m> {
         let mut s = Sym { dag: &mut dag };
         let lambda = [syms.q[3], syms.q[4], syms.q[5], syms.q[6]];
         let a = s.rotation(lambda);
-        let g = s.g_matrix(lambda);
         // P = [F; 2 Gᵀ (s̃' Aᵀ F)] for a force; [0; 2 Gᵀ Aᵀ T] for a torque (Eq. 5, 8).
-        let zero = s.c(0.0);
-        let two = s.c(2.0);
-        let (pr, body_moment) = if item.kind == ItemKind::Force {
-            let local = s.mat_t_vec(&a, value);
-            (value, s.cross(offset, local))
+        let p = if item.kind == ItemKind::Force {
+            rotor::generalised_force(&mut s, lambda, &a, offset, value, None)
         } else {
-            ([zero; 3], s.mat_t_vec(&a, value))
+            let zero = s.cv([0.0; 3]);
+            rotor::generalised_force(&mut s, lambda, &a, offset, zero, Some(value))
         };
-        let pl = s.g_t_times(&g, body_moment);
-        let pl = pl.map(|x| s.dag.mul(two, x));
         // The residual holds −P.
-        let residual: Vec<(Row, ExprId)> = pr
-            .iter()
-            .chain(&pl)
+        let residual: Vec<(Row, ExprId)> = p
+            .into_iter()
             .enumerate()
-            .map(|(k, &p)| (Row::Dyn { side, k }, s.dag.neg(p)))
+            .map(|(k, p)| (Row::Dyn { side, k }, s.dag.neg(p)))
             .collect();
         let doc = format!("{} `{name}`", item.kind.keyword());
         self.per_instance_kernel(
@@ -803,6 +888,7 @@ impl<'m> Builder<'m> {
         let name = item.name.as_ref().map_or(String::new(), |n| n.text.clone());
         let mut dag = Dag::new();
         let mut env = KernelEnv::new();
+        env.bearings = self.bearing_instances.clone();
         let value = match item
             .value
             .as_ref()
@@ -874,6 +960,8 @@ impl<'m> Builder<'m> {
             accel: Vec::new(),
             sides: sides.len(),
             own: 0,
+            states: 0,
+            state_names: Vec::new(),
             data: 0,
         };
         differentiate(&mut kernel);
@@ -886,6 +974,7 @@ impl<'m> Builder<'m> {
             own: Vec::new(),
             data: Vec::new(),
             constraint: 0,
+            state: 0,
             output,
             span: item.span,
         });
@@ -919,6 +1008,10 @@ pub struct KernelEnv {
     sides: Vec<(Owner, SideSyms)>,
     params: HashMap<usize, ExprId>,
     time: Option<VarId>,
+    /// The instance of each bearing (for `gap(..)`, `current(..)`, `force(..)`).
+    bearings: Vec<usize>,
+    /// Inputs made for other instances' unknowns: (instance, own unknown) → input.
+    others: HashMap<(usize, usize), ExprId>,
 }
 
 impl KernelEnv {
@@ -928,6 +1021,8 @@ impl KernelEnv {
             sides: Vec::new(),
             params: HashMap::new(),
             time: None,
+            bearings: Vec::new(),
+            others: HashMap::new(),
         }
     }
 
@@ -983,6 +1078,16 @@ impl Env for KernelEnv {
         let offset = lower.offset(dag, self, marker)?;
         let syms = self.sides[side].1;
         Ok(side_kinematics(dag, &syms, offset))
+    }
+
+    fn bearing(
+        &mut self,
+        dag: &mut Dag,
+        lower: &Lowerer<'_>,
+        func: &str,
+        index: usize,
+    ) -> Result<ExprId, LowerError> {
+        self.bearing_signal(dag, lower, func, index)
     }
 }
 
@@ -1047,7 +1152,10 @@ fn differentiate(kernel: &mut Kernel) {
         if matches!(kernel.residual.first(), Some((Row::Output(_), _))) {
             break; // outputs have no Jacobian
         }
-        if !matches!(input, Input::Side { .. } | Input::Own { .. }) {
+        if !matches!(
+            input,
+            Input::Side { .. } | Input::Own { .. } | Input::Other { .. }
+        ) {
             continue;
         }
         let seeds = HashMap::from([(VarId::from_index(index), one)]);
@@ -1182,6 +1290,8 @@ impl KernelDraft {
             accel,
             sides,
             own,
+            states: 0,
+            state_names: Vec::new(),
             data,
         };
         differentiate(&mut k);
