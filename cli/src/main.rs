@@ -1,5 +1,8 @@
-//! The `mbd` command: checks models and prints the simulators generated for them (simulate,
-//! plot and the pump study follow).
+//! The `mbd` command: checks models, prints the simulators generated for them, simulates them
+//! (`simulate`) and plots the results (`plot`); the pump study follows.
+
+mod plot;
+mod simulate;
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -10,9 +13,10 @@ use mbd_compiler::{Source, Style};
 
 /// mbd: a model compiler and simulator for rotating machinery on magnetic bearings.
 ///
-/// Write a model in a `.mbd` file (see docs/language.md), then check it with `mbd check`.
+/// Write a model in a `.mbd` file (see docs/language.md), check it with `mbd check`, run it
+/// with `mbd simulate` and draw the results with `mbd plot`.
 #[derive(Parser)]
-#[command(name = "mbd", version, about, long_about)]
+#[command(name = "mbd", version, about, long_about, after_help = EXAMPLES)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -37,13 +41,50 @@ enum Command {
         /// The .mbd file.
         file: PathBuf,
     },
+    /// Simulate a model from t = 0 to --t-end; write its outputs to CSV and print a summary.
+    ///
+    /// MODEL is a .mbd file, which is checked, lowered and run by the interpreter, or the
+    /// name of a model compiled into mbd (faster; listed below). The outputs (the model's
+    /// `output` items) are written every --dt-out seconds to a CSV file with the header
+    /// `t,<outputs>`. A progress bar shows on a terminal.
+    #[command(after_help = simulate::after_help())]
+    Simulate(simulate::Args),
+    /// Draw columns of a CSV file (such as `mbd simulate` writes) as an SVG plot.
+    ///
+    /// Time histories by default (the column `t` on the horizontal axis); with --x another
+    /// column, x–y orbits. One line per --y column, with a legend.
+    #[command(after_help = plot::EXAMPLES)]
+    Plot(plot::Args),
 }
+
+const EXAMPLES: &str = "\
+Examples:
+  mbd check generated/models/maglev_pump.mbd
+  mbd simulate double_pendulum --t-end 2 --plot double_pendulum.svg
+  mbd simulate pendulum.mbd --t-end 5 --set L=0.3 --out pendulum.csv
+  mbd plot pendulum.csv --y x,z -o pendulum.svg
+
+Run `mbd help <command>` for the options of each command.";
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Check { files, plain } => check(&files, plain),
         Command::Emit { file } => emit(&file),
+        Command::Simulate(args) => report(simulate::run(&args)),
+        Command::Plot(args) => report(plot::run(&args)),
+    }
+}
+
+/// Prints a command's error (its text is complete: what failed and what to do) and maps it to
+/// the exit code.
+fn report(result: Result<(), String>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::FAILURE
+        }
     }
 }
 

@@ -22,3 +22,40 @@ pub mod chain20 {
 pub mod mechanism {
     mbd_runtime::include_model!("mechanism");
 }
+
+/// Declares [`COMPILED`] and [`compiled`] over the modules above: one name per compiled model.
+macro_rules! registry {
+    ($($name:ident),* $(,)?) => {
+        /// The names of the compiled models, in the order of [`compiled`]'s registry.
+        pub const COMPILED: &[&str] = &[$(stringify!($name)),*];
+
+        /// The compiled model `name` with its default params, as a boxed
+        /// [`mbd_runtime::Model`]; `None` when no compiled model has that name (see
+        /// [`COMPILED`]). The error is the generated layout's, which the tests of this crate
+        /// rule out for the models here.
+        ///
+        /// ```
+        /// use mbd_runtime::Model;
+        ///
+        /// for name in mbd_models::COMPILED {
+        ///     let model = mbd_models::compiled(name).expect("listed").expect("pattern");
+        ///     assert!(model.n_unknowns() > 0);
+        /// }
+        /// assert!(mbd_models::compiled("no_such_model").is_none());
+        /// ```
+        pub fn compiled(
+            name: &str,
+        ) -> Option<Result<Box<dyn mbd_runtime::Model>, mbd_runtime::PatternError>> {
+            match name {
+                $(stringify!($name) => Some(
+                    $name::model(&$name::Params::default())
+                        .map(|m| Box::new(m) as Box<dyn mbd_runtime::Model>),
+                ),)*
+                _ => None,
+            }
+        }
+    };
+}
+
+// Adding a compiled model: its `pub mod` above, and its name here.
+registry!(double_pendulum, chain20, mechanism);

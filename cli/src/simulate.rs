@@ -1,0 +1,432 @@
+//! `mbd simulate`: loads a model (a `.mbd` file, run by the interpreter, or a model compiled
+//! into `mbd-models` by name), sets its params, integrates it with the BDF integrator, streams
+//! the outputs to CSV with a progress bar on a terminal, and prints a summary.
+
+use std::fs::File;
+use std::io::{BufWriter, IsTerminal};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use indicatif::{ProgressBar, ProgressStyle};
+use mbd_compiler::{Source, Style};
+use mbd_runtime::{
+    CsvSink, Header, IntegrateError, Integrator, Model, Options, Progress, Sink, Statistics,
+};
+
+use crate::plot;
+
+/// The options of `mbd simulate`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// A `.mbd` file (checked, lowered and run by the interpreter), or the name of a model
+    /// compiled into mbd (see the list below).
+    #[arg(value_name = "MODEL")]
+    pub model: String,
+    /// The end time, in seconds; the run starts at t = 0.
+    #[arg(long, value_name = "T")]
+    pub t_end: f64,
+    /// The output interval: a CSV row every D seconds, and one at T_END (default: T_END/1000).
+    #[arg(long, value_name = "D")]
+    pub dt_out: Option<f64>,
+    /// Sets a param of the model before the run (repeat for several). An unknown name gives
+    /// an error that lists the model's params.
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
+    pub set: Vec<(String, f64)>,
+    /// Relative tolerance of the integrator's local error test.
+    #[arg(long, value_name = "R", default_value_t = 1e-6)]
+    pub rtol: f64,
+    /// Absolute tolerance of the integrator's local error test (all unknowns).
+    #[arg(long, value_name = "A", default_value_t = 1e-8)]
+    pub atol: f64,
+    /// The most integration steps before the run stops with an error.
+    #[arg(long, value_name = "N", default_value_t = Options::default().max_steps)]
+    pub max_steps: usize,
+    /// The CSV file to write: a header `t,<outputs>`, then one row per output time (default:
+    /// `<model>.csv` in the current directory, after the file stem or the compiled model's
+    /// name).
+    #[arg(long, value_name = "FILE.csv")]
+    pub out: Option<PathBuf>,
+    /// Also draw every output over time into this SVG file after the run.
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+/// The `after_help` of `mbd simulate`: examples and the compiled models.
+pub fn after_help() -> String {
+    format!(
+        "\
+Examples:
+  mbd simulate double_pendulum --t-end 2
+      the compiled double pendulum for 2 s: a row every 2 ms in double_pendulum.csv
+  mbd simulate pendulum.mbd --t-end 5 --dt-out 0.01 --set L=0.3 --out short.csv --plot short.svg
+      a model file through the interpreter, its param L changed, the outputs also drawn
+
+The summary (steps, evaluations, wall time, real-time factor) goes to stdout. When the
+integrator fails, the run stops with the error and the time reached, exits with 1, and the
+CSV keeps every row written before the failure.
+
+Compiled models: {}",
+        mbd_models::COMPILED.join(", ")
+    )
+}
+
+/// `--set NAME=VALUE` → `(NAME, VALUE)`.
+fn parse_assignment(text: &str) -> Result<(String, f64), String> {
+    let Some((name, value)) = text.split_once('=') else {
+        return Err(format!("expected NAME=VALUE, got `{text}`"));
+    };
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(format!("expected NAME=VALUE, got `{text}` (no name)"));
+    }
+    let value: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{}` is not a number (in `{text}`)", value.trim()))?;
+    Ok((name.to_owned(), value))
+}
+
+/// The most output rows a run may ask for (a typo in `--dt-out` should not fill the disk).
+const MAX_ROWS: f64 = 1e8;
+
+/// `mbd simulate`.
+pub fn run(args: &Args) -> Result<(), String> {
+    let times = output_times(args.t_end, args.dt_out)?;
+    let (name, mut model) = load(&args.model)?;
+    for (param, value) in &args.set {
+        model
+            .set_param(param, *value)
+            .map_err(|e| format!("--set {param}={value}: {e}"))?;
+    }
+    let options = Options {
+        max_steps: args.max_steps,
+        ..Options::with_tolerances(args.rtol, args.atol)
+    };
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("{name}.csv")));
+
+    let started = Instant::now();
+    let mut integrator = Integrator::new(model, 0.0, options)
+        .map_err(|e| format!("{name}: cannot start the run: {e}"))?;
+    let file = File::create(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut sink = Tracked::new(CsvSink::new(BufWriter::new(file)));
+    let bar = progress_bar();
+    let mut last_position = u64::MAX;
+    let mut on_progress = |p: Progress| {
+        if let Some(bar) = &bar {
+            let position = (p.fraction * BAR_LENGTH as f64) as u64;
+            if position != last_position {
+                last_position = position;
+                bar.set_position(position);
+                bar.set_message(format!("t = {:.4e}", p.t));
+            }
+        }
+    };
+    let result = integrator.run(&times, &mut sink, Some(&mut on_progress));
+    let wall = started.elapsed();
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    let summary = Summary {
+        name: &name,
+        stats: integrator.stats(),
+        wall,
+        t_reached: integrator.t().min(args.t_end),
+        finished: result.is_ok(),
+        rows: sink.rows,
+        last_row: sink.last_t,
+        out: &out,
+    };
+    summary.print();
+    if let Err(e) = result {
+        let kept = match sink.last_t {
+            Some(t) => format!(
+                "{} keeps the {} written before the failure, up to t = {}",
+                out.display(),
+                rows(sink.rows),
+                short(t)
+            ),
+            None => format!("{} has the header only (no rows)", out.display()),
+        };
+        let hint = match e {
+            IntegrateError::TooManySteps { .. } => {
+                "\nhint: raise --max-steps, or loosen --rtol and --atol"
+            }
+            IntegrateError::NonFiniteResidual { .. } | IntegrateError::NonFiniteJacobian { .. } => {
+                "\nhint: an expression of the model is undefined there (a division by zero, the \
+                 square root of a negative number...), or the motion has become unbounded"
+            }
+            _ => "",
+        };
+        return Err(format!(
+            "{name}: the simulation stopped at t = {}: {e}\n{kept}{hint}",
+            short(integrator.t())
+        ));
+    }
+    if let Some(svg) = &args.plot {
+        let table = plot::Table::read(&out)?;
+        let outputs: Vec<String> = table.names.iter().skip(1).cloned().collect();
+        if outputs.is_empty() {
+            return Err(format!(
+                "{name} has no outputs to plot (add `output` items)"
+            ));
+        }
+        plot::draw(&table, "t", &outputs, svg, &name)?;
+        println!("plot: {}", svg.display());
+    }
+    Ok(())
+}
+
+/// The output times `0, D, 2D, ...` and `t_end`.
+fn output_times(t_end: f64, dt_out: Option<f64>) -> Result<Vec<f64>, String> {
+    if !(t_end.is_finite() && t_end > 0.0) {
+        return Err(format!(
+            "--t-end must be a positive number of seconds, got {t_end}"
+        ));
+    }
+    let dt = dt_out.unwrap_or(t_end / 1000.0);
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(format!(
+            "--dt-out must be a positive number of seconds, got {dt}"
+        ));
+    }
+    let intervals = t_end / dt;
+    if intervals > MAX_ROWS {
+        return Err(format!(
+            "--dt-out {dt} over --t-end {t_end} asks for {intervals:.3e} rows, more than \
+             {MAX_ROWS:e}: use a larger --dt-out"
+        ));
+    }
+    // Rows at k·dt (computed as a product, so no drift), the last one at t_end exactly; a
+    // k·dt within round-off of t_end is t_end.
+    let n = (intervals * (1.0 - 1e-12)).ceil() as usize;
+    let mut times: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+    times.push(t_end);
+    Ok(times)
+}
+
+/// The model behind MODEL: a file if one exists at that path, otherwise a compiled model of
+/// that name. Returns the name for the default output file too.
+fn load(model: &str) -> Result<(String, Box<dyn Model>), String> {
+    let path = Path::new(model);
+    if path.is_file() {
+        let name = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "model".into());
+        return Ok((name, interpreted(path)?));
+    }
+    match mbd_models::compiled(model) {
+        Some(Ok(m)) => Ok((model.to_owned(), m)),
+        Some(Err(e)) => Err(format!(
+            "the compiled model {model} has an invalid layout (a compiler bug): {e}"
+        )),
+        None if model.ends_with(".mbd") || model.contains(std::path::MAIN_SEPARATOR) => {
+            Err(format!("cannot read {model}: no such file"))
+        }
+        None => Err(format!(
+            "`{model}` is neither a file nor a compiled model; the compiled models are: {}",
+            mbd_models::COMPILED.join(", ")
+        )),
+    }
+}
+
+/// A `.mbd` file checked, lowered and made into an interpreter.
+fn interpreted(path: &Path) -> Result<Box<dyn Model>, String> {
+    let source = Source::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let style = if std::io::stderr().is_terminal() {
+        Style::Fancy
+    } else {
+        Style::Plain
+    };
+    let checked = mbd_compiler::check_source(&source).map_err(|failed| {
+        let rendered = failed.render(style);
+        let errors = failed.diagnostics.iter().filter(|d| d.is_error()).count();
+        format!(
+            "{}: {errors} error{} (run `mbd check` for the same report):\n{}",
+            source.name,
+            if errors == 1 { "" } else { "s" },
+            rendered.trim_end()
+        )
+    })?;
+    if !checked.warnings.is_empty() {
+        eprint!(
+            "{}",
+            mbd_compiler::render(&source.name, &source.text, &checked.warnings, style)
+        );
+    }
+    let dae = mbd_compiler::lower::lower(&checked).map_err(|e| {
+        format!(
+            "{}: {e} (simulation supports bodies, joints, frames, forces, torques and \
+             outputs today)",
+            source.name
+        )
+    })?;
+    let model =
+        mbd_compiler::interp::interpret(&dae).map_err(|e| format!("{}: {e}", source.name))?;
+    Ok(Box::new(model))
+}
+
+/// Positions of the progress bar (per mille of the run).
+const BAR_LENGTH: u64 = 1000;
+
+/// A progress bar on stderr when it is a terminal, `None` otherwise (logs and pipes stay
+/// clean).
+fn progress_bar() -> Option<ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = ProgressBar::new(BAR_LENGTH);
+    if let Ok(style) = ProgressStyle::with_template(
+        "{elapsed_precise} [{wide_bar}] {percent:>3}%  {msg}  eta {eta}",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    Some(bar)
+}
+
+/// A sink that passes rows on and remembers how many there were and the last time.
+struct Tracked<S> {
+    inner: S,
+    rows: usize,
+    last_t: Option<f64>,
+}
+
+impl<S> Tracked<S> {
+    fn new(inner: S) -> Self {
+        Tracked {
+            inner,
+            rows: 0,
+            last_t: None,
+        }
+    }
+}
+
+impl<S: Sink> Sink for Tracked<S> {
+    fn begin(&mut self, header: Header<'_>) -> std::io::Result<()> {
+        self.inner.begin(header)
+    }
+
+    fn row(&mut self, t: f64, y: &[f64], yp: &[f64], outputs: &[f64]) -> std::io::Result<()> {
+        self.inner.row(t, y, yp, outputs)?;
+        self.rows += 1;
+        self.last_t = Some(t);
+        Ok(())
+    }
+
+    fn finish(&mut self) -> std::io::Result<()> {
+        self.inner.finish()
+    }
+}
+
+/// What `mbd simulate` prints at the end of a run, failed or not.
+struct Summary<'a> {
+    name: &'a str,
+    stats: Statistics,
+    wall: Duration,
+    t_reached: f64,
+    finished: bool,
+    rows: usize,
+    last_row: Option<f64>,
+    out: &'a Path,
+}
+
+impl Summary<'_> {
+    fn print(&self) {
+        let s = &self.stats;
+        let wall = self.wall.as_secs_f64();
+        let verb = if self.finished {
+            "simulated to"
+        } else {
+            "stopped at"
+        };
+        println!("{}: {verb} t = {} s", self.name, short(self.t_reached));
+        println!(
+            "  steps {} ({} rejected), residual evaluations {}, Jacobian evaluations {}, \
+             factorisations {}",
+            s.steps,
+            s.rejected_steps,
+            s.residual_evaluations,
+            s.jacobian_evaluations,
+            s.factorizations
+        );
+        let factor = if wall > 0.0 {
+            short(self.t_reached / wall)
+        } else {
+            "∞".into()
+        };
+        println!("  wall time {wall:.3} s, real-time factor {factor} (simulated / wall time)");
+        match self.last_row {
+            Some(t) => println!(
+                "  output: {} ({}, t = 0 … {})",
+                self.out.display(),
+                rows(self.rows),
+                short(t)
+            ),
+            None => println!("  output: {} (no rows)", self.out.display()),
+        }
+    }
+}
+
+/// `n rows`, singular for one.
+fn rows(n: usize) -> String {
+    format!("{n} row{}", if n == 1 { "" } else { "s" })
+}
+
+/// A number to 6 significant digits, trailing zeros dropped (`0.4956`, `1.5e-7`).
+fn short(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    if (1e-4..1e6).contains(&x.abs()) {
+        let decimals = (5 - x.abs().log10().floor() as i32).max(0) as usize;
+        let s = format!("{x:.decimals$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_owned()
+        } else {
+            s
+        }
+    } else {
+        format!("{x:.5e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn output_times_end_at_t_end_without_a_sliver_row() {
+        assert_eq!(
+            output_times(1.0, Some(0.25)),
+            Ok(vec![0.0, 0.25, 0.5, 0.75, 1.0])
+        );
+        // 0.3 / 0.1 = 2.9999999999999996: still three intervals.
+        assert_eq!(output_times(0.3, Some(0.1)).map(|t| t.len()), Ok(4));
+        assert_eq!(output_times(1.0, Some(0.4)), Ok(vec![0.0, 0.4, 0.8, 1.0]));
+        assert_eq!(output_times(2.0, None).map(|t| t.len()), Ok(1001));
+        assert!(output_times(0.0, None).is_err());
+        assert!(output_times(1.0, Some(f64::NAN)).is_err());
+        assert!(output_times(1.0, Some(1e-300)).is_err());
+    }
+
+    #[test]
+    fn short_numbers_keep_six_digits() {
+        assert_eq!(short(0.49560023214129933), "0.4956");
+        assert_eq!(short(3.0), "3");
+        assert_eq!(short(123456.7), "123457");
+        assert_eq!(short(2.625981), "2.62598");
+        assert_eq!(short(6.446922130165178e-5), "6.44692e-5");
+    }
+
+    #[test]
+    fn assignments_parse_or_say_why_not() {
+        assert_eq!(parse_assignment("k=2e5"), Ok(("k".into(), 2e5)));
+        assert_eq!(parse_assignment(" m = -1 "), Ok(("m".into(), -1.0)));
+        assert!(parse_assignment("k").is_err_and(|e| e.contains("NAME=VALUE")));
+        assert!(parse_assignment("=1").is_err());
+        assert!(parse_assignment("k=abc").is_err_and(|e| e.contains("not a number")));
+    }
+}

@@ -1,0 +1,185 @@
+//! `mbd plot` as a user runs it: time histories and orbits written as SVG with a legend, and
+//! clear errors for a missing file, an unknown column and a malformed row.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A fresh empty directory for one test, removed on drop.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(test: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("mbd-plot-{}-{test}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("a temporary directory");
+        Scratch(dir)
+    }
+
+    fn write(&self, name: &str, text: &str) {
+        std::fs::write(self.0.join(name), text).expect("the test file is written");
+    }
+
+    fn read(&self, name: &str) -> String {
+        std::fs::read_to_string(self.0.join(name)).unwrap_or_default()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn mbd(dir: &Path, args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_mbd"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the mbd binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A circle traced once: x = cos 2πt, y = sin 2πt, in the format `mbd simulate` writes.
+fn circle() -> String {
+    let mut text = String::from("t,gap_x,gap_y\n");
+    for k in 0..=100 {
+        let t = k as f64 / 100.0;
+        let a = 2.0 * std::f64::consts::PI * t;
+        text.push_str(&format!("{t:e},{:e},{:e}\n", a.cos(), a.sin()));
+    }
+    text
+}
+
+/// The texts of an SVG's `<text>` elements (plotters writes each on its own lines).
+fn texts(svg: &str) -> Vec<String> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|s| {
+            let body = s.split_once('>')?.1;
+            Some(body.split_once("</text>")?.0.trim().to_owned())
+        })
+        .collect()
+}
+
+#[test]
+fn time_histories_are_drawn_with_a_legend_and_axis_labels() {
+    let dir = Scratch::new("history");
+    dir.write("run.csv", &circle());
+    let (code, stdout, stderr) = mbd(
+        &dir.0,
+        &["plot", "run.csv", "--y", "gap_x,gap_y", "-o", "run.svg"],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("run.svg"), "{stdout}");
+    let svg = dir.read("run.svg");
+    assert!(svg.starts_with("<svg"), "{}", &svg[..svg.len().min(200)]);
+    let texts = texts(&svg);
+    for wanted in ["run.csv", "t", "gap_x, gap_y", "gap_x", "gap_y", "0.5"] {
+        assert!(
+            texts.iter().any(|t| t == wanted),
+            "`{wanted}` not among the SVG's texts {texts:?}"
+        );
+    }
+    // Each series is one line of its own colour, plus its mark in the legend.
+    for colour in ["#1F77B4", "#FF7F0E"] {
+        let lines = svg
+            .matches(&format!("stroke=\"{colour}\" stroke-width=\"2\""))
+            .count();
+        assert_eq!(lines, 2, "{colour}: a line and a legend mark");
+    }
+}
+
+#[test]
+fn an_orbit_puts_one_column_against_another() {
+    let dir = Scratch::new("orbit");
+    dir.write("run.csv", &circle());
+    let (code, _, stderr) = mbd(
+        &dir.0,
+        &[
+            "plot",
+            "run.csv",
+            "--x",
+            "gap_x",
+            "--y",
+            "gap_y",
+            "-o",
+            "orbit.svg",
+            "--title",
+            "orbit",
+        ],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let texts = texts(&dir.read("orbit.svg"));
+    for wanted in ["orbit", "gap_x", "gap_y"] {
+        assert!(
+            texts.iter().any(|t| t == wanted),
+            "`{wanted}` not in {texts:?}"
+        );
+    }
+    assert!(!texts.iter().any(|t| t == "t"), "no time axis: {texts:?}");
+}
+
+#[test]
+fn an_unknown_column_lists_the_columns() {
+    let dir = Scratch::new("column");
+    dir.write("run.csv", &circle());
+    let (code, _, stderr) = mbd(&dir.0, &["plot", "run.csv", "--y", "gap_z", "-o", "a.svg"]);
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("no column `gap_z`; the columns are: t, gap_x, gap_y"),
+        "{stderr}"
+    );
+    assert!(!dir.0.join("a.svg").exists());
+    let (code, _, stderr) = mbd(
+        &dir.0,
+        &[
+            "plot", "run.csv", "--x", "time", "--y", "gap_x", "-o", "a.svg",
+        ],
+    );
+    assert_eq!(code, 1);
+    assert!(stderr.contains("no column `time`"), "{stderr}");
+}
+
+#[test]
+fn a_malformed_row_is_reported_with_its_line() {
+    let dir = Scratch::new("malformed");
+    dir.write("run.csv", "t,x\n0,1\n0.1,2\n0.2,two\n");
+    let (code, _, stderr) = mbd(&dir.0, &["plot", "run.csv", "--y", "x", "-o", "a.svg"]);
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("run.csv:4: `two` in column `x` is not a number"),
+        "{stderr}"
+    );
+    dir.write("short.csv", "t,x\n0,1\n0.1\n");
+    let (code, _, stderr) = mbd(&dir.0, &["plot", "short.csv", "--y", "x", "-o", "a.svg"]);
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("short.csv:3: expected 2 fields (as in the header), found 1"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_missing_file_is_named() {
+    let dir = Scratch::new("missing");
+    let (code, _, stderr) = mbd(&dir.0, &["plot", "nowhere.csv", "--y", "x", "-o", "a.svg"]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("cannot read nowhere.csv"), "{stderr}");
+}
+
+#[test]
+fn nan_rows_from_a_failed_run_do_not_break_the_plot() {
+    let dir = Scratch::new("nan");
+    dir.write("run.csv", "t,x\n0,1\n1,NaN\n2,3\n3,inf\n");
+    let (code, _, stderr) = mbd(&dir.0, &["plot", "run.csv", "--y", "x", "-o", "a.svg"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(dir.read("a.svg").contains("<svg"));
+    dir.write("none.csv", "t,x\n0,NaN\n");
+    let (code, _, stderr) = mbd(&dir.0, &["plot", "none.csv", "--y", "x", "-o", "a.svg"]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("nothing to plot"), "{stderr}");
+}

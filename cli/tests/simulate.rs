@@ -1,0 +1,401 @@
+//! `mbd simulate` as a user runs it: a `.mbd` file through the interpreter against the
+//! analytic solution, a compiled model by name, params set from the command line, clear errors,
+//! and a failing run that keeps its rows.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A fresh empty directory for one test (removed by [`Scratch`]'s drop).
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(test: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("mbd-cli-{}-{test}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("a temporary directory");
+        Scratch(dir)
+    }
+
+    fn write(&self, name: &str, text: &str) -> PathBuf {
+        let path = self.0.join(name);
+        std::fs::write(&path, text).expect("the test file is written");
+        path
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Runs `mbd` in `dir`: exit code, stdout, stderr.
+fn mbd(dir: &Path, args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_mbd"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the mbd binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The header and the rows of numbers of a CSV file.
+fn read_csv(path: &Path) -> (String, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).expect("the CSV file exists");
+    let mut lines = text.lines();
+    let header = lines.next().expect("a header line").to_owned();
+    let rows = lines
+        .map(|l| l.split(',').map(|v| v.parse().expect("a number")).collect())
+        .collect();
+    (header, rows)
+}
+
+/// A mass on a prismatic joint along x with a linear spring to the origin (rigid elements
+/// only): m x'' = −k x, x(0) = 0.1, x'(0) = 0, so x = 0.1 cos(√(k/m) t), v = −0.1 ω sin(ω t).
+const OSCILLATOR: &str = "model oscillator
+param k = 400   // N/m
+param m = 4     // kg
+body b { mass = m, inertia = diag(0.1, 0.2, 0.3), position = [0.1, 0, 0] }
+joint slide = prismatic(ground, b, axis = [1, 0, 0])
+force spring on b = [-k * position(b).x, 0, 0]
+output x = position(b).x
+output v = velocity(b).x
+";
+
+#[test]
+fn a_model_file_simulates_to_the_analytic_harmonic_motion() {
+    let dir = Scratch::new("oscillator");
+    dir.write("oscillator.mbd", OSCILLATOR);
+    let (code, stdout, stderr) = mbd(
+        &dir.0,
+        &[
+            "simulate",
+            "oscillator.mbd",
+            "--t-end",
+            "3",
+            "--dt-out",
+            "0.01",
+            "--rtol",
+            "1e-8",
+            "--atol",
+            "1e-10",
+        ],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    // The default output file is named after the model file, in the current directory.
+    let (header, rows) = read_csv(&dir.0.join("oscillator.csv"));
+    assert_eq!(header, "t,x,v");
+    assert_eq!(rows.len(), 301, "rows at 0, 0.01, ..., 3");
+    // ω = √(400 / 4) = 10 rad/s.
+    for row in &rows {
+        let t = row[0];
+        let (x, v) = (0.1 * (10.0 * t).cos(), -(10.0 * t).sin());
+        assert!((row[1] - x).abs() < 1e-5, "t = {t}: x = {} vs {x}", row[1]);
+        assert!((row[2] - v).abs() < 1e-4, "t = {t}: v = {} vs {v}", row[2]);
+    }
+    assert!((rows[300][0] - 3.0).abs() < 1e-15);
+    for word in [
+        "oscillator: simulated to t = 3 s",
+        "steps ",
+        "rejected",
+        "residual evaluations",
+        "Jacobian evaluations",
+        "wall time",
+        "real-time factor",
+        "oscillator.csv (301 rows",
+    ] {
+        assert!(stdout.contains(word), "`{word}` missing from:\n{stdout}");
+    }
+    assert!(
+        stderr.is_empty(),
+        "no progress bar off a terminal: {stderr}"
+    );
+}
+
+#[test]
+fn set_changes_params_before_the_run() {
+    // k = 100, m = 1: ω = 10 rad/s again; k = 100 alone (m = 4): ω = 5 rad/s.
+    let dir = Scratch::new("set");
+    dir.write("oscillator.mbd", OSCILLATOR);
+    let out = dir.0.join("slow.csv");
+    let (code, _, stderr) = mbd(
+        &dir.0,
+        &[
+            "simulate",
+            "oscillator.mbd",
+            "--t-end",
+            "1",
+            "--dt-out",
+            "0.1",
+            "--set",
+            "k=100",
+            "--rtol",
+            "1e-8",
+            "--atol",
+            "1e-10",
+            "--out",
+            out.to_str().expect("a UTF-8 path"),
+        ],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let (_, rows) = read_csv(&out);
+    assert_eq!(rows.len(), 11);
+    for row in &rows {
+        let x = 0.1 * (5.0 * row[0]).cos();
+        assert!(
+            (row[1] - x).abs() < 1e-5,
+            "t = {}: {} vs {x}",
+            row[0],
+            row[1]
+        );
+    }
+}
+
+#[test]
+fn a_compiled_model_simulates_by_name() {
+    let dir = Scratch::new("compiled");
+    let (code, stdout, stderr) = mbd(
+        &dir.0,
+        &[
+            "simulate",
+            "double_pendulum",
+            "--t-end",
+            "0.5",
+            "--set",
+            "m2=0.8",
+        ],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let (header, rows) = read_csv(&dir.0.join("double_pendulum.csv"));
+    assert_eq!(header, "t,tip_x,tip_z");
+    assert_eq!(rows.len(), 1001, "the default interval is t_end / 1000");
+    // Two links of 0.4 m from a horizontal start at rest: the tip starts at (0.8, 0) and never
+    // leaves the disc of radius 0.8 around the shoulder; gravity pulls it down.
+    assert!((rows[0][1] - 0.8).abs() < 1e-12 && rows[0][2].abs() < 1e-12);
+    for row in &rows {
+        assert!(row[1].hypot(row[2]) <= 0.8 + 1e-6, "{row:?}");
+    }
+    assert!(rows[1000][2] < -0.3, "the tip has fallen: {:?}", rows[1000]);
+    assert!(
+        stdout.contains("double_pendulum: simulated to t = 0.5 s"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn an_unknown_param_is_refused_with_the_list_of_params() {
+    let dir = Scratch::new("unknown-param");
+    let (code, stdout, stderr) = mbd(
+        &dir.0,
+        &[
+            "simulate",
+            "double_pendulum",
+            "--t-end",
+            "1",
+            "--set",
+            "mass=2",
+        ],
+    );
+    assert_ne!(code, 0);
+    assert!(stdout.is_empty(), "{stdout}");
+    assert!(
+        stderr.contains("unknown parameter `mass`") && stderr.contains("m1, m2"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        !dir.0.join("double_pendulum.csv").exists(),
+        "no run, no file"
+    );
+}
+
+#[test]
+fn bad_values_and_syntax_of_set_are_refused_clearly() {
+    let dir = Scratch::new("bad-set");
+    let (code, _, stderr) = mbd(
+        &dir.0,
+        &[
+            "simulate",
+            "double_pendulum",
+            "--t-end",
+            "1",
+            "--set",
+            "m1=inf",
+        ],
+    );
+    assert_ne!(code, 0);
+    assert!(stderr.contains("`m1` must be finite"), "{stderr}");
+    let (code, _, stderr) = mbd(
+        &dir.0,
+        &["simulate", "double_pendulum", "--t-end", "1", "--set", "m1"],
+    );
+    assert_ne!(code, 0);
+    assert!(stderr.contains("expected NAME=VALUE"), "{stderr}");
+    let (code, _, stderr) = mbd(
+        &dir.0,
+        &[
+            "simulate",
+            "double_pendulum",
+            "--t-end",
+            "1",
+            "--set",
+            "m1=heavy",
+        ],
+    );
+    assert_ne!(code, 0);
+    assert!(stderr.contains("`heavy` is not a number"), "{stderr}");
+}
+
+#[test]
+fn an_unknown_model_name_lists_the_compiled_models() {
+    let dir = Scratch::new("unknown-model");
+    let (code, _, stderr) = mbd(&dir.0, &["simulate", "pendulum", "--t-end", "1"]);
+    assert_ne!(code, 0);
+    assert!(
+        stderr.contains("`pendulum` is neither a file nor a compiled model")
+            && stderr.contains("double_pendulum, chain20, mechanism"),
+        "{stderr}"
+    );
+    let (code, _, stderr) = mbd(&dir.0, &["simulate", "missing.mbd", "--t-end", "1"]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("cannot read missing.mbd"), "{stderr}");
+}
+
+#[test]
+fn a_model_with_errors_reports_them_located() {
+    let dir = Scratch::new("bad-model");
+    dir.write(
+        "broken.mbd",
+        "model broken\nbody b { mass = 1, inertia = diag(1, 1, 1) }\noutput x = position(c).x\n",
+    );
+    let (code, _, stderr) = mbd(&dir.0, &["simulate", "broken.mbd", "--t-end", "1"]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("broken.mbd:3:"), "{stderr}");
+    assert!(stderr.contains("1 error"), "{stderr}");
+}
+
+#[test]
+fn a_failing_run_keeps_its_rows_and_says_where_it_stopped() {
+    // The push sqrt(0.5 − t) is NaN after t = 0.5: the first residual evaluated past it stops
+    // the run (NonFiniteResidual), after the rows at 0, 0.01, ..., 0.49 have been written.
+    let dir = Scratch::new("failing");
+    dir.write(
+        "breaks.mbd",
+        "model breaks
+body b { mass = 1, inertia = diag(0.1, 0.1, 0.1) }
+joint slide = prismatic(ground, b, axis = [1, 0, 0])
+force push on b = [sqrt(0.5 - t), 0, 0]
+output x = position(b).x
+",
+    );
+    let (code, stdout, stderr) = mbd(
+        &dir.0,
+        &["simulate", "breaks.mbd", "--t-end", "1", "--dt-out", "0.01"],
+    );
+    assert_eq!(code, 1, "{stdout}\n{stderr}");
+    let (header, rows) = read_csv(&dir.0.join("breaks.csv"));
+    assert_eq!(header, "t,x");
+    assert!(
+        (45..=51).contains(&rows.len()),
+        "rows up to about t = 0.5: {}",
+        rows.len()
+    );
+    // x'' = sqrt(0.5 − t), x(0) = x'(0) = 0:
+    // x = (4/15)(0.5 − t)^(5/2) + (2/3)·0.5^(3/2)·t − (4/15)·0.5^(5/2).
+    let exact = |t: f64| {
+        4.0 / 15.0 * (0.5 - t).powf(2.5) + 2.0 / 3.0 * 0.5_f64.powf(1.5) * t
+            - 4.0 / 15.0 * 0.5_f64.powf(2.5)
+    };
+    for row in rows.iter().take(40) {
+        assert!(
+            (row[1] - exact(row[0])).abs() < 1e-5,
+            "{row:?} vs {}",
+            exact(row[0])
+        );
+    }
+    assert!(
+        stderr.contains("breaks: the simulation stopped at t = 0.4")
+            && stderr.contains("NaN or infinite"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains(&format!("breaks.csv keeps the {} rows written", rows.len())),
+        "{stderr}"
+    );
+    assert!(stdout.contains("breaks: stopped at t = 0.4"), "{stdout}");
+}
+
+#[test]
+fn the_step_limit_stops_a_run_with_a_hint() {
+    let dir = Scratch::new("max-steps");
+    let (code, _, stderr) = mbd(
+        &dir.0,
+        &[
+            "simulate",
+            "double_pendulum",
+            "--t-end",
+            "1",
+            "--max-steps",
+            "20",
+        ],
+    );
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("limit of 20 steps") && stderr.contains("raise --max-steps"),
+        "{stderr}"
+    );
+    let (_, rows) = read_csv(&dir.0.join("double_pendulum.csv"));
+    assert!(!rows.is_empty() && rows.len() < 1001);
+}
+
+#[test]
+fn simulate_plot_draws_every_output() {
+    let dir = Scratch::new("sim-plot");
+    dir.write("oscillator.mbd", OSCILLATOR);
+    let (code, stdout, stderr) = mbd(
+        &dir.0,
+        &[
+            "simulate",
+            "oscillator.mbd",
+            "--t-end",
+            "1",
+            "--out",
+            "run.csv",
+            "--plot",
+            "run.svg",
+        ],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("run.svg"), "{stdout}");
+    let svg = std::fs::read_to_string(dir.0.join("run.svg")).expect("the SVG is written");
+    assert!(svg.contains("<svg"));
+    for legend in [">\nx\n</text>", ">\nv\n</text>"] {
+        assert!(svg.contains(legend), "{legend} missing from the SVG");
+    }
+}
+
+#[test]
+fn invalid_times_are_refused() {
+    let dir = Scratch::new("times");
+    for (args, message) in [
+        (&["--t-end=-1"][..], "--t-end must be a positive number"),
+        (
+            &["--t-end", "1", "--dt-out", "0"][..],
+            "--dt-out must be a positive number",
+        ),
+        (
+            &["--t-end", "1", "--dt-out", "1e-12"][..],
+            "use a larger --dt-out",
+        ),
+    ] {
+        let mut all = vec!["simulate", "double_pendulum"];
+        all.extend_from_slice(args);
+        let (code, _, stderr) = mbd(&dir.0, &all);
+        assert_ne!(code, 0);
+        assert!(stderr.contains(message), "{args:?}: {stderr}");
+    }
+}
