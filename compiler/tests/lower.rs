@@ -8,7 +8,7 @@
 )]
 
 use mbd_compiler::interp::Interpreter;
-use mbd_runtime::{Integrator, Model, Options, Solution};
+use mbd_runtime::{Integrator, Model, Options, Solution, check_jacobian};
 
 fn interpreter(text: &str) -> Interpreter {
     let model = mbd_compiler::check_source(&mbd_compiler::Source::new("test.mbd", text))
@@ -92,51 +92,18 @@ fn jacobians_equal_central_differences_at_random_states() {
             let y: Vec<f64> = (0..n).map(|_| rng.next()).collect();
             let yp: Vec<f64> = (0..n).map(|_| rng.next()).collect();
             let (t, cj) = (0.3 + trial as f64, 10.0 * (1.5 + rng.next()));
-            let mut values = vec![0.0; m.pattern().nnz()];
-            m.jacobian(t, &y, &yp, cj, &mut values);
-            let mut dense = vec![vec![0.0; n]; n];
-            for col in 0..n {
-                for k in m.pattern().col_range(col) {
-                    dense[m.pattern().row_idx()[k]][col] = values[k];
-                }
-            }
-            let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
-            let mut worst = 0.0_f64;
-            let mut scale = 0.0_f64;
-            for col in 0..n {
-                let h = 1e-6;
-                let mut fd = vec![0.0; n];
-                for (wrt_rate, weight) in [(false, 1.0), (true, cj)] {
-                    let (mut y1, mut y2, mut p1, mut p2) =
-                        (y.clone(), y.clone(), yp.clone(), yp.clone());
-                    if wrt_rate {
-                        p1[col] += h;
-                        p2[col] -= h;
-                    } else {
-                        y1[col] += h;
-                        y2[col] -= h;
-                    }
-                    m.residual(t, &y1, &p1, &mut rp);
-                    m.residual(t, &y2, &p2, &mut rm);
-                    for row in 0..n {
-                        fd[row] += weight * (rp[row] - rm[row]) / (2.0 * h);
-                    }
-                }
-                for row in 0..n {
-                    let in_pattern = m.pattern().find(row, col).is_some();
-                    assert!(
-                        in_pattern || fd[row].abs() < 1e-7,
-                        "{name}: ({row}, {col}) = {} is missing from the pattern",
-                        fd[row]
-                    );
-                    worst = worst.max((dense[row][col] - fd[row]).abs());
-                    scale = scale.max(fd[row].abs());
-                }
-            }
-            // Scaled error of the symbolic Jacobian against central differences.
+            let check = check_jacobian(&m, t, &y, &yp, cj, &vec![1e-3; n], 1e-9);
             assert!(
-                worst <= 1e-6 * scale.max(1.0),
-                "{name}: Jacobian differs from differences by {worst:e} (scale {scale:e})"
+                check.missing.is_empty(),
+                "{name}: missing from the pattern: {:?}",
+                check.missing
+            );
+            // Column-scaled error of the symbolic Jacobian against extrapolated differences.
+            assert!(
+                check.error <= 1e-6,
+                "{name}: Jacobian differs from differences by {:e} at {:?}",
+                check.error,
+                check.at
             );
         }
     }

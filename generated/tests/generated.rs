@@ -106,44 +106,17 @@ fn compiled_jacobians_equal_central_differences() {
         let mut rng = Lcg(5);
         let y: Vec<f64> = (0..n).map(|_| rng.next()).collect();
         let yp: Vec<f64> = (0..n).map(|_| rng.next()).collect();
-        let cj = 15.0;
-        let mut values = vec![0.0; m.pattern().nnz()];
-        m.jacobian(0.2, &y, &yp, cj, &mut values);
-        let (mut r1, mut r2) = (vec![0.0; n], vec![0.0; n]);
-        let mut worst = 0.0_f64;
-        let mut scale = 1.0_f64;
-        let h = 1e-6;
-        for col in 0..n {
-            let mut fd = vec![0.0; n];
-            for (rate, weight) in [(false, 1.0), (true, cj)] {
-                let (mut ya, mut yb, mut pa, mut pb) =
-                    (y.clone(), y.clone(), yp.clone(), yp.clone());
-                if rate {
-                    pa[col] += h;
-                    pb[col] -= h;
-                } else {
-                    ya[col] += h;
-                    yb[col] -= h;
-                }
-                m.residual(0.2, &ya, &pa, &mut r1);
-                m.residual(0.2, &yb, &pb, &mut r2);
-                for row in 0..n {
-                    fd[row] += weight * (r1[row] - r2[row]) / (2.0 * h);
-                }
-            }
-            for (row, &d) in fd.iter().enumerate() {
-                let sym = m.pattern().find(row, col).map_or(0.0, |k| values[k]);
-                assert!(
-                    m.pattern().find(row, col).is_some() || d.abs() < 1e-7,
-                    "{name}: ({row}, {col}) missing from the pattern"
-                );
-                worst = worst.max((sym - d).abs());
-                scale = scale.max(d.abs());
-            }
-        }
+        let check = mbd_runtime::check_jacobian(&m, 0.2, &y, &yp, 15.0, &vec![1e-3; n], 1e-9);
         assert!(
-            worst <= 1e-6 * scale,
-            "{name}: Jacobian vs differences {worst:e} (scale {scale:e})"
+            check.missing.is_empty(),
+            "{name}: missing from the pattern: {:?}",
+            check.missing
+        );
+        assert!(
+            check.error <= 1e-6,
+            "{name}: Jacobian vs differences {:e} at {:?}",
+            check.error,
+            check.at
         );
     }
 }

@@ -226,8 +226,10 @@ mod tests {
 /// ([`check_jacobian`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct JacobianCheck {
-    /// The largest |J_ij − D_ij| / s_j over all entries, with s_j the largest |D_ij| or
-    /// |J_ij| of column j (so each column is compared at its own scale).
+    /// The largest (|J_ij − D_ij| − r_ij)⁺ / s_j over all entries, with s_j the largest |D_ij|
+    /// or |J_ij| of column j (so each column is compared at its own scale) and
+    /// r_ij ≈ 30 ε max|F_i(y ± h_j e_j)| / h_j the differences' own round-off (large where a
+    /// residual row is large and the step small).
     pub error: f64,
     /// Where it occurs (row, column).
     pub at: (usize, usize),
@@ -236,10 +238,12 @@ pub struct JacobianCheck {
 }
 
 /// Compares `m`'s Jacobian `J = ∂F/∂y + c_j ∂F/∂y'` at (t, y, y') with central differences
-/// along each unknown and its rate together:
-/// `D e_j = (F(y + h_j e_j, y' + c_j h_j e_j) − F(y − h_j e_j, y' − c_j h_j e_j)) / (2 h_j)`,
-/// the steps `h` chosen by the caller for the unknowns' scales. A test reference, not for
-/// integration: it costs 2n residuals.
+/// along each unknown and its rate together,
+/// `D_h e_j = (F(y + h e_j, y' + c_j h e_j) − F(y − h e_j, y' − c_j h e_j)) / (2h)`,
+/// extrapolated (Richardson) to D = (4 D_{h/2} − D_h)/3, whose error is O(h⁴): the steps
+/// `h_j`, chosen by the caller for the unknowns' scales, can then be large enough to keep the
+/// differences' round-off small where the residual is nearly singular (a magnetic bearing's
+/// gap). A test reference, not for integration: it costs 4n residuals.
 pub fn check_jacobian<M: Model + ?Sized>(
     m: &M,
     t: f64,
@@ -259,15 +263,25 @@ pub fn check_jacobian<M: Model + ?Sized>(
         at: (0, 0),
         missing: Vec::new(),
     };
-    for col in 0..n {
+    let mut difference = |col: usize, h: f64, size: &mut [f64]| -> Vec<f64> {
         let (mut y1, mut y2, mut p1, mut p2) = (y.to_vec(), y.to_vec(), yp.to_vec(), yp.to_vec());
-        y1[col] += h[col];
-        y2[col] -= h[col];
-        p1[col] += cj * h[col];
-        p2[col] -= cj * h[col];
+        y1[col] += h;
+        y2[col] -= h;
+        p1[col] += cj * h;
+        p2[col] -= cj * h;
         m.residual(t, &y1, &p1, &mut rp);
         m.residual(t, &y2, &p2, &mut rm);
-        let d: Vec<f64> = (0..n).map(|i| (rp[i] - rm[i]) / (2.0 * h[col])).collect();
+        for (s, (a, b)) in size.iter_mut().zip(rp.iter().zip(&rm)) {
+            *s = s.max(a.abs() + b.abs());
+        }
+        (0..n).map(|i| (rp[i] - rm[i]) / (2.0 * h)).collect()
+    };
+    let mut size = vec![0.0; n];
+    for (col, &step) in h.iter().enumerate().take(n) {
+        size.fill(0.0);
+        let coarse = difference(col, step, &mut size);
+        let fine = difference(col, 0.5 * step, &mut size);
+        let d: Vec<f64> = (0..n).map(|i| (4.0 * fine[i] - coarse[i]) / 3.0).collect();
         let mut j = vec![0.0; n];
         for k in pattern.col_range(col) {
             j[pattern.row_idx()[k]] = values[k];
@@ -278,10 +292,12 @@ pub fn check_jacobian<M: Model + ?Sized>(
             .fold(0.0_f64, |a, x| a.max(x.abs()))
             .max(f64::MIN_POSITIVE);
         for row in 0..n {
-            if pattern.find(row, col).is_none() && d[row].abs() > tiny * scale {
+            // The extrapolation's round-off: (4/3)/(h/2) + (1/3)/h times ε |F|.
+            let noise = 10.0 * f64::EPSILON * size[row] * 3.0 / step;
+            if pattern.find(row, col).is_none() && d[row].abs() > tiny * scale + noise {
                 check.missing.push((row, col, d[row]));
             }
-            let e = (j[row] - d[row]).abs() / scale;
+            let e = ((j[row] - d[row]).abs() - noise).max(0.0) / scale;
             if e > check.error {
                 check.error = e;
                 check.at = (row, col);

@@ -60,6 +60,7 @@ mod bdf;
 mod error;
 mod fd;
 pub mod linear;
+pub mod linearise;
 mod model;
 mod options;
 mod output;

@@ -1,0 +1,57 @@
+//! Linearisation of a model about a state: the eigenvalues of its DAE pencil, for modal
+//! frequencies and closed-loop poles.
+//!
+//! Small motions δy = v e^{λt} about a solution of F(t, y, y') = 0 satisfy
+//! (F_y + λ F_y') v = 0. With a shift σ that is no eigenvalue, (F_y + σ F_y')⁻¹ F_y' v =
+//! v/(σ − λ), so the eigenvalues μ of T = (F_y + σ F_y')⁻¹ F_y' give λ = σ − 1/μ. The
+//! pencil's infinite eigenvalues (the multipliers and constraints of an index-2 DAE) are the
+//! μ = 0 of T. They are defective (index 2: Jordan blocks of size up to three), so round-off
+//! of size ε moves their μ by about ε^(1/3) and they show up as spurious finite eigenvalues of
+//! modulus ~1e5 to 1e10 times the model's scale; hence the caller's bound on |λ|, below which
+//! the eigenvalues are reliable.
+
+use nalgebra::{Complex, DMatrix};
+
+use crate::{Model, ModelError};
+
+/// The eigenvalues λ with |λ| ≤ `bound` of the pencil F_y + λ F_y' of `m` at (t, y, y')
+/// (module docs), sorted by imaginary part, then real part. Dense: for models of up to a few
+/// thousand unknowns.
+pub fn eigenvalues<M: Model + ?Sized>(
+    m: &M,
+    t: f64,
+    y: &[f64],
+    yp: &[f64],
+    shift: f64,
+    bound: f64,
+) -> Result<Vec<Complex<f64>>, ModelError> {
+    let n = m.n_unknowns();
+    let dense = |cj: f64| {
+        let mut values = vec![0.0; m.pattern().nnz()];
+        m.jacobian(t, y, yp, cj, &mut values);
+        let mut a = DMatrix::<f64>::zeros(n, n);
+        for col in 0..n {
+            for k in m.pattern().col_range(col) {
+                a[(m.pattern().row_idx()[k], col)] = values[k];
+            }
+        }
+        a
+    };
+    let fy = dense(0.0);
+    let e = dense(1.0) - &fy;
+    let shifted = &fy + &e * shift;
+    let t_matrix = shifted.lu().solve(&e).ok_or_else(|| {
+        ModelError::new(format!(
+            "the linearised model is singular at the shift {shift} (choose another)"
+        ))
+    })?;
+    let mu = t_matrix.complex_eigenvalues();
+    let mut lambda: Vec<Complex<f64>> = mu
+        .iter()
+        .filter(|z| z.norm() > 0.0)
+        .map(|z| Complex::new(shift, 0.0) - z.inv())
+        .filter(|l| l.norm() <= bound)
+        .collect();
+    lambda.sort_by(|a, b| a.im.total_cmp(&b.im).then(a.re.total_cmp(&b.re)));
+    Ok(lambda)
+}
