@@ -61,8 +61,8 @@ const EXAMPLES: &str = "\
 Examples:
   mbd check generated/models/maglev_pump.mbd
   mbd simulate double_pendulum --t-end 2 --plot double_pendulum.svg
-  mbd simulate pendulum.mbd --t-end 5 --set L=0.3 --out pendulum.csv
-  mbd plot pendulum.csv --y x,z -o pendulum.svg
+  mbd simulate generated/models/sdof_amb.mbd --t-end 0.5 --set m=60 --out sdof_amb.csv
+  mbd plot double_pendulum.csv --x tip_x --y tip_z -o orbit.svg
 
 Run `mbd help <command>` for the options of each command.";
 

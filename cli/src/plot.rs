@@ -1,6 +1,6 @@
 //! `mbd plot`: reads a CSV of columns (as `mbd simulate` writes them) and draws chosen columns
-//! as SVG, over time or against another column (an orbit). `mbd simulate --plot` uses
-//! [`Table::read`] and [`draw`] too.
+//! as SVG, over time or against another column (an orbit), on one pair of axes or in stacked
+//! panels. `mbd simulate --plot` uses [`Table::read`] and [`draw`] too.
 
 use std::path::{Path, PathBuf};
 
@@ -30,19 +30,32 @@ pub struct Args {
     /// A title above the plot (default: the CSV file's name).
     #[arg(long)]
     pub title: Option<String>,
+    /// One panel per --y column, stacked, each with its own vertical scale (for columns of
+    /// different units); without it all columns share one pair of axes.
+    #[arg(long)]
+    pub panels: bool,
 }
 
 /// The `after_help` of `mbd plot`.
 pub const EXAMPLES: &str = "\
 Examples:
-  mbd plot pendulum.csv --y x,z -o pendulum.svg             time histories of x and z
-  mbd plot rotor.csv --x gap_x --y gap_y -o orbit.svg       an orbit: gap_y against gap_x";
+  mbd plot double_pendulum.csv --y tip_x,tip_z -o tip.svg
+      time histories of tip_x and tip_z on one pair of axes
+  mbd plot sdof_amb.csv --y x,ic,f --panels -o sdof_amb.svg
+      one panel per column, each with its own scale
+  mbd plot double_pendulum.csv --x tip_x --y tip_z -o orbit.svg
+      an x–y orbit: tip_z against tip_x";
 
 /// `mbd plot`.
 pub fn run(args: &Args) -> Result<(), String> {
     let table = Table::read(&args.file)?;
     let title = args.title.clone().unwrap_or_else(|| file_name(&args.file));
-    draw(&table, &args.x, &args.y, &args.output, &title)?;
+    let layout = if args.panels {
+        Layout::Panels
+    } else {
+        Layout::Together
+    };
+    draw(&table, &args.x, &args.y, layout, &args.output, &title)?;
     println!(
         "{}: {} against {}, {} rows",
         args.output.display(),
@@ -148,21 +161,105 @@ const COLOURS: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
+/// How [`draw`] arranges the columns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Layout {
+    /// All columns on one pair of axes.
+    Together,
+    /// One panel per column, stacked, each with its own vertical scale (for columns of
+    /// different units, as a model's outputs usually are).
+    Panels,
+}
+
 /// Draws the columns `ys` of `table` against the column `x` into the SVG file `out`: one line
 /// per column with a legend, axis labels from the column names. Non-finite values break a line.
-pub fn draw(table: &Table, x: &str, ys: &[String], out: &Path, title: &str) -> Result<(), String> {
+pub fn draw(
+    table: &Table,
+    x: &str,
+    ys: &[String],
+    layout: Layout,
+    out: &Path,
+    title: &str,
+) -> Result<(), String> {
     if ys.is_empty() {
         return Err("nothing to plot: give at least one column to --y".into());
     }
     let xs = table.column(x)?;
-    let series: Vec<(&str, &[f64])> = ys
+    let series: Vec<Series<'_>> = ys
         .iter()
-        .map(|name| Ok((name.as_str(), table.column(name)?)))
+        .enumerate()
+        .map(|(i, name)| {
+            Ok(Series {
+                name,
+                values: table.column(name)?,
+                colour: COLOURS[i % COLOURS.len()],
+            })
+        })
         .collect::<Result<_, String>>()?;
+    let failed = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", out.display());
+    let panels = match layout {
+        Layout::Together => 1,
+        Layout::Panels => series.len(),
+    };
+    let height = (640).max(60 + 220 * panels as u32);
+    let root = SVGBackend::new(out, (1024, height)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| failed(&e))?;
+    match layout {
+        Layout::Together => draw_axes(&root, (x, xs), &series, Some(title)).map_err(|e| {
+            e.unwrap_or_else(|| {
+                format!(
+                    "nothing to plot: {title} has no row where `{x}` and one of {} are \
+                         finite numbers",
+                    ys.join(", ")
+                )
+            })
+        })?,
+        Layout::Panels => {
+            let area = root
+                .titled(title, ("sans-serif", 24))
+                .map_err(|e| failed(&e))?;
+            let mut drawn = 0;
+            for (panel, s) in area.split_evenly((series.len(), 1)).iter().zip(&series) {
+                match draw_axes(panel, (x, xs), std::slice::from_ref(s), None) {
+                    Ok(()) => drawn += 1,
+                    // A column without a finite value leaves its panel empty.
+                    Err(None) => {}
+                    Err(Some(e)) => return Err(e),
+                }
+            }
+            if drawn == 0 {
+                return Err(format!(
+                    "nothing to plot: {title} has no row where `{x}` and one of {} are finite \
+                     numbers",
+                    ys.join(", ")
+                ));
+            }
+        }
+    }
+    root.present().map_err(|e| failed(&e))?;
+    Ok(())
+}
+
+/// One column to draw.
+struct Series<'a> {
+    name: &'a str,
+    values: &'a [f64],
+    colour: RGBColor,
+}
+
+/// Draws `series` against `x` on one pair of axes in `area`, with a legend. `Err(None)` when
+/// no row has finite coordinates (nothing drawn), `Err(Some(message))` when drawing failed.
+fn draw_axes(
+    area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    (x, xs): (&str, &[f64]),
+    series: &[Series<'_>],
+    caption: Option<&str>,
+) -> Result<(), Option<String>> {
+    let failed = |e: &dyn std::fmt::Display| Some(format!("cannot draw the plot: {e}"));
     let finite_pairs = || {
-        series.iter().flat_map(|(_, v)| {
+        series.iter().flat_map(|s| {
             xs.iter()
-                .zip(v.iter())
+                .zip(s.values)
                 .filter(|(a, b)| a.is_finite() && b.is_finite())
         })
     };
@@ -170,25 +267,17 @@ pub fn draw(table: &Table, x: &str, ys: &[String], out: &Path, title: &str) -> R
         range(finite_pairs().map(|(a, _)| *a)),
         range(finite_pairs().map(|(_, b)| *b)),
     ) else {
-        return Err(format!(
-            "nothing to plot: {} has no row where `{x}` and one of {} are finite numbers",
-            title,
-            ys.join(", ")
-        ));
+        return Err(None);
     };
     // Time histories use the whole time span; orbits and values get a margin.
-    let x_range = if x == "t" {
-        widen(x_range, 0.0)
-    } else {
-        widen(x_range, 0.05)
-    };
+    let x_range = widen(x_range, if x == "t" { 0.0 } else { 0.05 });
     let y_range = widen(y_range, 0.05);
-    let failed = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", out.display());
 
-    let root = SVGBackend::new(out, (1024, 640)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| failed(&e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 24))
+    let mut builder = ChartBuilder::on(area);
+    if let Some(caption) = caption {
+        builder.caption(caption, ("sans-serif", 24));
+    }
+    let mut chart = builder
         .margin(20)
         .x_label_area_size(50)
         .y_label_area_size(90)
@@ -196,15 +285,11 @@ pub fn draw(table: &Table, x: &str, ys: &[String], out: &Path, title: &str) -> R
         .map_err(|e| failed(&e))?;
     let x_ticks = |v: &f64| tick(*v, x_range);
     let y_ticks = |v: &f64| tick(*v, y_range);
-    let y_desc = if ys.len() == 1 {
-        ys[0].clone()
-    } else {
-        ys.join(", ")
-    };
+    let names: Vec<&str> = series.iter().map(|s| s.name).collect();
     chart
         .configure_mesh()
         .x_desc(x)
-        .y_desc(y_desc)
+        .y_desc(names.join(", "))
         .x_label_formatter(&x_ticks)
         .y_label_formatter(&y_ticks)
         .axis_desc_style(("sans-serif", 18))
@@ -213,16 +298,16 @@ pub fn draw(table: &Table, x: &str, ys: &[String], out: &Path, title: &str) -> R
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
         .map_err(|e| failed(&e))?;
-    for (i, (name, values)) in series.iter().enumerate() {
-        let style = COLOURS[i % COLOURS.len()].stroke_width(2);
-        let mut runs = finite_runs(xs, values).into_iter();
+    for s in series {
+        let style = s.colour.stroke_width(2);
+        let mut runs = finite_runs(xs, s.values).into_iter();
         // The first run carries the legend entry (an empty one if the column has no finite
         // value, so that every column asked for is in the legend).
         let first = runs.next().unwrap_or_default();
         chart
             .draw_series(LineSeries::new(first, style))
             .map_err(|e| failed(&e))?
-            .label(*name)
+            .label(s.name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
         for run in runs {
             chart
@@ -238,7 +323,6 @@ pub fn draw(table: &Table, x: &str, ys: &[String], out: &Path, title: &str) -> R
         .label_font(("sans-serif", 16))
         .draw()
         .map_err(|e| failed(&e))?;
-    root.present().map_err(|e| failed(&e))?;
     Ok(())
 }
 

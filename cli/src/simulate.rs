@@ -28,15 +28,15 @@ pub struct Args {
     /// The output interval: a CSV row every D seconds, and one at T_END (default: T_END/1000).
     #[arg(long, value_name = "D")]
     pub dt_out: Option<f64>,
-    /// Sets a param of the model before the run (repeat for several). An unknown name gives
-    /// an error that lists the model's params.
+    /// Sets a param of the model before the run, e.g. `--set m=60` (repeat for several). An
+    /// unknown name gives an error that lists the model's params.
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
     pub set: Vec<(String, f64)>,
     /// Relative tolerance of the integrator's local error test.
-    #[arg(long, value_name = "R", default_value_t = 1e-6)]
+    #[arg(long, value_name = "R", default_value = "1e-6")]
     pub rtol: f64,
     /// Absolute tolerance of the integrator's local error test (all unknowns).
-    #[arg(long, value_name = "A", default_value_t = 1e-8)]
+    #[arg(long, value_name = "A", default_value = "1e-8")]
     pub atol: f64,
     /// The most integration steps before the run stops with an error.
     #[arg(long, value_name = "N", default_value_t = Options::default().max_steps)]
@@ -46,7 +46,8 @@ pub struct Args {
     /// name).
     #[arg(long, value_name = "FILE.csv")]
     pub out: Option<PathBuf>,
-    /// Also draw every output over time into this SVG file after the run.
+    /// Also draw every output over time into this SVG file after the run, one panel per
+    /// output (`mbd plot` draws chosen columns).
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
 }
@@ -58,8 +59,8 @@ pub fn after_help() -> String {
 Examples:
   mbd simulate double_pendulum --t-end 2
       the compiled double pendulum for 2 s: a row every 2 ms in double_pendulum.csv
-  mbd simulate pendulum.mbd --t-end 5 --dt-out 0.01 --set L=0.3 --out short.csv --plot short.svg
-      a model file through the interpreter, its param L changed, the outputs also drawn
+  mbd simulate generated/models/sdof_amb.mbd --t-end 0.5 --dt-out 1e-3 --set m=60 --plot sdof_amb.svg
+      a model file through the interpreter, its param m changed, the outputs also drawn
 
 The summary (steps, evaluations, wall time, real-time factor) goes to stdout. When the
 integrator fails, the run stops with the error and the time reached, exits with 1, and the
@@ -173,7 +174,7 @@ pub fn run(args: &Args) -> Result<(), String> {
                 "{name} has no outputs to plot (add `output` items)"
             ));
         }
-        plot::draw(&table, "t", &outputs, svg, &name)?;
+        plot::draw(&table, "t", &outputs, plot::Layout::Panels, svg, &name)?;
         println!("plot: {}", svg.display());
     }
     Ok(())
@@ -257,13 +258,7 @@ fn interpreted(path: &Path) -> Result<Box<dyn Model>, String> {
             mbd_compiler::render(&source.name, &source.text, &checked.warnings, style)
         );
     }
-    let dae = mbd_compiler::lower::lower(&checked).map_err(|e| {
-        format!(
-            "{}: {e} (simulation supports bodies, joints, frames, forces, torques and \
-             outputs today)",
-            source.name
-        )
-    })?;
+    let dae = mbd_compiler::lower::lower(&checked).map_err(|e| format!("{}: {e}", source.name))?;
     let model =
         mbd_compiler::interp::interpret(&dae).map_err(|e| format!("{}: {e}", source.name))?;
     Ok(Box::new(model))

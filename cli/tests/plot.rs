@@ -183,3 +183,36 @@ fn nan_rows_from_a_failed_run_do_not_break_the_plot() {
     assert_eq!(code, 1);
     assert!(stderr.contains("nothing to plot"), "{stderr}");
 }
+
+#[test]
+fn panels_give_each_column_its_own_axes() {
+    // gap_x spans ±1, a column of micrometres beside it would be a flat line on shared axes.
+    let dir = Scratch::new("panels");
+    let mut text = String::from("t,big,small\n");
+    for k in 0..=10 {
+        text.push_str(&format!("{k},{},{:e}\n", 100 * k, 1e-6 * k as f64));
+    }
+    dir.write("run.csv", &text);
+    let (code, _, stderr) = mbd(
+        &dir.0,
+        &[
+            "plot",
+            "run.csv",
+            "--y",
+            "big,small",
+            "--panels",
+            "-o",
+            "p.svg",
+        ],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let texts = texts(&dir.read("p.svg"));
+    // Each panel has its own vertical axis label and the tick labels of its own scale.
+    for wanted in ["big", "small", "1000", "1e-5"] {
+        assert!(
+            texts.iter().any(|t| t == wanted),
+            "`{wanted}` not in {texts:?}"
+        );
+    }
+    assert_eq!(texts.iter().filter(|t| *t == "t").count(), 2, "{texts:?}");
+}

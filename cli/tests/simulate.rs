@@ -256,10 +256,14 @@ fn an_unknown_model_name_lists_the_compiled_models() {
     let (code, _, stderr) = mbd(&dir.0, &["simulate", "pendulum", "--t-end", "1"]);
     assert_ne!(code, 0);
     assert!(
-        stderr.contains("`pendulum` is neither a file nor a compiled model")
-            && stderr.contains("double_pendulum, chain20, mechanism"),
+        stderr.contains(
+            "`pendulum` is neither a file nor a compiled model; the compiled models are:"
+        ),
         "{stderr}"
     );
+    for name in ["double_pendulum", "chain20", "mechanism"] {
+        assert!(stderr.contains(name), "{name} missing from: {stderr}");
+    }
     let (code, _, stderr) = mbd(&dir.0, &["simulate", "missing.mbd", "--t-end", "1"]);
     assert_ne!(code, 0);
     assert!(stderr.contains("cannot read missing.mbd"), "{stderr}");
