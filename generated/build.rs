@@ -1,8 +1,11 @@
 //! Compiles the models that code generation supports into `OUT_DIR` (see `src/lib.rs`).
 
-/// The models compiled here, relative to this crate. The reference models of the paper
-/// (`sdof_amb`, `rotating_cantilever`, `maglev_pump`) join when their elements lower.
+/// The models compiled here, relative to this crate: the paper's three reference models and
+/// three rigid mechanisms.
 pub const MODELS: &[&str] = &[
+    "models/sdof_amb.mbd",
+    "models/rotating_cantilever.mbd",
+    "models/maglev_pump.mbd",
     "models/double_pendulum.mbd",
     "models/chain20.mbd",
     "models/mechanism.mbd",

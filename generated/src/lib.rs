@@ -1,9 +1,25 @@
 //! The models of mbd compiled to Rust simulators by this crate's `build.rs` (through
 //! `mbd_compiler::Builder`). Readable copies of the generated code are checked in under
 //! `emitted/`; a test fails when they are stale.
-//!
-//! The paper's reference models in `models/` (`sdof_amb`, `rotating_cantilever`,
-//! `maglev_pump`) are compiled here once their rotor-bearing elements lower.
+
+
+/// The paper's SDOF magnetic bearing, Table 1 and Eq. 21 (`models/sdof_amb.mbd`).
+#[allow(clippy::all, reason = "generated")]
+pub mod sdof_amb {
+    mbd_runtime::include_model!("sdof_amb");
+}
+
+/// The paper's rotating cantilever shaft, Fig. 6-8 (`models/rotating_cantilever.mbd`).
+#[allow(clippy::all, reason = "generated")]
+pub mod rotating_cantilever {
+    mbd_runtime::include_model!("rotating_cantilever");
+}
+
+/// The maglev water pump on a moving deck, Fig. 11-12 (`models/maglev_pump.mbd`).
+#[allow(clippy::all, reason = "generated")]
+pub mod maglev_pump {
+    mbd_runtime::include_model!("maglev_pump");
+}
 
 /// A double pendulum of two links (`models/double_pendulum.mbd`).
 #[allow(clippy::all, reason = "generated")]
@@ -58,4 +74,11 @@ macro_rules! registry {
 }
 
 // Adding a compiled model: its `pub mod` above, and its name here.
-registry!(double_pendulum, chain20, mechanism);
+registry!(
+    sdof_amb,
+    rotating_cantilever,
+    maglev_pump,
+    double_pendulum,
+    chain20,
+    mechanism
+);

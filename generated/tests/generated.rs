@@ -21,19 +21,12 @@ fn interpreted(name: &str) -> mbd_compiler::interp::Interpreter {
 }
 
 fn compiled(name: &str) -> Box<dyn Model> {
-    match name {
-        "double_pendulum" => {
-            Box::new(mbd_models::double_pendulum::model(&Default::default()).expect("pattern"))
-        }
-        "chain20" => Box::new(mbd_models::chain20::model(&Default::default()).expect("pattern")),
-        "mechanism" => {
-            Box::new(mbd_models::mechanism::model(&Default::default()).expect("pattern"))
-        }
-        other => panic!("no compiled model {other}"),
-    }
+    mbd_models::compiled(name)
+        .unwrap_or_else(|| panic!("no compiled model {name}"))
+        .expect("pattern")
 }
 
-const MODELS: &[&str] = &["double_pendulum", "chain20", "mechanism"];
+const MODELS: &[&str] = mbd_models::COMPILED;
 
 struct Lcg(u64);
 impl Lcg {
