@@ -64,7 +64,7 @@ Examples:
 
 The summary (steps, evaluations, wall time, real-time factor) goes to stdout. When the
 integrator fails, the run stops with the error and the time reached, exits with 1, and the
-CSV keeps every row written before the failure.
+CSV keeps every row written before the failure (--plot draws them).
 
 Compiled models: {}",
         mbd_models::COMPILED.join(", ")
@@ -141,6 +141,11 @@ pub fn run(args: &Args) -> Result<(), String> {
         out: &out,
     };
     summary.print();
+    // A failed run's rows are drawn too: they show how it went wrong.
+    let plotted = match &args.plot {
+        Some(svg) if sink.rows > 0 => draw_outputs(&out, svg, &name),
+        _ => Ok(()),
+    };
     if let Err(e) = result {
         let kept = match sink.last_t {
             Some(t) => format!(
@@ -161,22 +166,29 @@ pub fn run(args: &Args) -> Result<(), String> {
             }
             _ => "",
         };
+        let plot_failed = match plotted {
+            Err(p) => format!("\nalso: {p}"),
+            Ok(()) => String::new(),
+        };
         return Err(format!(
-            "{name}: the simulation stopped at t = {}: {e}\n{kept}{hint}",
+            "{name}: the simulation stopped at t = {}: {e}\n{kept}{hint}{plot_failed}",
             short(integrator.t())
         ));
     }
-    if let Some(svg) = &args.plot {
-        let table = plot::Table::read(&out)?;
-        let outputs: Vec<String> = table.names.iter().skip(1).cloned().collect();
-        if outputs.is_empty() {
-            return Err(format!(
-                "{name} has no outputs to plot (add `output` items)"
-            ));
-        }
-        plot::draw(&table, "t", &outputs, plot::Layout::Panels, svg, &name)?;
-        println!("plot: {}", svg.display());
+    plotted
+}
+
+/// `--plot`: every output column of the CSV file `csv` over time, one panel each.
+fn draw_outputs(csv: &Path, svg: &Path, name: &str) -> Result<(), String> {
+    let table = plot::Table::read(csv)?;
+    let outputs: Vec<String> = table.names.iter().skip(1).cloned().collect();
+    if outputs.is_empty() {
+        return Err(format!(
+            "{name} has no outputs to plot (add `output` items)"
+        ));
     }
+    plot::draw(&table, "t", &outputs, plot::Layout::Panels, svg, name)?;
+    println!("plot: {}", svg.display());
     Ok(())
 }
 

@@ -298,7 +298,16 @@ output x = position(b).x
     );
     let (code, stdout, stderr) = mbd(
         &dir.0,
-        &["simulate", "breaks.mbd", "--t-end", "1", "--dt-out", "0.01"],
+        &[
+            "simulate",
+            "breaks.mbd",
+            "--t-end",
+            "1",
+            "--dt-out",
+            "0.01",
+            "--plot",
+            "breaks.svg",
+        ],
     );
     assert_eq!(code, 1, "{stdout}\n{stderr}");
     let (header, rows) = read_csv(&dir.0.join("breaks.csv"));
@@ -331,6 +340,10 @@ output x = position(b).x
         "{stderr}"
     );
     assert!(stdout.contains("breaks: stopped at t = 0.4"), "{stdout}");
+    // The rows kept are drawn too.
+    assert!(stdout.contains("plot: breaks.svg"), "{stdout}");
+    let svg = std::fs::read_to_string(dir.0.join("breaks.svg")).expect("the SVG is written");
+    assert!(svg.contains("<svg"));
 }
 
 #[test]
