@@ -133,6 +133,8 @@ pub fn run(args: &Args) -> Result<(), String> {
     let summary = Summary {
         name: &name,
         stats: integrator.stats(),
+        unknowns: integrator.unknown_names().len(),
+        solver: integrator.solver_name(),
         wall,
         t_reached: integrator.t().min(args.t_end),
         finished: result.is_ok(),
@@ -332,6 +334,8 @@ impl<S: Sink> Sink for Tracked<S> {
 struct Summary<'a> {
     name: &'a str,
     stats: Statistics,
+    unknowns: usize,
+    solver: &'static str,
     wall: Duration,
     t_reached: f64,
     finished: bool,
@@ -349,7 +353,13 @@ impl Summary<'_> {
         } else {
             "stopped at"
         };
-        println!("{}: {verb} t = {} s", self.name, short(self.t_reached));
+        println!(
+            "{}: {verb} t = {} s ({} unknowns, {} LU)",
+            self.name,
+            short(self.t_reached),
+            self.unknowns,
+            self.solver
+        );
         println!(
             "  steps {} ({} rejected), residual evaluations {}, Jacobian evaluations {}, \
              factorisations {}",

@@ -99,7 +99,7 @@ fn a_model_file_simulates_to_the_analytic_harmonic_motion() {
     }
     assert!((rows[300][0] - 3.0).abs() < 1e-15);
     for word in [
-        "oscillator: simulated to t = 3 s",
+        "oscillator: simulated to t = 3 s (",
         "steps ",
         "rejected",
         "residual evaluations",
@@ -184,6 +184,34 @@ fn a_compiled_model_simulates_by_name() {
         stdout.contains("double_pendulum: simulated to t = 0.5 s"),
         "{stdout}"
     );
+}
+
+#[test]
+fn a_compiled_model_and_its_file_run_alike() {
+    // The compiled sdof_amb and its source through the interpreter: the same kernels, so the
+    // same rows up to round-off (the generated tests pin kernels equal to 1e-12).
+    let dir = Scratch::new("compiled-vs-file");
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../generated/models/sdof_amb.mbd");
+    let common = ["--t-end", "0.05", "--dt-out", "0.001", "--set", "m=60"];
+    let mut compiled = vec!["simulate", "sdof_amb", "--out", "compiled.csv"];
+    compiled.extend(common);
+    let file = file.to_str().expect("a UTF-8 path");
+    let mut interpreted = vec!["simulate", file, "--out", "interpreted.csv"];
+    interpreted.extend(common);
+    for args in [&compiled, &interpreted] {
+        let (code, _, stderr) = mbd(&dir.0, args);
+        assert_eq!(code, 0, "{args:?}: {stderr}");
+    }
+    let (header_c, rows_c) = read_csv(&dir.0.join("compiled.csv"));
+    let (header_i, rows_i) = read_csv(&dir.0.join("interpreted.csv"));
+    assert_eq!(header_c, header_i);
+    assert_eq!(rows_c.len(), 51);
+    assert_eq!(rows_c.len(), rows_i.len());
+    for (c, i) in rows_c.iter().zip(&rows_i) {
+        for (a, b) in c.iter().zip(i) {
+            assert!((a - b).abs() <= 1e-9 * (1.0 + a.abs()), "{c:?} vs {i:?}");
+        }
+    }
 }
 
 #[test]
