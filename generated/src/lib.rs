@@ -2,7 +2,6 @@
 //! `mbd_compiler::Builder`). Readable copies of the generated code are checked in under
 //! `emitted/`; a test fails when they are stale.
 
-
 /// The paper's SDOF magnetic bearing, Table 1 and Eq. 21 (`models/sdof_amb.mbd`).
 #[allow(clippy::all, reason = "generated")]
 pub mod sdof_amb {

@@ -258,6 +258,15 @@ impl<K: Kernels> Model for Assembled<K> {
         &self.layout.differential
     }
 
+    /// Each body's quaternion λ and its rate λ̇ (‖λ‖ = 1, ‖λ̇‖ = |ω|/2).
+    fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
+        self.layout
+            .bodies
+            .iter()
+            .flat_map(|&(q, _)| [q + 3..q + 7, q + 10..q + 14])
+            .collect()
+    }
+
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
         if let Some(reason) = self.layout.invalid(&self.data) {
             return Err(ModelError::new(format!(

@@ -153,6 +153,10 @@ pub struct Integrator<M: Model> {
 
     // Work vectors.
     ewt: Vec<f64>,
+    /// The model's [`Model::norm_groups`], and the group of each unknown.
+    groups: Vec<std::ops::Range<usize>>,
+    group_of: Vec<Option<usize>>,
+    group_norms: Vec<f64>,
     ypred: Vec<f64>,
     yppred: Vec<f64>,
     yy: Vec<f64>,
@@ -264,6 +268,7 @@ impl<M: Model> Integrator<M> {
         let unknown_names = model.unknown_names();
         let output_names = model.output_names();
         let n_out = model.n_outputs();
+        let groups = model.norm_groups();
         let mut phi = vec![vec![0.0; n]; options.max_order + 2];
         phi[0].copy_from_slice(y0);
         phi[1].copy_from_slice(yp0);
@@ -284,6 +289,17 @@ impl<M: Model> Integrator<M> {
             sigma: [0.0; MAX_ORDER + 1],
             gamma: [0.0; MAX_ORDER + 1],
             ewt: vec![0.0; n],
+            group_of: {
+                let mut g = vec![None; n];
+                for (k, r) in groups.iter().enumerate() {
+                    for i in r.clone().filter(|&i| i < n) {
+                        g[i] = Some(k);
+                    }
+                }
+                g
+            },
+            group_norms: vec![0.0; groups.len()],
+            groups,
             ypred: vec![0.0; n],
             yppred: vec![0.0; n],
             yy: vec![0.0; n],
@@ -402,10 +418,19 @@ impl<M: Model> Integrator<M> {
         }
     }
 
-    /// `wᵢ = 1/(rtol |yᵢ| + atolᵢ)` from the current solution.
+    /// `wᵢ = 1/(rtol |yᵢ| + atolᵢ)` from the current solution, with ‖y_G‖ for |yᵢ| in a
+    /// norm group G ([`Model::norm_groups`]).
     fn set_weights(&mut self) {
-        for (i, (w, y)) in self.ewt.iter_mut().zip(&self.phi[0]).enumerate() {
-            *w = 1.0 / (self.options.rtol * y.abs() + self.options.atol.get(i));
+        let y = &self.phi[0];
+        for (norm, r) in self.group_norms.iter_mut().zip(&self.groups) {
+            *norm = y[r.clone()].iter().map(|v| v * v).sum::<f64>().sqrt();
+        }
+        for (i, w) in self.ewt.iter_mut().enumerate() {
+            let size = match self.group_of[i] {
+                Some(g) => self.group_norms[g],
+                None => y[i].abs(),
+            };
+            *w = 1.0 / (self.options.rtol * size + self.options.atol.get(i));
         }
     }
 

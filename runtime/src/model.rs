@@ -49,6 +49,15 @@ pub trait Model {
     fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], cj: f64, values: &mut [f64]);
     /// `false` for algebraic unknowns excluded from the error test (multipliers).
     fn differential(&self) -> &[bool];
+    /// Groups of unknowns that are the components of one vector whose size, not each
+    /// component's, sets the relative tolerance: the error weight of a member is
+    /// `1/(rtol ‖y_G‖ + atolᵢ)`. A rotating body's quaternion and its rate are such groups:
+    /// weighed component by component, a component's tolerance would collapse to `atol` each
+    /// time it crosses zero (twice per revolution), though the rotation is as well known then
+    /// as at any other time. Default: none.
+    fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
+        Vec::new()
+    }
     /// Consistent initial values `(y₀, y'₀)` at `t0`.
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError>;
     /// The number of outputs.
@@ -83,6 +92,9 @@ impl<M: Model + ?Sized> Model for Box<M> {
     }
     fn differential(&self) -> &[bool] {
         (**self).differential()
+    }
+    fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
+        (**self).norm_groups()
     }
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
         (**self).initial(t0)
