@@ -1,6 +1,7 @@
 //! The `mbd` command: checks models, prints the simulators generated for them, simulates them
 //! (`simulate`) and plots the results (`plot`); the pump study follows.
 
+mod coefficients;
 mod plot;
 mod simulate;
 
@@ -55,6 +56,10 @@ enum Command {
     /// column, x–y orbits. One line per --y column, with a legend.
     #[command(after_help = plot::EXAMPLES)]
     Plot(plot::Args),
+    /// The equivalent stiffness and damping of magnetic bearings at given frequencies
+    /// (the paper's Eq. 14), from the model's control loop and force law.
+    #[command(after_help = coefficients::EXAMPLES)]
+    BearingCoefficients(coefficients::Args),
 }
 
 const EXAMPLES: &str = "\
@@ -63,6 +68,7 @@ Examples:
   mbd simulate double_pendulum --t-end 2 --plot double_pendulum.svg
   mbd simulate generated/models/sdof_amb.mbd --t-end 0.5 --set m=60 --out sdof_amb.csv
   mbd plot double_pendulum.csv --x tip_x --y tip_z -o orbit.svg
+  mbd bearing-coefficients sdof_amb --freq 50
 
 Run `mbd help <command>` for the options of each command.";
 
@@ -73,6 +79,7 @@ fn main() -> ExitCode {
         Command::Emit { file } => emit(&file),
         Command::Simulate(args) => report(simulate::run(&args)),
         Command::Plot(args) => report(plot::run(&args)),
+        Command::BearingCoefficients(args) => report(coefficients::run(&args)),
     }
 }
 

@@ -72,7 +72,7 @@ Compiled models: {}",
 }
 
 /// `--set NAME=VALUE` → `(NAME, VALUE)`.
-fn parse_assignment(text: &str) -> Result<(String, f64), String> {
+pub fn parse_assignment(text: &str) -> Result<(String, f64), String> {
     let Some((name, value)) = text.split_once('=') else {
         return Err(format!("expected NAME=VALUE, got `{text}`"));
     };
@@ -251,12 +251,21 @@ fn load(model: &str) -> Result<(String, Box<dyn Model>), String> {
 /// A `.mbd` file checked, lowered and made into an interpreter.
 fn interpreted(path: &Path) -> Result<Box<dyn Model>, String> {
     let source = Source::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let checked = check(&source)?;
+    let dae = mbd_compiler::lower::lower(&checked).map_err(|e| format!("{}: {e}", source.name))?;
+    let model =
+        mbd_compiler::interp::interpret(&dae).map_err(|e| format!("{}: {e}", source.name))?;
+    Ok(Box::new(model))
+}
+
+/// A source checked, its errors rendered into the message and its warnings printed.
+pub fn check(source: &Source) -> Result<mbd_compiler::CheckedModel, String> {
     let style = if std::io::stderr().is_terminal() {
         Style::Fancy
     } else {
         Style::Plain
     };
-    let checked = mbd_compiler::check_source(&source).map_err(|failed| {
+    let checked = mbd_compiler::check_source(source).map_err(|failed| {
         let rendered = failed.render(style);
         let errors = failed.diagnostics.iter().filter(|d| d.is_error()).count();
         format!(
@@ -272,10 +281,7 @@ fn interpreted(path: &Path) -> Result<Box<dyn Model>, String> {
             mbd_compiler::render(&source.name, &source.text, &checked.warnings, style)
         );
     }
-    let dae = mbd_compiler::lower::lower(&checked).map_err(|e| format!("{}: {e}", source.name))?;
-    let model =
-        mbd_compiler::interp::interpret(&dae).map_err(|e| format!("{}: {e}", source.name))?;
-    Ok(Box::new(model))
+    Ok(checked)
 }
 
 /// Positions of the progress bar (per mille of the run).

@@ -18,6 +18,7 @@
 //! assert_eq!(model.summary.unknowns, 16); // q and w (7 + 7), the quaternion's μ and η
 //! ```
 
+pub mod analysis;
 mod build;
 pub mod check;
 pub mod dag;

@@ -69,6 +69,15 @@ macro_rules! registry {
                 _ => None,
             }
         }
+
+        /// The `.mbd` text compiled model `name` was built from (`models/<name>.mbd`), for
+        /// analyses that need the checked model (`mbd bearing-coefficients`).
+        pub fn source(name: &str) -> Option<&'static str> {
+            match name {
+                $(stringify!($name) => Some(include_str!(concat!("../models/", stringify!($name), ".mbd"))),)*
+                _ => None,
+            }
+        }
     };
 }
 

@@ -23,7 +23,7 @@
 
 pub mod expr;
 mod layout;
-mod rotor;
+pub(crate) mod rotor;
 pub mod sym;
 pub mod transfer;
 

@@ -99,7 +99,7 @@ struct Material {
 
 /// A bearing's force law over DAG expressions.
 #[derive(Clone, Copy, Debug)]
-pub(super) enum LawCoefs {
+pub(crate) enum LawCoefs {
     /// F = k_x x − k_i i_c + F₀ (Eq. 11; F₀ = −k_i i₀ carries a static load).
     Linear {
         /// k_x, N/m.
@@ -194,7 +194,7 @@ impl LawCoefs {
 /// One stage of a bearing's loop (sensor, controller or amplifier) in controllable canonical
 /// form: ẋ_k = x_{k+1} (k < n − 1), ẋ_{n−1} = u − Σ a_k x_k, y = Σ c_k x_k + d u.
 #[derive(Clone, Debug)]
-pub(super) struct Stage {
+pub(crate) struct Stage {
     /// a_0 … a_{n−1} of the monic denominator.
     pub den: Vec<ExprId>,
     /// C.
@@ -228,7 +228,7 @@ impl Stage {
 
 /// What a bearing's kernel needs: the axis (unit, stator frame), the law and the loop.
 #[derive(Clone, Debug)]
-pub(super) struct BearingCoefs {
+pub(crate) struct BearingCoefs {
     /// Unit axis in the stator's frame.
     pub axis: V3,
     /// Force law.
@@ -274,7 +274,7 @@ impl BearingCoefs {
 }
 
 /// Lowers bearing `index`'s axis, law and loop (with `env`'s params).
-pub(super) fn bearing_coefs(
+pub(crate) fn bearing_coefs(
     lower: &Lowerer<'_>,
     dag: &mut Dag,
     env: &mut dyn Env,
