@@ -61,7 +61,7 @@ pub struct Options {
     /// below this in the WRMS norm (IDA's `epcon`, default 0.33).
     pub newton_tolerance: f64,
     /// Polish the corrector at accepted steps so that algebraic equations (the constraints
-    /// of an index-2 model) hold to round-off (default true). Acts only on models with at
+    /// of an index-2 model) hold to round-off (default false). Acts only on models with at
     /// least one algebraic unknown ([`crate::Model::differential`] `false`); others run
     /// exactly as without it.
     ///
@@ -83,8 +83,11 @@ pub struct Options {
     /// error estimates less noisy, so fewer steps are taken. Measured (crate README,
     /// `benches/polish.rs`): the GGL pendulum takes about 45 % fewer steps for 0.95–1.12×
     /// the wall time; Robertson with its algebraic unknown flagged 1.6–1.7×; a nearly
-    /// linear chain with one unknown flagged algebraic 0.95–1.4×. Turn it off when the
-    /// algebraic equations need not be met below the tolerance and the time matters more.
+    /// linear chain with one unknown flagged algebraic 0.95–1.4×. On a large rotating model
+    /// the matrix in hand almost never contracts fast enough, so every step pays a Jacobian
+    /// and a factorisation: the maglev pump (314 unknowns, 3000 rpm) ran 9.3× slower with
+    /// it (0.05 s: 1.38 s against 0.148 s wall, 1593 against 64 Jacobians). Hence off by
+    /// default: turn it on when the constraints must hold below the tolerance.
     pub polish_algebraic: bool,
 }
 
@@ -105,7 +108,7 @@ impl Default for Options {
             max_convergence_failures: 10,
             max_error_test_failures: 10,
             newton_tolerance: 0.33,
-            polish_algebraic: true,
+            polish_algebraic: false,
         }
     }
 }

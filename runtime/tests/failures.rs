@@ -248,7 +248,7 @@ fn a_singular_iteration_matrix_is_reported_by_both_solvers() {
     }
 }
 
-/// With polishing (the default) the iteration matrix is re-evaluated at the end of every
+/// With polishing the iteration matrix is re-evaluated at the end of every
 /// accepted step, so no step gets across t = 0.5 on a matrix from before it: the steps
 /// shrink towards the singularity and the run stops just before it.
 #[test]
@@ -256,6 +256,7 @@ fn a_singular_iteration_matrix_stops_a_polished_run_at_the_singularity() {
     for solver in [SolverChoice::Dense, SolverChoice::Sparse] {
         let options = Options {
             solver,
+            polish_algebraic: true,
             ..Options::default()
         };
         let mut sol = Solution::new();

@@ -88,6 +88,8 @@ fn index_two_linear_dae_converges_in_both_unknowns() {
         for rtol in rtols {
             let mut options = Options::with_tolerances(rtol, rtol);
             options.max_order = order;
+            // The tables in the crate README are with polishing.
+            options.polish_algebraic = true;
             let mut integrator = Integrator::new(index2(), 0.0, options).unwrap();
             let mut sol = Solution::new();
             integrator

@@ -47,7 +47,10 @@ fn matches_the_angle_reference_with_constraints_and_energy_kept() {
     assert!(ref_err < 1e-11, "reference not converged: {ref_err:e}");
 
     let rtol = 1e-8;
-    let options = Options::with_tolerances(rtol, 1e-10);
+    let options = Options {
+        polish_algebraic: true,
+        ..Options::with_tolerances(rtol, 1e-10)
+    };
     let mut integrator = Integrator::new(common::pendulum(), 0.0, options).unwrap();
     let times: Vec<f64> = (1..=n_out).map(|i| i as f64 * dt).collect();
     let mut sol = Solution::new();
@@ -112,7 +115,11 @@ fn constraints_are_at_round_off_at_every_step_point() {
     // |Φ_q w| ≤ 1.1e-15 at both tolerances. Without polishing they are 1.8e-7 / 1.9e-6
     // (rtol 1e-6) and 2.6e-11 / 1.4e-10 (rtol 1e-10): see the next test.
     for rtol in [1e-6, 1e-10] {
-        let (pos, vel) = step_point_constraints(Options::with_tolerances(rtol, 1e-2 * rtol), 5.0);
+        let options = Options {
+            polish_algebraic: true,
+            ..Options::with_tolerances(rtol, 1e-2 * rtol)
+        };
+        let (pos, vel) = step_point_constraints(options, 5.0);
         println!("rtol {rtol:e}: |Φ| ≤ {pos:e}, |Φ_q w| ≤ {vel:e}");
         let eps = f64::EPSILON;
         assert!(pos <= 50.0 * eps * L * L, "rtol {rtol:e}: |Φ| = {pos:e}");
