@@ -1,9 +1,7 @@
 //! The `mbd` command: checks models, prints the simulators generated for them, simulates them
 //! (`simulate`) and plots the results (`plot`); the pump study follows.
 
-mod coefficients;
-mod plot;
-mod simulate;
+use mbd_cli::{coefficients, plot, simulate, studies};
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -60,6 +58,8 @@ enum Command {
     /// (the paper's Eq. 14), from the model's control loop and force law.
     #[command(after_help = coefficients::EXAMPLES)]
     BearingCoefficients(coefficients::Args),
+    /// Run one of the paper's studies: its simulations, CSV files, figures and a summary.
+    Study(studies::Args),
 }
 
 const EXAMPLES: &str = "\
@@ -80,6 +80,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => report(simulate::run(&args)),
         Command::Plot(args) => report(plot::run(&args)),
         Command::BearingCoefficients(args) => report(coefficients::run(&args)),
+        Command::Study(args) => report(studies::run(&args)),
     }
 }
 

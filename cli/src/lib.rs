@@ -1,0 +1,8 @@
+//! The commands of `mbd` as a library, so that tests and benches call them directly: model
+//! simulation (`simulate`), plots (`plot`), bearing coefficients (`coefficients`) and the
+//! paper's studies (`studies`).
+
+pub mod coefficients;
+pub mod plot;
+pub mod simulate;
+pub mod studies;
