@@ -2,6 +2,8 @@
 //! and SVG figures into an output directory, and returns what it measured, so the command
 //! prints it and the tests check it against the independent references.
 
+pub mod cantilever;
+
 use std::path::PathBuf;
 
 use clap::{Args as ClapArgs, Subcommand};
@@ -16,7 +18,11 @@ pub struct Args {
 
 /// The studies.
 #[derive(Subcommand, Debug)]
-pub enum Study {}
+pub enum Study {
+    /// The rotating cantilever (paper III.A, Fig. 6-8): first bending frequency, the struck
+    /// shaft at 7.0 and 7.2 rev/s, its whirl's growth rate against the rotating damping's.
+    Cantilever(cantilever::Args),
+}
 
 /// Where a study writes its files (created if missing).
 #[derive(ClapArgs, Debug, Clone)]
@@ -28,5 +34,7 @@ pub struct Output {
 
 /// Runs a study.
 pub fn run(args: &Args) -> Result<(), String> {
-    match args.study {}
+    match &args.study {
+        Study::Cantilever(args) => cantilever::command(args),
+    }
 }
