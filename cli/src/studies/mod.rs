@@ -8,6 +8,8 @@ use std::path::PathBuf;
 
 use clap::{Args as ClapArgs, Subcommand};
 
+pub mod sdof;
+
 /// `mbd study`'s arguments.
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -19,6 +21,9 @@ pub struct Args {
 /// The studies.
 #[derive(Subcommand, Debug)]
 pub enum Study {
+    /// The SDOF magnetic bearing (paper III.B, Table 1, Eq. 21, Fig. 10): the state-space PID
+    /// model against the exact response and the equivalent spring-damper model.
+    Sdof(Output),
     /// The rotating cantilever (paper III.A, Fig. 6-8): first bending frequency, the struck
     /// shaft at 7.0 and 7.2 rev/s, its whirl's growth rate against the rotating damping's.
     Cantilever(cantilever::Args),
@@ -35,6 +40,7 @@ pub struct Output {
 /// Runs a study.
 pub fn run(args: &Args) -> Result<(), String> {
     match &args.study {
+        Study::Sdof(output) => sdof::command(output),
         Study::Cantilever(args) => cantilever::command(args),
     }
 }
