@@ -60,6 +60,11 @@ enum Command {
     BearingCoefficients(coefficients::Args),
     /// Run one of the paper's studies: its simulations, CSV files, figures and a summary.
     Study(studies::Args),
+    /// The main job: the maglev pump on a fixed, a pitching and a rolling deck (the paper's
+    /// Fig. 11-12). Writes one CSV file per case and one figure per bearing axis into --out,
+    /// and prints the largest relative rotor-stator displacement per bearing and case against
+    /// the touchdown clearance.
+    Pump(studies::pump::Args),
 }
 
 const EXAMPLES: &str = "\
@@ -81,6 +86,7 @@ fn main() -> ExitCode {
         Command::Plot(args) => report(plot::run(&args)),
         Command::BearingCoefficients(args) => report(coefficients::run(&args)),
         Command::Study(args) => report(studies::run(&args)),
+        Command::Pump(args) => report(studies::pump::command(&args)),
     }
 }
 

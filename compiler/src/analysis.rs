@@ -238,6 +238,38 @@ pub fn bearing_coefficients(
         .collect()
 }
 
+/// The touchdown `clearance` of bearing `bearing` at the params' defaults, if it gives one.
+pub fn bearing_clearance(
+    model: &CheckedModel,
+    bearing: &str,
+) -> Result<Option<f64>, AnalysisError> {
+    let unknown = || AnalysisError::UnknownBearing {
+        name: bearing.to_string(),
+        known: model.bearings.iter().map(|b| b.name.clone()).collect(),
+    };
+    let item = model
+        .file
+        .items
+        .iter()
+        .find(|i| {
+            i.kind == mbd_dsl::ast::ItemKind::Bearing
+                && i.name.as_ref().is_some_and(|n| n.text == bearing)
+        })
+        .ok_or_else(unknown)?;
+    let Some(field) = item.fields().find(|f| f.name.text == "clearance") else {
+        return Ok(None);
+    };
+    let values: Vec<f64> = model.params.iter().map(|p| p.default).collect();
+    let mut dag = Dag::new();
+    let lower = Lowerer { model };
+    match lower.value(&mut dag, &mut Constants { values: &values }, &field.value)? {
+        crate::lower::expr::SymVal::Scalar(x) => Ok(dag.as_const(x)),
+        _ => Err(AnalysisError::Internal(
+            "a clearance that is no scalar".into(),
+        )),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -330,6 +362,13 @@ bearing amb = magnetic(rotor, ground, axis = [1, 0, 0]) {
                 assert!((cc.damping / (ki * h.1 / w) - 1.0).abs() < 1e-12);
             }
         }
+    }
+
+    #[test]
+    fn the_pumps_clearance_is_read_from_its_model() {
+        let m = model(include_str!("../../generated/models/maglev_pump.mbd"));
+        assert_eq!(bearing_clearance(&m, "amb_back_z"), Ok(Some(0.25e-3)));
+        assert_eq!(bearing_clearance(&model(SDOF), "amb"), Ok(None));
     }
 
     #[test]

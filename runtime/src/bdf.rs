@@ -382,6 +382,19 @@ impl<M: Model> Integrator<M> {
         self.hh
     }
 
+    /// The unknowns that dominate the last step's local error estimate, largest first: their
+    /// indices and weighted contributions |eᵢ wᵢ| (differential unknowns only). What limits
+    /// the step size, for a user tuning tolerances or a model.
+    pub fn error_leaders(&self, count: usize) -> Vec<(usize, f64)> {
+        let mut v: Vec<(usize, f64)> = (0..self.n)
+            .filter(|&i| self.differential[i])
+            .map(|i| (i, (self.ee[i] * self.ewt[i]).abs()))
+            .collect();
+        v.sort_by(|a, b| b.1.total_cmp(&a.1));
+        v.truncate(count);
+        v
+    }
+
     /// The order of the last accepted step (0 before the first).
     pub fn order(&self) -> usize {
         self.kused

@@ -1,0 +1,392 @@
+//! The maglev water pump on a moving deck (the paper's section IV, Fig. 11-12, Eq. 22): the
+//! compiled `maglev_pump` model on a fixed, a pitching and a rolling deck.
+//!
+//! Each case starts with the rotor at 3000 rpm on a deck at rest and lets it settle for
+//! `settle` seconds (the casing sags about 1 mm on its mounts, the bearings take the rotor's
+//! weight and the unbalance response builds up); then the deck moves by Eq. 22, angle
+//! D sin(2π f t') with D = π/6, f = 1/3 Hz, about a pivot 3.2 m below the casing, its
+//! amplitude ramped up smoothly over `ramp` seconds (an abrupt start would give the mounts a
+//! 3.5 m/s velocity step), then for `periods` deck periods at full amplitude. The result per
+//! case and bearing axis is the largest relative rotor–stator displacement (the bearing's gap
+//! output, measured in the casing's frame) over those periods, against the touchdown
+//! clearance.
+//!
+//! The cases run in parallel threads, one model each.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use mbd_runtime::{CsvSink, Integrator, Model, Options, Statistics};
+
+use crate::plot::{self, Layout, Table};
+
+/// One deck motion.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Case {
+    /// `fixed`, `pitching` or `rolling`.
+    pub name: &'static str,
+    /// Roll amplitude about the deck's x axis (the rotor axis), rad.
+    pub roll: f64,
+    /// Pitch amplitude about the deck's y axis, rad.
+    pub pitch: f64,
+}
+
+/// The paper's three cases: D = π/6 for the moving decks.
+pub const CASES: [Case; 3] = [
+    Case {
+        name: "fixed",
+        roll: 0.0,
+        pitch: 0.0,
+    },
+    Case {
+        name: "pitching",
+        roll: 0.0,
+        pitch: std::f64::consts::FRAC_PI_6,
+    },
+    Case {
+        name: "rolling",
+        roll: std::f64::consts::FRAC_PI_6,
+        pitch: 0.0,
+    },
+];
+
+/// The radial bearing axes reported (the model's gap outputs, Fig. 12).
+pub const AXES: [&str; 4] = ["front_y", "front_z", "back_y", "back_z"];
+
+/// How the study runs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Settling time on a deck at rest, s.
+    pub settle: f64,
+    /// Ramp-up time of the deck motion's amplitude, s.
+    pub ramp: f64,
+    /// Deck periods after the settling.
+    pub periods: f64,
+    /// Output interval, s.
+    pub dt_out: f64,
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance.
+    pub atol: f64,
+    /// Run the interpreter instead of the compiled model (for comparison).
+    pub interpreted: bool,
+    /// Stop here instead of after the deck periods (tests: a part of the ramp), s.
+    pub t_end: Option<f64>,
+    /// Where the CSV files and figures go.
+    pub out: PathBuf,
+    /// The cases to run.
+    pub cases: Vec<Case>,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            settle: 1.5,
+            ramp: 3.0,
+            periods: 2.0,
+            dt_out: 1e-3,
+            rtol: 1e-6,
+            atol: 1e-8,
+            interpreted: false,
+            t_end: None,
+            out: PathBuf::from("results"),
+            cases: CASES.to_vec(),
+        }
+    }
+}
+
+/// What one case gave.
+#[derive(Clone, Debug)]
+pub struct CaseResult {
+    /// The case.
+    pub case: Case,
+    /// Its CSV file.
+    pub csv: PathBuf,
+    /// Largest |gap| per axis of [`AXES`] over the deck periods at full amplitude, m.
+    pub max_gap: [f64; 4],
+    /// Largest |gap| per axis over the last second of the settling, m (the fixed deck's
+    /// steady unbalance response).
+    pub settled_gap: [f64; 4],
+    /// Largest |gap| per axis from the start of the deck's motion (ramp included), m.
+    pub moving_gap: [f64; 4],
+    /// Integrator statistics.
+    pub stats: Statistics,
+    /// Wall time, s.
+    pub wall: f64,
+    /// Simulated time reached, s.
+    pub t: f64,
+    /// The run's error, if it stopped early (its rows up to then are in the CSV).
+    pub error: Option<String>,
+}
+
+impl CaseResult {
+    /// Simulated seconds per wall-clock second.
+    pub fn real_time_factor(&self) -> f64 {
+        self.t / self.wall
+    }
+}
+
+/// The study's results.
+#[derive(Clone, Debug)]
+pub struct Report {
+    /// Per case, in the order of [`Settings::cases`].
+    pub cases: Vec<CaseResult>,
+    /// The touchdown clearance of the radial bearings, m.
+    pub clearance: f64,
+    /// The figures written, one per axis.
+    pub figures: Vec<PathBuf>,
+}
+
+/// The model's `maglev_pump` text and its touchdown clearance (of `amb_front_y`).
+fn clearance() -> Result<f64, String> {
+    let text = mbd_models::source("maglev_pump").ok_or("the pump model is not compiled in")?;
+    let model = mbd_compiler::check_source(&mbd_compiler::Source::new("maglev_pump.mbd", text))
+        .map_err(|f| f.render(mbd_compiler::Style::Plain))?;
+    mbd_compiler::analysis::bearing_clearance(&model, "amb_front_y")
+        .map_err(|e| e.to_string())?
+        .ok_or_else(|| "the pump's bearings give no touchdown clearance".to_string())
+}
+
+fn model(interpreted: bool) -> Result<Box<dyn Model>, String> {
+    if interpreted {
+        let text = mbd_models::source("maglev_pump").ok_or("the pump model is not compiled in")?;
+        let checked =
+            mbd_compiler::check_source(&mbd_compiler::Source::new("maglev_pump.mbd", text))
+                .map_err(|f| f.render(mbd_compiler::Style::Plain))?;
+        let dae = mbd_compiler::lower::lower(&checked).map_err(|e| e.to_string())?;
+        let m = mbd_compiler::interp::interpret(&dae).map_err(|e| e.to_string())?;
+        return Ok(Box::new(m));
+    }
+    match mbd_models::compiled("maglev_pump") {
+        Some(Ok(m)) => Ok(m),
+        Some(Err(e)) => Err(format!("the compiled pump has an invalid layout: {e}")),
+        None => Err("the pump model is not compiled in".into()),
+    }
+}
+
+/// Runs one case into `out/pump_<case>.csv`.
+pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
+    let mut m = model(settings.interpreted)?;
+    let set = |m: &mut Box<dyn Model>, name: &str, value: f64| {
+        m.set_param(name, value).map_err(|e| e.to_string())
+    };
+    set(&mut m, "roll", case.roll)?;
+    set(&mut m, "pitch", case.pitch)?;
+    set(&mut m, "deck_start", settings.settle)?;
+    set(&mut m, "deck_ramp", settings.ramp)?;
+    let freq = mbd_models::maglev_pump::Params::default().deck_freq;
+    let full = settings.settle + settings.ramp;
+    let t_end = settings.t_end.unwrap_or(full + settings.periods / freq);
+    let n_out = (t_end / settings.dt_out).round() as usize;
+    let times: Vec<f64> = (1..=n_out)
+        .map(|k| k as f64 * t_end / n_out as f64)
+        .collect();
+    std::fs::create_dir_all(&settings.out)
+        .map_err(|e| format!("cannot create {}: {e}", settings.out.display()))?;
+    let csv = settings.out.join(format!("pump_{}.csv", case.name));
+    let file =
+        std::fs::File::create(&csv).map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
+    let mut sink = CsvSink::new(std::io::BufWriter::new(file)).flush_every(200);
+    let options = Options::with_tolerances(settings.rtol, settings.atol);
+    let start = Instant::now();
+    let mut integrator =
+        Integrator::new(m, 0.0, options).map_err(|e| format!("{}: {e}", case.name))?;
+    let error = integrator
+        .run(&times, &mut sink, None)
+        .err()
+        .map(|e| e.to_string());
+    let wall = start.elapsed().as_secs_f64();
+    let table = Table::read(&csv)?;
+    let t = table.column("t")?;
+    let mut max_gap = [0.0; 4];
+    let mut settled_gap = [0.0; 4];
+    let mut moving_gap = [0.0; 4];
+    for (k, axis) in AXES.iter().enumerate() {
+        let gap = table.column(axis)?;
+        for (&ti, &g) in t.iter().zip(gap) {
+            if ti >= settings.settle {
+                moving_gap[k] = f64::max(moving_gap[k], g.abs());
+            }
+            if ti >= full {
+                max_gap[k] = f64::max(max_gap[k], g.abs());
+            } else if ti >= settings.settle - 1.0 {
+                settled_gap[k] = f64::max(settled_gap[k], g.abs());
+            }
+        }
+    }
+    Ok(CaseResult {
+        case,
+        csv,
+        max_gap,
+        settled_gap,
+        moving_gap,
+        stats: integrator.stats(),
+        wall,
+        t: integrator.t(),
+        error,
+    })
+}
+
+/// Runs the cases in parallel, draws one figure per bearing axis comparing them (Fig. 12),
+/// and returns the results.
+pub fn run(settings: &Settings) -> Result<Report, String> {
+    let clearance = clearance()?;
+    let results: Vec<Result<CaseResult, String>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = settings
+            .cases
+            .iter()
+            .map(|&case| scope.spawn(move || run_case(case, settings)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err("a case's thread panicked".into()))
+            })
+            .collect()
+    });
+    let cases = results.into_iter().collect::<Result<Vec<_>, String>>()?;
+    let mut figures = Vec::new();
+    let tables = cases
+        .iter()
+        .map(|c| Table::read(&c.csv))
+        .collect::<Result<Vec<_>, String>>()?;
+    let rows = tables.iter().map(Table::rows).min().unwrap_or(0);
+    for axis in AXES {
+        let mut names = vec!["t".to_string()];
+        let mut columns = vec![tables[0].column("t")?[..rows].to_vec()];
+        for (case, table) in cases.iter().zip(&tables) {
+            names.push(format!("{} [um]", case.case.name));
+            columns.push(
+                table.column(axis)?[..rows]
+                    .iter()
+                    .map(|g| g * 1e6)
+                    .collect(),
+            );
+        }
+        for (sign, label) in [(1.0, "+touchdown"), (-1.0, "-touchdown")] {
+            names.push(label.to_string());
+            columns.push(vec![sign * clearance * 1e6; rows]);
+        }
+        let table = Table { names, columns };
+        let path = settings.out.join(format!("pump_{axis}.svg"));
+        let ys: Vec<String> = table.names[1..].to_vec();
+        plot::draw(
+            &table,
+            "t",
+            &ys,
+            Layout::Together,
+            &path,
+            &format!(
+                "relative rotor-stator displacement at {axis} (um), deck from t = {} s",
+                settings.settle
+            ),
+        )?;
+        figures.push(path);
+    }
+    Ok(Report {
+        cases,
+        clearance,
+        figures,
+    })
+}
+
+/// The table the command prints: the largest relative displacement per bearing axis and case
+/// against the clearance, with the margin; then each run's cost.
+pub fn table(report: &Report) -> String {
+    let mut s = format!(
+        "largest relative rotor-stator displacement over the deck periods at full amplitude (touchdown clearance {:.0} um)\n",
+        report.clearance * 1e6
+    );
+    s.push_str(&format!("{:<10}", "axis"));
+    for c in &report.cases {
+        s.push_str(&format!(" {:>22}", c.case.name));
+    }
+    s.push('\n');
+    for (k, axis) in AXES.iter().enumerate() {
+        s.push_str(&format!("{axis:<10}"));
+        for c in &report.cases {
+            let g = c.max_gap[k];
+            let margin = 100.0 * (1.0 - g / report.clearance);
+            s.push_str(&format!(" {:>8.2} um ({:>5.1}% left)", g * 1e6, margin));
+        }
+        s.push('\n');
+    }
+    s.push_str("\nrun          simulated  wall      real-time  steps   Jacobians  csv\n");
+    for c in &report.cases {
+        s.push_str(&format!(
+            "{:<12} {:>7.2} s  {:>7.2} s  {:>8.3}x  {:>6}  {:>9}  {}{}\n",
+            c.case.name,
+            c.t,
+            c.wall,
+            c.real_time_factor(),
+            c.stats.steps,
+            c.stats.jacobian_evaluations,
+            c.csv.display(),
+            c.error
+                .as_ref()
+                .map(|e| format!("  STOPPED: {e}"))
+                .unwrap_or_default()
+        ));
+    }
+    s
+}
+
+/// `mbd pump`'s arguments.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Deck periods after the settling (the paper's f = 1/3 Hz: 3 s each).
+    #[arg(long, default_value_t = 2.0)]
+    pub periods: f64,
+    /// Settling time on a deck at rest before it moves, s.
+    #[arg(long, default_value_t = 1.5)]
+    pub settle: f64,
+    /// Ramp-up time of the deck motion's amplitude, s.
+    #[arg(long, default_value_t = 3.0)]
+    pub ramp: f64,
+    /// Directory for the CSV files and figures.
+    #[arg(long, value_name = "DIR", default_value = "results")]
+    pub out: PathBuf,
+    /// Run the interpreter instead of the compiled model (slower; for comparison).
+    #[arg(long)]
+    pub interpreted: bool,
+}
+
+/// Runs `mbd pump`.
+pub fn command(args: &Args) -> Result<(), String> {
+    if !(args.periods > 0.0 && args.periods.is_finite()) {
+        return Err(format!("--periods must be positive, got {}", args.periods));
+    }
+    if !(args.settle >= 0.0 && args.settle.is_finite()) {
+        return Err(format!(
+            "--settle must be zero or positive, got {}",
+            args.settle
+        ));
+    }
+    if !(args.ramp > 0.0 && args.ramp.is_finite()) {
+        return Err(format!("--ramp must be positive, got {}", args.ramp));
+    }
+    let settings = Settings {
+        settle: args.settle,
+        ramp: args.ramp,
+        periods: args.periods,
+        interpreted: args.interpreted,
+        out: args.out.clone(),
+        ..Settings::default()
+    };
+    let report = run(&settings)?;
+    print!("{}", table(&report));
+    println!(
+        "figures: {}",
+        report
+            .figures
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    if report.cases.iter().any(|c| c.error.is_some()) {
+        return Err("a case stopped early (its rows so far are in its CSV file)".into());
+    }
+    Ok(())
+}

@@ -1,0 +1,111 @@
+//! The pump study's claims on short runs of the compiled pump (issue 6): on a fixed deck the
+//! closed loop at 3000 rpm is stable and settles to the unbalance response, periodic at the
+//! spin frequency; the moving decks move the rotor more than the fixed one; no run fails.
+
+use mbd_cli::studies::pump::{CASES, Settings, run_case};
+
+fn settings(dir: &str) -> Settings {
+    Settings {
+        out: std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(dir),
+        ..Settings::default()
+    }
+}
+
+#[test]
+fn the_fixed_deck_settles_to_the_periodic_unbalance_response() {
+    let s = Settings {
+        t_end: Some(1.2),
+        settle: 1.2,
+        ..settings("pump_fixed")
+    };
+    let r = run_case(CASES[0], &s).unwrap_or_else(|e| panic!("{e}"));
+    assert!(r.error.is_none(), "the run failed: {:?}", r.error);
+    let table = mbd_cli::plot::Table::read(&r.csv).unwrap_or_else(|e| panic!("{e}"));
+    let t = table.column("t").unwrap_or_else(|e| panic!("{e}"));
+    // Rows every 1 ms; the spin period at 3000 rpm is 20 ms = 20 rows.
+    let period = 20;
+    for axis in ["front_y", "front_z", "back_y", "back_z"] {
+        let g = table.column(axis).unwrap_or_else(|e| panic!("{e}"));
+        // Deviation from periodicity, max |g(t) − g(t − T)|, early (the start transient: the
+        // casing sags on its mounts, the loop takes the rotor's weight) and late.
+        let drift = |from: f64, to: f64| {
+            (period..g.len())
+                .filter(|&k| t[k] >= from && t[k] < to)
+                .map(|k| (g[k] - g[k - period]).abs())
+                .fold(0.0_f64, f64::max)
+        };
+        let (early, late) = (drift(0.02, 0.3), drift(0.9, 1.2));
+        let late_rows: Vec<f64> = (0..g.len())
+            .filter(|&k| t[k] >= 0.9)
+            .map(|k| g[k])
+            .collect();
+        let mean = late_rows.iter().sum::<f64>() / late_rows.len() as f64;
+        let amplitude = late_rows
+            .iter()
+            .map(|x| (x - mean).abs())
+            .fold(0.0_f64, f64::max);
+        // Stable: the transient decays (its slowest part, the casing on its mounts at 8.3 Hz
+        // with 5 % damping, by e^-(0.05·2π·8.3·0.9) = 0.1 between the windows, and faster
+        // parts much more). Periodic: what is left repeats with the spin period to within a
+        // tenth of the unbalance response's amplitude.
+        assert!(
+            late < 0.25 * early,
+            "{axis}: no decay ({early:e} -> {late:e})"
+        );
+        assert!(
+            late < 0.1 * amplitude.max(1e-9),
+            "{axis}: not periodic at the spin frequency (drift {late:e}, amplitude {amplitude:e})"
+        );
+    }
+}
+
+/// The largest |gap| of any bearing axis (radial and axial) of a case's CSV for t in [from, to].
+fn largest_gap(csv: &std::path::Path, from: f64, to: f64) -> f64 {
+    let table = mbd_cli::plot::Table::read(csv).unwrap_or_else(|e| panic!("{e}"));
+    let t = table.column("t").unwrap_or_else(|e| panic!("{e}")).to_vec();
+    ["front_y", "front_z", "back_y", "back_z", "axial"]
+        .iter()
+        .flat_map(|axis| {
+            let g = table
+                .column(axis)
+                .unwrap_or_else(|e| panic!("{e}"))
+                .to_vec();
+            t.clone()
+                .into_iter()
+                .zip(g)
+                .filter(|(ti, _)| *ti >= from && *ti <= to)
+        })
+        .fold(0.0_f64, |a, (_, g)| a.max(g.abs()))
+}
+
+#[test]
+fn a_pitching_and_a_rolling_deck_move_the_rotor_more_than_a_fixed_one() {
+    // After 0.3 s at rest the deck's amplitude ramps up over its 3 s ramp. Rolling over the
+    // whole ramp: the lateral gravity component and the deck's lateral acceleration push the
+    // rotor sideways in its bearings. Pitching over the ramp's first 0.7 s: the axial gravity
+    // component (the rotor axis tilts) loads the thrust bearing. Both exceed the fixed deck's
+    // unbalance response over the same time.
+    for (case, t_end) in [(CASES[2], 3.3), (CASES[1], 1.0)] {
+        let s = Settings {
+            settle: 0.3,
+            t_end: Some(t_end),
+            ..settings(&format!("pump_{}", case.name))
+        };
+        let fixed = run_case(CASES[0], &s).unwrap_or_else(|e| panic!("{e}"));
+        let moving = run_case(case, &s).unwrap_or_else(|e| panic!("{e}"));
+        for r in [&fixed, &moving] {
+            assert!(r.error.is_none(), "{}: {:?}", r.case.name, r.error);
+            // The integrator steps past the last output time and interpolates back.
+            assert!(r.t >= t_end - 1e-9, "{}: stopped at {}", r.case.name, r.t);
+        }
+        let (f, m) = (
+            largest_gap(&fixed.csv, 0.3, t_end),
+            largest_gap(&moving.csv, 0.3, t_end),
+        );
+        assert!(
+            m > f,
+            "{}: {m:e} m does not exceed the fixed deck's {f:e} m",
+            case.name
+        );
+    }
+}
