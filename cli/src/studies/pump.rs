@@ -350,6 +350,9 @@ pub struct Args {
     /// Run the interpreter instead of the compiled model (slower; for comparison).
     #[arg(long)]
     pub interpreted: bool,
+    /// The cases to run (fixed, pitching, rolling).
+    #[arg(long, value_delimiter = ',', default_value = "fixed,pitching,rolling")]
+    pub cases: Vec<String>,
 }
 
 /// Runs `mbd pump`.
@@ -366,7 +369,19 @@ pub fn command(args: &Args) -> Result<(), String> {
     if !(args.ramp > 0.0 && args.ramp.is_finite()) {
         return Err(format!("--ramp must be positive, got {}", args.ramp));
     }
+    let cases = args
+        .cases
+        .iter()
+        .map(|name| {
+            CASES
+                .iter()
+                .copied()
+                .find(|c| c.name == name)
+                .ok_or_else(|| format!("no case `{name}`; the cases are fixed, pitching, rolling"))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let settings = Settings {
+        cases,
         settle: args.settle,
         ramp: args.ramp,
         periods: args.periods,
