@@ -634,3 +634,20 @@ fn a_rigid_rotor_on_bushings_whirls_with_the_analytic_unbalance_amplitude() {
         }
     }
 }
+
+#[test]
+fn a_param_that_zeroes_a_leading_denominator_coefficient_is_refused() {
+    // The PID's denominator (1 + T_i s)(1 + T_d s) has the leading coefficient T_i T_d: with
+    // T_d = 0 the controller's order would drop from 2, which its fixed states cannot follow.
+    let mut m = interpreter(&reference_model("sdof_amb"));
+    let err = m.set_param("Td", 0.0).expect_err("T_d = 0 is refused");
+    let text = err.to_string();
+    assert!(
+        text.contains("leading denominator coefficient of the controller of bearing `amb`"),
+        "{text}"
+    );
+    // The model keeps its previous value and still runs.
+    assert!(m.initial(0.0).is_ok());
+    m.set_param("Td", 0.002).expect("another T_d is fine");
+    assert!(m.initial(0.0).is_ok());
+}
