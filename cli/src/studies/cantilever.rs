@@ -42,7 +42,7 @@
 //! they measure the backward whirl, not the stability. The study therefore fits the tip
 //! signal u(t) over the window after the impact transient (the second mode, 44 Hz, decays at
 //! about 7 1/s; the window starts at 2 s) with two damped complex exponentials (Prony's
-//! method: u[n+2] = c₁ u[n+1] + c₀ u[n] by least squares, the roots of z² − c₁ z − c₀ are
+//! method: u(n+2) = c₁ u(n+1) + c₀ u(n) by least squares, the roots of z² − c₁ z − c₀ are
 //! e^{λ Δt}), which gives σ and the frequency of each whirl. It also reports the envelope's
 //! midline (r_max + r_min)/2 per whirl period, which equals the forward amplitude A when the
 //! two amplitudes are constant over a period, and the naive per-period maxima.
