@@ -233,11 +233,8 @@ fn load(model: &str) -> Result<(String, Box<dyn Model>), String> {
             .unwrap_or_else(|| "model".into());
         return Ok((name, interpreted(path)?));
     }
-    match mbd_models::compiled(model) {
-        Some(Ok(m)) => Ok((model.to_owned(), m)),
-        Some(Err(e)) => Err(format!(
-            "the compiled model {model} has an invalid layout (a compiler bug): {e}"
-        )),
+    match compiled(model) {
+        Some(m) => Ok((model.to_owned(), m?)),
         None if model.ends_with(".mbd") || model.contains(std::path::MAIN_SEPARATOR) => {
             Err(format!("cannot read {model}: no such file"))
         }
@@ -248,10 +245,25 @@ fn load(model: &str) -> Result<(String, Box<dyn Model>), String> {
     }
 }
 
+/// The model compiled into mbd under `name` with its default params; `None` when no compiled
+/// model has that name.
+pub fn compiled(name: &str) -> Option<Result<Box<dyn Model>, String>> {
+    mbd_models::compiled(name).map(|m| {
+        m.map_err(|e| {
+            format!("the compiled model {name} has an invalid layout (a compiler bug): {e}")
+        })
+    })
+}
+
 /// A `.mbd` file checked, lowered and made into an interpreter.
 fn interpreted(path: &Path) -> Result<Box<dyn Model>, String> {
     let source = Source::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let checked = check(&source)?;
+    interpret(&source)
+}
+
+/// A source checked ([`check`]), lowered and made into an interpreter.
+pub fn interpret(source: &Source) -> Result<Box<dyn Model>, String> {
+    let checked = check(source)?;
     let dae = mbd_compiler::lower::lower(&checked).map_err(|e| format!("{}: {e}", source.name))?;
     let model =
         mbd_compiler::interp::interpret(&dae).map_err(|e| format!("{}: {e}", source.name))?;

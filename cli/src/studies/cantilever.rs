@@ -60,10 +60,6 @@ use super::Output;
 /// The model's name in `mbd_models::compiled`.
 const MODEL: &str = "rotating_cantilever";
 
-/// The model's text (the compiled simulator is built from it): the shaft's damping β is read
-/// from it, so the prediction cannot drift from the model.
-const MODEL_TEXT: &str = include_str!("../../../generated/models/rotating_cantilever.mbd");
-
 /// The spins of the paper's Fig. 7 and 8, rev/s.
 pub const PAPER_SPINS: [f64; 2] = [7.0, 7.2];
 
@@ -188,9 +184,12 @@ pub fn first_mode() -> Result<Mode, String> {
     })
 }
 
-/// The shaft's stiffness-proportional damping β, s, as the model file declares it.
+/// The shaft's stiffness-proportional damping β, s, as the model file declares it (read from
+/// the text the compiled simulator is built from, so the prediction cannot drift from the
+/// model).
 pub fn model_damping() -> Result<f64, String> {
-    MODEL_TEXT
+    super::source(MODEL)?
+        .text
         .lines()
         .filter_map(|line| {
             let code = line.split("//").next()?.trim();
@@ -595,13 +594,7 @@ fn spin_label(spin: f64) -> String {
 }
 
 fn compiled() -> Result<Box<dyn Model>, String> {
-    match mbd_models::compiled(MODEL) {
-        Some(Ok(m)) => Ok(m),
-        Some(Err(e)) => Err(format!(
-            "the compiled model {MODEL} has an invalid layout (a compiler bug): {e}"
-        )),
-        None => Err(format!("{MODEL} is not among the compiled models")),
-    }
+    super::compiled(MODEL)
 }
 
 fn write_csv(run: &Strike, path: &Path) -> Result<(), String> {

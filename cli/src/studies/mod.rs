@@ -38,6 +38,22 @@ pub struct Output {
     pub out: PathBuf,
 }
 
+/// The compiled model a study runs.
+fn compiled(name: &str) -> Result<Box<dyn mbd_runtime::Model>, String> {
+    crate::simulate::compiled(name)
+        .unwrap_or_else(|| Err(format!("{name} is not among the compiled models")))
+}
+
+/// The text of a compiled model, as a source named after its file.
+fn source(name: &str) -> Result<mbd_compiler::Source, String> {
+    let text = mbd_models::source(name)
+        .ok_or_else(|| format!("{name} is not among the compiled models"))?;
+    Ok(mbd_compiler::Source::new(
+        format!("generated/models/{name}.mbd"),
+        text,
+    ))
+}
+
 /// Runs a study.
 pub fn run(args: &Args) -> Result<(), String> {
     match &args.study {

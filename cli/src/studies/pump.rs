@@ -137,11 +137,9 @@ pub struct Report {
     pub figures: Vec<PathBuf>,
 }
 
-/// The model's `maglev_pump` text and its touchdown clearance (of `amb_front_y`).
+/// The touchdown clearance of the pump's radial bearings (of `amb_front_y`).
 fn clearance() -> Result<f64, String> {
-    let text = mbd_models::source("maglev_pump").ok_or("the pump model is not compiled in")?;
-    let model = mbd_compiler::check_source(&mbd_compiler::Source::new("maglev_pump.mbd", text))
-        .map_err(|f| f.render(mbd_compiler::Style::Plain))?;
+    let model = crate::simulate::check(&super::source("maglev_pump")?)?;
     mbd_compiler::analysis::bearing_clearance(&model, "amb_front_y")
         .map_err(|e| e.to_string())?
         .ok_or_else(|| "the pump's bearings give no touchdown clearance".to_string())
@@ -149,18 +147,9 @@ fn clearance() -> Result<f64, String> {
 
 fn model(interpreted: bool) -> Result<Box<dyn Model>, String> {
     if interpreted {
-        let text = mbd_models::source("maglev_pump").ok_or("the pump model is not compiled in")?;
-        let checked =
-            mbd_compiler::check_source(&mbd_compiler::Source::new("maglev_pump.mbd", text))
-                .map_err(|f| f.render(mbd_compiler::Style::Plain))?;
-        let dae = mbd_compiler::lower::lower(&checked).map_err(|e| e.to_string())?;
-        let m = mbd_compiler::interp::interpret(&dae).map_err(|e| e.to_string())?;
-        return Ok(Box::new(m));
-    }
-    match mbd_models::compiled("maglev_pump") {
-        Some(Ok(m)) => Ok(m),
-        Some(Err(e)) => Err(format!("the compiled pump has an invalid layout: {e}")),
-        None => Err("the pump model is not compiled in".into()),
+        crate::simulate::interpret(&super::source("maglev_pump")?)
+    } else {
+        super::compiled("maglev_pump")
     }
 }
 

@@ -42,7 +42,7 @@ use plotters::prelude::*;
 
 use super::Output;
 use crate::plot::Table;
-use crate::simulate::check;
+use crate::simulate::{check, interpret};
 
 /// The end of the runs, s (the span of Fig. 10).
 pub const T_END: f64 = 0.2;
@@ -185,9 +185,7 @@ pub fn run(out: &Path) -> Result<SdofReport, String> {
     let times: Vec<f64> = (0..=INTERVALS).map(|k| k as f64 * DT_OUT).collect();
 
     // Eq. 14 at 50 Hz for the bearing of the model that is simulated.
-    let text = mbd_models::source("sdof_amb")
-        .ok_or("the model sdof_amb is not compiled into mbd (a build problem)")?;
-    let source = Source::new("generated/models/sdof_amb.mbd", text);
+    let source = super::source("sdof_amb")?;
     let checked = check(&source)?;
     let coefficients =
         mbd_compiler::analysis::bearing_coefficients(&checked, "amb", &[FREQ_HZ], &[])
@@ -198,11 +196,7 @@ pub fn run(out: &Path) -> Result<SdofReport, String> {
     };
 
     // 1. The state-space model, compiled.
-    let model = match mbd_models::compiled("sdof_amb") {
-        Some(Ok(m)) => m,
-        Some(Err(e)) => return Err(format!("sdof_amb has an invalid layout: {e}")),
-        None => return Err("the model sdof_amb is not compiled into mbd".into()),
-    };
+    let model = super::compiled("sdof_amb")?;
     let (state_space, model_stats) = simulate("sdof_amb", model, &times)?;
     let mut files = Vec::new();
     files.push(write_csv(out, STATE_SPACE_CSV, &state_space)?);
@@ -213,13 +207,8 @@ pub fn run(out: &Path) -> Result<SdofReport, String> {
     std::fs::write(&mbd_path, &text)
         .map_err(|e| format!("cannot write {}: {e}", mbd_path.display()))?;
     files.push(mbd_path);
-    let source = Source::new(EQUIVALENT_MBD, text);
-    let checked = check(&source)?;
-    let dae = mbd_compiler::lower::lower(&checked).map_err(|e| format!("{}: {e}", source.name))?;
-    let interpreted =
-        mbd_compiler::interp::interpret(&dae).map_err(|e| format!("{}: {e}", source.name))?;
-    let (equivalent, equivalent_stats) =
-        simulate("the equivalent model", Box::new(interpreted), &times)?;
+    let interpreted = interpret(&Source::new(EQUIVALENT_MBD, text))?;
+    let (equivalent, equivalent_stats) = simulate("the equivalent model", interpreted, &times)?;
     files.push(write_csv(out, EQUIVALENT_CSV, &equivalent)?);
 
     // 3. Against the exact references.

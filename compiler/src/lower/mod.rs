@@ -714,7 +714,7 @@ impl<'m> Builder<'m> {
     }
 
     /// The kernel called `name`, built on first use.
-    fn kernel(&mut self, name: &str, build: fn() -> Kernel) -> usize {
+    fn kernel(&mut self, name: &str, build: impl FnOnce() -> Kernel) -> usize {
         if let Some(&k) = self.kernel_index.get(name) {
             return k;
         }

@@ -640,18 +640,8 @@ fn bearing_kernel(law: Law, orders: &[usize]) -> Kernel {
     for (k, (&xd, &rate)) in rates_in.iter().zip(&signals.rates).enumerate() {
         residual.push((Row::State(k), s.dag.sub(xd, rate)));
     }
-    let law_name = match law {
-        Law::Linear => "linear",
-        Law::Nonlinear => "nonlinear",
-    };
-    let name = format!(
-        "bearing_{law_name}_{}",
-        orders
-            .iter()
-            .map(|n| n.to_string())
-            .collect::<Vec<_>>()
-            .join("_")
-    );
+    let law_name = law_name(law);
+    let name = bearing_kernel_name(law, orders);
     let doc = format!(
         "a magnetic bearing axis, {law_name} law (Eq. {}), loop of sensor, controller and amplifier with {} states (Eq. 15-18), force on the rotor and reaction on the stator (Eq. 19)",
         if law == Law::Linear { "11" } else { "10" },
@@ -665,6 +655,19 @@ fn bearing_kernel(law: Law, orders: &[usize]) -> Kernel {
         .flat_map(|(part, &n)| (0..n).map(move |k| format!("{part}.x{k}")))
         .collect();
     kernel
+}
+
+fn law_name(law: Law) -> &'static str {
+    match law {
+        Law::Linear => "linear",
+        Law::Nonlinear => "nonlinear",
+    }
+}
+
+/// The name of the bearing kernel for `law` and stage orders (`bearing_nonlinear_0_2_0`).
+fn bearing_kernel_name(law: Law, orders: &[usize]) -> String {
+    let orders: Vec<String> = orders.iter().map(|n| n.to_string()).collect();
+    format!("bearing_{}_{}", law_name(law), orders.join("_"))
 }
 
 /// The kernel of an unbalance: a force m e Ω² rotating with the body, Ω = ω'·a the spin rate
@@ -949,11 +952,11 @@ impl Builder<'_> {
             .chain(law)
             .collect();
         let first = self.data_slots(&data);
-        let (kernel_name, build): (&str, fn() -> Kernel) = match kind {
-            LinkKind::Beam => ("beam", || link_kernel(LinkKind::Beam)),
-            LinkKind::Mount => ("mount", || link_kernel(LinkKind::Mount)),
+        let kernel_name = match kind {
+            LinkKind::Beam => "beam",
+            LinkKind::Mount => "mount",
         };
-        let kernel = self.kernel(kernel_name, build);
+        let kernel = self.kernel(kernel_name, || link_kernel(kind));
         let sides = vec![self.side_of(i.owner)?, self.side_of(j.owner)?];
         self.instances.push(Instance {
             kernel,
@@ -1338,28 +1341,9 @@ impl Builder<'_> {
         }
         let orders = coefs.orders();
         let law = bearing.law;
-        let name = format!(
-            "bearing_{}_{}",
-            if law == Law::Linear {
-                "linear"
-            } else {
-                "nonlinear"
-            },
-            orders
-                .iter()
-                .map(|n| n.to_string())
-                .collect::<Vec<_>>()
-                .join("_")
-        );
-        let kernel = match self.kernel_index.get(&name) {
-            Some(&k) => k,
-            None => {
-                let k = self.kernels.len();
-                self.kernels.push(bearing_kernel(law, &orders));
-                self.kernel_index.insert(name, k);
-                k
-            }
-        };
+        let kernel = self.kernel(&bearing_kernel_name(law, &orders), || {
+            bearing_kernel(law, &orders)
+        });
         let states = self.kernels[kernel].states;
         let sides = vec![
             self.side_of(bearing.rotor.owner)?,
