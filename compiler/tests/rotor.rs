@@ -148,7 +148,26 @@ fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_state
             // to 1 m/s and 1/s on top of the initial spin).
             let y: Vec<f64> = (0..n).map(|i| y0[i] + scale[i] * rng.next()).collect();
             let yp: Vec<f64> = (0..n).map(|i| scale[i] * 10.0 * rng.next()).collect();
-            let h: Vec<f64> = scale.iter().map(|s| 3e-3 * s).collect();
+            // Steps of 3e-3 scales; quaternion components 1e-5 (and check_jacobian's second
+            // step, 3e-4): an elastic element's force does not change along λ itself, so
+            // near λ = (1, 0, 0, 0) the λ0 column is small and needs the larger step to rise
+            // above its rows' round-off.
+            let names = m.unknown_names();
+            let h: Vec<f64> = scale
+                .iter()
+                .zip(&names)
+                .map(|(s, name)| {
+                    if name.ends_with(".l0")
+                        || name.ends_with(".l1")
+                        || name.ends_with(".l2")
+                        || name.ends_with(".l3")
+                    {
+                        1e-5
+                    } else {
+                        3e-3 * s
+                    }
+                })
+                .collect();
             let t = 0.3 + trial as f64;
             let check = check_jacobian(&m, t, &y, &yp, 40.0, &h, 1e-9);
             assert!(
@@ -156,7 +175,6 @@ fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_state
                 "{name}: entries missing from the pattern: {:?}",
                 &check.missing[..check.missing.len().min(5)]
             );
-            let names = m.unknown_names();
             eprintln!("{name}: Jacobian vs central differences {:e}", check.error);
             assert!(
                 check.error <= 1e-6,
@@ -165,7 +183,83 @@ fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_state
                 names[check.at.0],
                 names[check.at.1]
             );
+            // The check has teeth where its round-off discount is largest: the quaternion
+            // columns of stiffly connected bodies (their rows sum large elastic terms). An
+            // error of 1e-5 planted in such a column's largest entry is found.
+            if trial == 0 {
+                let mut values = vec![0.0; m.pattern().nnz()];
+                m.jacobian(t, &y, &yp, 40.0, &mut values);
+                for col in (0..n).filter(|&c| names[c].ends_with(".l0")).take(3) {
+                    let entry = m
+                        .pattern()
+                        .col_range(col)
+                        .max_by(|&a, &b| values[a].abs().total_cmp(&values[b].abs()))
+                        .expect("a quaternion column has entries");
+                    let skewed = Skewed {
+                        inner: &m,
+                        entry,
+                        factor: 1.0 + 1e-5,
+                    };
+                    let found = check_jacobian(&skewed, t, &y, &yp, 40.0, &h, 1e-9).error;
+                    assert!(
+                        found > 5e-6,
+                        "{name}: an error of 1e-5 in column {} went unseen ({found:e})",
+                        names[col]
+                    );
+                }
+            }
         }
+    }
+}
+
+/// A model whose Jacobian has one entry scaled by `factor`: a planted error for the
+/// finite-difference check to find.
+struct Skewed<'a> {
+    inner: &'a dyn Model,
+    entry: usize,
+    factor: f64,
+}
+
+impl Model for Skewed<'_> {
+    fn n_unknowns(&self) -> usize {
+        self.inner.n_unknowns()
+    }
+    fn residual(&self, t: f64, y: &[f64], yp: &[f64], r: &mut [f64]) {
+        self.inner.residual(t, y, yp, r)
+    }
+    fn pattern(&self) -> &mbd_runtime::CscPattern {
+        self.inner.pattern()
+    }
+    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], cj: f64, values: &mut [f64]) {
+        self.inner.jacobian(t, y, yp, cj, values);
+        values[self.entry] *= self.factor;
+    }
+    fn differential(&self) -> &[bool] {
+        self.inner.differential()
+    }
+    fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), mbd_runtime::ModelError> {
+        self.inner.initial(t0)
+    }
+    fn n_outputs(&self) -> usize {
+        self.inner.n_outputs()
+    }
+    fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        self.inner.outputs(t, y, yp, out)
+    }
+    fn unknown_names(&self) -> Vec<String> {
+        self.inner.unknown_names()
+    }
+    fn output_names(&self) -> Vec<String> {
+        self.inner.output_names()
+    }
+    fn param_names(&self) -> Vec<String> {
+        self.inner.param_names()
+    }
+    fn set_param(&mut self, name: &str, _: f64) -> Result<(), mbd_runtime::ParamError> {
+        Err(mbd_runtime::ParamError::Unknown {
+            name: name.to_string(),
+            known: Vec::new(),
+        })
     }
 }
 

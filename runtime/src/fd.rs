@@ -222,14 +222,19 @@ mod tests {
     }
 }
 
+/// The ratio of [`check_jacobian`]'s second step to its first.
+const LARGE_STEP: f64 = 30.0;
+
 /// How a model's Jacobian compares with central differences of its residual
 /// ([`check_jacobian`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct JacobianCheck {
-    /// The largest (|J_ij − D_ij| − r_ij)⁺ / s_j over all entries, with s_j the largest |D_ij|
-    /// or |J_ij| of column j (so each column is compared at its own scale) and
-    /// r_ij ≈ 30 ε max|F_i(y ± h_j e_j)| / h_j the differences' own round-off (large where a
-    /// residual row is large and the step small).
+    /// The largest (|J_ij − D_ij| − r_ij)⁺ / s_j over all entries (D_ij from the step the
+    /// entry is judged by, see [`check_jacobian`]), with s_j the largest |D_ij| or |J_ij| of column j at the first step (so each
+    /// column is compared at its own scale) and
+    /// r_ij = 3 max(10 ε max|F_i(y ± h_j e_j)|, 2 ρ_i) / h_j the differences' own round-off
+    /// (large where a residual row is large or noisy and the step small), ρ_i the change of
+    /// F_i measured between (y, y') and points an ulp away.
     pub error: f64,
     /// Where it occurs (row, column).
     pub at: (usize, usize),
@@ -243,7 +248,16 @@ pub struct JacobianCheck {
 /// extrapolated (Richardson) to D = (4 D_{h/2} − D_h)/3, whose error is O(h⁴): the steps
 /// `h_j`, chosen by the caller for the unknowns' scales, can then be large enough to keep the
 /// differences' round-off small where the residual is nearly singular (a magnetic bearing's
-/// gap). A test reference, not for integration: it costs 4n residuals.
+/// gap).
+///
+/// Each column is differenced twice, with steps `h_j` and 30 `h_j`. An entry is judged by the
+/// large step where the two agree within their round-off bounds (its truncation is then
+/// below them, and its round-off is 30 times smaller), by the small step where they do not
+/// (a residual strongly nonlinear at the large step's scale: a bearing's gap). The large step
+/// is what makes small columns of noisy rows checkable: a quaternion column of a stiffly
+/// connected body, along which the elastic forces barely change, against rows that sum
+/// forces of 1e4 N with a round-off of 1e-8 N. A test reference, not for integration: it
+/// costs 8n + 5 residuals.
 pub fn check_jacobian<M: Model + ?Sized>(
     m: &M,
     t: f64,
@@ -258,6 +272,24 @@ pub fn check_jacobian<M: Model + ?Sized>(
     let mut values = vec![0.0; pattern.nnz()];
     m.jacobian(t, y, yp, cj, &mut values);
     let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
+    // The residual's own round-off per row, measured: F at a few points an ulp from (y, y')
+    // (as far as y ± h e_j rounds). A row that sums large terms (a stiff element's k times a difference of
+    // positions) is far noisier than ε |F_i| says.
+    let mut base = vec![0.0; n];
+    m.residual(t, y, yp, &mut base);
+    let mut jitter = vec![0.0_f64; n];
+    for sample in 0..4u64 {
+        let ulps = |i: usize, k: u64| {
+            let bits = (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (k * 7 + 3);
+            1.0 + f64::EPSILON * ((bits % 3) as f64 - 1.0)
+        };
+        let y1: Vec<f64> = (0..n).map(|i| y[i] * ulps(i, sample)).collect();
+        let p1: Vec<f64> = (0..n).map(|i| yp[i] * ulps(i + n, sample)).collect();
+        m.residual(t, &y1, &p1, &mut rp);
+        for (j, (a, b)) in jitter.iter_mut().zip(rp.iter().zip(&base)) {
+            *j = j.max((a - b).abs());
+        }
+    }
     let mut check = JacobianCheck {
         error: 0.0,
         at: (0, 0),
@@ -278,28 +310,42 @@ pub fn check_jacobian<M: Model + ?Sized>(
     };
     let mut size = vec![0.0; n];
     for (col, &step) in h.iter().enumerate().take(n) {
-        size.fill(0.0);
-        let coarse = difference(col, step, &mut size);
-        let fine = difference(col, 0.5 * step, &mut size);
-        let d: Vec<f64> = (0..n).map(|i| (4.0 * fine[i] - coarse[i]) / 3.0).collect();
         let mut j = vec![0.0; n];
         for k in pattern.col_range(col) {
             j[pattern.row_idx()[k]] = values[k];
         }
-        let scale = d
+        // Two extrapolations, with steps h_j and LARGE_STEP h_j, and their noise bounds.
+        let mut d = [vec![0.0; n], vec![0.0; n]];
+        let mut noise = [vec![0.0; n], vec![0.0; n]];
+        for (k, step) in [step, LARGE_STEP * step].into_iter().enumerate() {
+            size.fill(0.0);
+            let coarse = difference(col, step, &mut size);
+            let fine = difference(col, 0.5 * step, &mut size);
+            for row in 0..n {
+                d[k][row] = (4.0 * fine[row] - coarse[row]) / 3.0;
+                // The extrapolation's round-off: (4/3)/(h/2) + (1/3)/h = 3/h times the
+                // residual's, taken as the larger of 10 ε |F| and twice the measured jitter.
+                noise[k][row] =
+                    (10.0 * f64::EPSILON * size[row]).max(2.0 * jitter[row]) * 3.0 / step;
+            }
+        }
+        let scale = d[0]
             .iter()
             .chain(&j)
-            .fold(0.0_f64, |a, x| a.max(x.abs()))
-            .max(f64::MIN_POSITIVE);
+            .fold(f64::MIN_POSITIVE, |a, x| a.max(x.abs()));
+        let mut best = vec![0.0; n];
         for row in 0..n {
-            // The extrapolation's round-off: (4/3)/(h/2) + (1/3)/h times ε |F|.
-            let noise = 10.0 * f64::EPSILON * size[row] * 3.0 / step;
-            if pattern.find(row, col).is_none() && d[row].abs() > tiny * scale + noise {
-                check.missing.push((row, col, d[row]));
+            if pattern.find(row, col).is_none() && d[0][row].abs() > tiny * scale + noise[0][row] {
+                check.missing.push((row, col, d[0][row]));
             }
-            let e = ((j[row] - d[row]).abs() - noise).max(0.0) / scale;
-            if e > check.error {
-                check.error = e;
+            // The large step where it agrees with the small one within their noise (its
+            // truncation is then below that), the small one where it does not.
+            let k = usize::from((d[0][row] - d[1][row]).abs() <= noise[0][row] + noise[1][row]);
+            best[row] = ((j[row] - d[k][row]).abs() - noise[k][row]).max(0.0);
+        }
+        for (row, b) in best.iter().enumerate() {
+            if b / scale > check.error {
+                check.error = b / scale;
                 check.at = (row, col);
             }
         }

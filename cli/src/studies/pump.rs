@@ -50,8 +50,9 @@ pub const CASES: [Case; 3] = [
     },
 ];
 
-/// The radial bearing axes reported (the model's gap outputs, Fig. 12).
-pub const AXES: [&str; 4] = ["front_y", "front_z", "back_y", "back_z"];
+/// The bearing axes reported (the model's gap outputs): the four radial ones of Fig. 12 and
+/// the thrust bearing.
+pub const AXES: [&str; 5] = ["front_y", "front_z", "back_y", "back_z", "axial"];
 
 /// How the study runs.
 #[derive(Clone, Debug, PartialEq)]
@@ -103,12 +104,14 @@ pub struct CaseResult {
     /// Its CSV file.
     pub csv: PathBuf,
     /// Largest |gap| per axis of [`AXES`] over the deck periods at full amplitude, m.
-    pub max_gap: [f64; 4],
+    pub max_gap: [f64; 5],
     /// Largest |gap| per axis over the last second of the settling, m (the fixed deck's
     /// steady unbalance response).
-    pub settled_gap: [f64; 4],
+    pub settled_gap: [f64; 5],
     /// Largest |gap| per axis from the start of the deck's motion (ramp included), m.
-    pub moving_gap: [f64; 4],
+    pub moving_gap: [f64; 5],
+    /// The CSV's rows, as read back after the run.
+    pub table: Table,
     /// Integrator statistics.
     pub stats: Statistics,
     /// Wall time, s.
@@ -187,9 +190,9 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     let wall = start.elapsed().as_secs_f64();
     let table = Table::read(&csv)?;
     let t = table.column("t")?;
-    let mut max_gap = [0.0; 4];
-    let mut settled_gap = [0.0; 4];
-    let mut moving_gap = [0.0; 4];
+    let mut max_gap = [0.0; 5];
+    let mut settled_gap = [0.0; 5];
+    let mut moving_gap = [0.0; 5];
     for (k, axis) in AXES.iter().enumerate() {
         let gap = table.column(axis)?;
         for (&ti, &g) in t.iter().zip(gap) {
@@ -209,6 +212,7 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
         max_gap,
         settled_gap,
         moving_gap,
+        table,
         stats: integrator.stats(),
         wall,
         t: integrator.t(),
@@ -236,11 +240,8 @@ pub fn run(settings: &Settings) -> Result<Report, String> {
     });
     let cases = results.into_iter().collect::<Result<Vec<_>, String>>()?;
     let mut figures = Vec::new();
-    let tables = cases
-        .iter()
-        .map(|c| Table::read(&c.csv))
-        .collect::<Result<Vec<_>, String>>()?;
-    let rows = tables.iter().map(Table::rows).min().unwrap_or(0);
+    let tables: Vec<&Table> = cases.iter().map(|c| &c.table).collect();
+    let rows = tables.iter().map(|t| t.rows()).min().unwrap_or(0);
     for axis in AXES {
         let mut names = vec!["t".to_string()];
         let mut columns = vec![tables[0].column("t")?[..rows].to_vec()];

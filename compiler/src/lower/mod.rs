@@ -858,7 +858,7 @@ impl<'m> Builder<'m> {
         let syms = env.sides[side].1;
         let mut s = Sym { dag: &mut dag };
         let lambda = [syms.q[3], syms.q[4], syms.q[5], syms.q[6]];
-        let a = s.rotation(lambda);
+        let a = s.body_rotation(lambda);
         // P = [F; 2 Gᵀ (s̃' Aᵀ F)] for a force; [0; 2 Gᵀ Aᵀ T] for a torque (Eq. 5, 8).
         let p = if item.kind == ItemKind::Force {
             rotor::generalised_force(&mut s, lambda, &a, offset, value, None)
@@ -1119,7 +1119,7 @@ fn side_inputs(dag: &mut Dag, inputs: &mut Vec<Input>, side: usize) -> SideSyms 
 fn side_kinematics(dag: &mut Dag, syms: &SideSyms, offset: V3) -> Kinematics {
     let lambda = [syms.q[3], syms.q[4], syms.q[5], syms.q[6]];
     let mut s = Sym { dag };
-    let a = s.rotation(lambda);
+    let a = s.body_rotation(lambda);
     let arm = s.mat_vec(&a, offset);
     let position = s.add([syms.q[0], syms.q[1], syms.q[2]], arm);
     // Velocities along the motion: q̇ = v.
@@ -1375,8 +1375,8 @@ fn joint_kernel(kind: JointKind) -> Kernel {
     let mut s = Sym { dag: &mut d.dag };
     let la = [a.q[3], a.q[4], a.q[5], a.q[6]];
     let lb = [b.q[3], b.q[4], b.q[5], b.q[6]];
-    let ra = s.rotation(la);
-    let rb = s.rotation(lb);
+    let ra = s.body_rotation(la);
+    let rb = s.body_rotation(lb);
     let arm_a = s.mat_vec(&ra, sa);
     let arm_b = s.mat_vec(&rb, sb);
     let pa = s.add([a.q[0], a.q[1], a.q[2]], arm_a);

@@ -416,7 +416,7 @@ fn unit(dag: &mut Dag, v: V3) -> V3 {
 /// The quaternion of the body's rotation and the rotation matrix of a side.
 fn pose(s: &mut Sym<'_>, side: &SideSyms) -> (V3, Quat, M3) {
     let lambda = [side.q[3], side.q[4], side.q[5], side.q[6]];
-    let a = s.rotation(lambda);
+    let a = s.body_rotation(lambda);
     ([side.q[0], side.q[1], side.q[2]], lambda, a)
 }
 

@@ -164,6 +164,57 @@ impl Sym<'_> {
         m
     }
 
+    /// The rotation of a body whose quaternion is an unknown: R(λ) = H(λ) / (λᵀλ) with the
+    /// homogeneous form H(λ) = (λ0² − eᵀe) I + 2 (e eᵀ + λ0 ẽ) = |λ|² R. It is an exact
+    /// rotation for any λ ≠ 0 and equals [`Sym::rotation`] on the unit sphere.
+    ///
+    /// Why not A(λ) itself: the corrector's iterates leave the unit sphere (the linear
+    /// predictor of a quaternion spinning at Ω/2 misses it by (Ωh/2)²), and off it A(λ) is
+    /// no rotation: it stretches the spin axis by 1 + 2(|λ|² − 1). A stiff element reads that
+    /// stretch as strain (a 20 mm shaft element at 3000 rpm and h = 2e-5 s: about 8 kN), and
+    /// Newton's first correction chases it, then undoes it once the norm is restored.
+    pub fn body_rotation(&mut self, l: Quat) -> M3 {
+        let sq = l.map(|x| self.dag.mul(x, x));
+        let norm2 = self.dag.sum(sq.to_vec());
+        let ee = self.dag.sum(sq[1..].to_vec());
+        let diag = self.dag.sub(sq[0], ee);
+        let one = self.c(1.0);
+        let inv = self.dag.div(one, norm2);
+        let two = self.c(2.0);
+        let scale = self.dag.mul(two, inv);
+        let e = [l[1], l[2], l[3]];
+        let diag = self.dag.mul(diag, inv);
+        let mut m = [[diag; 3]; 3];
+        for (i, row) in m.iter_mut().enumerate() {
+            for (j, x) in row.iter_mut().enumerate() {
+                let ee = self.dag.mul(e[i], e[j]);
+                let skew = match (i, j) {
+                    (0, 1) => Some(self.dag.neg(e[2])),
+                    (0, 2) => Some(e[1]),
+                    (1, 0) => Some(e[2]),
+                    (1, 2) => Some(self.dag.neg(e[0])),
+                    (2, 0) => Some(self.dag.neg(e[1])),
+                    (2, 1) => Some(e[0]),
+                    _ => None,
+                };
+                let inner = match skew {
+                    Some(k) => {
+                        let l0k = self.dag.mul(l[0], k);
+                        self.dag.add(ee, l0k)
+                    }
+                    None => ee,
+                };
+                let scaled = self.dag.mul(scale, inner);
+                *x = if i == j {
+                    self.dag.add(diag, scaled)
+                } else {
+                    scaled
+                };
+            }
+        }
+        m
+    }
+
     /// The paper's G(λ) (3×4), with ω' = 2 G λ̇ in the body frame.
     pub fn g_matrix(&mut self, l: Quat) -> [[ExprId; 4]; 3] {
         let n = |s: &mut Self, x: ExprId| s.dag.neg(x);
