@@ -16,7 +16,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use mbd_runtime::{CsvSink, Integrator, Model, Options, Statistics};
+use mbd_runtime::{CsvSink, Integrator, Model, Options, SparseLu, SparseLuKind, Statistics};
 
 use crate::plot::{self, Layout, Table};
 
@@ -71,6 +71,10 @@ pub struct Settings {
     pub atol: f64,
     /// Run the interpreter instead of the compiled model (for comparison).
     pub interpreted: bool,
+    /// The sparse LU variant. Supernodal by default: on the pump's Jacobian it factorises
+    /// 3.3× faster than the simplicial one (259 against 860 µs), at the price of allocating
+    /// in each factorisation (the runtime's allocation-free default is simplicial).
+    pub lu: SparseLuKind,
     /// Stop here instead of after the deck periods (tests: a part of the ramp), s.
     pub t_end: Option<f64>,
     /// Where the CSV files and figures go.
@@ -89,6 +93,7 @@ impl Default for Settings {
             rtol: 1e-6,
             atol: 1e-8,
             interpreted: false,
+            lu: SparseLuKind::Supernodal,
             t_end: None,
             out: PathBuf::from("results"),
             cases: CASES.to_vec(),
@@ -181,8 +186,10 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     let mut sink = CsvSink::new(std::io::BufWriter::new(file)).flush_every(200);
     let options = Options::with_tolerances(settings.rtol, settings.atol);
     let start = Instant::now();
-    let mut integrator =
-        Integrator::new(m, 0.0, options).map_err(|e| format!("{}: {e}", case.name))?;
+    let lu = SparseLu::with_kind(m.pattern(), settings.lu).map_err(|e| e.to_string())?;
+    let mut integrator = Integrator::new(m, 0.0, options)
+        .map_err(|e| format!("{}: {e}", case.name))?
+        .with_linear_solver(Box::new(lu));
     let error = integrator
         .run(&times, &mut sink, None)
         .err()
@@ -343,6 +350,18 @@ pub struct Args {
     /// The cases to run (fixed, pitching, rolling).
     #[arg(long, value_delimiter = ',', default_value = "fixed,pitching,rolling")]
     pub cases: Vec<String>,
+    /// The sparse LU variant: supernodal (faster on the pump) or simplicial (allocation-free).
+    #[arg(long, value_enum, default_value_t = Lu::Supernodal)]
+    pub lu: Lu,
+}
+
+/// `mbd pump --lu`: faer's sparse LU variants.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lu {
+    /// Supernodal: dense kernels on the factors' blocks; allocates in each factorisation.
+    Supernodal,
+    /// Simplicial: column by column; refactorises without allocating.
+    Simplicial,
 }
 
 /// Runs `mbd pump`.
@@ -376,6 +395,10 @@ pub fn command(args: &Args) -> Result<(), String> {
         ramp: args.ramp,
         periods: args.periods,
         interpreted: args.interpreted,
+        lu: match args.lu {
+            Lu::Supernodal => SparseLuKind::Supernodal,
+            Lu::Simplicial => SparseLuKind::Simplicial,
+        },
         out: args.out.clone(),
         ..Settings::default()
     };

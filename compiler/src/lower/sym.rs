@@ -132,36 +132,7 @@ impl Sym<'_> {
         let l00 = self.dag.mul(l[0], l[0]);
         let t = self.dag.mul(two, l00);
         let diag = self.dag.sub(t, one);
-        let e = [l[1], l[2], l[3]];
-        let mut m = [[diag; 3]; 3];
-        for (i, row) in m.iter_mut().enumerate() {
-            for (j, x) in row.iter_mut().enumerate() {
-                let ee = self.dag.mul(e[i], e[j]);
-                let skew = match (i, j) {
-                    (0, 1) => Some(self.dag.neg(e[2])),
-                    (0, 2) => Some(e[1]),
-                    (1, 0) => Some(e[2]),
-                    (1, 2) => Some(self.dag.neg(e[0])),
-                    (2, 0) => Some(self.dag.neg(e[1])),
-                    (2, 1) => Some(e[0]),
-                    _ => None,
-                };
-                let inner = match skew {
-                    Some(k) => {
-                        let l0k = self.dag.mul(l[0], k);
-                        self.dag.add(ee, l0k)
-                    }
-                    None => ee,
-                };
-                let twice = self.dag.mul(two, inner);
-                *x = if i == j {
-                    self.dag.add(diag, twice)
-                } else {
-                    twice
-                };
-            }
-        }
-        m
+        self.quadratic_rotation(l, diag, two)
     }
 
     /// The rotation of a body whose quaternion is an unknown: R(λ) = H(λ) / (λᵀλ) with the
@@ -182,9 +153,14 @@ impl Sym<'_> {
         let inv = self.dag.div(one, norm2);
         let two = self.c(2.0);
         let scale = self.dag.mul(two, inv);
-        let e = [l[1], l[2], l[3]];
         let diag = self.dag.mul(diag, inv);
-        let mut m = [[diag; 3]; 3];
+        self.quadratic_rotation(l, diag, scale)
+    }
+
+    /// The matrix d I + k (e eᵀ + λ0 ẽ), e = [λ1, λ2, λ3]: both forms of the rotation.
+    fn quadratic_rotation(&mut self, l: Quat, d: ExprId, k: ExprId) -> M3 {
+        let e = [l[1], l[2], l[3]];
+        let mut m = [[d; 3]; 3];
         for (i, row) in m.iter_mut().enumerate() {
             for (j, x) in row.iter_mut().enumerate() {
                 let ee = self.dag.mul(e[i], e[j]);
@@ -198,15 +174,15 @@ impl Sym<'_> {
                     _ => None,
                 };
                 let inner = match skew {
-                    Some(k) => {
-                        let l0k = self.dag.mul(l[0], k);
-                        self.dag.add(ee, l0k)
+                    Some(s) => {
+                        let l0s = self.dag.mul(l[0], s);
+                        self.dag.add(ee, l0s)
                     }
                     None => ee,
                 };
-                let scaled = self.dag.mul(scale, inner);
+                let scaled = self.dag.mul(k, inner);
                 *x = if i == j {
-                    self.dag.add(diag, scaled)
+                    self.dag.add(d, scaled)
                 } else {
                     scaled
                 };
