@@ -16,7 +16,7 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use crate::emit::{Origin, emit};
+use crate::emit::{Granularity, Origin, emit_in};
 use crate::lower::{LowerError, lower};
 use crate::{Failed, Source, Style, check_source};
 
@@ -61,6 +61,16 @@ impl std::error::Error for CompileError {}
 
 /// A model's source → the Rust module that simulates it (parse, resolve, check, lower, emit).
 pub fn compile_source(source: &Source, style: Style) -> Result<String, CompileError> {
+    compile_source_in(source, style, crate::emit::RUNTIME_PATH)
+}
+
+/// [`compile_source`] for code that reaches the runtime at `runtime` (`::mbd::runtime` through
+/// the facade crate).
+pub fn compile_source_in(
+    source: &Source,
+    style: Style,
+    runtime: &str,
+) -> Result<String, CompileError> {
     let model = check_source(source)
         .map_err(|f: Box<Failed>| CompileError::Diagnostics(f.render(style)))?;
     let lowered = |e| CompileError::Lower {
@@ -68,12 +78,14 @@ pub fn compile_source(source: &Source, style: Style) -> Result<String, CompileEr
         error: e,
     };
     let dae = lower(&model).map_err(lowered)?;
-    emit(
+    emit_in(
         &dae,
         &Origin {
             path: &source.name,
             text: &source.text,
         },
+        Granularity::PerKind,
+        runtime,
     )
     .map_err(lowered)
 }

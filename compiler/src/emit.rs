@@ -38,19 +38,36 @@ pub fn emit(dae: &Dae, origin: &Origin<'_>) -> Result<String, LowerError> {
     emit_with(dae, origin, Granularity::PerKind)
 }
 
+/// The path by which generated code reaches the runtime, unless the caller names another
+/// (the `mbd` facade crate's `model!` emits `::mbd::runtime`).
+pub const RUNTIME_PATH: &str = "::mbd_runtime";
+
 /// The generated module's source text at a given granularity.
 pub fn emit_with(
     dae: &Dae,
     origin: &Origin<'_>,
     granularity: Granularity,
 ) -> Result<String, LowerError> {
+    emit_in(dae, origin, granularity, RUNTIME_PATH)
+}
+
+/// The generated module's source text, reaching the runtime at `runtime` (a path such as
+/// [`RUNTIME_PATH`]: the module's only references outside itself are two `use` items there).
+pub fn emit_in(
+    dae: &Dae,
+    origin: &Origin<'_>,
+    granularity: Granularity,
+    runtime: &str,
+) -> Result<String, LowerError> {
+    let runtime: syn::Path = syn::parse_str(runtime)
+        .map_err(|e| LowerError::Internal(format!("the runtime path `{runtime}`: {e}")))?;
     let mut layout = layout(dae)?;
     if granularity == Granularity::PerInstance {
         for (i, inst) in layout.instances.iter_mut().enumerate() {
             inst.kernel = i;
         }
     }
-    let tokens = module(dae, &layout, origin, granularity);
+    let tokens = module(dae, &layout, origin, granularity, &runtime);
     let file: syn::File = syn::parse2(tokens)
         .map_err(|e| LowerError::Internal(format!("generated code does not parse: {e}")))?;
     let body = prettyplease::unparse(&file);
@@ -304,6 +321,7 @@ fn module(
     layout: &Layout,
     origin: &Origin<'_>,
     granularity: Granularity,
+    runtime: &syn::Path,
 ) -> TokenStream {
     let line = |span: mbd_dsl::Span| mbd_dsl::line_col(origin.text, span.start).0;
     let mut fns = Vec::new();
@@ -430,8 +448,8 @@ fn module(
     );
 
     quote! {
-        use ::mbd_runtime::assembly::{Assembled, InstanceLayout, Kernels, Layout, Src};
-        use ::mbd_runtime::{CscPattern, ParamError, PatternError};
+        use #runtime::assembly::{Assembled, InstanceLayout, Kernels, Layout, Src};
+        use #runtime::{CscPattern, ParamError, PatternError};
 
         /// The model's run-time parameters.
         #[derive(Clone, Debug, PartialEq)]

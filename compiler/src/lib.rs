@@ -31,7 +31,7 @@ pub mod resolve;
 
 use mbd_dsl::Diagnostic;
 
-pub use build::{Builder, CompileError, compile_source};
+pub use build::{Builder, CompileError, compile_source, compile_source_in};
 pub use check::check;
 pub use diagnostics::{Style, render};
 pub use model::CheckedModel;

@@ -12,28 +12,42 @@
 use proc_macro::TokenStream;
 use quote::{format_ident, quote};
 
-/// Compiles the `.mbd` file at the given path into `pub mod <file stem> { ... }`.
+/// Compiles the `.mbd` file at the given path into `pub mod <file stem> { ... }`, for a crate
+/// that depends on `mbd-runtime`.
 #[proc_macro]
 pub fn model(input: TokenStream) -> TokenStream {
+    model_reaching(input, mbd_compiler::emit::RUNTIME_PATH)
+}
+
+/// [`model!`] for a crate that depends on the `mbd` facade only: the generated code reaches
+/// the runtime as `::mbd::runtime`. Re-exported as `mbd::model!`.
+#[doc(hidden)]
+#[proc_macro]
+pub fn model_through_facade(input: TokenStream) -> TokenStream {
+    model_reaching(input, "::mbd::runtime")
+}
+
+fn model_reaching(input: TokenStream, runtime: &str) -> TokenStream {
     let path: syn::LitStr = match syn::parse(input) {
         Ok(p) => p,
         Err(e) => return e.to_compile_error().into(),
     };
-    expand(&path)
+    expand(&path, runtime)
         .unwrap_or_else(|message| quote!(::core::compile_error!(#message);))
         .into()
 }
 
-fn expand(lit: &syn::LitStr) -> Result<proc_macro2::TokenStream, String> {
+fn expand(lit: &syn::LitStr, runtime: &str) -> Result<proc_macro2::TokenStream, String> {
     let relative = lit.value();
     let dir = std::env::var("CARGO_MANIFEST_DIR")
         .map_err(|_| "CARGO_MANIFEST_DIR is not set".to_string())?;
     let path = std::path::Path::new(&dir).join(&relative);
     let text =
         std::fs::read_to_string(&path).map_err(|e| format!("cannot read {relative}: {e}"))?;
-    let code = mbd_compiler::compile_source(
+    let code = mbd_compiler::compile_source_in(
         &mbd_compiler::Source::new(relative.clone(), text),
         mbd_compiler::Style::Plain,
+        runtime,
     )
     .map_err(|e| e.to_string())?;
     let tokens: proc_macro2::TokenStream = code
