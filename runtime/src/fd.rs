@@ -229,9 +229,9 @@ const LARGE_STEP: f64 = 30.0;
 /// ([`check_jacobian`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct JacobianCheck {
-    /// The largest (|J_ij − D_ij| − r_ij)⁺ / s_j over all entries (D_ij from the step the
-    /// entry is judged by, see [`check_jacobian`]), with s_j the largest |D_ij| or |J_ij| of column j at the first step (so each
-    /// column is compared at its own scale) and
+    /// The largest (|J_ij − D_ij| − r_ij)⁺ / s_j over all entries, with D_ij from the step the
+    /// entry is judged by (see [`check_jacobian`]), s_j the largest |D_ij| or |J_ij| of column
+    /// j at the first step (so each column is compared at its own scale), and
     /// r_ij = 3 max(10 ε max|F_i(y ± h_j e_j)|, 2 ρ_i) / h_j the differences' own round-off
     /// (large where a residual row is large or noisy and the step small), ρ_i the change of
     /// F_i measured between (y, y') and points an ulp away.
@@ -272,17 +272,18 @@ pub fn check_jacobian<M: Model + ?Sized>(
     let mut values = vec![0.0; pattern.nnz()];
     m.jacobian(t, y, yp, cj, &mut values);
     let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
-    // The residual's own round-off per row, measured: F at a few points an ulp from (y, y')
-    // (as far as y ± h e_j rounds). A row that sums large terms (a stiff element's k times a difference of
-    // positions) is far noisier than ε |F_i| says.
+    // The residual's own round-off per row, measured: F at a few points an ulp from (y, y'),
+    // as far as y ± h e_j rounds. A row that sums large terms (a stiff element's k times a
+    // difference of positions) is far noisier than ε |F_i| says.
     let mut base = vec![0.0; n];
     m.residual(t, y, yp, &mut base);
     let mut jitter = vec![0.0_f64; n];
+    // Factor 1 − ε, 1 or 1 + ε for entry i in sample k, scattered by a multiplicative hash.
+    let ulps = |i: usize, k: u64| {
+        let bits = (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (k * 7 + 3);
+        1.0 + f64::EPSILON * ((bits % 3) as f64 - 1.0)
+    };
     for sample in 0..4u64 {
-        let ulps = |i: usize, k: u64| {
-            let bits = (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (k * 7 + 3);
-            1.0 + f64::EPSILON * ((bits % 3) as f64 - 1.0)
-        };
         let y1: Vec<f64> = (0..n).map(|i| y[i] * ulps(i, sample)).collect();
         let p1: Vec<f64> = (0..n).map(|i| yp[i] * ulps(i + n, sample)).collect();
         m.residual(t, &y1, &p1, &mut rp);
@@ -333,7 +334,6 @@ pub fn check_jacobian<M: Model + ?Sized>(
             .iter()
             .chain(&j)
             .fold(f64::MIN_POSITIVE, |a, x| a.max(x.abs()));
-        let mut best = vec![0.0; n];
         for row in 0..n {
             if pattern.find(row, col).is_none() && d[0][row].abs() > tiny * scale + noise[0][row] {
                 check.missing.push((row, col, d[0][row]));
@@ -341,11 +341,9 @@ pub fn check_jacobian<M: Model + ?Sized>(
             // The large step where it agrees with the small one within their noise (its
             // truncation is then below that), the small one where it does not.
             let k = usize::from((d[0][row] - d[1][row]).abs() <= noise[0][row] + noise[1][row]);
-            best[row] = ((j[row] - d[k][row]).abs() - noise[k][row]).max(0.0);
-        }
-        for (row, b) in best.iter().enumerate() {
-            if b / scale > check.error {
-                check.error = b / scale;
+            let e = ((j[row] - d[k][row]).abs() - noise[k][row]).max(0.0) / scale;
+            if e > check.error {
+                check.error = e;
                 check.at = (row, col);
             }
         }
