@@ -83,7 +83,7 @@ fn scales(m: &dyn Model) -> Vec<f64> {
             let last = n.rsplit('.').next().unwrap_or("");
             if n.starts_with("mu.") || n.starts_with("eta.") {
                 1.0
-            } else if ["x", "y", "z"].contains(&last) || last.starts_with('l') {
+            } else if ["x", "y", "z"].contains(&last) || is_quaternion(n) {
                 5e-5
             } else if last.starts_with('v') || last.starts_with("dl") {
                 1.0
@@ -92,6 +92,11 @@ fn scales(m: &dyn Model) -> Vec<f64> {
             }
         })
         .collect()
+}
+
+/// Whether an unknown is a component of a body's quaternion (`<body>.l0` … `.l3`).
+fn is_quaternion(name: &str) -> bool {
+    matches!(name.rsplit('.').next(), Some("l0" | "l1" | "l2" | "l3"))
 }
 
 /// Every rotor-bearing element at once, between tilted, moving bodies and a moving frame: an
@@ -156,17 +161,7 @@ fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_state
             let h: Vec<f64> = scale
                 .iter()
                 .zip(&names)
-                .map(|(s, name)| {
-                    if name.ends_with(".l0")
-                        || name.ends_with(".l1")
-                        || name.ends_with(".l2")
-                        || name.ends_with(".l3")
-                    {
-                        1e-5
-                    } else {
-                        3e-3 * s
-                    }
-                })
+                .map(|(s, name)| if is_quaternion(name) { 1e-5 } else { 3e-3 * s })
                 .collect();
             let t = 0.3 + trial as f64;
             let check = check_jacobian(&m, t, &y, &yp, 40.0, &h, 1e-9);

@@ -1,11 +1,10 @@
 //! Spins the spindle up to speed with its unbalance and prints the orbit at each bearing.
 
-use mbd_runtime::{Integrator, Model, Options, Solution};
+use mbd_runtime::{Integrator, Options, Solution};
 use spindle::spindle;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut model = spindle::model(&spindle::Params::default())?;
-    model.set_param("unbalance", 2e-6)?;
+    let model = spindle::model(&spindle::Params::default())?;
     let times: Vec<f64> = (1..=2000).map(|k| k as f64 * 0.5 / 2000.0).collect();
     let mut integrator = Integrator::new(model, 0.0, Options::with_tolerances(1e-6, 1e-9))?;
     let mut solution = Solution::default();
