@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use indicatif::{ProgressBar, ProgressStyle};
 use mbd_compiler::{Source, Style};
 use mbd_runtime::{
-    CsvSink, Header, IntegrateError, Integrator, Model, Options, Progress, Sink, Statistics,
+    CsvSink, Header, IntegrateError, Integrator, Method, Model, Options, Progress, Sink, Statistics,
 };
 
 use crate::plot;
@@ -38,6 +38,9 @@ pub struct Args {
     /// Absolute tolerance of the integrator's local error test (all unknowns).
     #[arg(long, value_name = "A", default_value = "1e-8")]
     pub atol: f64,
+    /// The integration method.
+    #[arg(long, value_enum, default_value_t = MethodArg::Bdf)]
+    pub method: MethodArg,
     /// The most integration steps before the run stops with an error.
     #[arg(long, value_name = "N", default_value_t = Options::default().max_steps)]
     pub max_steps: usize,
@@ -50,6 +53,24 @@ pub struct Args {
     /// output (`mbd plot` draws chosen columns).
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
+}
+
+/// `--method`: the integrator's method (`mbd_runtime::Method`).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MethodArg {
+    /// Variable-order BDF (orders 1-5) after SUNDIALS IDA.
+    Bdf,
+    /// Radau IIA of order 5 after RADAU5: L-stable, fewer but costlier steps.
+    Radau,
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Method {
+        match m {
+            MethodArg::Bdf => Method::Bdf,
+            MethodArg::Radau => Method::Radau5,
+        }
+    }
 }
 
 /// The `after_help` of `mbd simulate`: examples and the compiled models.
@@ -101,6 +122,7 @@ pub fn run(args: &Args) -> Result<(), String> {
     }
     let options = Options {
         max_steps: args.max_steps,
+        method: args.method.into(),
         ..Options::with_tolerances(args.rtol, args.atol)
     };
     let out = args

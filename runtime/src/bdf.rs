@@ -1,43 +1,17 @@
-//! The BDF integrator ([`Integrator`]): variable-order (1–5), variable-step,
+//! The BDF integrator ([`Bdf`]): variable-order (1–5), variable-step,
 //! fixed-leading-coefficient BDF in modified-divided-difference form, after SUNDIALS IDA
 //! (Brenan, Campbell & Petzold, *Numerical Solution of Initial-Value Problems in DAEs*,
 //! ch. 3; Hindmarsh et al., IDA user guide, "Mathematical considerations").
 //!
-//! The method is described on [`Integrator`].
+//! The method is described on [`crate::Method::Bdf`].
 
+use crate::Statistics;
+use crate::drive::{self, Stepping, Weights};
 use crate::error::{IntegrateError, Unknown};
 use crate::linear::{LinearError, LinearSolver};
 use crate::model::Model;
 use crate::options::Options;
-use crate::output::{Header, Progress, Sink};
-
-/// Counters of one integrator's work, cumulated over its lifetime.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct Statistics {
-    /// Accepted steps.
-    pub steps: usize,
-    /// Rejected step attempts (error test failures plus Newton convergence failures).
-    pub rejected_steps: usize,
-    /// Error test failures.
-    pub error_test_failures: usize,
-    /// Newton convergence failures (including singular iteration matrices).
-    pub newton_failures: usize,
-    /// Newton iterations (one linear solve each).
-    pub newton_iterations: usize,
-    /// Residual evaluations.
-    pub residual_evaluations: usize,
-    /// Jacobian evaluations.
-    pub jacobian_evaluations: usize,
-    /// Numeric LU factorisations.
-    pub factorizations: usize,
-    /// Polishing iterations after accepted steps (one residual evaluation and one linear
-    /// solve each, also counted in `residual_evaluations`; the Jacobian evaluations and
-    /// factorisations they need are counted in `jacobian_evaluations` and
-    /// `factorizations`). See [`crate::Options::polish_algebraic`].
-    pub polish_iterations: usize,
-    /// The order used in the last step.
-    pub last_order: usize,
-}
+use crate::output::{Header, Sink};
 
 /// Why one nonlinear solve or error test did not succeed (recoverable).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,78 +32,10 @@ const POLISH_ITERATIONS: usize = 3;
 /// most this fraction of the last corrector correction; otherwise it is re-evaluated.
 const POLISH_REUSE_RATE: f64 = 1e-3;
 
-/// A BDF integrator for one [`Model`].
-///
-/// # The method
-///
-/// History: the modified divided differences `φ₀ … φ_k` of the last `k + 1` solution
-/// values, with `ψᵢ = tₙ − tₙ₋ᵢ₋₁`. A step from `tₙ₋₁` to `tₙ = tₙ₋₁ + h` at order `k`:
-///
-/// 1. Coefficients: `αᵢ = h/ψᵢ`, `βᵢ = βᵢ₋₁ ψᵢ₋₁/ψᵢ₋₁(old)`, `σᵢ = i! hⁱ/(ψ₀…ψᵢ₋₁)`,
-///    `γᵢ = γᵢ₋₁ + αᵢ₋₁/h`; `φ*ᵢ = βᵢ φᵢ`. Leading coefficient `c_j = −αₛ/h`,
-///    `αₛ = −Σ_{j=1..k} 1/j` (the fixed-leading-coefficient form).
-/// 2. Predictor: `y⁽⁰⁾ = Σ_{i=0..k} φ*ᵢ`, `y'⁽⁰⁾ = Σ_{i=1..k} γᵢ φ*ᵢ`.
-/// 3. Corrector: solve `G(y) = F(tₙ, y, y'⁽⁰⁾ + c_j (y − y⁽⁰⁾)) = 0` by modified Newton with
-///    the iteration matrix `J = ∂F/∂y + c_j ∂F/∂y'` from an earlier `c_j,old`; the correction
-///    is scaled by `2/(1 + c_j/c_j,old)` to make up for the stale `c_j`. `J` is re-evaluated
-///    and refactorised only when `c_j/c_j,old ∉ [0.6, 1.667]`, or after a convergence failure
-///    with an old `J`. Converged when `ρ/(1−ρ)·‖δ‖ ≤ 0.33` (`ρ` the estimated rate, `‖·‖` the
-///    WRMS norm); at most 4 iterations; failure if `ρ > 0.9`.
-/// 4. Error test, on the differential unknowns only: with `e = y − y⁽⁰⁾`,
-///    `C_k ‖e‖ ≤ 1`, `C_k = max(|α_k + αₛ − α⁰|, α_k)`, `α⁰ = −Σ_{i<k} αᵢ`.
-/// 5. Order and step selection from the estimates `ERK(k) = σ_k ‖e‖`,
-///    `ERK(k−1) = σ_{k−1} ‖φ_k + e‖`, `ERK(k−2) = σ_{k−2} ‖φ_{k−1} + φ_k + e‖`,
-///    `ERK(k+1) = ‖e − φ_{k+1}‖/(k+2)` with `TERK(q) = (q+1) ERK(q)`: lower the order if the
-///    lower-order terms are smaller, raise it only after `k + 1` steps at constant step and
-///    order; new step `h·r`, `r = (2 ERK + 10⁻⁴)^(−1/(k+1))`, doubled if `r ≥ 2`, kept if
-///    `1 < r < 2`, reduced to `max(0.5, min(0.9, r))` if `r ≤ 1`. During the initial phase
-///    the order is raised and the step doubled after every step until the first failure or
-///    order reduction.
-/// 6. Polishing (when [`crate::Options::polish_algebraic`] is set and the model has
-///    algebraic unknowns): after the error test has passed, up to 3 more full Newton
-///    iterations `y ← y − J⁻¹ G(y)` (no `2/(1+ratio)` scaling), until the correction
-///    reaches round-off (`‖δ‖ ≤ 10 ε ‖y‖`) or stops shrinking (`‖δ‖ > ‖δ_prev‖/4`; a
-///    correction that does not shrink at all is not applied). A matrix reused from an
-///    earlier step is kept if the first polishing correction is at most 10⁻³ of the last
-///    corrector correction, or at round-off (a linear model with `c_j` unchanged);
-///    otherwise `J` is re-evaluated and refactorised at the current iterate and the same
-///    residual solved again. (On an index-2 model a `J` from an earlier step contracts
-///    slowly, at any `c_j` ratio: its constraint gradient is off by the motion since, and
-///    the multipliers amplify that error by `c_j`; a `J` at the converged solution gives
-///    Newton's quadratic rate.) The algebraic equations (the constraints of an index-2
-///    model) then hold to round-off at every accepted step instead of to a fraction of the
-///    tolerance.
-/// 7. Failures: an error test failure retries with `r = 0.9 (2 ERK + 10⁻⁴)^(−1/(k+1))`
-///    clamped to `[0.25, 0.9]` (first failure), `r = 0.25` (second), order 1 and `r = 0.25`
-///    (later ones); a Newton failure retries with `r = 0.25`.
-///
-/// The first step size follows IDA: `h₀ = 0.001·|t_out − t₀|`, reduced so that
-/// `‖h₀ y'₀‖ ≤ 0.5`. Before it, `F(t₀, y₀, y'₀)` is evaluated and the Newton correction it
-/// asks for at `c_j = 1/h₀` must be below the Newton tolerance, or the run stops with
-/// [`IntegrateError::InconsistentInitialValues`]; that factorisation serves the first step.
-///
-/// # Departures from IDA
-///
-/// * In the Newton convergence norm the algebraic unknowns (flagged `false` by
-///   [`Model::differential`]) are weighted by `min(1, h)`: index-2 multipliers absorb the
-///   round-off `ε c_j |y|` of `y'`, which otherwise stalls Newton at small steps and tight
-///   absolute tolerances (the scaling RADAU5 applies to index-2 variables).
-/// * Polishing (step 6) is not in IDA, which leaves the corrector at its convergence test.
-/// * A NaN or infinity from the residual or the Jacobian stops the run at once with
-///   [`IntegrateError::NonFiniteResidual`] / [`IntegrateError::NonFiniteJacobian`] (IDA
-///   would treat a "recoverable" residual error by cutting the step).
-/// * A singular iteration matrix is handled like a Newton failure (the step is cut by 4);
-///   after `max_convergence_failures` of them the run stops with
-///   [`IntegrateError::SingularJacobian`].
-///
-/// Output at any `t ∈ [tₙ − h, tₙ]` comes from the interpolating polynomial of the history
-/// ([`Integrator::interpolate`]); steps are never shortened to hit output times (only
-/// `t_stop`).
-///
-/// All work arrays are allocated by [`Integrator::new`]; [`Integrator::step`],
-/// [`Integrator::interpolate`] and [`Integrator::run`] with a non-allocating sink do not
-/// allocate.
-pub struct Integrator<M: Model> {
+/// The BDF integrator behind [`crate::Integrator`] with [`crate::Method::Bdf`] (the method is
+/// described there). All work arrays are allocated by [`Bdf::with_initial_values`]; `step`,
+/// `interpolate` and the output loop with a non-allocating sink do not allocate.
+pub(crate) struct Bdf<M: Model> {
     model: M,
     options: Options,
     n: usize,
@@ -152,11 +58,7 @@ pub struct Integrator<M: Model> {
     gamma: [f64; MAX_ORDER + 1],
 
     // Work vectors.
-    ewt: Vec<f64>,
-    /// The model's [`Model::norm_groups`], and the group of each unknown.
-    groups: Vec<std::ops::Range<usize>>,
-    group_of: Vec<Option<usize>>,
-    group_norms: Vec<f64>,
+    weights: Weights,
     ypred: Vec<f64>,
     yppred: Vec<f64>,
     yy: Vec<f64>,
@@ -193,9 +95,9 @@ pub struct Integrator<M: Model> {
     stats: Statistics,
 }
 
-impl<M: Model> std::fmt::Debug for Integrator<M> {
+impl<M: Model> std::fmt::Debug for Bdf<M> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Integrator")
+        f.debug_struct("Bdf")
             .field("n", &self.n)
             .field("t", &self.tn)
             .field("h", &self.hh)
@@ -206,59 +108,20 @@ impl<M: Model> std::fmt::Debug for Integrator<M> {
     }
 }
 
-impl<M: Model> Integrator<M> {
-    /// An integrator starting at `t0` from the model's own consistent initial values
-    /// ([`Model::initial`]).
-    pub fn new(model: M, t0: f64, options: Options) -> Result<Self, IntegrateError> {
-        let (y0, yp0) = model.initial(t0)?;
-        Self::with_initial_values(model, t0, &y0, &yp0, options)
-    }
-
+impl<M: Model> Bdf<M> {
     /// An integrator starting at `t0` from given `(y0, yp0)` (checked for consistency on the
     /// first step when `options.check_initial`).
-    pub fn with_initial_values(
+    pub(crate) fn with_initial_values(
         model: M,
         t0: f64,
         y0: &[f64],
         yp0: &[f64],
         options: Options,
     ) -> Result<Self, IntegrateError> {
+        drive::check_inputs(&model, t0, y0, yp0, &options)?;
         let n = model.n_unknowns();
-        options.validate(n).map_err(IntegrateError::InvalidInput)?;
-        if !t0.is_finite() {
-            return Err(IntegrateError::InvalidInput(format!(
-                "t0 = {t0} is not finite"
-            )));
-        }
-        if y0.len() != n || yp0.len() != n {
-            return Err(IntegrateError::InvalidInput(format!(
-                "initial values have lengths {} and {}, the model {n} unknowns",
-                y0.len(),
-                yp0.len()
-            )));
-        }
-        if let Some(i) = y0.iter().chain(yp0).position(|v| !v.is_finite()) {
-            return Err(IntegrateError::InvalidInput(format!(
-                "initial value {} of {} is not finite",
-                i % n,
-                if i < n { "y" } else { "y'" }
-            )));
-        }
         let differential = model.differential().to_vec();
-        if differential.len() != n {
-            return Err(IntegrateError::InvalidInput(format!(
-                "differential() has {} flags, the model {n} unknowns",
-                differential.len()
-            )));
-        }
         let pattern = model.pattern();
-        if pattern.n_rows() != n || pattern.n_cols() != n {
-            return Err(IntegrateError::InvalidInput(format!(
-                "pattern is {}×{}, the model has {n} unknowns",
-                pattern.n_rows(),
-                pattern.n_cols()
-            )));
-        }
         let lin = options.solver.build(pattern).map_err(|e| match e {
             LinearError::Singular => IntegrateError::SingularJacobian { t: t0 },
             LinearError::Structure(s) => IntegrateError::InvalidInput(s),
@@ -268,7 +131,7 @@ impl<M: Model> Integrator<M> {
         let unknown_names = model.unknown_names();
         let output_names = model.output_names();
         let n_out = model.n_outputs();
-        let groups = model.norm_groups();
+        let weights = Weights::new(n, model.norm_groups());
         let mut phi = vec![vec![0.0; n]; options.max_order + 2];
         phi[0].copy_from_slice(y0);
         phi[1].copy_from_slice(yp0);
@@ -288,18 +151,7 @@ impl<M: Model> Integrator<M> {
             beta: [0.0; MAX_ORDER + 1],
             sigma: [0.0; MAX_ORDER + 1],
             gamma: [0.0; MAX_ORDER + 1],
-            ewt: vec![0.0; n],
-            group_of: {
-                let mut g = vec![None; n];
-                for (k, r) in groups.iter().enumerate() {
-                    for i in r.clone().filter(|&i| i < n) {
-                        g[i] = Some(k);
-                    }
-                }
-                g
-            },
-            group_norms: vec![0.0; groups.len()],
-            groups,
+            weights,
             ypred: vec![0.0; n],
             yppred: vec![0.0; n],
             yy: vec![0.0; n],
@@ -338,113 +190,56 @@ impl<M: Model> Integrator<M> {
         Ok(this)
     }
 
-    /// Replaces the linear solver (a custom [`LinearSolver`], or a [`crate::SparseLu`] with
-    /// a chosen variant). The next step re-evaluates and refactorises the Jacobian.
-    pub fn with_linear_solver(mut self, solver: Box<dyn LinearSolver>) -> Self {
+    /// Replaces the linear solver; the next step re-evaluates and refactorises the
+    /// Jacobian.
+    pub(crate) fn set_linear_solver(&mut self, solver: Box<dyn LinearSolver>) {
         self.lin = solver;
         // Before the first step the Jacobian is set up anyway (see `start`).
         self.cjold = f64::NAN;
-        self
     }
 
-    /// The model.
-    pub fn model(&self) -> &M {
+    pub(crate) fn model(&self) -> &M {
         &self.model
     }
 
-    /// Gives the model back.
-    pub fn into_model(self) -> M {
+    pub(crate) fn into_model(self) -> M {
         self.model
     }
 
-    /// The options in force.
-    pub fn options(&self) -> &Options {
-        &self.options
-    }
-
-    /// The time reached (end of the last accepted step).
-    pub fn t(&self) -> f64 {
-        self.tn
-    }
-
-    /// The solution `y` at [`Integrator::t`].
-    pub fn y(&self) -> &[f64] {
+    /// The solution `y` at `tₙ`.
+    pub(crate) fn y(&self) -> &[f64] {
         &self.phi[0]
-    }
-
-    /// The step size of the last accepted step (0 before the first).
-    pub fn h_used(&self) -> f64 {
-        self.hused
-    }
-
-    /// The step size planned for the next step.
-    pub fn h_next(&self) -> f64 {
-        self.hh
     }
 
     /// The unknowns that dominate the last step's local error estimate, largest first: their
     /// indices and weighted contributions |eᵢ wᵢ| (differential unknowns only). What limits
     /// the step size, for a user tuning tolerances or a model.
-    pub fn error_leaders(&self, count: usize) -> Vec<(usize, f64)> {
+    pub(crate) fn error_leaders(&self, count: usize) -> Vec<(usize, f64)> {
         let mut v: Vec<(usize, f64)> = (0..self.n)
             .filter(|&i| self.differential[i])
-            .map(|i| (i, (self.ee[i] * self.ewt[i]).abs()))
+            .map(|i| (i, (self.ee[i] * self.weights.ewt[i]).abs()))
             .collect();
         v.sort_by(|a, b| b.1.total_cmp(&a.1));
         v.truncate(count);
         v
     }
 
-    /// The order of the last accepted step (0 before the first).
-    pub fn order(&self) -> usize {
-        self.kused
-    }
-
-    /// Work counters.
-    pub fn stats(&self) -> Statistics {
+    pub(crate) fn stats(&self) -> Statistics {
         self.stats
     }
 
-    /// The linear solver in use (`"dense"` or `"sparse"`).
-    pub fn solver_name(&self) -> &'static str {
+    pub(crate) fn solver_name(&self) -> &'static str {
         self.lin.name()
     }
 
-    /// Names of the unknowns (from the model).
-    pub fn unknown_names(&self) -> &[String] {
-        &self.unknown_names
-    }
-
-    /// Names of the outputs (from the model).
-    pub fn output_names(&self) -> &[String] {
-        &self.output_names
-    }
-
     fn unknown(&self, index: usize) -> Unknown {
-        Unknown {
-            index,
-            name: self
-                .unknown_names
-                .get(index)
-                .cloned()
-                .unwrap_or_else(|| format!("y[{index}]")),
-        }
+        drive::unknown(&self.unknown_names, index)
     }
 
-    /// `wᵢ = 1/(rtol |yᵢ| + atolᵢ)` from the current solution, with ‖y_G‖ for |yᵢ| in a
-    /// norm group G ([`Model::norm_groups`]).
+    /// `wᵢ = 1/(rtol |yᵢ| + atolᵢ)` from the current solution ([`Weights`]).
     fn set_weights(&mut self) {
-        let y = &self.phi[0];
-        for (norm, r) in self.group_norms.iter_mut().zip(&self.groups) {
-            *norm = y[r.clone()].iter().map(|v| v * v).sum::<f64>().sqrt();
-        }
-        for (i, w) in self.ewt.iter_mut().enumerate() {
-            let size = match self.group_of[i] {
-                Some(g) => self.group_norms[g],
-                None => y[i].abs(),
-            };
-            *w = 1.0 / (self.options.rtol * size + self.options.atol.get(i));
-        }
+        self.weights
+            .update(&self.phi[0], self.options.rtol, &self.options.atol, 1.0);
     }
 
     /// WRMS norm of a Newton correction `v` over all unknowns, the algebraic ones scaled by
@@ -459,7 +254,7 @@ impl<M: Model> Integrator<M> {
         let alg = self.hh.abs().min(1.0);
         let s: f64 = v
             .iter()
-            .zip(&self.ewt)
+            .zip(&self.weights.ewt)
             .zip(&self.differential)
             .map(|((x, w), d)| {
                 let e = if *d { x * w } else { x * w * alg };
@@ -473,7 +268,7 @@ impl<M: Model> Integrator<M> {
     fn wrms_differential(&self, v: &[f64]) -> f64 {
         let s: f64 = v
             .iter()
-            .zip(&self.ewt)
+            .zip(&self.weights.ewt)
             .zip(&self.differential)
             .filter(|(_, d)| **d)
             .map(|((x, w), _)| (x * w) * (x * w))
@@ -521,17 +316,13 @@ impl<M: Model> Integrator<M> {
         let tdist = (tout - self.tn).abs();
         let mut h = match self.options.h_init {
             Some(h) => h,
-            None => {
-                let mut h = 0.001 * tdist;
-                if h.is_nan() || h <= 0.0 {
-                    h = 1e-6 * self.tn.abs().max(1.0);
-                }
-                let ypnorm = self.wrms_differential(&self.phi[1]);
-                if ypnorm > 0.5 / h {
-                    h = 0.5 / ypnorm;
-                }
-                h
-            }
+            None => drive::first_step(
+                tdist,
+                self.tn,
+                &self.phi[1],
+                &self.weights.ewt,
+                &self.differential,
+            ),
         };
         h = h.min(self.options.h_max);
         if let Some(ts) = self.options.t_stop {
@@ -598,7 +389,7 @@ impl<M: Model> Integrator<M> {
 
     /// Takes one step towards `tout` (which also sets the first step size, on the first
     /// call). Returns the time reached. Does not step past `Options::t_stop`.
-    pub fn step(&mut self, tout: f64) -> Result<f64, IntegrateError> {
+    pub(crate) fn step(&mut self, tout: f64) -> Result<f64, IntegrateError> {
         if !self.started {
             self.start(tout)?;
         }
@@ -964,7 +755,7 @@ impl<M: Model> Integrator<M> {
         let mut worst = 0;
         let mut big = -1.0;
         for i in 0..self.n {
-            let v = (self.delta[i] * self.ewt[i]).abs();
+            let v = (self.delta[i] * self.weights.ewt[i]).abs();
             if v > big || v.is_nan() {
                 big = if v.is_nan() { f64::INFINITY } else { v };
                 worst = i;
@@ -1110,13 +901,14 @@ impl<M: Model> Integrator<M> {
 
     /// The interpolated solution at `t`, which must lie within the last step
     /// `[t − h_used, t]` (with a little round-off slack); before the first step, only at `t₀`.
-    pub fn interpolate(&self, t: f64, y: &mut [f64], yp: &mut [f64]) -> Result<(), IntegrateError> {
+    pub(crate) fn interpolate(
+        &self,
+        t: f64,
+        y: &mut [f64],
+        yp: &mut [f64],
+    ) -> Result<(), IntegrateError> {
         let n = self.n;
-        if y.len() != n || yp.len() != n {
-            return Err(IntegrateError::InvalidInput(format!(
-                "interpolation buffers must have length {n}"
-            )));
-        }
+        drive::check_buffers(n, y, yp)?;
         if self.stats.steps == 0 {
             if t != self.t0 {
                 return Err(IntegrateError::InvalidInput(format!(
@@ -1136,15 +928,7 @@ impl<M: Model> Integrator<M> {
             }
             return Ok(());
         }
-        let tfuzz = 100.0 * UROUND * (self.tn.abs() + self.hh.abs());
-        let tp = self.tn - self.hused - tfuzz;
-        if t < tp || t > self.tn + tfuzz {
-            return Err(IntegrateError::InvalidInput(format!(
-                "t = {t} is outside the last step [{}, {}]",
-                self.tn - self.hused,
-                self.tn
-            )));
-        }
+        drive::check_in_step(t, self.tn - self.hused, self.tn, self.hh)?;
         let kord = self.kused.max(1);
         let delt = t - self.tn;
         let mut c = 1.0;
@@ -1163,129 +947,53 @@ impl<M: Model> Integrator<M> {
         }
         Ok(())
     }
+}
 
-    /// Steps until `tout` is reached or passed (or `t_stop` is reached), within the
-    /// `Options::max_steps` budget (counted since the integrator was built or since the
-    /// start of the last [`Integrator::run`]).
-    pub fn advance_to(&mut self, tout: f64) -> Result<(), IntegrateError> {
-        while self.needs_step(tout)? {
-            self.step(tout)?;
-        }
-        Ok(())
+impl<M: Model> Stepping for Bdf<M> {
+    fn tn(&self) -> f64 {
+        self.tn
     }
-
-    /// Whether another step is needed to reach `tout`; errors when `tout` lies beyond
-    /// `t_stop` (once there) or the step budget is spent. Reaching `t_stop` to within
-    /// round-off counts as reaching any `tout` up to it.
-    fn needs_step(&self, tout: f64) -> Result<bool, IntegrateError> {
-        if self.tn >= tout {
-            return Ok(false);
-        }
-        if let Some(ts) = self.options.t_stop
-            && self.started
-        {
-            let fuzz = 100.0 * UROUND * (self.tn.abs() + self.hh.abs());
-            if self.tn >= ts - fuzz {
-                if tout <= ts + fuzz {
-                    return Ok(false);
-                }
-                return Err(IntegrateError::InvalidInput(format!(
-                    "output time {tout} is beyond t_stop = {ts}"
-                )));
-            }
-        }
-        if self.run_steps >= self.options.max_steps {
-            return Err(IntegrateError::TooManySteps {
-                t: self.tn,
-                max_steps: self.options.max_steps,
-            });
-        }
-        Ok(true)
+    fn h_used(&self) -> f64 {
+        self.hused
     }
-
-    /// Integrates over the output times `times` (non-decreasing, none before `t₀`), handing
-    /// `t, y, y', outputs` at each of them to `sink` as soon as it is known, and calling
-    /// `progress` after each accepted step. On failure the sink keeps every row produced
-    /// before it (and is finished), and the error is returned.
-    pub fn run<S: Sink + ?Sized>(
-        &mut self,
-        times: &[f64],
-        sink: &mut S,
-        mut progress: Option<&mut dyn FnMut(Progress)>,
-    ) -> Result<(), IntegrateError> {
-        let result = self.run_inner(times, sink, &mut progress);
-        let finished = sink.finish();
-        result?;
-        finished.map_err(IntegrateError::Sink)
+    fn h_next(&self) -> f64 {
+        self.hh
     }
-
-    fn run_inner<S: Sink + ?Sized>(
-        &mut self,
-        times: &[f64],
-        sink: &mut S,
-        progress: &mut Option<&mut dyn FnMut(Progress)>,
-    ) -> Result<(), IntegrateError> {
-        if let Some(i) = times.iter().position(|t| !t.is_finite()) {
-            return Err(IntegrateError::InvalidInput(format!(
-                "output time {i} is not finite"
-            )));
-        }
-        if times.windows(2).any(|w| w[1] < w[0]) {
-            return Err(IntegrateError::InvalidInput(
-                "output times must be non-decreasing".into(),
-            ));
-        }
-        let t_start = self.tn
-            - if self.stats.steps > 0 {
-                self.hused
-            } else {
-                0.0
-            };
-        if let Some(&t) = times.first()
-            && t < t_start
-        {
-            return Err(IntegrateError::InvalidInput(format!(
-                "output time {t} is before the start {t_start}"
-            )));
-        }
-        sink.begin(Header {
+    fn order(&self) -> usize {
+        self.kused
+    }
+    fn started(&self) -> bool {
+        self.started
+    }
+    fn steps(&self) -> usize {
+        self.stats.steps
+    }
+    fn options(&self) -> &Options {
+        &self.options
+    }
+    fn run_steps(&mut self) -> &mut usize {
+        &mut self.run_steps
+    }
+    fn step(&mut self, tout: f64) -> Result<f64, IntegrateError> {
+        Bdf::step(self, tout)
+    }
+    fn header(&self) -> Header<'_> {
+        Header {
             unknown_names: &self.unknown_names,
             output_names: &self.output_names,
-        })?;
-        let t_begin = self.tn;
-        let t_end = times.last().copied().unwrap_or(self.tn);
-        let span = t_end - t_begin;
-        self.run_steps = 0;
-        let mut out_y = std::mem::take(&mut self.out_y);
-        let mut out_yp = std::mem::take(&mut self.out_yp);
-        let mut out_g = std::mem::take(&mut self.out_g);
-        let result = (|| {
-            for &tout in times {
-                while self.needs_step(tout)? {
-                    self.step(tout)?;
-                    if let Some(p) = progress.as_mut() {
-                        let fraction = if span > 0.0 {
-                            ((self.tn - t_begin) / span).clamp(0.0, 1.0)
-                        } else {
-                            1.0
-                        };
-                        p(Progress {
-                            fraction,
-                            t: self.tn,
-                            h: self.hused,
-                            order: self.kused,
-                        });
-                    }
-                }
-                self.interpolate(tout, &mut out_y, &mut out_yp)?;
-                self.model.outputs(tout, &out_y, &out_yp, &mut out_g);
-                sink.row(tout, &out_y, &out_yp, &out_g)?;
-            }
-            Ok(())
-        })();
-        self.out_y = out_y;
-        self.out_yp = out_yp;
-        self.out_g = out_g;
+        }
+    }
+    fn write_row<S: Sink + ?Sized>(&mut self, t: f64, sink: &mut S) -> Result<(), IntegrateError> {
+        let (mut y, mut yp, mut g) = (
+            std::mem::take(&mut self.out_y),
+            std::mem::take(&mut self.out_yp),
+            std::mem::take(&mut self.out_g),
+        );
+        let result = self.interpolate(t, &mut y, &mut yp).and_then(|()| {
+            self.model.outputs(t, &y, &yp, &mut g);
+            sink.row(t, &y, &yp, &g).map_err(IntegrateError::Sink)
+        });
+        (self.out_y, self.out_yp, self.out_g) = (y, yp, g);
         result
     }
 }

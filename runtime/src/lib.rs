@@ -57,18 +57,23 @@ macro_rules! include_model {
 
 pub mod assembly;
 mod bdf;
+mod drive;
 mod error;
 mod fd;
+mod integrator;
 pub mod linear;
 pub mod linearise;
 mod model;
 mod options;
 mod output;
+mod radau;
 
-pub use bdf::{Integrator, Statistics};
 pub use error::{IntegrateError, Unknown};
 pub use fd::{FiniteDifference, JacobianCheck, check_jacobian};
-pub use linear::{DenseLu, LinearError, LinearSolver, SolverChoice, SparseLu, SparseLuKind};
+pub use integrator::{Integrator, Statistics};
+pub use linear::{
+    ComplexSparseLu, DenseLu, LinearError, LinearSolver, SolverChoice, SparseLu, SparseLuKind,
+};
 pub use model::{CscPattern, Model, ModelError, ParamError, PatternError};
-pub use options::{Options, Tolerance};
+pub use options::{Method, Options, Tolerance};
 pub use output::{CsvSink, Header, NullSink, Progress, Sink, Solution};

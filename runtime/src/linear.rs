@@ -11,7 +11,7 @@ use faer::sparse::linalg::lu::{
     LuRef, LuSymbolicParams, NumericLu, SymbolicLu, factorize_symbolic_lu,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{Conj, MatMut, Par};
+use faer::{Conj, MatMut, Par, c64};
 use nalgebra::{DMatrix, DVectorViewMut};
 
 use crate::model::CscPattern;
@@ -221,46 +221,56 @@ impl SparseLu {
 
     /// Like [`SparseLu::new`], choosing the simplicial or supernodal variant.
     pub fn with_kind(pattern: &CscPattern, kind: SparseLuKind) -> Result<Self, LinearError> {
-        let n = pattern.n_cols();
-        if pattern.n_rows() != n {
-            return Err(LinearError::Structure(format!(
-                "pattern is {}×{n}, not square",
-                pattern.n_rows()
-            )));
-        }
-        let symbolic_matrix = SymbolicSparseColMat::new_checked(
-            n,
-            n,
-            pattern.col_ptr().to_vec(),
-            None,
-            pattern.row_idx().to_vec(),
-        );
-        let params = LuSymbolicParams {
-            supernodal_flop_ratio_threshold: match kind {
-                SparseLuKind::Auto => SupernodalThreshold::AUTO,
-                SparseLuKind::Simplicial => SupernodalThreshold::FORCE_SIMPLICIAL,
-                SparseLuKind::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
-            },
-            ..LuSymbolicParams::default()
-        };
-        let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), params)
-            .map_err(|e| LinearError::Structure(format!("{e:?}")))?;
+        let (symbolic_matrix, symbolic) = analyse(pattern, kind)?;
         let factor_req = symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default());
         let solve_req = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
-        let factor_mem =
-            MemBuffer::try_new(factor_req).map_err(|e| LinearError::Structure(format!("{e:?}")))?;
-        let solve_mem =
-            MemBuffer::try_new(solve_req).map_err(|e| LinearError::Structure(format!("{e:?}")))?;
         Ok(Self {
-            n,
+            n: pattern.n_cols(),
             symbolic_matrix,
             symbolic,
             numeric: NumericLu::new(),
-            factor_mem,
-            solve_mem,
+            factor_mem: scratch(factor_req)?,
+            solve_mem: scratch(solve_req)?,
             factored: false,
         })
     }
+}
+
+/// COLAMD ordering and symbolic LU analysis of a square pattern, for the real and the
+/// complex sparse LU alike.
+fn analyse(
+    pattern: &CscPattern,
+    kind: SparseLuKind,
+) -> Result<(SymbolicSparseColMat<usize>, SymbolicLu<usize>), LinearError> {
+    let n = pattern.n_cols();
+    if pattern.n_rows() != n {
+        return Err(LinearError::Structure(format!(
+            "pattern is {}×{n}, not square",
+            pattern.n_rows()
+        )));
+    }
+    let symbolic_matrix = SymbolicSparseColMat::new_checked(
+        n,
+        n,
+        pattern.col_ptr().to_vec(),
+        None,
+        pattern.row_idx().to_vec(),
+    );
+    let params = LuSymbolicParams {
+        supernodal_flop_ratio_threshold: match kind {
+            SparseLuKind::Auto => SupernodalThreshold::AUTO,
+            SparseLuKind::Simplicial => SupernodalThreshold::FORCE_SIMPLICIAL,
+            SparseLuKind::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
+        },
+        ..LuSymbolicParams::default()
+    };
+    let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), params)
+        .map_err(|e| LinearError::Structure(format!("{e:?}")))?;
+    Ok((symbolic_matrix, symbolic))
+}
+
+fn scratch(req: faer::dyn_stack::StackReq) -> Result<MemBuffer, LinearError> {
+    MemBuffer::try_new(req).map_err(|e| LinearError::Structure(format!("{e:?}")))
 }
 
 impl LinearSolver for SparseLu {
@@ -299,6 +309,95 @@ impl LinearSolver for SparseLu {
 
     fn name(&self) -> &'static str {
         "sparse"
+    }
+}
+
+/// Sparse LU of a complex matrix `A + iB` whose real and imaginary parts share one
+/// [`CscPattern`] (faer, complex arithmetic): the second iteration matrix of the Radau IIA
+/// integrator, `∂F/∂y + ((α − iβ)/h) ∂F/∂y'`. Same ordering and variants as [`SparseLu`];
+/// refactorising reuses its storage (simplicial variant).
+pub struct ComplexSparseLu {
+    n: usize,
+    symbolic_matrix: SymbolicSparseColMat<usize>,
+    symbolic: SymbolicLu<usize>,
+    numeric: NumericLu<usize, c64>,
+    values: Vec<c64>,
+    rhs: Vec<c64>,
+    factor_mem: MemBuffer,
+    solve_mem: MemBuffer,
+    factored: bool,
+}
+
+impl fmt::Debug for ComplexSparseLu {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("ComplexSparseLu")
+            .field("n", &self.n)
+            .field("nnz", &self.values.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl ComplexSparseLu {
+    /// A complex sparse solver for matrices with this (square) pattern.
+    pub fn with_kind(pattern: &CscPattern, kind: SparseLuKind) -> Result<Self, LinearError> {
+        let (symbolic_matrix, symbolic) = analyse(pattern, kind)?;
+        let factor_req = symbolic.factorize_numeric_lu_scratch::<c64>(Par::Seq, Default::default());
+        let solve_req = symbolic.solve_in_place_scratch::<c64>(1, Par::Seq);
+        Ok(Self {
+            n: pattern.n_cols(),
+            symbolic_matrix,
+            symbolic,
+            numeric: NumericLu::new(),
+            values: vec![c64::new(0.0, 0.0); pattern.nnz()],
+            rhs: vec![c64::new(0.0, 0.0); pattern.n_cols()],
+            factor_mem: scratch(factor_req)?,
+            solve_mem: scratch(solve_req)?,
+            factored: false,
+        })
+    }
+
+    /// Factorises `A + iB`, given the values of `A` and of `B` in the pattern.
+    pub fn factor(&mut self, re: &[f64], im: &[f64]) -> Result<(), LinearError> {
+        self.factored = false;
+        for ((v, &a), &b) in self.values.iter_mut().zip(re).zip(im) {
+            *v = c64::new(a, b);
+        }
+        if self.n == 0 {
+            self.factored = true;
+            return Ok(());
+        }
+        let a = SparseColMatRef::new(self.symbolic_matrix.as_ref(), &self.values);
+        let stack = MemStack::new(&mut self.factor_mem);
+        self.symbolic
+            .factorize_numeric_lu(&mut self.numeric, a, Par::Seq, stack, Default::default())
+            .map_err(|_| LinearError::Singular)?;
+        self.factored = true;
+        Ok(())
+    }
+
+    /// Overwrites `x + iy` with `(A + iB)⁻¹ (x + iy)`, using the last factorisation.
+    pub fn solve(&mut self, x: &mut [f64], y: &mut [f64]) -> Result<(), LinearError> {
+        if !self.factored {
+            return Err(LinearError::Singular);
+        }
+        if self.n == 0 {
+            return Ok(());
+        }
+        for ((r, &a), &b) in self.rhs.iter_mut().zip(x.iter()).zip(y.iter()) {
+            *r = c64::new(a, b);
+        }
+        let lu = LuRef::new_unchecked(&self.symbolic, &self.numeric);
+        let stack = MemStack::new(&mut self.solve_mem);
+        let b = MatMut::from_column_major_slice_mut(&mut self.rhs, self.n, 1);
+        lu.solve_in_place_with_conj(Conj::No, b, Par::Seq, stack);
+        for ((r, a), b) in self.rhs.iter().zip(x.iter_mut()).zip(y.iter_mut()) {
+            if !(r.re.is_finite() && r.im.is_finite()) {
+                return Err(LinearError::Singular);
+            }
+            *a = r.re;
+            *b = r.im;
+        }
+        Ok(())
     }
 }
 
@@ -388,5 +487,28 @@ mod tests {
             SolverChoice::Auto.resolve(&CscPattern::dense(100)),
             SolverChoice::Dense
         );
+    }
+
+    #[test]
+    fn complex_sparse_lu_solves_a_complex_system() {
+        // (A + iB) z = b with A the pivoting tridiagonal matrix and B = 0.3 A + 0.5 I's
+        // pattern entries; checked by multiplying back in complex arithmetic.
+        let (p, a) = tridiag(40);
+        let b: Vec<f64> = (0..p.nnz())
+            .map(|k| 0.3 * a[k] + 0.05 * (k % 7) as f64)
+            .collect();
+        let mut lu = ComplexSparseLu::with_kind(&p, SparseLuKind::Simplicial).unwrap();
+        lu.factor(&a, &b).unwrap();
+        let xr: Vec<f64> = (0..40).map(|i| (i as f64 * 0.3).sin()).collect();
+        let xi: Vec<f64> = (0..40).map(|i| (i as f64 * 0.7).cos()).collect();
+        // rhs = (A + iB)(xr + i xi) = (A xr − B xi) + i (A xi + B xr)
+        let (axr, bxi) = (matvec(&p, &a, &xr), matvec(&p, &b, &xi));
+        let (axi, bxr) = (matvec(&p, &a, &xi), matvec(&p, &b, &xr));
+        let mut re: Vec<f64> = axr.iter().zip(&bxi).map(|(u, v)| u - v).collect();
+        let mut im: Vec<f64> = axi.iter().zip(&bxr).map(|(u, v)| u + v).collect();
+        lu.solve(&mut re, &mut im).unwrap();
+        for i in 0..40 {
+            assert!((re[i] - xr[i]).abs() < 1e-12 && (im[i] - xi[i]).abs() < 1e-12);
+        }
     }
 }

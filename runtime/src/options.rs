@@ -21,12 +21,145 @@ impl Tolerance {
     }
 }
 
+/// The integration method of an [`crate::Integrator`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Method {
+    #[default]
+    /// Variable-order (1–5), variable-step BDF after SUNDIALS IDA (the default).
+    ///
+    /// # The method
+    ///
+    /// History: the modified divided differences `φ₀ … φ_k` of the last `k + 1` solution
+    /// values, with `ψᵢ = tₙ − tₙ₋ᵢ₋₁`. A step from `tₙ₋₁` to `tₙ = tₙ₋₁ + h` at order `k`:
+    ///
+    /// 1. Coefficients: `αᵢ = h/ψᵢ`, `βᵢ = βᵢ₋₁ ψᵢ₋₁/ψᵢ₋₁(old)`, `σᵢ = i! hⁱ/(ψ₀…ψᵢ₋₁)`,
+    ///    `γᵢ = γᵢ₋₁ + αᵢ₋₁/h`; `φ*ᵢ = βᵢ φᵢ`. Leading coefficient `c_j = −αₛ/h`,
+    ///    `αₛ = −Σ_{j=1..k} 1/j` (the fixed-leading-coefficient form).
+    /// 2. Predictor: `y⁽⁰⁾ = Σ_{i=0..k} φ*ᵢ`, `y'⁽⁰⁾ = Σ_{i=1..k} γᵢ φ*ᵢ`.
+    /// 3. Corrector: solve `G(y) = F(tₙ, y, y'⁽⁰⁾ + c_j (y − y⁽⁰⁾)) = 0` by modified Newton with
+    ///    the iteration matrix `J = ∂F/∂y + c_j ∂F/∂y'` from an earlier `c_j,old`; the correction
+    ///    is scaled by `2/(1 + c_j/c_j,old)` to make up for the stale `c_j`. `J` is re-evaluated
+    ///    and refactorised only when `c_j/c_j,old ∉ [0.6, 1.667]`, or after a convergence failure
+    ///    with an old `J`. Converged when `ρ/(1−ρ)·‖δ‖ ≤ 0.33` (`ρ` the estimated rate, `‖·‖` the
+    ///    WRMS norm); at most 4 iterations; failure if `ρ > 0.9`.
+    /// 4. Error test, on the differential unknowns only: with `e = y − y⁽⁰⁾`,
+    ///    `C_k ‖e‖ ≤ 1`, `C_k = max(|α_k + αₛ − α⁰|, α_k)`, `α⁰ = −Σ_{i<k} αᵢ`.
+    /// 5. Order and step selection from the estimates `ERK(k) = σ_k ‖e‖`,
+    ///    `ERK(k−1) = σ_{k−1} ‖φ_k + e‖`, `ERK(k−2) = σ_{k−2} ‖φ_{k−1} + φ_k + e‖`,
+    ///    `ERK(k+1) = ‖e − φ_{k+1}‖/(k+2)` with `TERK(q) = (q+1) ERK(q)`: lower the order if the
+    ///    lower-order terms are smaller, raise it only after `k + 1` steps at constant step and
+    ///    order; new step `h·r`, `r = (2 ERK + 10⁻⁴)^(−1/(k+1))`, doubled if `r ≥ 2`, kept if
+    ///    `1 < r < 2`, reduced to `max(0.5, min(0.9, r))` if `r ≤ 1`. During the initial phase
+    ///    the order is raised and the step doubled after every step until the first failure or
+    ///    order reduction.
+    /// 6. Polishing (when [`crate::Options::polish_algebraic`] is set and the model has
+    ///    algebraic unknowns): after the error test has passed, up to 3 more full Newton
+    ///    iterations `y ← y − J⁻¹ G(y)` (no `2/(1+ratio)` scaling), until the correction
+    ///    reaches round-off (`‖δ‖ ≤ 10 ε ‖y‖`) or stops shrinking (`‖δ‖ > ‖δ_prev‖/4`; a
+    ///    correction that does not shrink at all is not applied). A matrix reused from an
+    ///    earlier step is kept if the first polishing correction is at most 10⁻³ of the last
+    ///    corrector correction, or at round-off (a linear model with `c_j` unchanged);
+    ///    otherwise `J` is re-evaluated and refactorised at the current iterate and the same
+    ///    residual solved again. (On an index-2 model a `J` from an earlier step contracts
+    ///    slowly, at any `c_j` ratio: its constraint gradient is off by the motion since, and
+    ///    the multipliers amplify that error by `c_j`; a `J` at the converged solution gives
+    ///    Newton's quadratic rate.) The algebraic equations (the constraints of an index-2
+    ///    model) then hold to round-off at every accepted step instead of to a fraction of the
+    ///    tolerance.
+    /// 7. Failures: an error test failure retries with `r = 0.9 (2 ERK + 10⁻⁴)^(−1/(k+1))`
+    ///    clamped to `[0.25, 0.9]` (first failure), `r = 0.25` (second), order 1 and `r = 0.25`
+    ///    (later ones); a Newton failure retries with `r = 0.25`.
+    ///
+    /// The first step size follows IDA: `h₀ = 0.001·|t_out − t₀|`, reduced so that
+    /// `‖h₀ y'₀‖ ≤ 0.5`. Before it, `F(t₀, y₀, y'₀)` is evaluated and the Newton correction it
+    /// asks for at `c_j = 1/h₀` must be below the Newton tolerance, or the run stops with
+    /// [`IntegrateError::InconsistentInitialValues`]; that factorisation serves the first step.
+    ///
+    /// # Departures from IDA
+    ///
+    /// * In the Newton convergence norm the algebraic unknowns (flagged `false` by
+    ///   [`crate::Model::differential`]) are weighted by `min(1, h)`: index-2 multipliers absorb the
+    ///   round-off `ε c_j |y|` of `y'`, which otherwise stalls Newton at small steps and tight
+    ///   absolute tolerances (the scaling RADAU5 applies to index-2 variables).
+    /// * Polishing (step 6) is not in IDA, which leaves the corrector at its convergence test.
+    /// * A NaN or infinity from the residual or the Jacobian stops the run at once with
+    ///   [`IntegrateError::NonFiniteResidual`] / [`IntegrateError::NonFiniteJacobian`] (IDA
+    ///   would treat a "recoverable" residual error by cutting the step).
+    /// * A singular iteration matrix is handled like a Newton failure (the step is cut by 4);
+    ///   after `max_convergence_failures` of them the run stops with
+    ///   [`IntegrateError::SingularJacobian`].
+    ///
+    /// Output at any `t ∈ [tₙ − h, tₙ]` comes from the interpolating polynomial of the history
+    /// ([`crate::Integrator::interpolate`]); steps are never shortened to hit output times (only
+    /// `t_stop`).
+    ///
+    /// All work arrays are allocated by [`Integrator::new`]; [`Integrator::step`],
+    /// [`crate::Integrator::interpolate`] and [`Integrator::run`] with a non-allocating sink do not
+    /// allocate.
+    Bdf,
+    /// The 3-stage Radau IIA collocation method, order 5 and L-stable, after RADAU5.
+    ///
+    /// # The method
+    ///
+    /// A step from `(tₙ, yₙ, y'ₙ)` of size `h` solves for the stage increments
+    /// `Zᵢ = Yᵢ − yₙ`, `i = 1, 2, 3`:
+    ///
+    /// ```text
+    /// F(tₙ + cᵢ h, yₙ + Zᵢ, Y'ᵢ) = 0,   Y'ᵢ = (1/h) Σⱼ Wᵢⱼ Zⱼ,   W = A⁻¹
+    /// ```
+    ///
+    /// and sets `yₙ₊₁ = yₙ + Z₃`, `y'ₙ₊₁ = Y'₃` (the method is stiffly accurate). It is
+    /// L-stable and of order 5 for the differential unknowns of an index-2 system (order 3 for
+    /// the index-2 multipliers), so lightly damped stiff modes neither limit the step nor ring.
+    ///
+    /// * **Newton.** The simplified Newton matrix `I ⊗ J_y + (W/h) ⊗ J_p` (`J_y = ∂F/∂y`,
+    ///   `J_p = ∂F/∂y'` at one point of the step, see below) splits in `W`'s eigenbasis into a real matrix
+    ///   `E₁ = J_y + (γ/h) J_p` and a complex one `E₂ = J_y + ((α − iβ)/h) J_p` of size `n`:
+    ///   per iteration three residuals, one real and one complex solve. [`crate::Model::jacobian`] gives
+    ///   `J_y + c J_p`; it is evaluated at `c = γ/h` and `c = α/h`, and `J_p` is their difference
+    ///   over `(γ − α)/h`, so `E₁` and `E₂` can be refactorised for a new `h` without a new
+    ///   Jacobian. The Jacobian is evaluated in the middle of the step, at `tₙ + h/2` on the
+    ///   starting values' polynomial: on a spinning rotor `J` turns with the rotor, and the
+    ///   middle is nearest to all three stages (measured on the pump's first second: 1242
+    ///   steps and 562 Newton failures, against 1556 and 719 with `J` at `tₙ`). Convergence and the early rejection of slow iterations follow RADAU5 (rate
+    ///   `θ`, stop when `θ/(1−θ)·‖ΔZ‖ ≤ κ`, `κ = max(10ε/rtol', min(0.03, √rtol'))`, at most 7
+    ///   iterations); the norm is the WRMS norm over all `3n` increments with the algebraic
+    ///   unknowns weighted by `min(1, h)`, as the BDF integrator does.
+    /// * **Error estimate** (RADAU5's, for `F = J_p y' − f`): `e = E₁⁻¹ J_p (y'ₙ + Σ dᵢ Zᵢ/h)`,
+    ///   over the differential unknowns; on the first step and after a rejection, if `‖e‖ ≥ 1`,
+    ///   refined once as `e = E₁⁻¹ (J_p (y'ₙ + Σ dᵢ Zᵢ/h) − F(tₙ, yₙ + e, y'ₙ))`. The estimate is
+    ///   `O(h⁴)`, so, as RADAU5 does, the tolerances are mapped to `rtol' = 0.1 rtol^(2/3)`,
+    ///   `atol' = atol·rtol'/rtol`, which makes the global error track the requested `rtol`.
+    /// * **Step size**: `h_new = h·min(8, max(1/5, fac/‖e‖^(1/4)))`, `fac = 0.9(1 + 2·7)/(k + 2·7)`
+    ///   after `k` Newton iterations, with Gustafsson's predictive controller after accepted
+    ///   steps. `h` and the factorisations are kept when `h_new/h ∈ [1, 1.2]` and Newton
+    ///   contracted by `θ ≤ 0.001`; the Jacobian is kept when `θ ≤ 0.001`.
+    /// * **Starting values** for Newton: the collocation polynomial of the last step, extrapolated;
+    ///   on the first step `Zᵢ = cᵢ h y'₀`. The same polynomial (through `yₙ₋₁` and the three
+    ///   stages) gives the output between steps ([`crate::Integrator::interpolate`]).
+    /// * **Failures**: a Newton failure halves `h` (re-evaluating the Jacobian unless it is
+    ///   fresh); an error-test failure takes `h_new` (`h/10` on the first step).
+    ///
+    /// Each step costs two Jacobian evaluations and a real and a complex factorisation
+    /// unless the Jacobian can be kept, which RADAU5's rule allows only when Newton
+    /// contracts fast; the method pays off when its longer steps (it is not held back by
+    /// lightly damped stiff modes, as BDF of orders 3–5 is) outweigh that.
+    ///
+    /// The options used: `rtol`, `atol`, `max_steps`, `h_init`, `h_max`, `h_min`, `t_stop`,
+    /// `solver` (for `E₁`; `E₂` always uses the complex sparse LU), `check_initial`,
+    /// `max_convergence_failures` and `max_error_test_failures`. `max_order`,
+    /// `max_newton_iterations`, `newton_tolerance` and `polish_algebraic` belong to BDF.
+    Radau5,
+}
+
 /// Integrator settings. `Options::default()` gives IDA's defaults where IDA has them.
 ///
 /// The local error of every accepted step satisfies `‖e‖_WRMS ≤ 1` with weights
 /// `wᵢ = 1 / (rtol·|yᵢ| + atolᵢ)`, over the unknowns flagged differential.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
+    /// The integration method (default [`Method::Bdf`]).
+    pub method: Method,
     /// Relative tolerance (default 1e-6).
     pub rtol: f64,
     /// Absolute tolerance (default 1e-8 for all unknowns). Must be positive.
@@ -94,6 +227,7 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Self {
         Self {
+            method: Method::Bdf,
             rtol: 1e-6,
             atol: Tolerance::Scalar(1e-8),
             max_order: 5,

@@ -14,7 +14,7 @@ use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use mbd_runtime::{
-    CsvSink, Integrator, Model, NullSink, Options, SolverChoice, SparseLu, SparseLuKind,
+    CsvSink, Integrator, Method, Model, NullSink, Options, SolverChoice, SparseLuKind,
 };
 
 struct Counting;
@@ -71,27 +71,43 @@ fn count<R>(f: impl FnOnce() -> R) -> (R, usize) {
     (r, ALLOCATIONS.load(Ordering::SeqCst))
 }
 
-fn check<M: Model>(name: &str, model: M, solver: SolverChoice, t_end: f64, refactors: bool) {
-    check_with(name, model, solver, t_end, refactors, None)
-}
-
-fn check_with<M: Model>(
+/// Runs [`check_method`] with each method on a fresh model from `make`.
+fn check<M: Model>(
     name: &str,
-    model: M,
+    make: impl Fn() -> M,
     solver: SolverChoice,
     t_end: f64,
     refactors: bool,
     kind: Option<SparseLuKind>,
 ) {
-    let options = Options {
-        solver,
-        ..Options::with_tolerances(1e-6, 1e-8)
-    };
-    let mut integrator = Integrator::new(model, 0.0, options).unwrap();
-    if let Some(kind) = kind {
-        let lu = SparseLu::with_kind(integrator.model().pattern(), kind).unwrap();
-        integrator = integrator.with_linear_solver(Box::new(lu));
+    for method in [Method::Bdf, Method::Radau5] {
+        let options = Options {
+            solver,
+            method,
+            ..Options::with_tolerances(1e-6, 1e-8)
+        };
+        check_method(name, make(), options, t_end, refactors, kind);
     }
+}
+
+fn check_method<M: Model>(
+    name: &str,
+    model: M,
+    options: Options,
+    t_end: f64,
+    refactors: bool,
+    kind: Option<SparseLuKind>,
+) {
+    let (solver, method) = (options.solver, options.method);
+    let name = format!("{name} ({method:?}, {solver:?})");
+    let new = |model: M| {
+        let integrator = Integrator::new(model, 0.0, options.clone()).unwrap();
+        match kind {
+            Some(kind) => integrator.with_sparse_lu(kind).unwrap(),
+            None => integrator,
+        }
+    };
+    let mut integrator = new(model);
     let n = integrator.model().n_unknowns();
     let mut y = vec![0.0; n];
     let mut yp = vec![0.0; n];
@@ -111,7 +127,8 @@ fn check_with<M: Model>(
         }
         steps
     });
-    assert!(steps > 50, "{name}: only {steps} steps");
+    // Radau takes fewer, longer steps than BDF: 31 on the block chain.
+    assert!(steps > 25, "{name}: only {steps} steps");
     // The window covers Jacobian updates and refactorisations, not only reuse (the linear
     // chain keeps its step nearly constant and rarely refactorises).
     let after = integrator.stats();
@@ -121,19 +138,11 @@ fn check_with<M: Model>(
     );
     assert_eq!(
         allocations, 0,
-        "{name} ({solver:?}): {allocations} allocations in {steps} steps"
+        "{name}: {allocations} allocations in {steps} steps"
     );
 
     // The whole run loop, with a CSV sink writing into a buffer reserved in advance.
-    let options = Options {
-        solver,
-        ..Options::with_tolerances(1e-6, 1e-8)
-    };
-    let mut integrator = Integrator::new(integrator.into_model(), 0.0, options).unwrap();
-    if let Some(kind) = kind {
-        let lu = SparseLu::with_kind(integrator.model().pattern(), kind).unwrap();
-        integrator = integrator.with_linear_solver(Box::new(lu));
-    }
+    let mut integrator = new(integrator.into_model());
     let times: Vec<f64> = common::linspace(0.0, t_end, 100);
     integrator.run(&times[..2], &mut NullSink, None).unwrap();
     let mut sink = CsvSink::new(Vec::with_capacity(16 << 20)).with_unknowns(true);
@@ -145,10 +154,7 @@ fn check_with<M: Model>(
     assert!(progress_calls > 0);
     // The header line is written by `run` too; its names are already owned by the
     // integrator, so nothing is allocated there either.
-    assert_eq!(
-        allocations, 0,
-        "{name} ({solver:?}) run: {allocations} allocations"
-    );
+    assert_eq!(allocations, 0, "{name} run: {allocations} allocations");
 }
 
 #[test]
@@ -159,44 +165,53 @@ fn the_step_loop_does_not_allocate() {
     let chain = common::chain::Chain::new;
     check(
         "pendulum",
-        common::pendulum(),
+        common::pendulum,
         SolverChoice::Dense,
         3.0,
         true,
+        None,
     );
     check(
         "pendulum",
-        common::pendulum(),
+        common::pendulum,
         SolverChoice::Sparse,
         3.0,
         true,
+        None,
     );
     check(
         "robertson",
-        common::robertson(),
+        common::robertson,
         SolverChoice::Dense,
         1e4,
         true,
+        None,
     );
     check(
         "robertson",
-        common::robertson(),
+        common::robertson,
         SolverChoice::Sparse,
         1e4,
         true,
+        None,
     );
-    check("chain", chain(50), SolverChoice::Sparse, 1.0, false);
-    check("chain", chain(10), SolverChoice::Dense, 1.0, false);
+    check(
+        "chain",
+        || chain(50),
+        SolverChoice::Sparse,
+        1.0,
+        false,
+        None,
+    );
+    check("chain", || chain(10), SolverChoice::Dense, 1.0, false, None);
     // Dense 6×6 coupling blocks. (faer's supernodal variant, SparseLuKind::Supernodal,
     // allocates inside each numeric factorisation and is not checked here.)
-    let blocks = common::blockchain::BlockChain::new(100);
-    let kind = Some(SparseLuKind::Simplicial);
-    check_with(
+    check(
         "block chain",
-        blocks,
+        || common::blockchain::BlockChain::new(100),
         SolverChoice::Sparse,
         0.5,
         false,
-        kind,
+        Some(SparseLuKind::Simplicial),
     );
 }

@@ -4,40 +4,15 @@
 
 mod common;
 
+use common::{G, L, THETA0};
 use mbd_runtime::{Integrator, Options, Solution};
-
-const G: f64 = 9.81;
-const L: f64 = 1.0;
-const THETA0: f64 = 1.0;
-
-/// θ'' = −(g/L) sin θ, θ(0) = θ₀, θ'(0) = 0, by classical RK4 with step `h`; returns θ at
-/// the multiples of `dt_out` up to `t_end`. With h = 1e-4 the RK4 global error is
-/// O(h⁴) ≈ 1e-13 (checked below against h = 2e-4).
-fn angle_reference(h: f64, dt_out: f64, n_out: usize) -> Vec<f64> {
-    let f = |th: f64, om: f64| (om, -G / L * th.sin());
-    let (mut th, mut om) = (THETA0, 0.0);
-    let steps_per_out = (dt_out / h).round() as usize;
-    let mut out = Vec::new();
-    for _ in 0..n_out {
-        for _ in 0..steps_per_out {
-            let (k1a, k1b) = f(th, om);
-            let (k2a, k2b) = f(th + 0.5 * h * k1a, om + 0.5 * h * k1b);
-            let (k3a, k3b) = f(th + 0.5 * h * k2a, om + 0.5 * h * k2b);
-            let (k4a, k4b) = f(th + h * k3a, om + h * k3b);
-            th += h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a);
-            om += h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b);
-        }
-        out.push(th);
-    }
-    out
-}
 
 #[test]
 fn matches_the_angle_reference_with_constraints_and_energy_kept() {
     let n_out = 50;
     let dt = 0.1;
-    let reference = angle_reference(1e-4, dt, n_out);
-    let coarse = angle_reference(2e-4, dt, n_out);
+    let reference = common::pendulum_angle(1e-4, dt, n_out);
+    let coarse = common::pendulum_angle(2e-4, dt, n_out);
     let ref_err = reference
         .iter()
         .zip(&coarse)

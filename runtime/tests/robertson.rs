@@ -18,15 +18,6 @@ fn solve(times: &[f64], rtol: f64, atol: Tolerance) -> (Solution, mbd_runtime::S
     (sol, integrator.stats())
 }
 
-/// Hairer & Wanner, *Solving ODEs II*, reference solution at t = 40 (also reproduced by
-/// independent Radau5 runs at tolerance 1e-14: 0.7158270687194, 9.1855347645578e-6,
-/// 0.2841637457458).
-const REF_40: [f64; 3] = [
-    0.715_827_068_719_4,
-    9.185_534_764_558e-6,
-    0.284_163_745_745_8,
-];
-
 /// Mazzia & Magherini, *Test Set for IVP Solvers* (release 2.4), problem ROBER, reference
 /// solution at t = 1e11.
 const REF_1E11: [f64; 3] = [
@@ -45,15 +36,9 @@ fn matches_the_reference_at_t_40() {
     let y = &sol.y[2];
     println!("t = 40: {y:?}, {stats:?}");
     // Relative errors: the reference has 13 digits; a run at rtol 1e-10 gives about 8.
-    for i in 0..3 {
-        let rel = (y[i] - REF_40[i]).abs() / REF_40[i];
-        assert!(
-            rel < 1e-7,
-            "y{} = {} vs {}: rel {rel:e}",
-            i + 1,
-            y[i],
-            REF_40[i]
-        );
+    for (i, (yi, reference)) in y.iter().zip(common::ROBERTSON_40).enumerate() {
+        let rel = (yi - reference).abs() / reference;
+        assert!(rel < 1e-7, "y{} = {yi} vs {reference}: rel {rel:e}", i + 1);
     }
     // The algebraic equation holds at round-off at the output time.
     assert!((y[0] + y[1] + y[2] - 1.0).abs() < 1e-13);

@@ -16,9 +16,10 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use mbd_runtime::{CsvSink, Integrator, Model, Options, SparseLu, SparseLuKind, Statistics};
+use mbd_runtime::{CsvSink, Integrator, Method, Model, Options, SparseLuKind, Statistics};
 
 use crate::plot::{self, Layout, Table};
+use crate::simulate::MethodArg;
 
 /// One deck motion.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -75,6 +76,8 @@ pub struct Settings {
     /// 3.3× faster than the simplicial one (259 against 860 µs), at the price of allocating
     /// in each factorisation (the runtime's allocation-free default is simplicial).
     pub lu: SparseLuKind,
+    /// The integration method (BDF by default; see the README for the two compared).
+    pub method: Method,
     /// Stop here instead of after the deck periods (tests: a part of the ramp), s.
     pub t_end: Option<f64>,
     /// Where the CSV files and figures go.
@@ -94,6 +97,7 @@ impl Default for Settings {
             atol: 1e-8,
             interpreted: false,
             lu: SparseLuKind::Supernodal,
+            method: Method::Bdf,
             t_end: None,
             out: PathBuf::from("results"),
             cases: CASES.to_vec(),
@@ -184,12 +188,14 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     let file =
         std::fs::File::create(&csv).map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
     let mut sink = CsvSink::new(std::io::BufWriter::new(file)).flush_every(200);
-    let options = Options::with_tolerances(settings.rtol, settings.atol);
+    let options = Options {
+        method: settings.method,
+        ..Options::with_tolerances(settings.rtol, settings.atol)
+    };
     let start = Instant::now();
-    let lu = SparseLu::with_kind(m.pattern(), settings.lu).map_err(|e| e.to_string())?;
     let mut integrator = Integrator::new(m, 0.0, options)
-        .map_err(|e| format!("{}: {e}", case.name))?
-        .with_linear_solver(Box::new(lu));
+        .and_then(|i| i.with_sparse_lu(settings.lu))
+        .map_err(|e| format!("{}: {e}", case.name))?;
     let error = integrator
         .run(&times, &mut sink, None)
         .err()
@@ -353,6 +359,9 @@ pub struct Args {
     /// The sparse LU variant: supernodal (faster on the pump) or simplicial (allocation-free).
     #[arg(long, value_enum, default_value_t = Lu::Supernodal)]
     pub lu: Lu,
+    /// The integration method.
+    #[arg(long, value_enum, default_value_t = MethodArg::Bdf)]
+    pub method: MethodArg,
 }
 
 /// `mbd pump --lu`: faer's sparse LU variants.
@@ -400,6 +409,7 @@ pub fn command(args: &Args) -> Result<(), String> {
             Lu::Simplicial => SparseLuKind::Simplicial,
         },
         out: args.out.clone(),
+        method: args.method.into(),
         ..Settings::default()
     };
     let report = run(&settings)?;

@@ -1,0 +1,286 @@
+//! What the BDF and Radau integrators share: the checks of their inputs, the error weights,
+//! the first step size, and the output loop ([`run`]) that steps to each output time and
+//! hands the interpolated solution to a sink.
+
+use std::ops::Range;
+
+use crate::error::{IntegrateError, Unknown};
+use crate::model::Model;
+use crate::options::{Options, Tolerance};
+use crate::output::{Header, Progress, Sink};
+
+const UROUND: f64 = f64::EPSILON;
+
+/// Checks the options, `t₀`, the initial values and the model's flags and pattern against
+/// each other.
+pub(crate) fn check_inputs<M: Model>(
+    model: &M,
+    t0: f64,
+    y0: &[f64],
+    yp0: &[f64],
+    options: &Options,
+) -> Result<(), IntegrateError> {
+    let n = model.n_unknowns();
+    options.validate(n).map_err(IntegrateError::InvalidInput)?;
+    if !t0.is_finite() {
+        return Err(IntegrateError::InvalidInput(format!(
+            "t0 = {t0} is not finite"
+        )));
+    }
+    if y0.len() != n || yp0.len() != n {
+        return Err(IntegrateError::InvalidInput(format!(
+            "initial values have lengths {} and {}, the model {n} unknowns",
+            y0.len(),
+            yp0.len()
+        )));
+    }
+    if let Some(i) = y0.iter().chain(yp0).position(|v| !v.is_finite()) {
+        return Err(IntegrateError::InvalidInput(format!(
+            "initial value {} of {} is not finite",
+            i % n,
+            if i < n { "y" } else { "y'" }
+        )));
+    }
+    let flags = model.differential().len();
+    if flags != n {
+        return Err(IntegrateError::InvalidInput(format!(
+            "differential() has {flags} flags, the model {n} unknowns"
+        )));
+    }
+    let pattern = model.pattern();
+    if pattern.n_rows() != n || pattern.n_cols() != n {
+        return Err(IntegrateError::InvalidInput(format!(
+            "pattern is {}×{}, the model has {n} unknowns",
+            pattern.n_rows(),
+            pattern.n_cols()
+        )));
+    }
+    Ok(())
+}
+
+/// The error weights `wᵢ = 1/(rtol |yᵢ| + atolᵢ)`, with ‖y_G‖ for |yᵢ| in a norm group G
+/// ([`Model::norm_groups`]).
+#[derive(Debug, Clone)]
+pub(crate) struct Weights {
+    pub(crate) ewt: Vec<f64>,
+    groups: Vec<Range<usize>>,
+    group_of: Vec<Option<usize>>,
+    group_norms: Vec<f64>,
+}
+
+impl Weights {
+    pub(crate) fn new(n: usize, groups: Vec<Range<usize>>) -> Self {
+        let mut group_of = vec![None; n];
+        for (k, r) in groups.iter().enumerate() {
+            for i in r.clone().filter(|&i| i < n) {
+                group_of[i] = Some(k);
+            }
+        }
+        Self {
+            ewt: vec![0.0; n],
+            group_norms: vec![0.0; groups.len()],
+            groups,
+            group_of,
+        }
+    }
+
+    /// The weights at `y`, with every `atolᵢ` multiplied by `atol_scale`.
+    pub(crate) fn update(&mut self, y: &[f64], rtol: f64, atol: &Tolerance, atol_scale: f64) {
+        for (norm, r) in self.group_norms.iter_mut().zip(&self.groups) {
+            *norm = y[r.clone()].iter().map(|v| v * v).sum::<f64>().sqrt();
+        }
+        for (i, w) in self.ewt.iter_mut().enumerate() {
+            let size = match self.group_of[i] {
+                Some(g) => self.group_norms[g],
+                None => y[i].abs(),
+            };
+            *w = 1.0 / (rtol * size + atol_scale * atol.get(i));
+        }
+    }
+}
+
+/// IDA's first step: `0.001·|t_out − t₀|`, reduced so that `‖h y'₀‖_WRMS ≤ 0.5` over the
+/// differential unknowns.
+pub(crate) fn first_step(
+    distance: f64,
+    t0: f64,
+    yp0: &[f64],
+    ewt: &[f64],
+    differential: &[bool],
+) -> f64 {
+    let mut h = 0.001 * distance;
+    if h.is_nan() || h <= 0.0 {
+        h = 1e-6 * t0.abs().max(1.0);
+    }
+    let s: f64 = yp0
+        .iter()
+        .zip(ewt)
+        .zip(differential)
+        .filter(|(_, d)| **d)
+        .map(|((x, w), _)| (x * w) * (x * w))
+        .sum();
+    let ypnorm = (s / yp0.len().max(1) as f64).sqrt();
+    if ypnorm > 0.5 / h {
+        h = 0.5 / ypnorm;
+    }
+    h
+}
+
+/// The unknown `index` with its name, for error messages.
+pub(crate) fn unknown(names: &[String], index: usize) -> Unknown {
+    Unknown {
+        index,
+        name: names
+            .get(index)
+            .cloned()
+            .unwrap_or_else(|| format!("y[{index}]")),
+    }
+}
+
+/// Interpolation buffers must have the model's length.
+pub(crate) fn check_buffers(n: usize, y: &[f64], yp: &[f64]) -> Result<(), IntegrateError> {
+    if y.len() != n || yp.len() != n {
+        return Err(IntegrateError::InvalidInput(format!(
+            "interpolation buffers must have length {n}"
+        )));
+    }
+    Ok(())
+}
+
+/// `t` must lie in the last step `[start, end]`, with a round-off slack.
+pub(crate) fn check_in_step(t: f64, start: f64, end: f64, h: f64) -> Result<(), IntegrateError> {
+    let fuzz = 100.0 * UROUND * (end.abs() + h.abs());
+    if t < start - fuzz || t > end + fuzz {
+        return Err(IntegrateError::InvalidInput(format!(
+            "t = {t} is outside the last step [{start}, {end}]"
+        )));
+    }
+    Ok(())
+}
+
+/// An integrator as the output loop sees it.
+pub(crate) trait Stepping {
+    /// The time reached.
+    fn tn(&self) -> f64;
+    /// The last accepted step size (0 before the first step).
+    fn h_used(&self) -> f64;
+    /// The step size planned next.
+    fn h_next(&self) -> f64;
+    /// The order of the last step.
+    fn order(&self) -> usize;
+    /// Whether the first step has been set up.
+    fn started(&self) -> bool;
+    /// Accepted steps since construction.
+    fn steps(&self) -> usize;
+    fn options(&self) -> &Options;
+    /// Steps taken in the current [`run`] (the `max_steps` budget).
+    fn run_steps(&mut self) -> &mut usize;
+    /// One accepted step towards `tout`; the time reached.
+    fn step(&mut self, tout: f64) -> Result<f64, IntegrateError>;
+    fn header(&self) -> Header<'_>;
+    /// Interpolates at `t` in the last step, evaluates the outputs, and hands the row to
+    /// `sink`, without allocating.
+    fn write_row<S: Sink + ?Sized>(&mut self, t: f64, sink: &mut S) -> Result<(), IntegrateError>;
+}
+
+/// Whether another step is needed to reach `tout`; errors when `tout` lies beyond `t_stop`
+/// (once there) or the step budget is spent. Reaching `t_stop` to within round-off counts as
+/// reaching any `tout` up to it.
+pub(crate) fn needs_step<I: Stepping + ?Sized>(
+    integrator: &mut I,
+    tout: f64,
+) -> Result<bool, IntegrateError> {
+    let tn = integrator.tn();
+    if tn >= tout {
+        return Ok(false);
+    }
+    if let Some(ts) = integrator.options().t_stop
+        && integrator.started()
+    {
+        let fuzz = 100.0 * UROUND * (tn.abs() + integrator.h_next().abs());
+        if tn >= ts - fuzz {
+            if tout <= ts + fuzz {
+                return Ok(false);
+            }
+            return Err(IntegrateError::InvalidInput(format!(
+                "output time {tout} is beyond t_stop = {ts}"
+            )));
+        }
+    }
+    let max_steps = integrator.options().max_steps;
+    if *integrator.run_steps() >= max_steps {
+        return Err(IntegrateError::TooManySteps { t: tn, max_steps });
+    }
+    Ok(true)
+}
+
+/// Integrates over the output times `times` (non-decreasing, none before the start of the
+/// last step), handing `t, y, y', outputs` at each to `sink` as soon as it is known, and
+/// calling `progress` after each accepted step. On failure the sink keeps every row produced
+/// before it (and is finished), and the error is returned.
+pub(crate) fn run<I: Stepping + ?Sized, S: Sink + ?Sized>(
+    integrator: &mut I,
+    times: &[f64],
+    sink: &mut S,
+    mut progress: Option<&mut dyn FnMut(Progress)>,
+) -> Result<(), IntegrateError> {
+    let result = run_inner(integrator, times, sink, &mut progress);
+    let finished = sink.finish();
+    result?;
+    finished.map_err(IntegrateError::Sink)
+}
+
+fn run_inner<I: Stepping + ?Sized, S: Sink + ?Sized>(
+    integrator: &mut I,
+    times: &[f64],
+    sink: &mut S,
+    progress: &mut Option<&mut dyn FnMut(Progress)>,
+) -> Result<(), IntegrateError> {
+    if let Some(i) = times.iter().position(|t| !t.is_finite()) {
+        return Err(IntegrateError::InvalidInput(format!(
+            "output time {i} is not finite"
+        )));
+    }
+    if times.windows(2).any(|w| w[1] < w[0]) {
+        return Err(IntegrateError::InvalidInput(
+            "output times must be non-decreasing".into(),
+        ));
+    }
+    let t_start = integrator.tn()
+        - if integrator.steps() > 0 {
+            integrator.h_used()
+        } else {
+            0.0
+        };
+    if let Some(&t) = times.first()
+        && t < t_start
+    {
+        return Err(IntegrateError::InvalidInput(format!(
+            "output time {t} is before the start {t_start}"
+        )));
+    }
+    sink.begin(integrator.header())?;
+    let t_begin = integrator.tn();
+    let span = times.last().copied().unwrap_or(t_begin) - t_begin;
+    *integrator.run_steps() = 0;
+    for &tout in times {
+        while needs_step(integrator, tout)? {
+            let tn = integrator.step(tout)?;
+            if let Some(p) = progress.as_mut() {
+                let fraction = if span > 0.0 {
+                    ((tn - t_begin) / span).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                p(Progress {
+                    fraction,
+                    t: tn,
+                    h: integrator.h_used(),
+                    order: integrator.order(),
+                });
+            }
+        }
+        integrator.write_row(tout, sink)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,983 @@
+//! The Radau IIA integrator ([`Radau`]): the 3-stage, order-5, L-stable collocation method
+//! with the step-size control and the simplified Newton iteration of Hairer & Wanner's
+//! RADAU5 (*Solving ODEs II*, 2nd ed., §IV.8), written for fully implicit DAEs
+//! `F(t, y, y') = 0`.
+//!
+//! The method is described on [`crate::Method::Radau5`].
+
+use nalgebra::{Complex, Matrix3};
+
+use crate::Statistics;
+use crate::drive::{self, Stepping, Weights};
+use crate::error::{IntegrateError, Unknown};
+use crate::linear::{ComplexSparseLu, LinearError, LinearSolver, SparseLu, SparseLuKind};
+use crate::model::Model;
+use crate::options::Options;
+use crate::output::{Header, Sink};
+
+const UROUND: f64 = f64::EPSILON;
+/// Newton iterations per attempt (RADAU5's `NIT`).
+const NEWTON_ITERATIONS: usize = 7;
+/// Safety factor of the step-size rule (RADAU5's `SAFE`).
+const SAFE: f64 = 0.9;
+/// The new step is at least `h/5` and at most `8h` (RADAU5's `FACL`, `FACR`).
+const FAC_MIN: f64 = 0.2;
+const FAC_MAX: f64 = 8.0;
+/// The Jacobian is kept for the next step when Newton contracted at least this fast
+/// (RADAU5's `THET`, default 0.001).
+const JACOBIAN_REUSE_RATE: f64 = 0.001;
+/// The step size (and so the factorisations) is kept when the proposed one is within this
+/// ratio of it (RADAU5's `QUOT1`, `QUOT2`).
+const KEEP_STEP: std::ops::RangeInclusive<f64> = 1.0..=1.2;
+
+/// The Radau IIA tableau and its transformation to the eigenbasis of `A⁻¹`.
+///
+/// Stages at `cᵢ = (4 ∓ √6)/10, 1`; `W = A⁻¹ = T Λ T⁻¹` with
+/// `Λ = [[γ, 0, 0], [0, α, β], [0, −β, α]]` (γ the real eigenvalue of `W`, α ± iβ the complex
+/// pair; Hairer & Wanner IV.8, eq. 8.15–8.17). `d` are the coefficients of the embedded
+/// error estimate (RADAU5's `DD1..DD3`).
+#[derive(Debug, Clone)]
+struct Tableau {
+    c: [f64; 3],
+    w: [[f64; 3]; 3],
+    t: [[f64; 3]; 3],
+    ti: [[f64; 3]; 3],
+    gamma: f64,
+    alpha: f64,
+    beta: f64,
+    d: [f64; 3],
+}
+
+impl Tableau {
+    fn new() -> Self {
+        let s6 = 6f64.sqrt();
+        #[rustfmt::skip]
+        let a = Matrix3::new(
+            (88.0 - 7.0 * s6) / 360.0, (296.0 - 169.0 * s6) / 1800.0, (-2.0 + 3.0 * s6) / 225.0,
+            (296.0 + 169.0 * s6) / 1800.0, (88.0 + 7.0 * s6) / 360.0, (-2.0 - 3.0 * s6) / 225.0,
+            (16.0 - s6) / 36.0, (16.0 + s6) / 36.0, 1.0 / 9.0,
+        );
+        let w = a.try_inverse().unwrap_or_else(Matrix3::zeros);
+        // The eigenvalues of A are u and a ± ib (closed form, Hairer & Wanner IV.8); W's are
+        // their inverses.
+        let (c81, c9) = (81f64.cbrt(), 9f64.cbrt());
+        let u = (6.0 + c81 - c9) / 30.0;
+        let (ar, ai) = ((12.0 - c81 + c9) / 60.0, (c81 + c9) * 3f64.sqrt() / 60.0);
+        let gamma = 1.0 / u;
+        let (alpha, beta) = (ar / (ar * ar + ai * ai), ai / (ar * ar + ai * ai));
+        // Eigenvectors: the cross product of two rows of W − λI is in its null space.
+        let row = |m: &Matrix3<Complex<f64>>, i: usize| [m[(i, 0)], m[(i, 1)], m[(i, 2)]];
+        let null = |lambda: Complex<f64>| {
+            let m = w.map(|x| Complex::new(x, 0.0)) - Matrix3::identity() * lambda;
+            let (p, q) = (row(&m, 0), row(&m, 1));
+            [
+                p[1] * q[2] - p[2] * q[1],
+                p[2] * q[0] - p[0] * q[2],
+                p[0] * q[1] - p[1] * q[0],
+            ]
+        };
+        let real = null(Complex::new(gamma, 0.0));
+        let pair = null(Complex::new(alpha, beta));
+        // W (a + ib) = (α + iβ)(a + ib): W a = α a − β b, W b = β a + α b.
+        let t = Matrix3::from_fn(|i, j| match j {
+            0 => real[i].re,
+            1 => pair[i].re,
+            _ => pair[i].im,
+        });
+        let ti = t.try_inverse().unwrap_or_else(Matrix3::zeros);
+        let to_array =
+            |m: Matrix3<f64>| std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]));
+        Self {
+            c: [(4.0 - s6) / 10.0, (4.0 + s6) / 10.0, 1.0],
+            w: to_array(w),
+            t: to_array(t),
+            ti: to_array(ti),
+            gamma,
+            alpha,
+            beta,
+            d: [
+                -(13.0 + 7.0 * s6) / 3.0,
+                (-13.0 + 7.0 * s6) / 3.0,
+                -1.0 / 3.0,
+            ],
+        }
+    }
+
+    /// Lagrange basis on the nodes `0, c₁, c₂, 1` at `s` (nodes 1..3 only: the increments
+    /// vanish at node 0), and its derivative.
+    fn lagrange(&self, s: f64) -> ([f64; 3], [f64; 3]) {
+        let nodes = [0.0, self.c[0], self.c[1], self.c[2]];
+        let mut value = [0.0; 3];
+        let mut slope = [0.0; 3];
+        for k in 1..4 {
+            let others = (0..4).filter(|&m| m != k);
+            let denom: f64 = others.clone().map(|m| nodes[k] - nodes[m]).product();
+            value[k - 1] = others.clone().map(|m| s - nodes[m]).product::<f64>() / denom;
+            slope[k - 1] = others
+                .clone()
+                .map(|skip| {
+                    others
+                        .clone()
+                        .filter(|&m| m != skip)
+                        .map(|m| s - nodes[m])
+                        .product::<f64>()
+                })
+                .sum::<f64>()
+                / denom;
+        }
+        (value, slope)
+    }
+}
+
+/// A point on a step's collocation polynomial: `y = y₀ + Σₖ lₖ Zₖ`, `y' = Σₖ l'ₖ Zₖ / h`,
+/// with `(l, l')` the basis of [`Tableau::lagrange`] there and `(y₀, Z, h)` the step.
+fn on_polynomial(
+    (l, dl): ([f64; 3], [f64; 3]),
+    (y0, z, h): (&[f64], &[Vec<f64>; 3], f64),
+    y: &mut [f64],
+    yp: &mut [f64],
+) {
+    for (k, (y, yp)) in y.iter_mut().zip(yp.iter_mut()).enumerate() {
+        let zk = [z[0][k], z[1][k], z[2][k]];
+        *y = y0[k] + l[0] * zk[0] + l[1] * zk[1] + l[2] * zk[2];
+        *yp = (dl[0] * zk[0] + dl[1] * zk[1] + dl[2] * zk[2]) / h;
+    }
+}
+
+/// Why one step attempt did not succeed (recoverable).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Failure {
+    /// Newton diverged or did not converge in [`NEWTON_ITERATIONS`]; the worst unknown.
+    Newton { worst: usize },
+    /// Newton converges, but too slowly for this step: retry with `h` times the factor.
+    Slow(f64),
+    /// An iteration matrix was singular.
+    Singular,
+}
+
+/// The Radau IIA integrator behind [`crate::Integrator`] with [`crate::Method::Radau5`] (the
+/// method is described there).
+pub(crate) struct Radau<M: Model> {
+    model: M,
+    options: Options,
+    tab: Tableau,
+    n: usize,
+    differential: Vec<bool>,
+    unknown_names: Vec<String>,
+    output_names: Vec<String>,
+    /// The mapped tolerance `rtol'` and the Newton tolerance `κ`.
+    rtol: f64,
+    atol_scale: f64,
+    newton_tolerance: f64,
+
+    real_lu: Box<dyn LinearSolver>,
+    complex_lu: ComplexSparseLu,
+    /// `J_y` and `J_p` at the point of the last Jacobian evaluation.
+    jy: Vec<f64>,
+    jp: Vec<f64>,
+    /// Values of `E₁` and of `E₂`'s real and imaginary parts.
+    e1: Vec<f64>,
+    e2_re: Vec<f64>,
+    e2_im: Vec<f64>,
+    /// A Jacobian is in hand / it was evaluated at the current `(tₙ, yₙ)`.
+    have_jacobian: bool,
+    jacobian_fresh: bool,
+    /// The step size `E₁`, `E₂` are factorised for (NaN: none).
+    factored_h: f64,
+
+    t0: f64,
+    tn: f64,
+    y: Vec<f64>,
+    yp: Vec<f64>,
+    h: f64,
+    h_used: f64,
+    /// `yₙ₋₁` and the last accepted step's increments (the collocation polynomial).
+    y_prev: Vec<f64>,
+    z_prev: [Vec<f64>; 3],
+    /// The current attempt's increments, Newton corrections, stage residuals.
+    z: [Vec<f64>; 3],
+    dz: [Vec<f64>; 3],
+    g: [Vec<f64>; 3],
+    stage_y: Vec<f64>,
+    stage_yp: Vec<f64>,
+    err: Vec<f64>,
+    weights: Weights,
+    out_y: Vec<f64>,
+    out_yp: Vec<f64>,
+    out_g: Vec<f64>,
+
+    faccon: f64,
+    theta: f64,
+    h_accepted: f64,
+    err_accepted: f64,
+    first: bool,
+    reject: bool,
+    started: bool,
+    run_steps: usize,
+    stats: Statistics,
+}
+
+impl<M: Model> std::fmt::Debug for Radau<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Radau")
+            .field("n", &self.n)
+            .field("t", &self.tn)
+            .field("h", &self.h)
+            .field("stats", &self.stats)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<M: Model> Radau<M> {
+    /// An integrator starting at `t0` from given `(y0, yp0)`.
+    pub(crate) fn with_initial_values(
+        model: M,
+        t0: f64,
+        y0: &[f64],
+        yp0: &[f64],
+        options: Options,
+    ) -> Result<Self, IntegrateError> {
+        drive::check_inputs(&model, t0, y0, yp0, &options)?;
+        let n = model.n_unknowns();
+        let pattern = model.pattern();
+        let build_error = |e| match e {
+            LinearError::Singular => IntegrateError::SingularJacobian { t: t0 },
+            LinearError::Structure(s) => IntegrateError::InvalidInput(s),
+        };
+        let real_lu = options.solver.build(pattern).map_err(build_error)?;
+        let complex_lu =
+            ComplexSparseLu::with_kind(pattern, SparseLuKind::default()).map_err(build_error)?;
+        let nnz = pattern.nnz();
+        let rtol = 0.1 * options.rtol.powf(2.0 / 3.0);
+        let atol_scale = if options.rtol > 0.0 {
+            rtol / options.rtol
+        } else {
+            1.0
+        };
+        let newton_tolerance = (10.0 * UROUND / rtol.max(UROUND)).max(0.03f64.min(rtol.sqrt()));
+        let vec = || vec![0.0; n];
+        let mut this = Self {
+            differential: model.differential().to_vec(),
+            unknown_names: model.unknown_names(),
+            output_names: model.output_names(),
+            out_g: vec![0.0; model.n_outputs()],
+            weights: Weights::new(n, model.norm_groups()),
+            tab: Tableau::new(),
+            n,
+            rtol,
+            atol_scale,
+            newton_tolerance,
+            real_lu,
+            complex_lu,
+            jy: vec![0.0; nnz],
+            jp: vec![0.0; nnz],
+            e1: vec![0.0; nnz],
+            e2_re: vec![0.0; nnz],
+            e2_im: vec![0.0; nnz],
+            have_jacobian: false,
+            jacobian_fresh: false,
+            factored_h: f64::NAN,
+            t0,
+            tn: t0,
+            y: y0.to_vec(),
+            yp: yp0.to_vec(),
+            h: 0.0,
+            h_used: 0.0,
+            y_prev: vec(),
+            z_prev: [vec(), vec(), vec()],
+            z: [vec(), vec(), vec()],
+            dz: [vec(), vec(), vec()],
+            g: [vec(), vec(), vec()],
+            stage_y: vec(),
+            stage_yp: vec(),
+            err: vec(),
+            out_y: vec(),
+            out_yp: vec(),
+            faccon: 1.0,
+            theta: 1.0,
+            h_accepted: 0.0,
+            err_accepted: 1e-2,
+            first: true,
+            reject: false,
+            started: false,
+            run_steps: 0,
+            stats: Statistics::default(),
+            model,
+            options,
+        };
+        this.update_weights();
+        Ok(this)
+    }
+
+    /// Replaces the linear solver of `E₁`; the next step re-evaluates the Jacobian.
+    pub(crate) fn set_linear_solver(&mut self, solver: Box<dyn LinearSolver>) {
+        self.real_lu = solver;
+        self.have_jacobian = false;
+    }
+
+    /// Uses this sparse LU for `E₁` and a complex one of the same variant for `E₂`.
+    pub(crate) fn set_sparse_lu(
+        &mut self,
+        real: SparseLu,
+        kind: SparseLuKind,
+    ) -> Result<(), LinearError> {
+        self.complex_lu = ComplexSparseLu::with_kind(self.model.pattern(), kind)?;
+        self.set_linear_solver(Box::new(real));
+        Ok(())
+    }
+
+    pub(crate) fn model(&self) -> &M {
+        &self.model
+    }
+
+    pub(crate) fn into_model(self) -> M {
+        self.model
+    }
+
+    /// The solution `y` at `tₙ`.
+    pub(crate) fn y(&self) -> &[f64] {
+        &self.y
+    }
+
+    /// Work counters (`jacobian_evaluations` counts Jacobian updates, two
+    /// [`Model::jacobian`] calls each; `factorizations` counts pairs of real and complex
+    /// factorisations; `last_order` is 5).
+    pub(crate) fn stats(&self) -> Statistics {
+        self.stats
+    }
+
+    pub(crate) fn solver_name(&self) -> &'static str {
+        self.real_lu.name()
+    }
+
+    /// The differential unknowns with the largest weighted error estimate |eᵢ wᵢ| of the
+    /// last step attempt, largest first.
+    pub(crate) fn error_leaders(&self, count: usize) -> Vec<(usize, f64)> {
+        let mut v: Vec<(usize, f64)> = (0..self.n)
+            .filter(|&i| self.differential[i])
+            .map(|i| (i, (self.err[i] * self.weights.ewt[i]).abs()))
+            .collect();
+        v.sort_by(|a, b| b.1.total_cmp(&a.1));
+        v.truncate(count);
+        v
+    }
+
+    fn update_weights(&mut self) {
+        self.weights
+            .update(&self.y, self.rtol, &self.options.atol, self.atol_scale);
+    }
+
+    fn unknown(&self, index: usize) -> Unknown {
+        drive::unknown(&self.unknown_names, index)
+    }
+
+    /// WRMS norm of the three increments `v` (algebraic unknowns weighted by `min(1, h)`).
+    fn norm3(&self, v: &[Vec<f64>; 3]) -> f64 {
+        let alg = self.h.abs().min(1.0);
+        let mut s = 0.0;
+        for vi in v {
+            for ((x, w), d) in vi.iter().zip(&self.weights.ewt).zip(&self.differential) {
+                let e = if *d { x * w } else { x * w * alg };
+                s += e * e;
+            }
+        }
+        (s / (3 * self.n).max(1) as f64).sqrt()
+    }
+
+    /// Evaluates `J_y` and `J_p` from `J_y + c J_p` at two values of `c`, at the middle of
+    /// the step on the starting values' polynomial (`tₙ + h/2`).
+    fn evaluate_jacobian(&mut self) -> Result<(), IntegrateError> {
+        self.stats.jacobian_evaluations += 1;
+        let (c1, c2) = (self.tab.gamma / self.h, self.tab.alpha / self.h);
+        on_polynomial(
+            self.tab.lagrange(0.5),
+            (&self.y, &self.z, self.h),
+            &mut self.stage_y,
+            &mut self.stage_yp,
+        );
+        let t = self.tn + 0.5 * self.h;
+        self.model
+            .jacobian(t, &self.stage_y, &self.stage_yp, c1, &mut self.e1);
+        self.model
+            .jacobian(t, &self.stage_y, &self.stage_yp, c2, &mut self.e2_re);
+        if let Some(k) = self
+            .e1
+            .iter()
+            .zip(&self.e2_re)
+            .position(|(a, b)| !(a.is_finite() && b.is_finite()))
+        {
+            let pattern = self.model.pattern();
+            let col = pattern.col_ptr().partition_point(|&p| p <= k) - 1;
+            return Err(IntegrateError::NonFiniteJacobian {
+                t: self.tn,
+                row: pattern.row_idx()[k],
+                col,
+            });
+        }
+        for k in 0..self.jp.len() {
+            self.jp[k] = (self.e1[k] - self.e2_re[k]) / (c1 - c2);
+            self.jy[k] = self.e2_re[k] - c2 * self.jp[k];
+        }
+        self.have_jacobian = true;
+        self.jacobian_fresh = true;
+        self.factored_h = f64::NAN;
+        Ok(())
+    }
+
+    /// Factorises `E₁ = J_y + (γ/h) J_p` and `E₂ = J_y + ((α − iβ)/h) J_p` for the current `h`.
+    fn factorise(&mut self) -> Result<(), Failure> {
+        let h = self.h;
+        let (g, a, b) = (self.tab.gamma / h, self.tab.alpha / h, -self.tab.beta / h);
+        for k in 0..self.jp.len() {
+            self.e1[k] = self.jy[k] + g * self.jp[k];
+            self.e2_re[k] = self.jy[k] + a * self.jp[k];
+            self.e2_im[k] = b * self.jp[k];
+        }
+        self.stats.factorizations += 1;
+        self.factored_h = f64::NAN;
+        self.real_lu
+            .factor(&self.e1)
+            .map_err(|_| Failure::Singular)?;
+        self.complex_lu
+            .factor(&self.e2_re, &self.e2_im)
+            .map_err(|_| Failure::Singular)?;
+        self.factored_h = h;
+        Ok(())
+    }
+
+    /// First-step setup: step size and the consistency check of `(y₀, y'₀)`.
+    fn start(&mut self, tout: f64) -> Result<(), IntegrateError> {
+        let mut h = match self.options.h_init {
+            Some(h) => h,
+            None => drive::first_step(
+                (tout - self.tn).abs(),
+                self.tn,
+                &self.yp,
+                &self.weights.ewt,
+                &self.differential,
+            ),
+        };
+        h = h.min(self.options.h_max);
+        if let Some(ts) = self.options.t_stop {
+            if ts <= self.tn {
+                return Err(IntegrateError::InvalidInput(format!(
+                    "t_stop = {ts} is not after t0 = {}",
+                    self.tn
+                )));
+            }
+            h = h.min((ts - self.tn) * (1.0 - 4.0 * UROUND));
+        }
+        self.h = h;
+        self.starting_values();
+        self.evaluate_jacobian()?;
+        if self.factorise().is_err() {
+            return Err(IntegrateError::SingularJacobian { t: self.tn });
+        }
+        if self.options.check_initial {
+            let r = &mut self.g[0];
+            self.stats.residual_evaluations += 1;
+            self.model.residual(self.tn, &self.y, &self.yp, r);
+            let (mut worst_equation, mut residual_norm) = (0, 0.0f64);
+            for (i, v) in r.iter().enumerate() {
+                if !v.is_finite() {
+                    return Err(IntegrateError::NonFiniteResidual {
+                        t: self.tn,
+                        index: i,
+                    });
+                }
+                if v.abs() > residual_norm {
+                    (residual_norm, worst_equation) = (v.abs(), i);
+                }
+            }
+            if residual_norm > 0.0 {
+                if self.real_lu.solve(&mut self.g[0]).is_err() {
+                    return Err(IntegrateError::SingularJacobian { t: self.tn });
+                }
+                // The correction at the first step's E₁ must be inside the Newton tolerance
+                // of BDF's first step (0.33), as for the BDF integrator.
+                let alg = self.h.min(1.0);
+                let s: f64 = self.g[0]
+                    .iter()
+                    .zip(&self.weights.ewt)
+                    .zip(&self.differential)
+                    .map(|((x, w), d)| if *d { x * w } else { x * w * alg })
+                    .map(|e| e * e)
+                    .sum();
+                if (s / self.n.max(1) as f64).sqrt() > 0.33 {
+                    return Err(IntegrateError::InconsistentInitialValues {
+                        residual_norm,
+                        worst_equation,
+                    });
+                }
+            }
+        }
+        self.started = true;
+        Ok(())
+    }
+
+    /// Takes one step towards `tout` (setting the first step size on the first call).
+    /// Returns the time reached. Does not step past `Options::t_stop`.
+    pub(crate) fn step(&mut self, tout: f64) -> Result<f64, IntegrateError> {
+        if !self.started {
+            self.start(tout)?;
+        }
+        if let Some(ts) = self.options.t_stop {
+            if (ts - self.tn).abs() <= 100.0 * UROUND * (self.tn.abs() + self.h.abs()) {
+                return Err(IntegrateError::InvalidInput(format!(
+                    "already at t_stop = {ts}"
+                )));
+            }
+            if self.tn + self.h > ts {
+                self.h = (ts - self.tn) * (1.0 - 4.0 * UROUND);
+            }
+        }
+        self.step_once()?;
+        self.run_steps += 1;
+        Ok(self.tn)
+    }
+
+    fn h_floor(&self) -> f64 {
+        self.options
+            .h_min
+            .max(4.0 * UROUND * self.tn.abs())
+            .max(1e-300)
+    }
+
+    /// One accepted step, with RADAU5's retry logic.
+    fn step_once(&mut self) -> Result<(), IntegrateError> {
+        let mut newton_failures = 0;
+        let mut error_failures = 0;
+        loop {
+            if self.h.abs() < self.h_floor() || self.tn + self.h == self.tn {
+                return Err(IntegrateError::StepSizeTooSmall {
+                    t: self.tn,
+                    h: self.h,
+                });
+            }
+            self.starting_values();
+            if !self.have_jacobian {
+                self.evaluate_jacobian()?;
+            }
+            let outcome = if self.factored_h == self.h {
+                Ok(())
+            } else {
+                self.factorise()
+            };
+            let outcome = match outcome {
+                Ok(()) => self.newton()?,
+                Err(f) => Err(f),
+            };
+            let iterations = match outcome {
+                Ok(iterations) => iterations,
+                Err(failure) => {
+                    self.stats.newton_failures += 1;
+                    self.stats.rejected_steps += 1;
+                    newton_failures += 1;
+                    if newton_failures >= self.options.max_convergence_failures {
+                        return Err(match failure {
+                            Failure::Singular => IntegrateError::SingularJacobian { t: self.tn },
+                            Failure::Newton { worst } => IntegrateError::NewtonDiverged {
+                                t: self.tn,
+                                h: self.h,
+                                worst_unknown: self.unknown(worst),
+                            },
+                            Failure::Slow(_) => IntegrateError::NewtonDiverged {
+                                t: self.tn,
+                                h: self.h,
+                                worst_unknown: self.unknown(self.worst_correction()),
+                            },
+                        });
+                    }
+                    self.reject = true;
+                    match failure {
+                        Failure::Slow(factor) => self.h *= factor,
+                        _ => {
+                            self.h *= 0.5;
+                            if !self.jacobian_fresh {
+                                self.have_jacobian = false;
+                            }
+                        }
+                    }
+                    continue;
+                }
+            };
+            let err = self.error_estimate()?;
+            // RADAU5's step rule: fac/err^(1/4), fac smaller after a long Newton iteration.
+            let nit = NEWTON_ITERATIONS as f64;
+            let fac = SAFE.min(SAFE * (1.0 + 2.0 * nit) / (iterations as f64 + 2.0 * nit));
+            let quot = (err.powf(0.25) / fac).clamp(1.0 / FAC_MAX, 1.0 / FAC_MIN);
+            let mut h_new = self.h / quot;
+            if err < 1.0 {
+                if !self.first {
+                    // Gustafsson's predictive controller.
+                    let gus = (self.h_accepted / self.h)
+                        * (err * err / self.err_accepted).powf(0.25)
+                        / SAFE;
+                    let gus = gus.clamp(1.0 / FAC_MAX, 1.0 / FAC_MIN);
+                    h_new = self.h / quot.max(gus);
+                }
+                self.h_accepted = self.h;
+                self.err_accepted = err.max(1e-2);
+                self.accept();
+                h_new = h_new.min(self.options.h_max);
+                if self.reject {
+                    h_new = h_new.min(self.h_used);
+                }
+                self.first = false;
+                self.reject = false;
+                let contracted = self.theta <= JACOBIAN_REUSE_RATE;
+                self.have_jacobian = contracted;
+                self.jacobian_fresh = false;
+                if !(contracted && KEEP_STEP.contains(&(h_new / self.h))) {
+                    self.h = h_new;
+                }
+                return Ok(());
+            }
+            self.stats.error_test_failures += 1;
+            self.stats.rejected_steps += 1;
+            error_failures += 1;
+            if error_failures >= self.options.max_error_test_failures {
+                return Err(IntegrateError::ErrorTestFailures {
+                    t: self.tn,
+                    h: self.h,
+                });
+            }
+            self.h = if self.first { 0.1 * self.h } else { h_new };
+            self.reject = true;
+            if !self.jacobian_fresh {
+                self.have_jacobian = false;
+            }
+        }
+    }
+
+    /// Newton's starting increments: the last step's collocation polynomial extrapolated to
+    /// the new stages, or `cᵢ h y'` before there is one.
+    fn starting_values(&mut self) {
+        if self.stats.steps == 0 {
+            for (i, zi) in self.z.iter_mut().enumerate() {
+                let ch = self.tab.c[i] * self.h;
+                for (z, yp) in zi.iter_mut().zip(&self.yp) {
+                    *z = ch * yp;
+                }
+            }
+            return;
+        }
+        for i in 0..3 {
+            let s = 1.0 + self.tab.c[i] * self.h / self.h_used;
+            let (l, _) = self.tab.lagrange(s);
+            for k in 0..self.n {
+                self.z[i][k] =
+                    l[0] * self.z_prev[0][k] + l[1] * self.z_prev[1][k] + l[2] * self.z_prev[2][k]
+                        - self.z_prev[2][k];
+            }
+        }
+    }
+
+    /// The stage residuals `gᵢ = F(tₙ + cᵢ h, yₙ + Zᵢ, (1/h) Σⱼ Wᵢⱼ Zⱼ)`.
+    fn stage_residuals(&mut self) -> Result<(), IntegrateError> {
+        for i in 0..3 {
+            let w = self.tab.w[i];
+            for k in 0..self.n {
+                self.stage_y[k] = self.y[k] + self.z[i][k];
+                self.stage_yp[k] =
+                    (w[0] * self.z[0][k] + w[1] * self.z[1][k] + w[2] * self.z[2][k]) / self.h;
+            }
+            let t = self.tn + self.tab.c[i] * self.h;
+            self.stats.residual_evaluations += 1;
+            self.model
+                .residual(t, &self.stage_y, &self.stage_yp, &mut self.g[i]);
+            if let Some(index) = self.g[i].iter().position(|v| !v.is_finite()) {
+                return Err(IntegrateError::NonFiniteResidual { t, index });
+            }
+        }
+        Ok(())
+    }
+
+    /// The simplified Newton iteration on the stage equations (RADAU5's). Returns the
+    /// number of iterations.
+    fn newton(&mut self) -> Result<Result<usize, Failure>, IntegrateError> {
+        self.faccon = self.faccon.max(UROUND).powf(0.8);
+        let mut dyno_old = 0.0;
+        let mut thq_old = 0.0;
+        for newt in 1..=NEWTON_ITERATIONS {
+            self.stats.newton_iterations += 1;
+            self.stage_residuals()?;
+            // Transformed right-hand sides −T⁻¹ g into dz, then the two solves.
+            let ti = self.tab.ti;
+            for k in 0..self.n {
+                let g = [self.g[0][k], self.g[1][k], self.g[2][k]];
+                for (j, row) in ti.iter().enumerate() {
+                    self.dz[j][k] = -(row[0] * g[0] + row[1] * g[1] + row[2] * g[2]);
+                }
+            }
+            let [d1, d2, d3] = &mut self.dz;
+            if self.real_lu.solve(d1).is_err() || self.complex_lu.solve(d2, d3).is_err() {
+                return Ok(Err(Failure::Singular));
+            }
+            let t = self.tab.t;
+            for k in 0..self.n {
+                let v = [self.dz[0][k], self.dz[1][k], self.dz[2][k]];
+                for (j, row) in t.iter().enumerate() {
+                    self.g[j][k] = row[0] * v[0] + row[1] * v[1] + row[2] * v[2];
+                }
+            }
+            // g now holds the corrections ΔZ.
+            let dyno = self.norm3(&self.g);
+            if newt > 1 && newt < NEWTON_ITERATIONS {
+                let thq = dyno / dyno_old;
+                self.theta = if newt == 2 {
+                    thq
+                } else {
+                    (thq * thq_old).sqrt()
+                };
+                thq_old = thq;
+                if self.theta < 0.99 {
+                    self.faccon = self.theta / (1.0 - self.theta);
+                    let left = (NEWTON_ITERATIONS - 1 - newt) as i32;
+                    let predicted =
+                        self.faccon * dyno * self.theta.powi(left) / self.newton_tolerance;
+                    if predicted >= 1.0 {
+                        let q = predicted.clamp(1e-4, 20.0);
+                        return Ok(Err(Failure::Slow(0.8 * q.powf(-1.0 / (4.0 + left as f64)))));
+                    }
+                } else {
+                    return Ok(Err(Failure::Newton {
+                        worst: self.worst_correction(),
+                    }));
+                }
+            }
+            dyno_old = dyno.max(UROUND);
+            for i in 0..3 {
+                for (z, d) in self.z[i].iter_mut().zip(&self.g[i]) {
+                    *z += d;
+                }
+            }
+            if self.faccon * dyno <= self.newton_tolerance {
+                return Ok(Ok(newt));
+            }
+        }
+        Ok(Err(Failure::Newton {
+            worst: self.worst_correction(),
+        }))
+    }
+
+    /// The unknown with the largest weighted correction in `g` (the last ΔZ).
+    fn worst_correction(&self) -> usize {
+        let mut worst = (0, 0.0);
+        for gi in &self.g {
+            for (k, (x, w)) in gi.iter().zip(&self.weights.ewt).enumerate() {
+                if (x * w).abs() > worst.1 {
+                    worst = (k, (x * w).abs());
+                }
+            }
+        }
+        worst.0
+    }
+
+    /// RADAU5's embedded error estimate, in the WRMS norm over the differential unknowns.
+    fn error_estimate(&mut self) -> Result<f64, IntegrateError> {
+        // v = y'ₙ + Σ dᵢ Zᵢ / h into stage_yp, then err = E₁⁻¹ J_p v.
+        let d = self.tab.d;
+        for k in 0..self.n {
+            self.stage_yp[k] = self.yp[k]
+                + (d[0] * self.z[0][k] + d[1] * self.z[1][k] + d[2] * self.z[2][k]) / self.h;
+        }
+        self.jp_times_v();
+        if self.real_lu.solve(&mut self.err).is_err() {
+            return Err(IntegrateError::SingularJacobian { t: self.tn });
+        }
+        let mut norm = self.error_norm();
+        if norm >= 1.0 && (self.first || self.reject) {
+            for k in 0..self.n {
+                self.stage_y[k] = self.y[k] + self.err[k];
+            }
+            self.stats.residual_evaluations += 1;
+            self.model
+                .residual(self.tn, &self.stage_y, &self.yp, &mut self.g[0]);
+            if let Some(index) = self.g[0].iter().position(|v| !v.is_finite()) {
+                return Err(IntegrateError::NonFiniteResidual { t: self.tn, index });
+            }
+            self.jp_times_v();
+            for (e, r) in self.err.iter_mut().zip(&self.g[0]) {
+                *e -= r;
+            }
+            if self.real_lu.solve(&mut self.err).is_err() {
+                return Err(IntegrateError::SingularJacobian { t: self.tn });
+            }
+            norm = self.error_norm();
+        }
+        Ok(norm.max(1e-10))
+    }
+
+    /// `err = J_p · stage_yp`.
+    fn jp_times_v(&mut self) {
+        self.err.fill(0.0);
+        let pattern = self.model.pattern();
+        for col in 0..self.n {
+            let v = self.stage_yp[col];
+            for k in pattern.col_range(col) {
+                self.err[pattern.row_idx()[k]] += self.jp[k] * v;
+            }
+        }
+    }
+
+    fn error_norm(&self) -> f64 {
+        let s: f64 = self
+            .err
+            .iter()
+            .zip(&self.weights.ewt)
+            .zip(&self.differential)
+            .filter(|(_, d)| **d)
+            .map(|((x, w), _)| (x * w) * (x * w))
+            .sum();
+        (s / self.n.max(1) as f64).sqrt()
+    }
+
+    /// Moves to `tₙ + h`: `y ← y + Z₃`, `y' ← Y'₃`, and keeps the step's polynomial.
+    fn accept(&mut self) {
+        let w = self.tab.w[2];
+        for k in 0..self.n {
+            self.y_prev[k] = self.y[k];
+            self.y[k] += self.z[2][k];
+            self.yp[k] = (w[0] * self.z[0][k] + w[1] * self.z[1][k] + w[2] * self.z[2][k]) / self.h;
+        }
+        std::mem::swap(&mut self.z_prev, &mut self.z);
+        self.tn += self.h;
+        self.h_used = self.h;
+        self.stats.steps += 1;
+        self.stats.last_order = 5;
+        self.update_weights();
+    }
+
+    /// The solution at `t` within the last step `[tₙ − h, tₙ]`, from the collocation
+    /// polynomial through `yₙ₋₁` and the three stages; before the first step, only at `t₀`.
+    pub(crate) fn interpolate(
+        &self,
+        t: f64,
+        y: &mut [f64],
+        yp: &mut [f64],
+    ) -> Result<(), IntegrateError> {
+        drive::check_buffers(self.n, y, yp)?;
+        if self.stats.steps == 0 {
+            if t != self.t0 {
+                return Err(IntegrateError::InvalidInput(format!(
+                    "no step taken yet: can only give the solution at t0 = {}",
+                    self.t0
+                )));
+            }
+            y.copy_from_slice(&self.y);
+            yp.copy_from_slice(&self.yp);
+            return Ok(());
+        }
+        let start = self.tn - self.h_used;
+        drive::check_in_step(t, start, self.tn, self.h)?;
+        on_polynomial(
+            self.tab.lagrange((t - start) / self.h_used),
+            (&self.y_prev, &self.z_prev, self.h_used),
+            y,
+            yp,
+        );
+        Ok(())
+    }
+}
+
+impl<M: Model> Stepping for Radau<M> {
+    fn tn(&self) -> f64 {
+        self.tn
+    }
+    fn h_used(&self) -> f64 {
+        self.h_used
+    }
+    fn h_next(&self) -> f64 {
+        self.h
+    }
+    fn order(&self) -> usize {
+        self.stats.last_order
+    }
+    fn started(&self) -> bool {
+        self.started
+    }
+    fn steps(&self) -> usize {
+        self.stats.steps
+    }
+    fn options(&self) -> &Options {
+        &self.options
+    }
+    fn run_steps(&mut self) -> &mut usize {
+        &mut self.run_steps
+    }
+    fn step(&mut self, tout: f64) -> Result<f64, IntegrateError> {
+        Radau::step(self, tout)
+    }
+    fn header(&self) -> Header<'_> {
+        Header {
+            unknown_names: &self.unknown_names,
+            output_names: &self.output_names,
+        }
+    }
+    fn write_row<S: Sink + ?Sized>(&mut self, t: f64, sink: &mut S) -> Result<(), IntegrateError> {
+        let (mut y, mut yp, mut g) = (
+            std::mem::take(&mut self.out_y),
+            std::mem::take(&mut self.out_yp),
+            std::mem::take(&mut self.out_g),
+        );
+        let result = self.interpolate(t, &mut y, &mut yp).and_then(|()| {
+            self.model.outputs(t, &y, &yp, &mut g);
+            sink.row(t, &y, &yp, &g).map_err(IntegrateError::Sink)
+        });
+        (self.out_y, self.out_yp, self.out_g) = (y, yp, g);
+        result
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tableau_diagonalises_the_inverse_of_a() {
+        let tab = Tableau::new();
+        #[rustfmt::skip]
+        let lambda = Matrix3::new(
+            tab.gamma, 0.0, 0.0,
+            0.0, tab.alpha, tab.beta,
+            0.0, -tab.beta, tab.alpha,
+        );
+        let m = |a: [[f64; 3]; 3]| Matrix3::from_fn(|i, j| a[i][j]);
+        let back = m(tab.t) * lambda * m(tab.ti);
+        assert!((back - m(tab.w)).amax() < 1e-12, "T Λ T⁻¹ = {back} ≠ W");
+        // RADAU5's published eigenvalues of W.
+        assert!((tab.gamma - 3.637_834_252_744_496).abs() < 1e-12);
+        assert!((tab.alpha - 2.681_082_873_627_752).abs() < 1e-12);
+        assert!((tab.beta - 3.050_430_199_247_411).abs() < 1e-12);
+    }
+
+    #[test]
+    fn collocation_basis_interpolates_the_nodes() {
+        let tab = Tableau::new();
+        for (k, &c) in tab.c.iter().enumerate() {
+            let (l, _) = tab.lagrange(c);
+            for (m, v) in l.iter().enumerate() {
+                assert!((v - if m == k { 1.0 } else { 0.0 }).abs() < 1e-13);
+            }
+        }
+        // s³ at the nodes reproduces s³ and its derivative 3s² anywhere.
+        let (l, dl) = tab.lagrange(0.37);
+        let cubes: Vec<f64> = tab.c.iter().map(|c| c * c * c).collect();
+        let value: f64 = l.iter().zip(&cubes).map(|(a, b)| a * b).sum();
+        let slope: f64 = dl.iter().zip(&cubes).map(|(a, b)| a * b).sum();
+        assert!((value - 0.37f64.powi(3)).abs() < 1e-13);
+        assert!((slope - 3.0 * 0.37f64.powi(2)).abs() < 1e-13);
+    }
+
+    #[test]
+    fn error_estimate_vanishes_on_quadratics() {
+        // For y = a + b t + c t², Zᵢ = b cᵢ h + c (cᵢ h)², y'(0) = b: Σ dᵢ Zᵢ/h + y'(0) = 0.
+        let tab = Tableau::new();
+        let (b, c, h) = (0.7, -1.3, 0.01);
+        let s: f64 = (0..3)
+            .map(|i| tab.d[i] * (b * tab.c[i] * h + c * (tab.c[i] * h).powi(2)) / h)
+            .sum();
+        assert!((s + b).abs() < 1e-12, "{s}");
+    }
+}

@@ -1,0 +1,120 @@
+//! The Radau IIA method (`Method::Radau5`) against independent references: the damped
+//! oscillator's closed form (tolerance proportionality, interpolated output), Robertson's
+//! kinetics (published reference values), and the GGL index-2 pendulum (a reference of the
+//! same pendulum in its angle coordinate, energy and constraints).
+
+mod common;
+
+use common::{G, L, THETA0};
+use mbd_runtime::{Integrator, Method, Options, Solution, Tolerance};
+
+fn radau(rtol: f64, atol: Tolerance) -> Options {
+    Options {
+        method: Method::Radau5,
+        rtol,
+        atol,
+        ..Options::default()
+    }
+}
+
+#[test]
+fn oscillator_error_follows_the_tolerance() {
+    // 200 outputs over 10 s: most fall between steps, so this checks the collocation
+    // polynomial's output as well as the steps.
+    let times = common::linspace(0.0, 10.0, 200);
+    let mut errors = Vec::new();
+    for rtol in [1e-5, 1e-7, 1e-9] {
+        let options = radau(rtol, Tolerance::Scalar(rtol * 1e-2));
+        let mut integrator = Integrator::new(common::oscillator(), 0.0, options).unwrap();
+        let mut sol = Solution::new();
+        integrator.run(&times, &mut sol, None).unwrap();
+        let err = times
+            .iter()
+            .zip(&sol.y)
+            .map(|(&t, y)| {
+                let e = common::oscillator_exact(t);
+                (0..3).map(|i| (y[i] - e[i]).abs()).fold(0.0, f64::max)
+            })
+            .fold(0.0, f64::max);
+        println!("rtol {rtol:e}: max error {err:e}, {:?}", integrator.stats());
+        // The solution is of size 1. RADAU5's tolerance map rtol' = 0.1 rtol^(2/3) is
+        // made for a global error near rtol; measured 1.4, 7.4 and 20 times rtol.
+        assert!(err < 40.0 * rtol, "rtol {rtol:e}: error {err:e}");
+        errors.push(err);
+    }
+    // Tighter tolerances buy accuracy: at least 10× per factor 100 in rtol.
+    for w in errors.windows(2) {
+        assert!(w[1] < 0.1 * w[0], "{errors:?}");
+    }
+}
+
+#[test]
+fn robertson_matches_the_reference_at_t_40() {
+    let options = radau(1e-10, Tolerance::Vector(vec![1e-14, 1e-18, 1e-14]));
+    let mut integrator = Integrator::new(common::robertson(), 0.0, options).unwrap();
+    let mut sol = Solution::new();
+    integrator.run(&[0.4, 4.0, 40.0], &mut sol, None).unwrap();
+    let y = &sol.y[2];
+    println!("t = 40: {y:?}, {:?}", integrator.stats());
+    // Relative error below 1e-8 (measured 0.6–1.6e-9): the reference has 13 digits.
+    for (i, (yi, reference)) in y.iter().zip(common::ROBERTSON_40).enumerate() {
+        let rel = (yi - reference).abs() / reference;
+        assert!(rel < 1e-8, "y{} = {yi} vs {reference}: rel {rel:e}", i + 1);
+    }
+    assert!((y[0] + y[1] + y[2] - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn pendulum_matches_the_angle_reference() {
+    let (n_out, dt) = (50, 0.1);
+    let reference = common::pendulum_angle(1e-4, dt, n_out);
+    let options = radau(1e-8, Tolerance::Scalar(1e-10));
+    let mut integrator = Integrator::new(common::pendulum(), 0.0, options).unwrap();
+    let times: Vec<f64> = (1..=n_out).map(|i| i as f64 * dt).collect();
+    let mut sol = Solution::new();
+    integrator.run(&times, &mut sol, None).unwrap();
+    println!("{:?}", integrator.stats());
+    let e0 = -G * L * THETA0.cos();
+    for ((y, out), theta) in sol.y.iter().zip(&sol.outputs).zip(&reference) {
+        // Position against the reference angle, energy and both constraints.
+        let (x, yy) = (L * theta.sin(), -L * theta.cos());
+        let pos = (y[0] - x).hypot(y[1] - yy);
+        assert!(pos < 1e-6 * L, "position error {pos:e}");
+        assert!(
+            (out[0] - e0).abs() < 1e-6 * G * L,
+            "energy {} vs {e0}",
+            out[0]
+        );
+        // Between steps the collocation polynomial meets the constraints only to its
+        // accuracy (measured up to 7e-9 L² and 2e-8 L·m/s; the largest speed is 3 m/s).
+        assert!(
+            out[1].abs() < 1e-7 && out[2].abs() < 1e-6,
+            "constraints {out:?}"
+        );
+    }
+}
+
+#[test]
+fn output_before_the_first_step_is_the_initial_value() {
+    let mut integrator = Integrator::new(
+        common::oscillator(),
+        0.0,
+        radau(1e-6, Tolerance::Scalar(1e-8)),
+    )
+    .unwrap();
+    let (mut y, mut yp) = (vec![0.0; 3], vec![0.0; 3]);
+    integrator.interpolate(0.0, &mut y, &mut yp).unwrap();
+    assert_eq!((y, yp), (vec![1.0, 0.0, 1.0], vec![0.0, -4.0, -4.0]));
+    assert!(
+        integrator
+            .interpolate(0.5, &mut [0.0; 3], &mut [0.0; 3])
+            .is_err()
+    );
+    integrator.step(1.0).unwrap();
+    let t = integrator.t();
+    assert!(
+        integrator
+            .interpolate(t + 0.1, &mut [0.0; 3], &mut [0.0; 3])
+            .is_err()
+    );
+}
