@@ -73,7 +73,7 @@ pub enum Method {
     /// The first step size follows IDA: `h₀ = 0.001·|t_out − t₀|`, reduced so that
     /// `‖h₀ y'₀‖ ≤ 0.5`. Before it, `F(t₀, y₀, y'₀)` is evaluated and the Newton correction it
     /// asks for at `c_j = 1/h₀` must be below the Newton tolerance, or the run stops with
-    /// [`IntegrateError::InconsistentInitialValues`]; that factorisation serves the first step.
+    /// [`crate::IntegrateError::InconsistentInitialValues`]; that factorisation serves the first step.
     ///
     /// # Departures from IDA
     ///
@@ -83,18 +83,18 @@ pub enum Method {
     ///   absolute tolerances (the scaling RADAU5 applies to index-2 variables).
     /// * Polishing (step 6) is not in IDA, which leaves the corrector at its convergence test.
     /// * A NaN or infinity from the residual or the Jacobian stops the run at once with
-    ///   [`IntegrateError::NonFiniteResidual`] / [`IntegrateError::NonFiniteJacobian`] (IDA
+    ///   [`crate::IntegrateError::NonFiniteResidual`] / [`crate::IntegrateError::NonFiniteJacobian`] (IDA
     ///   would treat a "recoverable" residual error by cutting the step).
     /// * A singular iteration matrix is handled like a Newton failure (the step is cut by 4);
     ///   after `max_convergence_failures` of them the run stops with
-    ///   [`IntegrateError::SingularJacobian`].
+    ///   [`crate::IntegrateError::SingularJacobian`].
     ///
     /// Output at any `t ∈ [tₙ − h, tₙ]` comes from the interpolating polynomial of the history
     /// ([`crate::Integrator::interpolate`]); steps are never shortened to hit output times (only
     /// `t_stop`).
     ///
-    /// All work arrays are allocated by [`Integrator::new`]; [`Integrator::step`],
-    /// [`crate::Integrator::interpolate`] and [`Integrator::run`] with a non-allocating sink do not
+    /// All work arrays are allocated by [`crate::Integrator::new`]; [`crate::Integrator::step`],
+    /// [`crate::Integrator::interpolate`] and [`crate::Integrator::run`] with a non-allocating sink do not
     /// allocate.
     Bdf,
     /// The 3-stage Radau IIA collocation method, order 5 and L-stable, after RADAU5.
