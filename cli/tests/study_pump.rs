@@ -1,6 +1,7 @@
 //! The pump study's claims on short runs of the compiled pump (issue 6): on a fixed deck the
 //! closed loop at 3000 rpm is stable and settles to the unbalance response, periodic at the
-//! spin frequency; the moving decks move the rotor more than the fixed one; no run fails.
+//! spin frequency; the moving decks move the rotor more than the fixed one; no run fails; BDF
+//! and Radau IIA give the same response.
 
 use mbd_cli::studies::pump::{CASES, Settings, run_case};
 
@@ -107,5 +108,39 @@ fn a_pitching_and_a_rolling_deck_move_the_rotor_more_than_a_fixed_one() {
             "{}: {m:e} m does not exceed the fixed deck's {f:e} m",
             case.name
         );
+    }
+}
+
+/// The pump's response by the two integration methods, BDF (orders 2–3 at its steps here)
+/// and Radau IIA (order 5), row by row: an independent check of each against the other.
+#[test]
+fn bdf_and_radau_give_the_same_response() {
+    let run = |method, dir| {
+        let s = Settings {
+            t_end: Some(0.4),
+            settle: 0.4,
+            method,
+            ..settings(dir)
+        };
+        let r = run_case(CASES[0], &s).unwrap_or_else(|e| panic!("{e}"));
+        assert!(r.error.is_none(), "{method:?}: {:?}", r.error);
+        mbd_cli::plot::Table::read(&r.csv).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let bdf = run(mbd_runtime::Method::Bdf, "pump_bdf");
+    let radau = run(mbd_runtime::Method::Radau5, "pump_radau");
+    for axis in ["front_y", "front_z", "back_y", "back_z", "axial"] {
+        let (a, b) = (bdf.column(axis).unwrap(), radau.column(axis).unwrap());
+        assert_eq!(a.len(), b.len());
+        let diff = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        let size = a.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        println!("{axis}: max |difference| {diff:e} m, largest |gap| {size:e} m");
+        // Each keeps its local errors within rtol·|y| + atol, atol = 1e-8 m for the
+        // positions the gaps are made of: the two agree to that (measured 1.9e-9 m at most,
+        // the gaps up to 1.2e-4 m).
+        assert!(diff < 1e-8, "{axis}: the methods differ by {diff:e} m");
     }
 }

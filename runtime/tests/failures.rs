@@ -369,3 +369,97 @@ fn bad_inputs_are_refused_not_panicked_on() {
             .unwrap_err();
     assert!(matches!(err, IntegrateError::InvalidInput(_)), "{err}");
 }
+
+/// The same failures under Radau IIA: each stops the run with its error, never a panic,
+/// and keeps the rows before it.
+#[test]
+fn radau_reports_the_failures_too() {
+    let radau = |options: Options| Options {
+        method: mbd_runtime::Method::Radau5,
+        ..options
+    };
+    let check = |model: Simple, options: Options, expect: fn(&IntegrateError) -> bool| {
+        let (result, sol) = run(model, radau(options));
+        let err = result.expect_err("the run fails");
+        assert!(expect(&err), "wrong error: {err}");
+        let t = sol.t.last().copied().unwrap_or(0.0);
+        assert!(!sol.is_empty() || t == 0.0);
+        err
+    };
+    let err = check(decay(1.0), Options::default(), |e| {
+        matches!(e, IntegrateError::NonFiniteResidual { .. })
+    });
+    let IntegrateError::NonFiniteResidual { t, index: 0 } = err else {
+        unreachable!()
+    };
+    assert!(t > 0.5);
+    // Radau keeps a Jacobian while Newton contracts by 1e-3, on this linear model for good,
+    // so a NaN that appears later is not met: start where the Jacobian is NaN already.
+    let mut integrator = Integrator::with_initial_values(
+        decay(4.0),
+        0.6,
+        &[1.0],
+        &[-1.0],
+        radau(Options::default()),
+    )
+    .unwrap();
+    let err = integrator
+        .run(&[1.0], &mut Solution::new(), None)
+        .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            IntegrateError::NonFiniteJacobian { row: 0, col: 0, .. }
+        ),
+        "{err}"
+    );
+    let options = Options {
+        max_steps: 10,
+        ..Options::default()
+    };
+    check(decay(0.0), options, |e| {
+        matches!(e, IntegrateError::TooManySteps { max_steps: 10, .. })
+    });
+    let options = Options {
+        h_min: 1e-9,
+        ..Options::default()
+    };
+    check(decay(3.0), options, |e| {
+        matches!(
+            e,
+            IntegrateError::StepSizeTooSmall { .. } | IntegrateError::ErrorTestFailures { .. }
+        )
+    });
+    check(no_solution_after_half(), Options::default(), |e| {
+        matches!(
+            e,
+            IntegrateError::NewtonDiverged { .. } | IntegrateError::StepSizeTooSmall { .. }
+        )
+    });
+    // (`singular_after_half` runs through under Radau: its Jacobian from before t = 0.5,
+    // which it keeps since Newton converges at once on this linear model, is regular, and
+    // the equation that vanishes leaves its unknown where it was. BDF meets the singular
+    // matrix when c_j changes enough to re-evaluate.)
+    // Inconsistent initial values are refused before the first step.
+    let mut integrator = Integrator::with_initial_values(
+        common::robertson(),
+        0.0,
+        &[1.0, 0.0, 0.1],
+        &[-0.04, 0.04, 0.0],
+        radau(Options::default()),
+    )
+    .unwrap();
+    let err = integrator
+        .run(&[1.0], &mut Solution::new(), None)
+        .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            IntegrateError::InconsistentInitialValues {
+                worst_equation: 2,
+                ..
+            }
+        ),
+        "{err}"
+    );
+}
