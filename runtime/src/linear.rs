@@ -178,7 +178,8 @@ impl LinearSolver for DenseLu {
 /// Only the simplicial variant refactorises without allocating (faer 0.24's supernodal
 /// numeric LU builds fresh vectors on every factorisation), so it is the default: it keeps
 /// the integrator's step loop allocation-free. The supernodal variant is faster when the
-/// factors have large dense blocks; its allocations happen only on Jacobian updates.
+/// factors have large dense blocks; its allocations happen only in factorisations (BDF's
+/// Jacobian updates; with Radau IIA, every change of the step size too).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SparseLuKind {
     /// faer decides from the flop count of the symbolic analysis.
@@ -359,6 +360,14 @@ impl ComplexSparseLu {
     /// Factorises `A + iB`, given the values of `A` and of `B` in the pattern.
     pub fn factor(&mut self, re: &[f64], im: &[f64]) -> Result<(), LinearError> {
         self.factored = false;
+        let nnz = self.values.len();
+        if re.len() != nnz || im.len() != nnz {
+            return Err(LinearError::Structure(format!(
+                "{} and {} values for a pattern of {nnz} entries",
+                re.len(),
+                im.len()
+            )));
+        }
         for ((v, &a), &b) in self.values.iter_mut().zip(re).zip(im) {
             *v = c64::new(a, b);
         }
@@ -375,10 +384,19 @@ impl ComplexSparseLu {
         Ok(())
     }
 
-    /// Overwrites `x + iy` with `(A + iB)⁻¹ (x + iy)`, using the last factorisation.
+    /// Overwrites `x + iy` with `(A + iB)⁻¹ (x + iy)`, using the last factorisation; on an
+    /// error `x` and `y` are left as they were.
     pub fn solve(&mut self, x: &mut [f64], y: &mut [f64]) -> Result<(), LinearError> {
         if !self.factored {
             return Err(LinearError::Singular);
+        }
+        if x.len() != self.n || y.len() != self.n {
+            return Err(LinearError::Structure(format!(
+                "right-hand sides of lengths {} and {} for {} unknowns",
+                x.len(),
+                y.len(),
+                self.n
+            )));
         }
         if self.n == 0 {
             return Ok(());
@@ -390,10 +408,14 @@ impl ComplexSparseLu {
         let stack = MemStack::new(&mut self.solve_mem);
         let b = MatMut::from_column_major_slice_mut(&mut self.rhs, self.n, 1);
         lu.solve_in_place_with_conj(Conj::No, b, Par::Seq, stack);
+        if self
+            .rhs
+            .iter()
+            .any(|r| !(r.re.is_finite() && r.im.is_finite()))
+        {
+            return Err(LinearError::Singular);
+        }
         for ((r, a), b) in self.rhs.iter().zip(x.iter_mut()).zip(y.iter_mut()) {
-            if !(r.re.is_finite() && r.im.is_finite()) {
-                return Err(LinearError::Singular);
-            }
             *a = r.re;
             *b = r.im;
         }

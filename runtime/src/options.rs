@@ -137,16 +137,18 @@ pub enum Method {
     /// * **Starting values** for Newton: the collocation polynomial of the last step, extrapolated;
     ///   on the first step `Zᵢ = cᵢ h y'₀`. The same polynomial (through `yₙ₋₁` and the three
     ///   stages) gives the output between steps ([`crate::Integrator::interpolate`]).
-    /// * **Failures**: a Newton failure halves `h` (re-evaluating the Jacobian unless it is
-    ///   fresh); an error-test failure takes `h_new` (`h/10` on the first step).
+    /// * **Failures**: a Newton failure halves `h`, one that converges too slowly takes the
+    ///   factor RADAU5 predicts; an error-test failure takes `h_new` (`h/10` on the first
+    ///   step); each re-evaluates the Jacobian unless it is fresh.
     ///
     /// Each step costs two Jacobian evaluations and a real and a complex factorisation
     /// unless the Jacobian can be kept, which RADAU5's rule allows only when Newton
     /// contracts fast; the method pays off when its longer steps (it is not held back by
     /// lightly damped stiff modes, as BDF of orders 3–5 is) outweigh that.
     ///
-    /// The options used: `rtol`, `atol`, `max_steps`, `h_init`, `h_max`, `h_min`, `t_stop`,
-    /// `solver` (for `E₁`; `E₂` always uses the complex sparse LU), `check_initial`,
+    /// The options used: `rtol` (which must exceed 10 ε, as RADAU5 requires), `atol`,
+    /// `max_steps`, `h_init`, `h_max`, `h_min`, `t_stop`, `solver` (for `E₁`; `E₂` always
+    /// uses the complex sparse LU), `check_initial`,
     /// `max_convergence_failures` and `max_error_test_failures`. `max_order`,
     /// `max_newton_iterations`, `newton_tolerance` and `polish_algebraic` belong to BDF.
     Radau5,

@@ -238,6 +238,13 @@ impl<M: Model> Radau<M> {
         options: Options,
     ) -> Result<Self, IntegrateError> {
         drive::check_inputs(&model, t0, y0, yp0, &options)?;
+        if options.rtol <= 10.0 * UROUND {
+            // RADAU5 refuses these too: its map of the tolerances (below) needs rtol > 0.
+            return Err(IntegrateError::InvalidInput(format!(
+                "Radau IIA needs rtol > 1e-15 (10 ε), got {}",
+                options.rtol
+            )));
+        }
         let n = model.n_unknowns();
         let pattern = model.pattern();
         let build_error = |e| match e {
@@ -249,12 +256,8 @@ impl<M: Model> Radau<M> {
             ComplexSparseLu::with_kind(pattern, SparseLuKind::default()).map_err(build_error)?;
         let nnz = pattern.nnz();
         let rtol = 0.1 * options.rtol.powf(2.0 / 3.0);
-        let atol_scale = if options.rtol > 0.0 {
-            rtol / options.rtol
-        } else {
-            1.0
-        };
-        let newton_tolerance = (10.0 * UROUND / rtol.max(UROUND)).max(0.03f64.min(rtol.sqrt()));
+        let atol_scale = rtol / options.rtol;
+        let newton_tolerance = (10.0 * UROUND / rtol).max(0.03f64.min(rtol.sqrt()));
         let vec = || vec![0.0; n];
         let mut this = Self {
             differential: model.differential().to_vec(),
@@ -385,35 +388,28 @@ impl<M: Model> Radau<M> {
     }
 
     /// Evaluates `J_y` and `J_p` from `J_y + c J_p` at two values of `c`, at the middle of
-    /// the step on the starting values' polynomial (`tₙ + h/2`).
+    /// the step on the starting values' polynomial (`tₙ + h/2`); if that extrapolated point
+    /// gives a NaN or an infinity, at `(tₙ, yₙ, y'ₙ)`, where BDF would evaluate it.
     fn evaluate_jacobian(&mut self) -> Result<(), IntegrateError> {
         self.stats.jacobian_evaluations += 1;
-        let (c1, c2) = (self.tab.gamma / self.h, self.tab.alpha / self.h);
         on_polynomial(
             self.tab.lagrange(0.5),
             (&self.y, &self.z, self.h),
             &mut self.stage_y,
             &mut self.stage_yp,
         );
-        let t = self.tn + 0.5 * self.h;
-        self.model
-            .jacobian(t, &self.stage_y, &self.stage_yp, c1, &mut self.e1);
-        self.model
-            .jacobian(t, &self.stage_y, &self.stage_yp, c2, &mut self.e2_re);
-        if let Some(k) = self
-            .e1
-            .iter()
-            .zip(&self.e2_re)
-            .position(|(a, b)| !(a.is_finite() && b.is_finite()))
-        {
-            let pattern = self.model.pattern();
-            let col = pattern.col_ptr().partition_point(|&p| p <= k) - 1;
-            return Err(IntegrateError::NonFiniteJacobian {
-                t: self.tn,
-                row: pattern.row_idx()[k],
-                col,
-            });
+        if self.jacobian_at(self.tn + 0.5 * self.h, false).is_err() {
+            self.jacobian_at(self.tn, true).map_err(|k| {
+                let pattern = self.model.pattern();
+                let col = pattern.col_ptr().partition_point(|&p| p <= k) - 1;
+                IntegrateError::NonFiniteJacobian {
+                    t: self.tn,
+                    row: pattern.row_idx()[k],
+                    col,
+                }
+            })?;
         }
+        let (c1, c2) = (self.tab.gamma / self.h, self.tab.alpha / self.h);
         for k in 0..self.jp.len() {
             self.jp[k] = (self.e1[k] - self.e2_re[k]) / (c1 - c2);
             self.jy[k] = self.e2_re[k] - c2 * self.jp[k];
@@ -422,6 +418,29 @@ impl<M: Model> Radau<M> {
         self.jacobian_fresh = true;
         self.factored_h = f64::NAN;
         Ok(())
+    }
+
+    /// `J_y + c J_p` at `c = γ/h` into `e1` and at `c = α/h` into `e2_re`, at time `t` and
+    /// the stage buffers, or at `(tₙ, yₙ, y'ₙ)` when `at_start`; `Err(k)`: entry `k` is
+    /// not finite.
+    fn jacobian_at(&mut self, t: f64, at_start: bool) -> Result<(), usize> {
+        let (c1, c2) = (self.tab.gamma / self.h, self.tab.alpha / self.h);
+        let (y, yp) = if at_start {
+            (&self.y, &self.yp)
+        } else {
+            (&self.stage_y, &self.stage_yp)
+        };
+        self.model.jacobian(t, y, yp, c1, &mut self.e1);
+        self.model.jacobian(t, y, yp, c2, &mut self.e2_re);
+        match self
+            .e1
+            .iter()
+            .zip(&self.e2_re)
+            .position(|(a, b)| !(a.is_finite() && b.is_finite()))
+        {
+            Some(k) => Err(k),
+            None => Ok(()),
+        }
     }
 
     /// Factorises `E₁ = J_y + (γ/h) J_p` and `E₂ = J_y + ((α − iβ)/h) J_p` for the current `h`.
@@ -589,14 +608,12 @@ impl<M: Model> Radau<M> {
                         });
                     }
                     self.reject = true;
-                    match failure {
-                        Failure::Slow(factor) => self.h *= factor,
-                        _ => {
-                            self.h *= 0.5;
-                            if !self.jacobian_fresh {
-                                self.have_jacobian = false;
-                            }
-                        }
+                    self.h *= match failure {
+                        Failure::Slow(factor) => factor,
+                        _ => 0.5,
+                    };
+                    if !self.jacobian_fresh {
+                        self.have_jacobian = false;
                     }
                     continue;
                 }
@@ -697,6 +714,9 @@ impl<M: Model> Radau<M> {
     /// number of iterations.
     fn newton(&mut self) -> Result<Result<usize, Failure>, IntegrateError> {
         self.faccon = self.faccon.max(UROUND).powf(0.8);
+        // RADAU5's THETA = |THET|: a solve that converges in one iteration measures no rate,
+        // and counts as contracting enough to keep the Jacobian.
+        self.theta = JACOBIAN_REUSE_RATE;
         let mut dyno_old = 0.0;
         let mut thq_old = 0.0;
         for newt in 1..=NEWTON_ITERATIONS {

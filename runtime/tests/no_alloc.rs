@@ -128,7 +128,8 @@ fn check_method<M: Model>(
         steps
     });
     // Radau takes fewer, longer steps than BDF: 31 on the block chain.
-    assert!(steps > 25, "{name}: only {steps} steps");
+    let enough = if method == Method::Bdf { 50 } else { 25 };
+    assert!(steps > enough, "{name}: only {steps} steps");
     // The window covers Jacobian updates and refactorisations, not only reuse (the linear
     // chain keeps its step nearly constant and rarely refactorises).
     let after = integrator.stats();

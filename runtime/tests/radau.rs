@@ -37,9 +37,11 @@ fn oscillator_error_follows_the_tolerance() {
             })
             .fold(0.0, f64::max);
         println!("rtol {rtol:e}: max error {err:e}, {:?}", integrator.stats());
-        // The solution is of size 1. RADAU5's tolerance map rtol' = 0.1 rtol^(2/3) is
-        // made for a global error near rtol; measured 1.4, 7.4 and 20 times rtol.
-        assert!(err < 40.0 * rtol, "rtol {rtol:e}: error {err:e}");
+        // The solution is of size 1. The local error test runs at RADAU5's mapped tolerance
+        // rtol' = 0.1 rtol^(2/3) (4.6e-5, 2.2e-6, 1e-7), and the global error stays below it
+        // on this damped problem: measured 1.4e-5, 5.0e-7, 3.4e-8 (1.4, 5 and 34 × rtol).
+        let mapped = 0.1 * rtol.powf(2.0 / 3.0);
+        assert!(err < mapped, "rtol {rtol:e}: error {err:e} above {mapped:e}");
         errors.push(err);
     }
     // Tighter tolerances buy accuracy: at least 10× per factor 100 in rtol.
@@ -117,4 +119,22 @@ fn output_before_the_first_step_is_the_initial_value() {
             .interpolate(t + 0.1, &mut [0.0; 3], &mut [0.0; 3])
             .is_err()
     );
+}
+
+#[test]
+fn a_relative_tolerance_at_round_off_is_refused() {
+    // RADAU5's tolerance map rtol' = 0.1 rtol^(2/3), atol' = atol rtol'/rtol needs rtol > 0.
+    for rtol in [0.0, 1e-16] {
+        let err = Integrator::new(
+            common::oscillator(),
+            0.0,
+            radau(rtol, Tolerance::Scalar(1e-8)),
+        )
+        .unwrap_err();
+        assert!(
+            matches!(err, mbd_runtime::IntegrateError::InvalidInput(_)),
+            "{err}"
+        );
+        assert!(err.to_string().contains("rtol"), "{err}");
+    }
 }
