@@ -115,8 +115,56 @@ pub trait Kernels {
 struct Scratch {
     inputs: Vec<f64>,
     out: Vec<f64>,
-    frames: Vec<f64>,
+    /// Every value an input can come from, in one block: `[y | y' | data | params | t |
+    /// frames]` (see [`Sources`]); data and params are kept in place between calls.
+    sources: Vec<f64>,
 }
+
+/// Where each kind of [`Src`] sits in [`Scratch::sources`], so that gathering an input is
+/// one indexed load (`sources[gather[k]]`) instead of a branch on its kind per input.
+#[derive(Clone, Copy, Debug)]
+struct Sources {
+    n: usize,
+    data: usize,
+    params: usize,
+    time: usize,
+    frames: usize,
+    len: usize,
+}
+
+impl Sources {
+    fn new(layout: &Layout) -> Self {
+        let n = layout.unknowns.len();
+        let data = 2 * n;
+        let params = data + layout.data;
+        let time = params + layout.params.len();
+        let frames = time + 1;
+        Sources {
+            n,
+            data,
+            params,
+            time,
+            frames,
+            len: frames + 21 * layout.frames,
+        }
+    }
+
+    fn index(&self, src: Src) -> u32 {
+        (match src {
+            Src::Y(i) => i,
+            Src::Yp(i) => self.n + i,
+            Src::Data(i) => self.data + i,
+            Src::Param(i) => self.params + i,
+            Src::Time => self.time,
+            Src::Frame(i) => self.frames + i,
+        }) as u32
+    }
+}
+
+/// Marks a Jacobian slot whose value is scaled by `c_j` (a derivative by a rate).
+const RATE: u32 = 1 << 31;
+/// A Jacobian output that goes nowhere.
+const NOWHERE: u32 = u32::MAX;
 
 /// A model made of kernels and a layout.
 pub struct Assembled<K> {
@@ -124,6 +172,12 @@ pub struct Assembled<K> {
     kernels: K,
     params: Vec<f64>,
     data: Vec<f64>,
+    sources: Sources,
+    /// Per instance: the index in [`Scratch::sources`] of each input.
+    gather: Vec<Vec<u32>>,
+    /// Per instance: the pattern slot of each Jacobian output, with [`RATE`] set for a
+    /// derivative with respect to a rate and [`NOWHERE`] for none.
+    jac_slots: Vec<Vec<u32>>,
     scratch: RefCell<Scratch>,
 }
 
@@ -138,21 +192,52 @@ impl<K: Kernels> Assembled<K> {
     /// A model from its layout and kernels, with the params at their defaults.
     pub fn new(layout: Layout, kernels: K) -> Self {
         let (inputs, out) = kernels.sizes();
+        let sources = Sources::new(&layout);
         let scratch = Scratch {
             inputs: vec![0.0; inputs],
             out: vec![0.0; out],
-            frames: vec![0.0; 21 * layout.frames],
+            sources: vec![0.0; sources.len],
         };
+        let gather = layout
+            .instances
+            .iter()
+            .map(|inst| inst.inputs.iter().map(|&s| sources.index(s)).collect())
+            .collect();
+        let jac_slots = layout
+            .instances
+            .iter()
+            .map(|inst| {
+                inst.jac
+                    .iter()
+                    .map(|cell| match *cell {
+                        Some((slot, rate)) => slot as u32 | if rate { RATE } else { 0 },
+                        None => NOWHERE,
+                    })
+                    .collect()
+            })
+            .collect();
         let params = layout.params.iter().map(|p| p.1).collect();
         let mut model = Assembled {
             data: vec![0.0; layout.data],
             layout,
             kernels,
             params,
+            sources,
+            gather,
+            jac_slots,
             scratch: RefCell::new(scratch),
         };
         model.kernels.data(&model.params, &mut model.data);
+        model.store_constants();
         model
+    }
+
+    /// Copies the data and the params into their places in the sources block.
+    fn store_constants(&mut self) {
+        let s = self.sources;
+        let sources = &mut self.scratch.get_mut().sources;
+        sources[s.data..s.params].copy_from_slice(&self.data);
+        sources[s.params..s.time].copy_from_slice(&self.params);
     }
 
     /// The layout.
@@ -177,22 +262,20 @@ impl<K: Kernels> Assembled<K> {
         y: &[f64],
         yp: &[f64],
         which: Which,
-        mut sink: impl FnMut(&InstanceLayout, &[f64]),
+        mut sink: impl FnMut(usize, &InstanceLayout, &[f64]),
     ) {
         let mut guard = self.scratch.borrow_mut();
         let s = &mut *guard;
-        self.kernels.frames(t, &self.params, &mut s.frames);
-        for inst in &self.layout.instances {
-            let n_in = inst.inputs.len();
-            for (slot, src) in s.inputs[..n_in].iter_mut().zip(&inst.inputs) {
-                *slot = match *src {
-                    Src::Y(i) => y[i],
-                    Src::Yp(i) => yp[i],
-                    Src::Data(i) => self.data[i],
-                    Src::Param(i) => self.params[i],
-                    Src::Time => t,
-                    Src::Frame(i) => s.frames[i],
-                };
+        let at = self.sources;
+        s.sources[..at.n].copy_from_slice(y);
+        s.sources[at.n..at.data].copy_from_slice(yp);
+        s.sources[at.time] = t;
+        self.kernels
+            .frames(t, &self.params, &mut s.sources[at.frames..at.len]);
+        for (k, (inst, gather)) in self.layout.instances.iter().zip(&self.gather).enumerate() {
+            let n_in = gather.len();
+            for (slot, &i) in s.inputs[..n_in].iter_mut().zip(gather) {
+                *slot = s.sources[i as usize];
             }
             let n_out = match which {
                 Which::Residual => inst.rows.len(),
@@ -208,14 +291,14 @@ impl<K: Kernels> Assembled<K> {
                 Which::Jacobian => self.kernels.jacobian(inst.kernel, inputs, out),
                 Which::Accel => self.kernels.accel(inst.kernel, inputs, out),
             }
-            sink(inst, out);
+            sink(k, inst, out);
         }
     }
 
     /// The acceleration-level constraints at (t, y, y'), one per scalar constraint.
     pub fn accel(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
         out.fill(0.0);
-        self.each(t, y, yp, Which::Accel, |inst, v| {
+        self.each(t, y, yp, Which::Accel, |_, inst, v| {
             for (c, x) in inst.accel.iter().zip(v) {
                 out[*c] += x;
             }
@@ -230,7 +313,7 @@ impl<K: Kernels> Model for Assembled<K> {
 
     fn residual(&self, t: f64, y: &[f64], yp: &[f64], r: &mut [f64]) {
         r.fill(0.0);
-        self.each(t, y, yp, Which::Residual, |inst, v| {
+        self.each(t, y, yp, Which::Residual, |_, inst, v| {
             for (row, x) in inst.rows.iter().zip(v) {
                 if let Some(row) = row {
                     r[*row] += x;
@@ -245,10 +328,11 @@ impl<K: Kernels> Model for Assembled<K> {
 
     fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], cj: f64, values: &mut [f64]) {
         values.fill(0.0);
-        self.each(t, y, yp, Which::Jacobian, |inst, v| {
-            for (cell, x) in inst.jac.iter().zip(v) {
-                if let Some((slot, rate)) = cell {
-                    values[*slot] += if *rate { cj * x } else { *x };
+        let scale = [1.0, cj];
+        self.each(t, y, yp, Which::Jacobian, |k, _, v| {
+            for (&cell, x) in self.jac_slots[k].iter().zip(v) {
+                if cell != NOWHERE {
+                    values[(cell & !RATE) as usize] += x * scale[(cell >> 31) as usize];
                 }
             }
         });
@@ -281,7 +365,7 @@ impl<K: Kernels> Model for Assembled<K> {
     }
 
     fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
-        self.each(t, y, yp, Which::Residual, |inst, v| {
+        self.each(t, y, yp, Which::Residual, |_, inst, v| {
             for (col, x) in inst.output_cols.iter().zip(v) {
                 out[*col] = *x;
             }
@@ -325,6 +409,7 @@ impl<K: Kernels> Model for Assembled<K> {
             });
         }
         self.data = data;
+        self.store_constants();
         Ok(())
     }
 }

@@ -41,7 +41,10 @@ fn oscillator_error_follows_the_tolerance() {
         // rtol' = 0.1 rtol^(2/3) (4.6e-5, 2.2e-6, 1e-7), and the global error stays below it
         // on this damped problem: measured 1.4e-5, 5.0e-7, 3.4e-8 (1.4, 5 and 34 × rtol).
         let mapped = 0.1 * rtol.powf(2.0 / 3.0);
-        assert!(err < mapped, "rtol {rtol:e}: error {err:e} above {mapped:e}");
+        assert!(
+            err < mapped,
+            "rtol {rtol:e}: error {err:e} above {mapped:e}"
+        );
         errors.push(err);
     }
     // Tighter tolerances buy accuracy: at least 10× per factor 100 in rtol.
