@@ -6,12 +6,11 @@
 //! The method is described on [`crate::Method::Bdf`].
 
 use crate::Statistics;
-use crate::drive::{self, Stepping, Weights};
+use crate::drive::{self, Rows, Stepping, Weights};
 use crate::error::{IntegrateError, Unknown};
 use crate::linear::{LinearError, LinearSolver};
 use crate::model::Model;
 use crate::options::Options;
-use crate::output::{Header, Sink};
 
 /// Why one nonlinear solve or error test did not succeed (recoverable).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,8 +39,7 @@ pub(crate) struct Bdf<M: Model> {
     options: Options,
     n: usize,
     differential: Vec<bool>,
-    unknown_names: Vec<String>,
-    output_names: Vec<String>,
+    rows: Rows,
     lin: Box<dyn LinearSolver>,
     jac_values: Vec<f64>,
     /// Polishing is on and the model has algebraic unknowns.
@@ -66,9 +64,6 @@ pub(crate) struct Bdf<M: Model> {
     ee: Vec<f64>,
     delta: Vec<f64>,
     tmp: Vec<f64>,
-    out_y: Vec<f64>,
-    out_yp: Vec<f64>,
-    out_g: Vec<f64>,
 
     t0: f64,
     tn: f64,
@@ -128,9 +123,7 @@ impl<M: Model> Bdf<M> {
         })?;
         let nnz = pattern.nnz();
         let polish = options.polish_algebraic && differential.iter().any(|d| !d);
-        let unknown_names = model.unknown_names();
-        let output_names = model.output_names();
-        let n_out = model.n_outputs();
+        let rows = Rows::new(&model);
         let weights = Weights::new(n, model.norm_groups());
         let mut phi = vec![vec![0.0; n]; options.max_order + 2];
         phi[0].copy_from_slice(y0);
@@ -139,8 +132,7 @@ impl<M: Model> Bdf<M> {
             model,
             n,
             differential,
-            unknown_names,
-            output_names,
+            rows,
             lin,
             jac_values: vec![0.0; nnz],
             polish,
@@ -159,9 +151,6 @@ impl<M: Model> Bdf<M> {
             ee: vec![0.0; n],
             delta: vec![0.0; n],
             tmp: vec![0.0; n],
-            out_y: vec![0.0; n],
-            out_yp: vec![0.0; n],
-            out_g: vec![0.0; n_out],
             t0,
             tn: t0,
             hh: 0.0,
@@ -233,7 +222,7 @@ impl<M: Model> Bdf<M> {
     }
 
     fn unknown(&self, index: usize) -> Unknown {
-        drive::unknown(&self.unknown_names, index)
+        drive::unknown(&self.rows.unknown_names, index)
     }
 
     /// `wᵢ = 1/(rtol |yᵢ| + atolᵢ)` from the current solution ([`Weights`]).
@@ -381,10 +370,7 @@ impl<M: Model> Bdf<M> {
     }
 
     fn h_floor(&self) -> f64 {
-        self.options
-            .h_min
-            .max(4.0 * UROUND * self.tn.abs())
-            .max(1e-300)
+        drive::h_floor(&self.options, self.tn)
     }
 
     /// Takes one step towards `tout` (which also sets the first step size, on the first
@@ -393,16 +379,7 @@ impl<M: Model> Bdf<M> {
         if !self.started {
             self.start(tout)?;
         }
-        if let Some(ts) = self.options.t_stop {
-            if (ts - self.tn).abs() <= 100.0 * UROUND * (self.tn.abs() + self.hh.abs()) {
-                return Err(IntegrateError::InvalidInput(format!(
-                    "already at t_stop = {ts}"
-                )));
-            }
-            if self.tn + self.hh > ts {
-                self.hh = (ts - self.tn) * (1.0 - 4.0 * UROUND);
-            }
-        }
+        drive::clip_to_stop(self.options.t_stop, self.tn, &mut self.hh)?;
         self.step_once()?;
         Ok(self.tn)
     }
@@ -977,23 +954,16 @@ impl<M: Model> Stepping for Bdf<M> {
     fn step(&mut self, tout: f64) -> Result<f64, IntegrateError> {
         Bdf::step(self, tout)
     }
-    fn header(&self) -> Header<'_> {
-        Header {
-            unknown_names: &self.unknown_names,
-            output_names: &self.output_names,
-        }
+    fn interpolate(&self, t: f64, y: &mut [f64], yp: &mut [f64]) -> Result<(), IntegrateError> {
+        Bdf::interpolate(self, t, y, yp)
     }
-    fn write_row<S: Sink + ?Sized>(&mut self, t: f64, sink: &mut S) -> Result<(), IntegrateError> {
-        let (mut y, mut yp, mut g) = (
-            std::mem::take(&mut self.out_y),
-            std::mem::take(&mut self.out_yp),
-            std::mem::take(&mut self.out_g),
-        );
-        let result = self.interpolate(t, &mut y, &mut yp).and_then(|()| {
-            self.model.outputs(t, &y, &yp, &mut g);
-            sink.row(t, &y, &yp, &g).map_err(IntegrateError::Sink)
-        });
-        (self.out_y, self.out_yp, self.out_g) = (y, yp, g);
-        result
+    fn outputs(&self, t: f64, y: &[f64], yp: &[f64], g: &mut [f64]) {
+        self.model.outputs(t, y, yp, g);
+    }
+    fn rows(&self) -> &Rows {
+        &self.rows
+    }
+    fn rows_mut(&mut self) -> &mut Rows {
+        &mut self.rows
     }
 }

@@ -126,6 +126,31 @@ pub(crate) fn first_step(
     h
 }
 
+/// Before a step from `tn`: refuses to step when `tn` is at `t_stop`, and shortens `h` so the
+/// step ends just before it.
+pub(crate) fn clip_to_stop(
+    t_stop: Option<f64>,
+    tn: f64,
+    h: &mut f64,
+) -> Result<(), IntegrateError> {
+    if let Some(ts) = t_stop {
+        if (ts - tn).abs() <= 100.0 * UROUND * (tn.abs() + h.abs()) {
+            return Err(IntegrateError::InvalidInput(format!(
+                "already at t_stop = {ts}"
+            )));
+        }
+        if tn + *h > ts {
+            *h = (ts - tn) * (1.0 - 4.0 * UROUND);
+        }
+    }
+    Ok(())
+}
+
+/// The smallest step size at `tn`: `h_min`, or round-off relative to `t`.
+pub(crate) fn h_floor(options: &Options, tn: f64) -> f64 {
+    options.h_min.max(4.0 * UROUND * tn.abs()).max(1e-300)
+}
+
 /// The unknown `index` with its name, for error messages.
 pub(crate) fn unknown(names: &[String], index: usize) -> Unknown {
     Unknown {
@@ -158,6 +183,30 @@ pub(crate) fn check_in_step(t: f64, start: f64, end: f64, h: f64) -> Result<(), 
     Ok(())
 }
 
+/// The names of a model's unknowns and outputs, and the buffers an output row is made in
+/// (allocated once, so that writing rows does not allocate).
+#[derive(Debug, Clone)]
+pub(crate) struct Rows {
+    pub(crate) unknown_names: Vec<String>,
+    pub(crate) output_names: Vec<String>,
+    y: Vec<f64>,
+    yp: Vec<f64>,
+    g: Vec<f64>,
+}
+
+impl Rows {
+    pub(crate) fn new<M: Model>(model: &M) -> Self {
+        let n = model.n_unknowns();
+        Rows {
+            unknown_names: model.unknown_names(),
+            output_names: model.output_names(),
+            y: vec![0.0; n],
+            yp: vec![0.0; n],
+            g: vec![0.0; model.n_outputs()],
+        }
+    }
+}
+
 /// An integrator as the output loop sees it.
 pub(crate) trait Stepping {
     /// The time reached.
@@ -177,10 +226,37 @@ pub(crate) trait Stepping {
     fn run_steps(&mut self) -> &mut usize;
     /// One accepted step towards `tout`; the time reached.
     fn step(&mut self, tout: f64) -> Result<f64, IntegrateError>;
-    fn header(&self) -> Header<'_>;
+    /// The solution at `t` in the last step.
+    fn interpolate(&self, t: f64, y: &mut [f64], yp: &mut [f64]) -> Result<(), IntegrateError>;
+    /// The model's outputs at `(t, y, y')`.
+    fn outputs(&self, t: f64, y: &[f64], yp: &[f64], g: &mut [f64]);
+    fn rows(&self) -> &Rows;
+    fn rows_mut(&mut self) -> &mut Rows;
+
+    fn header(&self) -> Header<'_> {
+        Header {
+            unknown_names: &self.rows().unknown_names,
+            output_names: &self.rows().output_names,
+        }
+    }
+
     /// Interpolates at `t` in the last step, evaluates the outputs, and hands the row to
     /// `sink`, without allocating.
-    fn write_row<S: Sink + ?Sized>(&mut self, t: f64, sink: &mut S) -> Result<(), IntegrateError>;
+    fn write_row<S: Sink + ?Sized>(&mut self, t: f64, sink: &mut S) -> Result<(), IntegrateError> {
+        let rows = self.rows_mut();
+        let (mut y, mut yp, mut g) = (
+            std::mem::take(&mut rows.y),
+            std::mem::take(&mut rows.yp),
+            std::mem::take(&mut rows.g),
+        );
+        let result = self.interpolate(t, &mut y, &mut yp).and_then(|()| {
+            self.outputs(t, &y, &yp, &mut g);
+            sink.row(t, &y, &yp, &g).map_err(IntegrateError::Sink)
+        });
+        let rows = self.rows_mut();
+        (rows.y, rows.yp, rows.g) = (y, yp, g);
+        result
+    }
 }
 
 /// Whether another step is needed to reach `tout`; errors when `tout` lies beyond `t_stop`

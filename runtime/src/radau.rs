@@ -8,12 +8,11 @@
 use nalgebra::{Complex, Matrix3};
 
 use crate::Statistics;
-use crate::drive::{self, Stepping, Weights};
+use crate::drive::{self, Rows, Stepping, Weights};
 use crate::error::{IntegrateError, Unknown};
 use crate::linear::{ComplexSparseLu, LinearError, LinearSolver, SparseLu, SparseLuKind};
 use crate::model::Model;
 use crate::options::Options;
-use crate::output::{Header, Sink};
 
 const UROUND: f64 = f64::EPSILON;
 /// Newton iterations per attempt (RADAU5's `NIT`).
@@ -163,8 +162,7 @@ pub(crate) struct Radau<M: Model> {
     tab: Tableau,
     n: usize,
     differential: Vec<bool>,
-    unknown_names: Vec<String>,
-    output_names: Vec<String>,
+    rows: Rows,
     /// The mapped tolerance `rtol'` and the Newton tolerance `κ`.
     rtol: f64,
     atol_scale: f64,
@@ -202,9 +200,6 @@ pub(crate) struct Radau<M: Model> {
     stage_yp: Vec<f64>,
     err: Vec<f64>,
     weights: Weights,
-    out_y: Vec<f64>,
-    out_yp: Vec<f64>,
-    out_g: Vec<f64>,
 
     faccon: f64,
     theta: f64,
@@ -261,9 +256,7 @@ impl<M: Model> Radau<M> {
         let vec = || vec![0.0; n];
         let mut this = Self {
             differential: model.differential().to_vec(),
-            unknown_names: model.unknown_names(),
-            output_names: model.output_names(),
-            out_g: vec![0.0; model.n_outputs()],
+            rows: Rows::new(&model),
             weights: Weights::new(n, model.norm_groups()),
             tab: Tableau::new(),
             n,
@@ -294,8 +287,6 @@ impl<M: Model> Radau<M> {
             stage_y: vec(),
             stage_yp: vec(),
             err: vec(),
-            out_y: vec(),
-            out_yp: vec(),
             faccon: 1.0,
             theta: 1.0,
             h_accepted: 0.0,
@@ -371,7 +362,7 @@ impl<M: Model> Radau<M> {
     }
 
     fn unknown(&self, index: usize) -> Unknown {
-        drive::unknown(&self.unknown_names, index)
+        drive::unknown(&self.rows.unknown_names, index)
     }
 
     /// WRMS norm of the three increments `v` (algebraic unknowns weighted by `min(1, h)`).
@@ -540,26 +531,14 @@ impl<M: Model> Radau<M> {
         if !self.started {
             self.start(tout)?;
         }
-        if let Some(ts) = self.options.t_stop {
-            if (ts - self.tn).abs() <= 100.0 * UROUND * (self.tn.abs() + self.h.abs()) {
-                return Err(IntegrateError::InvalidInput(format!(
-                    "already at t_stop = {ts}"
-                )));
-            }
-            if self.tn + self.h > ts {
-                self.h = (ts - self.tn) * (1.0 - 4.0 * UROUND);
-            }
-        }
+        drive::clip_to_stop(self.options.t_stop, self.tn, &mut self.h)?;
         self.step_once()?;
         self.run_steps += 1;
         Ok(self.tn)
     }
 
     fn h_floor(&self) -> f64 {
-        self.options
-            .h_min
-            .max(4.0 * UROUND * self.tn.abs())
-            .max(1e-300)
+        drive::h_floor(&self.options, self.tn)
     }
 
     /// One accepted step, with RADAU5's retry logic.
@@ -929,24 +908,17 @@ impl<M: Model> Stepping for Radau<M> {
     fn step(&mut self, tout: f64) -> Result<f64, IntegrateError> {
         Radau::step(self, tout)
     }
-    fn header(&self) -> Header<'_> {
-        Header {
-            unknown_names: &self.unknown_names,
-            output_names: &self.output_names,
-        }
+    fn interpolate(&self, t: f64, y: &mut [f64], yp: &mut [f64]) -> Result<(), IntegrateError> {
+        Radau::interpolate(self, t, y, yp)
     }
-    fn write_row<S: Sink + ?Sized>(&mut self, t: f64, sink: &mut S) -> Result<(), IntegrateError> {
-        let (mut y, mut yp, mut g) = (
-            std::mem::take(&mut self.out_y),
-            std::mem::take(&mut self.out_yp),
-            std::mem::take(&mut self.out_g),
-        );
-        let result = self.interpolate(t, &mut y, &mut yp).and_then(|()| {
-            self.model.outputs(t, &y, &yp, &mut g);
-            sink.row(t, &y, &yp, &g).map_err(IntegrateError::Sink)
-        });
-        (self.out_y, self.out_yp, self.out_g) = (y, yp, g);
-        result
+    fn outputs(&self, t: f64, y: &[f64], yp: &[f64], g: &mut [f64]) {
+        self.model.outputs(t, y, yp, g);
+    }
+    fn rows(&self) -> &Rows {
+        &self.rows
+    }
+    fn rows_mut(&mut self) -> &mut Rows {
+        &mut self.rows
     }
 }
 
