@@ -21,20 +21,22 @@ pub struct Statistics {
     pub error_test_failures: usize,
     /// Newton convergence failures (including singular iteration matrices).
     pub newton_failures: usize,
-    /// Newton iterations (one linear solve each).
+    /// Newton iterations (one linear solve each; with Radau IIA, three residuals and a real
+    /// and a complex solve each).
     pub newton_iterations: usize,
     /// Residual evaluations.
     pub residual_evaluations: usize,
-    /// Jacobian evaluations.
+    /// Jacobian evaluations (with Radau IIA, updates of `∂F/∂y` and `∂F/∂y'`: two
+    /// [`Model::jacobian`] calls each).
     pub jacobian_evaluations: usize,
-    /// Numeric LU factorisations.
+    /// Numeric LU factorisations (with Radau IIA, pairs of a real and a complex one).
     pub factorizations: usize,
     /// Polishing iterations after accepted steps (one residual evaluation and one linear
     /// solve each, also counted in `residual_evaluations`; the Jacobian evaluations and
     /// factorisations they need are counted in `jacobian_evaluations` and
     /// `factorizations`). See [`crate::Options::polish_algebraic`].
     pub polish_iterations: usize,
-    /// The order used in the last step.
+    /// The order used in the last step (5 for Radau IIA).
     pub last_order: usize,
 }
 
