@@ -14,7 +14,7 @@
 
 pub use mbd_runtime as runtime;
 pub use mbd_runtime::{
-    CsvSink, IntegrateError, Integrator, Model, ModelError, NullSink, Options, ParamError,
+    CsvSink, IntegrateError, Integrator, Method, Model, ModelError, NullSink, Options, ParamError,
     Solution, Tolerance,
 };
 
