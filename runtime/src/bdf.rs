@@ -204,13 +204,7 @@ impl<M: Model> Bdf<M> {
     /// indices and weighted contributions |eᵢ wᵢ| (differential unknowns only). What limits
     /// the step size, for a user tuning tolerances or a model.
     pub(crate) fn error_leaders(&self, count: usize) -> Vec<(usize, f64)> {
-        let mut v: Vec<(usize, f64)> = (0..self.n)
-            .filter(|&i| self.differential[i])
-            .map(|i| (i, (self.ee[i] * self.weights.ewt[i]).abs()))
-            .collect();
-        v.sort_by(|a, b| b.1.total_cmp(&a.1));
-        v.truncate(count);
-        v
+        drive::error_leaders(&self.ee, &self.weights.ewt, &self.differential, count)
     }
 
     pub(crate) fn stats(&self) -> Statistics {

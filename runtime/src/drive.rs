@@ -151,6 +151,23 @@ pub(crate) fn h_floor(options: &Options, tn: f64) -> f64 {
     options.h_min.max(4.0 * UROUND * tn.abs()).max(1e-300)
 }
 
+/// The differential unknowns with the largest weighted error estimates |eᵢ wᵢ|, largest
+/// first, at most `count` of them.
+pub(crate) fn error_leaders(
+    err: &[f64],
+    ewt: &[f64],
+    differential: &[bool],
+    count: usize,
+) -> Vec<(usize, f64)> {
+    let mut v: Vec<(usize, f64)> = (0..err.len())
+        .filter(|&i| differential[i])
+        .map(|i| (i, (err[i] * ewt[i]).abs()))
+        .collect();
+    v.sort_by(|a, b| b.1.total_cmp(&a.1));
+    v.truncate(count);
+    v
+}
+
 /// The unknown `index` with its name, for error messages.
 pub(crate) fn unknown(names: &[String], index: usize) -> Unknown {
     Unknown {

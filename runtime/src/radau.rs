@@ -347,13 +347,7 @@ impl<M: Model> Radau<M> {
     /// The differential unknowns with the largest weighted error estimate |eᵢ wᵢ| of the
     /// last step attempt, largest first.
     pub(crate) fn error_leaders(&self, count: usize) -> Vec<(usize, f64)> {
-        let mut v: Vec<(usize, f64)> = (0..self.n)
-            .filter(|&i| self.differential[i])
-            .map(|i| (i, (self.err[i] * self.weights.ewt[i]).abs()))
-            .collect();
-        v.sort_by(|a, b| b.1.total_cmp(&a.1));
-        v.truncate(count);
-        v
+        drive::error_leaders(&self.err, &self.weights.ewt, &self.differential, count)
     }
 
     fn update_weights(&mut self) {
