@@ -152,35 +152,79 @@ impl Kernels for Tapes {
     }
 }
 
-/// One instruction of a [`Compiled`] tape; operands are slots of its scratch.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Step {
-    Add(u32, u32),
+/// What an instruction does; its operands `[a, b, c]` are slots of the scratch (unused ones 0).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    Add,
     /// `a − b`, for `a + (−b)` whose negation has no other use (IEEE `a − b` is `a + (−b)`).
-    Sub(u32, u32),
-    Mul(u32, u32),
+    Sub,
+    Mul,
     /// `a · b + c`, for a sum whose product has no other use (rounded twice, not fused).
-    MulAdd(u32, u32, u32),
-    Div(u32, u32),
-    Neg(u32),
-    Powi(u32, i32),
-    Pow(u32, u32),
-    Call(Func, u32),
-    Call2(Func2, u32, u32),
+    MulAdd,
+    Div,
+    Neg,
+    /// `a^n`, with `n` in the second operand as the bits of an `i32`.
+    Powi,
+    Pow,
+    Call(Func),
+    Call2(Func2),
 }
 
-/// A tape rearranged for the interpreter, computing the same values bit for bit: the
-/// constants sit in the scratch from the start ([`Compiled::scratch`]), the inputs are copied
-/// in as one block, and only arithmetic is dispatched per call, with a product or a negation
-/// that feeds only a sum merged into it.
+impl Kind {
+    /// An order of the kinds, so that instructions of one kind can be put side by side.
+    fn rank(self) -> u16 {
+        let (kind, func) = match self {
+            Kind::Add => (0, 0),
+            Kind::Sub => (1, 0),
+            Kind::Mul => (2, 0),
+            Kind::MulAdd => (3, 0),
+            Kind::Div => (4, 0),
+            Kind::Neg => (5, 0),
+            Kind::Powi => (6, 0),
+            Kind::Pow => (7, 0),
+            Kind::Call(f) => (8, f as u16),
+            Kind::Call2(f) => (9, f as u16),
+        };
+        kind * 16 + func
+    }
+
+    /// How many of the operands `[a, b, c]` are slots (Powi's `b` is an exponent).
+    fn reads(self) -> usize {
+        match self {
+            Kind::Neg | Kind::Powi | Kind::Call(_) => 1,
+            Kind::MulAdd => 3,
+            _ => 2,
+        }
+    }
+}
+
+/// Consecutive instructions of one kind: the interpreter dispatches once per batch, not once
+/// per instruction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Batch {
+    kind: Kind,
+    /// Its instructions: from the previous batch's `end` to this one.
+    end: u32,
+}
+
+/// A tape rearranged for the interpreter, computing the same values bit for bit:
+/// - the constants sit in the scratch from the start ([`Compiled::scratch`]) and the inputs
+///   are copied in as one block;
+/// - a product or a negation that feeds only a sum is merged into it (`a·b + c`, `a − b`);
+/// - the instructions are sorted by depth (1 + the deepest operand's depth), and within one
+///   depth by kind, so that runs of one kind form [`Batch`]es. Each batch is a loop with no
+///   dispatch inside; dispatching every instruction, the branch on its kind was mispredicted
+///   often enough to cost more than the arithmetic.
 #[derive(Clone, Debug, PartialEq)]
 struct Compiled {
     /// Slots `0..consts.len()`: the constants.
     consts: Vec<f64>,
     /// Slots `consts.len()..base`: the inputs `0..base − consts.len()`.
     base: usize,
-    /// Step `k` writes slot `base + k`.
-    steps: Vec<Step>,
+    /// Instruction `k` writes slot `base + k`; its operands.
+    operands: Vec<[u32; 3]>,
+    /// The instructions' kinds, batch by batch.
+    batches: Vec<Batch>,
     /// The slot of each output.
     outputs: Vec<u32>,
 }
@@ -258,36 +302,40 @@ impl Compiled {
                 _ if merged[k] => continue,
                 Op::Add(a, b) => {
                     let inner = |x: u32, y: u32| match tape.ops[x as usize] {
-                        Op::Mul(p, q) if merged[x as usize] => Some(Step::MulAdd(s(p), s(q), s(y))),
-                        Op::Neg(p) if merged[x as usize] => Some(Step::Sub(s(y), s(p))),
+                        Op::Mul(p, q) if merged[x as usize] => {
+                            Some((Kind::MulAdd, [s(p), s(q), s(y)]))
+                        }
+                        Op::Neg(p) if merged[x as usize] => Some((Kind::Sub, [s(y), s(p), 0])),
                         _ => None,
                     };
                     inner(a, b)
                         .or_else(|| inner(b, a))
-                        .unwrap_or(Step::Add(s(a), s(b)))
+                        .unwrap_or((Kind::Add, [s(a), s(b), 0]))
                 }
-                Op::Mul(a, b) => Step::Mul(s(a), s(b)),
-                Op::Div(a, b) => Step::Div(s(a), s(b)),
-                Op::Neg(a) => Step::Neg(s(a)),
-                Op::Powi(a, p) => Step::Powi(s(a), p),
-                Op::Pow(a, b) => Step::Pow(s(a), s(b)),
-                Op::Call(f, a) => Step::Call(f, s(a)),
-                Op::Call2(f, a, b) => Step::Call2(f, s(a), s(b)),
+                Op::Mul(a, b) => (Kind::Mul, [s(a), s(b), 0]),
+                Op::Div(a, b) => (Kind::Div, [s(a), s(b), 0]),
+                Op::Neg(a) => (Kind::Neg, [s(a), 0, 0]),
+                Op::Powi(a, p) => (Kind::Powi, [s(a), p as u32, 0]),
+                Op::Pow(a, b) => (Kind::Pow, [s(a), s(b), 0]),
+                Op::Call(f, a) => (Kind::Call(f), [s(a), 0, 0]),
+                Op::Call2(f, a, b) => (Kind::Call2(f), [s(a), s(b), 0]),
             };
             slot[k] = (base + steps.len()) as u32;
             steps.push(step);
         }
+        let (operands, batches, place) = batch(base, &steps);
         Compiled {
             consts,
             base,
-            steps,
-            outputs: tape.outputs.iter().map(|&o| slot[o]).collect(),
+            operands,
+            batches,
+            outputs: tape.outputs.iter().map(|&o| place(slot[o])).collect(),
         }
     }
 
     /// A scratch buffer for [`Compiled::eval`], with the constants in place.
     pub fn scratch(&self) -> Vec<f64> {
-        let mut s = vec![f64::NAN; self.base + self.steps.len()];
+        let mut s = vec![f64::NAN; self.base + self.operands.len()];
         s[..self.consts.len()].copy_from_slice(&self.consts);
         s
     }
@@ -299,21 +347,37 @@ impl Compiled {
         let n = inputs.len().min(vars.len());
         inputs[..n].copy_from_slice(&vars[..n]);
         inputs[n..].fill(f64::NAN);
-        let base = self.base;
-        for (k, step) in self.steps.iter().enumerate() {
-            let v = |i: u32| scratch[i as usize];
-            scratch[base + k] = match *step {
-                Step::Add(a, b) => v(a) + v(b),
-                Step::Sub(a, b) => v(a) - v(b),
-                Step::Mul(a, b) => v(a) * v(b),
-                Step::MulAdd(a, b, c) => v(a) * v(b) + v(c),
-                Step::Div(a, b) => v(a) / v(b),
-                Step::Neg(a) => -v(a),
-                Step::Powi(a, n) => v(a).powi(n),
-                Step::Pow(a, b) => v(a).powf(v(b)),
-                Step::Call(f, a) => f.apply(v(a)),
-                Step::Call2(f, a, b) => f.apply(v(a), v(b)),
+        let mut start = 0;
+        for batch in &self.batches {
+            let end = batch.end as usize;
+            let (ops, at) = (&self.operands[start..end], self.base + start);
+            start = end;
+            // `v` is the scratch, `[a, b, c]` an instruction's operands.
+            let mut each = |value: fn(&[f64], [usize; 3]) -> f64| {
+                for (s, op) in (at..).zip(ops) {
+                    scratch[s] = value(scratch, op.map(|i| i as usize));
+                }
             };
+            match batch.kind {
+                Kind::Add => each(|v, [a, b, _]| v[a] + v[b]),
+                Kind::Sub => each(|v, [a, b, _]| v[a] - v[b]),
+                Kind::Mul => each(|v, [a, b, _]| v[a] * v[b]),
+                Kind::MulAdd => each(|v, [a, b, c]| v[a] * v[b] + v[c]),
+                Kind::Div => each(|v, [a, b, _]| v[a] / v[b]),
+                Kind::Neg => each(|v, [a, _, _]| -v[a]),
+                Kind::Powi => each(|v, [a, n, _]| v[a].powi(n as u32 as i32)),
+                Kind::Pow => each(|v, [a, b, _]| v[a].powf(v[b])),
+                Kind::Call(f) => {
+                    for (s, op) in (at..).zip(ops) {
+                        scratch[s] = f.apply(scratch[op[0] as usize]);
+                    }
+                }
+                Kind::Call2(f) => {
+                    for (s, op) in (at..).zip(ops) {
+                        scratch[s] = f.apply(scratch[op[0] as usize], scratch[op[1] as usize]);
+                    }
+                }
+            }
         }
         for (o, &s) in out.iter_mut().zip(&self.outputs) {
             *o = scratch[s as usize];
@@ -321,9 +385,49 @@ impl Compiled {
     }
 }
 
+/// Sorts the instructions `steps` (instruction `k` writing slot `base + k`) by depth and, within
+/// a depth, by kind; returns their operands in the new order, the batches, and where a slot
+/// moved to.
+fn batch(
+    base: usize,
+    steps: &[(Kind, [u32; 3])],
+) -> (Vec<[u32; 3]>, Vec<Batch>, impl Fn(u32) -> u32) {
+    let step_of = move |slot: u32| (slot as usize).checked_sub(base);
+    let mut depth = vec![0u32; steps.len()];
+    for (k, (kind, ops)) in steps.iter().enumerate() {
+        depth[k] = 1 + ops[..kind.reads()]
+            .iter()
+            .filter_map(|&a| step_of(a).map(|j| depth[j]))
+            .max()
+            .unwrap_or(0);
+    }
+    let mut order: Vec<usize> = (0..steps.len()).collect();
+    order.sort_by_key(|&k| (depth[k], steps[k].0.rank(), k));
+    let mut moved = vec![0u32; steps.len()];
+    for (new, &old) in order.iter().enumerate() {
+        moved[old] = (base + new) as u32;
+    }
+    let place = move |slot: u32| step_of(slot).map_or(slot, |j| moved[j]);
+    let mut operands = Vec::with_capacity(steps.len());
+    let mut batches: Vec<Batch> = Vec::new();
+    for &old in &order {
+        let (kind, mut ops) = steps[old];
+        for a in &mut ops[..kind.reads()] {
+            *a = place(*a);
+        }
+        operands.push(ops);
+        let end = operands.len() as u32;
+        match batches.last_mut() {
+            Some(last) if last.kind == kind => last.end = end,
+            _ => batches.push(Batch { kind, end }),
+        }
+    }
+    (operands, batches, place)
+}
+
 #[cfg(test)]
 mod tests {
-    use super::Compiled;
+    use super::{Compiled, Kind};
     use crate::dag::{Dag, Func, Tape};
 
     /// The merged forms (a·b + c, a + (−b)), a product and a negation with two uses (not
@@ -350,7 +454,7 @@ mod tests {
         let outs = [sub, s2, n2, sin, late, x, c];
         let tape = Tape::new(&dag, &outs);
         let code = Compiled::new(&tape);
-        assert!(code.steps.len() < tape.ops.len());
+        assert!(code.operands.len() < tape.ops.len());
         let vars = [0.7, -1.3, 2.9];
         let (mut a, mut b) = ([0.0; 7], [0.0; 7]);
         let mut scratch = vec![0.0; tape.ops.len()];
@@ -360,5 +464,33 @@ mod tests {
             code.eval(&vars, &mut scratch, &mut b);
             assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
         }
+    }
+
+    /// Independent instructions of one depth run as one batch per kind, whatever order the
+    /// tape had them in, and still give the tape's values.
+    #[test]
+    fn instructions_of_one_depth_and_kind_form_one_batch() {
+        let mut dag = Dag::new();
+        let (_, x) = dag.var("x");
+        let (_, y) = dag.var("y");
+        let (_, z) = dag.var("z");
+        let outs = [
+            dag.mul(x, y),
+            dag.add(x, y),
+            dag.mul(y, z),
+            dag.add(y, z),
+            dag.mul(x, z),
+        ];
+        let sum = dag.add(outs[0], outs[3]);
+        let outs = [outs.as_slice(), &[sum]].concat();
+        let tape = Tape::new(&dag, &outs);
+        let code = Compiled::new(&tape);
+        let kinds: Vec<Kind> = code.batches.iter().map(|b| b.kind).collect();
+        assert_eq!(kinds, [Kind::Add, Kind::Mul, Kind::Add]);
+        let vars = [0.7, -1.3, 2.9];
+        let (mut a, mut b) = ([0.0; 6], [0.0; 6]);
+        tape.eval(&vars, &mut vec![0.0; tape.ops.len()], &mut a);
+        code.eval(&vars, &mut code.scratch(), &mut b);
+        assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
     }
 }
