@@ -10,7 +10,8 @@ use std::time::{Duration, Instant};
 use indicatif::{ProgressBar, ProgressStyle};
 use mbd_compiler::{Source, Style};
 use mbd_runtime::{
-    CsvSink, Header, IntegrateError, Integrator, Method, Model, Options, Progress, Sink, Statistics,
+    CoRotating, CsvSink, Header, IntegrateError, Integrator, Method, Model, Options, Progress,
+    Sink, Spin, Statistics,
 };
 
 use crate::plot;
@@ -41,6 +42,11 @@ pub struct Args {
     /// The integration method.
     #[arg(long, value_enum, default_value_t = MethodArg::Bdf)]
     pub method: MethodArg,
+    /// The unknowns of bodies that spin at t = 0: inertial (the model's quaternions) or
+    /// co-rotating (relative to each one's initial spin: the same solution, with an iteration
+    /// matrix that does not turn with a rotor; see `mbd pump`).
+    #[arg(long, value_enum, default_value_t = Frame::Inertial)]
+    pub frame: Frame,
     /// The most integration steps before the run stops with an error.
     #[arg(long, value_name = "N", default_value_t = Options::default().max_steps)]
     pub max_steps: usize,
@@ -111,6 +117,35 @@ pub fn parse_assignment(text: &str) -> Result<(String, f64), String> {
 /// The most output rows a run may ask for (a typo in `--dt-out` should not fill the disk).
 const MAX_ROWS: f64 = 1e8;
 
+/// `m` with every body that spins at t = 0 integrated relative to its spin: the bodies are
+/// found by the compiler's names of their unknowns, `<body>.l0` (λ₀) and `<body>.dl0` (its rate).
+pub fn co_rotating(m: Box<dyn Model>) -> Result<Box<dyn Model>, String> {
+    let (y0, _) = m.initial(0.0).map_err(|e| e.to_string())?;
+    let names = m.unknown_names();
+    let spins: Vec<Spin> = names
+        .iter()
+        .enumerate()
+        .filter_map(|(lambda, name)| {
+            let body = name.strip_suffix(".l0")?;
+            let rate = names.iter().position(|n| *n == format!("{body}.dl0"))?;
+            Spin::from_initial(&y0, lambda, rate)
+        })
+        .collect();
+    Ok(Box::new(
+        CoRotating::new(m, spins).map_err(|e| e.to_string())?,
+    ))
+}
+
+/// The unknowns a spinning rotor's quaternions are integrated in.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Frame {
+    /// Relative to the rotor's steady spin (`mbd_runtime::CoRotating`): the iteration matrix
+    /// stays valid over many steps. The same solution: an exact change of unknowns.
+    CoRotating,
+    /// As the model states them, turning with the rotor.
+    Inertial,
+}
+
 /// `mbd simulate`.
 pub fn run(args: &Args) -> Result<(), String> {
     let times = output_times(args.t_end, args.dt_out)?;
@@ -119,6 +154,9 @@ pub fn run(args: &Args) -> Result<(), String> {
         model
             .set_param(param, *value)
             .map_err(|e| format!("--set {param}={value}: {e}"))?;
+    }
+    if args.frame == Frame::CoRotating {
+        model = co_rotating(model).map_err(|e| format!("{name}: --frame co-rotating: {e}"))?;
     }
     let options = Options {
         max_steps: args.max_steps,

@@ -1,9 +1,11 @@
 //! The pump study's claims on short runs of the compiled pump (issue 6): on a fixed deck the
 //! closed loop at 3000 rpm is stable and settles to the unbalance response, periodic at the
 //! spin frequency; the moving decks move the rotor more than the fixed one; no run fails; BDF
-//! and Radau IIA give the same response.
+//! and Radau IIA give the same response, and so do the co-rotating and the inertial unknowns.
 
-use mbd_cli::studies::pump::{CASES, Settings, run_case};
+use mbd_cli::simulate::co_rotating;
+use mbd_cli::studies::pump::{CASES, Frame, Settings, run_case};
+use mbd_runtime::{Integrator, Model, Options, Solution};
 
 fn settings(dir: &str) -> Settings {
     Settings {
@@ -111,36 +113,157 @@ fn a_pitching_and_a_rolling_deck_move_the_rotor_more_than_a_fixed_one() {
     }
 }
 
+/// The gaps of two runs of the fixed deck's first 0.4 s, row by row: the largest difference
+/// and the largest gap.
+fn compare(a: &Settings, b: &Settings) -> Vec<(f64, f64)> {
+    let run = |s: &Settings| {
+        let r = run_case(CASES[0], s).unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            r.error.is_none(),
+            "{:?} {:?}: {:?}",
+            s.method,
+            s.frame,
+            r.error
+        );
+        mbd_cli::plot::Table::read(&r.csv).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let (a, b) = (run(a), run(b));
+    ["front_y", "front_z", "back_y", "back_z", "axial"]
+        .iter()
+        .map(|axis| {
+            let (a, b) = (a.column(axis).unwrap(), b.column(axis).unwrap());
+            assert_eq!(a.len(), b.len());
+            let diff = a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            let size = a.iter().map(|x| x.abs()).fold(0.0, f64::max);
+            println!("{axis}: max |difference| {diff:e} m, largest |gap| {size:e} m");
+            (diff, size)
+        })
+        .collect()
+}
+
+fn short(dir: &str) -> Settings {
+    Settings {
+        t_end: Some(0.4),
+        settle: 0.4,
+        ..settings(dir)
+    }
+}
+
 /// The pump's response by the two integration methods, BDF (orders 2–3 at its steps here)
 /// and Radau IIA (order 5), row by row: an independent check of each against the other.
 #[test]
 fn bdf_and_radau_give_the_same_response() {
-    let run = |method, dir| {
-        let s = Settings {
-            t_end: Some(0.4),
-            settle: 0.4,
-            method,
-            ..settings(dir)
-        };
-        let r = run_case(CASES[0], &s).unwrap_or_else(|e| panic!("{e}"));
-        assert!(r.error.is_none(), "{method:?}: {:?}", r.error);
-        mbd_cli::plot::Table::read(&r.csv).unwrap_or_else(|e| panic!("{e}"))
+    let bdf = Settings {
+        method: mbd_runtime::Method::Bdf,
+        ..short("pump_bdf")
     };
-    let bdf = run(mbd_runtime::Method::Bdf, "pump_bdf");
-    let radau = run(mbd_runtime::Method::Radau5, "pump_radau");
-    for axis in ["front_y", "front_z", "back_y", "back_z", "axial"] {
-        let (a, b) = (bdf.column(axis).unwrap(), radau.column(axis).unwrap());
-        assert_eq!(a.len(), b.len());
-        let diff = a
-            .iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max);
-        let size = a.iter().map(|x| x.abs()).fold(0.0, f64::max);
-        println!("{axis}: max |difference| {diff:e} m, largest |gap| {size:e} m");
+    let radau = Settings {
+        method: mbd_runtime::Method::Radau5,
+        ..short("pump_radau")
+    };
+    for (diff, _) in compare(&bdf, &radau) {
         // Each keeps its local errors within rtol·|y| + atol, atol = 1e-8 m for the
         // positions the gaps are made of: the two agree to that (measured 1.9e-9 m at most,
         // the gaps up to 1.2e-4 m).
-        assert!(diff < 1e-8, "{axis}: the methods differ by {diff:e} m");
+        assert!(diff < 1e-8, "the methods differ by {diff:e} m");
     }
+}
+
+/// The co-rotating unknowns are an exact change of variables, so the response is the
+/// inertial one to the integration's tolerance, row by row.
+#[test]
+fn co_rotating_and_inertial_unknowns_give_the_same_response() {
+    let inertial = Settings {
+        frame: Frame::Inertial,
+        ..short("pump_inertial")
+    };
+    let co_rotating = Settings {
+        frame: Frame::CoRotating,
+        ..short("pump_co_rotating")
+    };
+    for (diff, _) in compare(&inertial, &co_rotating) {
+        // As above: both within atol = 1e-8 m of the positions (measured 5e-10 m over 1 s).
+        assert!(diff < 1e-8, "the unknowns differ by {diff:e} m");
+    }
+}
+
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
+fn compiled_pump() -> Box<dyn Model> {
+    Box::new(mbd_models::maglev_pump::model(&Default::default()).expect("pattern"))
+}
+
+/// The co-rotating pump's Jacobian against central differences of its residual at a random
+/// state and t = 0.2 s (the spin matrices far from the identity); its pattern holds every
+/// non-zero the differences find.
+#[test]
+fn the_co_rotating_jacobian_equals_central_differences() {
+    let m = co_rotating(compiled_pump()).unwrap_or_else(|e| panic!("{e}"));
+    let n = m.n_unknowns();
+    let mut rng = Lcg(11);
+    let y: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+    let yp: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+    let check = mbd_runtime::check_jacobian(&m, 0.2, &y, &yp, 15.0, &vec![1e-3; n], 1e-9);
+    assert!(check.missing.is_empty(), "missing: {:?}", check.missing);
+    assert!(
+        check.error <= 1e-6,
+        "error {:e} at {:?}",
+        check.error,
+        check.at
+    );
+}
+
+/// What the change of unknowns is for: in 0.1 s the rotor turns five times and its
+/// quaternions turn with it, while the co-rotating ones stay near their start (the rotor's
+/// motion relative to its steady spin is microns and microradians).
+#[test]
+fn co_rotating_quaternions_stay_put_while_the_rotor_turns() {
+    let index = |m: &dyn Model, name: &str| {
+        m.unknown_names()
+            .iter()
+            .position(|n| n.starts_with(name))
+            .unwrap_or_else(|| panic!("no unknown {name}"))
+    };
+    let run = |m: Box<dyn Model>| -> Vec<f64> {
+        let l0 = index(&*m, "rotor[8].l0"); // the node of the motor disk, 0.40 m
+        let options = Options::with_tolerances(1e-6, 1e-8);
+        let mut integrator = Integrator::new(m, 0.0, options).unwrap_or_else(|e| panic!("{e}"));
+        let mut solution = Solution::new();
+        integrator
+            .run(&[0.025, 0.05, 0.075, 0.1], &mut solution, None)
+            .unwrap_or_else(|e| panic!("{e}"));
+        // The largest change of λ from its start over the rows.
+        let start = [1.0, 0.0, 0.0, 0.0];
+        solution
+            .y
+            .iter()
+            .map(|y| {
+                (0..4)
+                    .map(|k| (y[l0 + k] - start[k]).abs())
+                    .fold(0.0, f64::max)
+            })
+            .collect()
+    };
+    let turning = run(compiled_pump());
+    let still = run(co_rotating(compiled_pump()).unwrap_or_else(|e| panic!("{e}")));
+    println!("largest |λ − λ(0)|: inertial {turning:?}, co-rotating {still:?}");
+    // 3000 rpm: at 25, 50, 75 and 100 ms the rotor has made 1.25, 2.5, 3.75 and 5 turns,
+    // λ = [cos θ/2, sin θ/2, 0, 0] moved from its start by 1.71, 1, 0.71 and 2. The
+    // co-rotating λ̃ moves by the node's tilt and torsion only, as the rotor lifts off and
+    // vibrates (measured 6e-5 at most).
+    assert!(turning.iter().all(|&d| d > 0.5), "{turning:?}");
+    assert!(still.iter().all(|&d| d < 1e-3), "{still:?}");
 }

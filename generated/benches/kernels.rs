@@ -80,9 +80,15 @@ fn pump(c: &mut Criterion) {
     g.bench_function("factorisation/sparse-lu", |b| {
         b.iter(|| lu.factor(std::hint::black_box(&values)).expect("regular"))
     });
+    // Factorised here too, so that the solve runs when the bench is picked alone; the
+    // right-hand side is reset each time (solving in place repeatedly would overflow it).
+    lu.factor(&values).expect("regular");
     let mut rhs = vec![1.0; n];
     g.bench_function("solve/sparse-lu", |b| {
-        b.iter(|| lu.solve(std::hint::black_box(&mut rhs)).expect("solved"))
+        b.iter(|| {
+            rhs.fill(1.0);
+            lu.solve(std::hint::black_box(&mut rhs)).expect("solved")
+        })
     });
     g.finish();
 }

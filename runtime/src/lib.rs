@@ -57,6 +57,7 @@ macro_rules! include_model {
 
 pub mod assembly;
 mod bdf;
+mod corotating;
 mod drive;
 mod error;
 mod fd;
@@ -68,6 +69,7 @@ mod options;
 mod output;
 mod radau;
 
+pub use corotating::{CoRotating, Spin};
 pub use error::{IntegrateError, Unknown};
 pub use fd::{FiniteDifference, JacobianCheck, check_jacobian};
 pub use integrator::{Integrator, Statistics};

@@ -19,7 +19,8 @@ use std::time::Instant;
 use mbd_runtime::{CsvSink, Integrator, Method, Model, Options, SparseLuKind, Statistics};
 
 use crate::plot::{self, Layout, Table};
-use crate::simulate::MethodArg;
+pub use crate::simulate::Frame;
+use crate::simulate::{MethodArg, co_rotating};
 
 /// One deck motion.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -76,8 +77,11 @@ pub struct Settings {
     /// 3.3× faster than the simplicial one (259 against 860 µs), at the price of allocating
     /// in each factorisation (the runtime's allocation-free default is simplicial).
     pub lu: SparseLuKind,
-    /// The integration method (BDF by default; see the README for the two compared).
+    /// The integration method (Radau IIA by default: the faster of the two on the pump; the
+    /// README compares them).
     pub method: Method,
+    /// The unknowns the rotor's quaternions are integrated in.
+    pub frame: Frame,
     /// Stop here instead of after the deck periods (tests: a part of the ramp), s.
     pub t_end: Option<f64>,
     /// Where the CSV files and figures go.
@@ -97,7 +101,8 @@ impl Default for Settings {
             atol: 1e-8,
             interpreted: false,
             lu: SparseLuKind::Supernodal,
-            method: Method::Bdf,
+            method: Method::Radau5,
+            frame: Frame::CoRotating,
             t_end: None,
             out: PathBuf::from("results"),
             cases: CASES.to_vec(),
@@ -175,6 +180,9 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     set(&mut m, "pitch", case.pitch)?;
     set(&mut m, "deck_start", settings.settle)?;
     set(&mut m, "deck_ramp", settings.ramp)?;
+    if settings.frame == Frame::CoRotating {
+        m = co_rotating(m)?;
+    }
     let freq = mbd_models::maglev_pump::Params::default().deck_freq;
     let full = settings.settle + settings.ramp;
     let t_end = settings.t_end.unwrap_or(full + settings.periods / freq);
@@ -360,8 +368,12 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = Lu::Supernodal)]
     pub lu: Lu,
     /// The integration method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Bdf)]
+    #[arg(long, value_enum, default_value_t = MethodArg::Radau)]
     pub method: MethodArg,
+    /// The unknowns of the rotor's quaternions: co-rotating (relative to its steady spin, so
+    /// that the iteration matrix does not turn with it) or inertial (as the model states them).
+    #[arg(long, value_enum, default_value_t = Frame::CoRotating)]
+    pub frame: Frame,
 }
 
 /// `mbd pump --lu`: faer's sparse LU variants.
@@ -410,6 +422,7 @@ pub fn command(args: &Args) -> Result<(), String> {
         },
         out: args.out.clone(),
         method: args.method.into(),
+        frame: args.frame,
         ..Settings::default()
     };
     let report = run(&settings)?;
