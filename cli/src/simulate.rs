@@ -117,20 +117,38 @@ pub fn parse_assignment(text: &str) -> Result<(String, f64), String> {
 /// The most output rows a run may ask for (a typo in `--dt-out` should not fill the disk).
 const MAX_ROWS: f64 = 1e8;
 
-/// `m` with every body that spins at t = 0 integrated relative to its spin: the bodies are
-/// found by the compiler's names of their unknowns, `<body>.l0` (λ₀) and `<body>.dl0` (its rate).
-pub fn co_rotating(m: Box<dyn Model>) -> Result<Box<dyn Model>, String> {
-    let (y0, _) = m.initial(0.0).map_err(|e| e.to_string())?;
+/// The bodies of `m` that spin at t = 0, found by the compiler's names of their unknowns:
+/// `<body>.l0` … `<body>.l3` (λ) and `<body>.dl0` … `<body>.dl3` (its rate), in a row.
+pub fn spins(m: &dyn Model) -> Result<Vec<Spin>, String> {
+    let (y0, _) = m
+        .initial(0.0)
+        .map_err(|e| format!("the initial values: {e}"))?;
     let names = m.unknown_names();
-    let spins: Vec<Spin> = names
+    let index: std::collections::HashMap<&str, usize> = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.as_str(), i))
+        .collect();
+    let in_a_row = |body: &str, stem: &str, at: usize| {
+        (0..4).all(|k| index.get(format!("{body}.{stem}{k}").as_str()) == Some(&(at + k)))
+    };
+    Ok(names
         .iter()
         .enumerate()
         .filter_map(|(lambda, name)| {
             let body = name.strip_suffix(".l0")?;
-            let rate = names.iter().position(|n| *n == format!("{body}.dl0"))?;
+            let rate = *index.get(format!("{body}.dl0").as_str())?;
+            if !(in_a_row(body, "l", lambda) && in_a_row(body, "dl", rate)) {
+                return None;
+            }
             Spin::from_initial(&y0, lambda, rate)
         })
-        .collect();
+        .collect())
+}
+
+/// `m` with every body that spins at t = 0 ([`spins`]) integrated relative to its spin.
+pub fn co_rotating(m: Box<dyn Model>) -> Result<Box<dyn Model>, String> {
+    let spins = spins(&*m)?;
     Ok(Box::new(
         CoRotating::new(m, spins).map_err(|e| e.to_string())?,
     ))
@@ -156,7 +174,7 @@ pub fn run(args: &Args) -> Result<(), String> {
             .map_err(|e| format!("--set {param}={value}: {e}"))?;
     }
     if args.frame == Frame::CoRotating {
-        model = co_rotating(model).map_err(|e| format!("{name}: --frame co-rotating: {e}"))?;
+        model = co_rotating(model).map_err(|e| format!("{name}: {e}"))?;
     }
     let options = Options {
         max_steps: args.max_steps,

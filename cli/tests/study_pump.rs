@@ -186,7 +186,7 @@ fn co_rotating_and_inertial_unknowns_give_the_same_response() {
         ..short("pump_co_rotating")
     };
     for (diff, _) in compare(&inertial, &co_rotating) {
-        // As above: both within atol = 1e-8 m of the positions (measured 5e-10 m over 1 s).
+        // As above: both within atol = 1e-8 m of the positions (measured 5e-10 m).
         assert!(diff < 1e-8, "the unknowns differ by {diff:e} m");
     }
 }
@@ -207,8 +207,8 @@ fn compiled_pump() -> Box<dyn Model> {
 }
 
 /// The co-rotating pump's Jacobian against central differences of its residual at a random
-/// state and t = 0.2 s (the spin matrices far from the identity); its pattern holds every
-/// non-zero the differences find.
+/// state and t = 0.2037 s (Ωt/2 = 10.185π: σ = [0.84, 0.55, 0, 0], far from the identity that
+/// a whole number of turns gives); its pattern holds every non-zero the differences find.
 #[test]
 fn the_co_rotating_jacobian_equals_central_differences() {
     let m = co_rotating(compiled_pump()).unwrap_or_else(|e| panic!("{e}"));
@@ -216,7 +216,7 @@ fn the_co_rotating_jacobian_equals_central_differences() {
     let mut rng = Lcg(11);
     let y: Vec<f64> = (0..n).map(|_| rng.next()).collect();
     let yp: Vec<f64> = (0..n).map(|_| rng.next()).collect();
-    let check = mbd_runtime::check_jacobian(&m, 0.2, &y, &yp, 15.0, &vec![1e-3; n], 1e-9);
+    let check = mbd_runtime::check_jacobian(&m, 0.2037, &y, &yp, 15.0, &vec![1e-3; n], 1e-9);
     assert!(check.missing.is_empty(), "missing: {:?}", check.missing);
     assert!(
         check.error <= 1e-6,
@@ -224,6 +224,52 @@ fn the_co_rotating_jacobian_equals_central_differences() {
         check.error,
         check.at
     );
+}
+
+/// The point of the co-rotating unknowns: at fixed ỹ (every rotor node tilted by 0.01 rad, so
+/// that λ̃ is not the identity), the pump's iteration matrix a quarter turn later (5 ms at
+/// 50 rev/s) is the same but for the unbalance, whose force turns with the rotor; the model's
+/// own matrix at the same states, y = T(t) ỹ, has turned with the rotor.
+#[test]
+fn the_co_rotating_iteration_matrix_does_not_turn_with_the_rotor() {
+    let spins = mbd_cli::simulate::spins(&*compiled_pump()).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(spins.len(), 18, "the shaft's 18 nodes spin");
+    let m = mbd_runtime::CoRotating::new(compiled_pump(), spins).unwrap_or_else(|e| panic!("{e}"));
+    let (mut y, yp) = m.initial(0.0).unwrap_or_else(|e| panic!("{e}"));
+    let tilt = [0.005f64.cos(), 0.0, 0.0, 0.005f64.sin()];
+    for (i, name) in m.inner().unknown_names().iter().enumerate() {
+        if name.starts_with("rotor[") && name.ends_with(".l0") {
+            y[i..i + 4].copy_from_slice(&tilt);
+        }
+    }
+    let cj = 1e3;
+    let matrices = |t: f64| {
+        let mut own = vec![0.0; m.pattern().nnz()];
+        m.jacobian(t, &y, &yp, cj, &mut own);
+        let (mut yi, mut ypi) = (vec![0.0; y.len()], vec![0.0; y.len()]);
+        m.to_inner(t, &y, &yp, &mut yi, &mut ypi);
+        let mut model = vec![0.0; m.inner().pattern().nnz()];
+        m.inner().jacobian(t, &yi, &ypi, cj, &mut model);
+        (own, model)
+    };
+    let relative = |a: &[f64], b: &[f64]| {
+        let size = a.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+        a.iter()
+            .zip(b)
+            .fold(0.0f64, |d, (x, y)| d.max((x - y).abs()))
+            / size
+    };
+    let ((own1, model1), (own2, model2)) = (matrices(0.0123), matrices(0.0173));
+    let (still, turned) = (relative(&own1, &own2), relative(&model1, &model2));
+    println!(
+        "a quarter turn changes the co-rotating matrix by {still:e}, the model's by {turned:e}"
+    );
+    // Relative to the largest entry (a beam stiffness or c_j times a mass, which no turn
+    // changes). The unbalance's entries are about m e Ω² = 16 N per unit of λ, against
+    // stiffnesses of up to 1e9 N/m: about 1e-8 of it (measured 3.0e-9). The model's matrix
+    // changes in its quaternion columns, whose entries are smaller (measured 2.4e-3).
+    assert!(still < 1e-7, "{still:e}");
+    assert!(turned > 1e-4, "{turned:e}");
 }
 
 /// What the change of unknowns is for: in 0.1 s the rotor turns five times and its

@@ -16,7 +16,7 @@
 //! w = P w̃ + Ṗ λ̃                w' = P w̃' + Ṗ w̃ + P̈ λ̃ + Ṗ λ̃'
 //! ```
 //!
-//! (w the velocity unknowns of λ, with λ' = w), that is y = T ỹ and y' = T ỹ' + Ṫ ỹ. The
+//! (w the velocity unknowns of λ), that is y = T ỹ and y' = T ỹ' + Ṫ ỹ. The
 //! residual rows of λ and w are turned back by Pᵀ (S below), so that F̃ = S F(t, T ỹ, T ỹ' +
 //! Ṫ ỹ) is invariant under the spin too, and its Jacobian is
 //!
@@ -25,6 +25,12 @@
 //! ```
 //!
 //! with J_y' = ((J_y + c J_y') − J_y)/c from two Jacobians of the wrapped model.
+//!
+//! The solution is the wrapped model's, but the error test sees other unknowns: the model's
+//! [`Model::norm_groups`] weigh a quaternion's rate by its norm, ‖λ'‖ = |ω|/2, and ‖w̃‖ is
+//! only the motion relative to the spin. The same rtol and atol hold a rotor's rates about
+//! `rtol·Ω/2 / atol` times more tightly in co-rotating unknowns (1.6e4 at 3000 rpm, rtol 1e-6,
+//! atol 1e-8).
 
 use std::cell::RefCell;
 
@@ -36,8 +42,8 @@ pub struct Spin {
     /// Index of λ₀ among the unknowns (λ₁, λ₂, λ₃ follow). The kinematic rows of λ have the
     /// same indices.
     pub lambda: usize,
-    /// Index of w₀, the velocity unknown of λ₀ (λ' = w; w₁, w₂, w₃ follow). The dynamic rows
-    /// of λ have the same indices.
+    /// Index of w₀, the velocity unknown of λ₀ (w₁, w₂, w₃ follow; the kinematic rows relate
+    /// λ' to w). The dynamic rows of λ have the same indices.
     pub rate: usize,
     /// The spin axis, a unit vector in the body frame.
     pub axis: [f64; 3],
@@ -49,8 +55,8 @@ impl Spin {
     /// The spin of a body at its initial values: its body-frame angular velocity
     /// ω' = 2 vec(λ* ⊗ w) gives Ω = |ω'| and a = ω'/Ω. `None` for a body at rest.
     pub fn from_initial(y0: &[f64], lambda: usize, rate: usize) -> Option<Spin> {
-        let l: [f64; 4] = y0.get(lambda..lambda + 4)?.try_into().ok()?;
-        let w: [f64; 4] = y0.get(rate..rate + 4)?.try_into().ok()?;
+        let l: [f64; 4] = y0.get(lambda..lambda.checked_add(4)?)?.try_into().ok()?;
+        let w: [f64; 4] = y0.get(rate..rate.checked_add(4)?)?.try_into().ok()?;
         let product = quat_mul([l[0], -l[1], -l[2], -l[3]], w);
         let spin = [2.0 * product[1], 2.0 * product[2], 2.0 * product[3]];
         let omega = spin.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -166,10 +172,24 @@ impl<M: Model> CoRotating<M> {
     /// The wrapper of `inner` with `spins` (groups of four unknowns that do not overlap).
     pub fn new(inner: M, spins: Vec<Spin>) -> Result<Self, ModelError> {
         let n = inner.n_unknowns();
+        let pattern = inner.pattern();
+        if pattern.n_rows() != n || pattern.n_cols() != n {
+            return Err(ModelError::new(format!(
+                "the model's pattern is {}×{}, not {n}×{n}",
+                pattern.n_rows(),
+                pattern.n_cols()
+            )));
+        }
+        // Each entry expands into at most 4 rows × 16 terms, indexed by u32.
+        if u32::try_from(pattern.nnz().saturating_mul(64)).is_err() {
+            return Err(ModelError::new(
+                "the model's pattern is too large".to_string(),
+            ));
+        }
         let mut roles = vec![Role::Plain; n];
         for (s, spin) in spins.iter().enumerate() {
             let axis_norm = spin.axis.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if !spin.omega.is_finite() || (axis_norm - 1.0).abs() > 1e-12 {
+            if !(spin.omega.is_finite() && (axis_norm - 1.0).abs() <= 1e-12) {
                 return Err(ModelError::new(format!(
                     "spin {s}: the rate must be finite and the axis a unit vector"
                 )));
@@ -183,7 +203,7 @@ impl<M: Model> CoRotating<M> {
                         Some(r @ Role::Plain) => *r = role,
                         Some(_) => {
                             return Err(ModelError::new(format!(
-                                "spin {s}: unknown {index} belongs to two spins"
+                                "spin {s}: unknown {index} is in two groups of four"
                             )));
                         }
                         None => {
@@ -222,6 +242,9 @@ impl<M: Model> CoRotating<M> {
     }
 
     /// The wrapped model's unknowns `(y, y')` from the wrapper's `(ỹ, ỹ')` at `t`.
+    ///
+    /// # Panics
+    /// If a slice's length is not the number of unknowns.
     pub fn to_inner(&self, t: f64, y: &[f64], yp: &[f64], y_out: &mut [f64], yp_out: &mut [f64]) {
         y_out.copy_from_slice(y);
         yp_out.copy_from_slice(yp);
@@ -394,15 +417,20 @@ impl<M: Model> Model for CoRotating<M> {
             ..
         } = &mut *work;
         self.to_inner(t, y, yp, yi, ypi);
-        // A = J_y + c J_y' and J_y' = (A − J_y)/c (with c = 1 when c is 0).
-        let c = if cj == 0.0 { 1.0 } else { cj };
-        self.inner.jacobian(t, yi, ypi, c, a);
-        self.inner.jacobian(t, yi, ypi, 0.0, jy);
-        for (jy, a) in jy.iter_mut().zip(a.iter()) {
-            *jy = (a - *jy) / c;
-        }
+        // A = J_y + c J_y' and J_y' = (A − J_y)/c; when c is 0, A = J_y and
+        // J_y' = (J_y + J_y') − J_y.
         if cj == 0.0 {
             self.inner.jacobian(t, yi, ypi, 0.0, a);
+            self.inner.jacobian(t, yi, ypi, 1.0, jy);
+            for (jy, a) in jy.iter_mut().zip(a.iter()) {
+                *jy -= a;
+            }
+        } else {
+            self.inner.jacobian(t, yi, ypi, cj, a);
+            self.inner.jacobian(t, yi, ypi, 0.0, jy);
+            for (jy, a) in jy.iter_mut().zip(a.iter()) {
+                *jy = (a - *jy) / cj;
+            }
         }
         for (s, spin) in self.spins.iter().enumerate() {
             let slot = coef_slot(s, 0, 0, 0) as usize;
@@ -504,6 +532,57 @@ mod tests {
         }
     }
 
+    /// The rotation matrix (body to world) of a unit quaternion, the textbook formula.
+    fn rotation(q: [f64; 4]) -> [[f64; 3]; 3] {
+        let [w, x, y, z] = q;
+        [
+            [
+                w * w + x * x - y * y - z * z,
+                2.0 * (x * y - w * z),
+                2.0 * (x * z + w * y),
+            ],
+            [
+                2.0 * (x * y + w * z),
+                w * w - x * x + y * y - z * z,
+                2.0 * (y * z - w * x),
+            ],
+            [
+                2.0 * (x * z - w * y),
+                2.0 * (y * z + w * x),
+                w * w - x * x - y * y + z * z,
+            ],
+        ]
+    }
+
+    /// λ̃ ⊗ σ is the rotation A(λ̃) A(σ): first the spin about the body-frame axis a (which
+    /// A(σ) keeps), then the body's rotation λ̃. So a body whose λ̃ stays put spins about its
+    /// own axis a, which is what `Spin` means.
+    #[test]
+    fn the_spin_acts_in_the_body_frame() {
+        let spin = Spin {
+            lambda: 0,
+            rate: 4,
+            axis: [0.0, 0.6, 0.8],
+            omega: 3.0,
+        };
+        let t = 0.41;
+        let (s, c) = (0.5 * spin.omega * t).sin_cos();
+        let sigma = [c, 0.0, 0.6 * s, 0.8 * s];
+        let n = (0.3f64 * 0.3 + 0.5 * 0.5 + 0.7 * 0.7 + 0.2 * 0.2).sqrt();
+        let body = [0.3 / n, -0.5 / n, 0.7 / n, 0.2 / n];
+        let p = spin.matrices(t)[0];
+        let product: [f64; 4] = std::array::from_fn(|k| (0..4).map(|j| p[k][j] * body[j]).sum());
+        let (a, b, ab) = (rotation(body), rotation(sigma), rotation(product));
+        for i in 0..3 {
+            for j in 0..3 {
+                let want: f64 = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+                assert!((ab[i][j] - want).abs() < 1e-14, "A(λ̃ ⊗ σ)[{i}][{j}]");
+            }
+            let turned: f64 = (0..3).map(|k| b[i][k] * spin.axis[k]).sum();
+            assert!((turned - spin.axis[i]).abs() < 1e-15, "A(σ) a = a");
+        }
+    }
+
     /// A model of `n` unknowns with a dense pattern (the wrapper's checks need no physics).
     struct Unknowns(usize, CscPattern);
 
@@ -561,8 +640,10 @@ mod tests {
         let cases = [
             (
                 vec![spin(0, 4, x, 3.0), spin(2, 8, x, 3.0)],
-                "belongs to two spins",
+                "in two groups",
             ),
+            (vec![spin(0, 2, x, 3.0)], "in two groups"),
+            (vec![spin(0, 4, [f64::NAN; 3], 3.0)], "unit vector"),
             (vec![spin(0, 7, x, 3.0)], "past the model's 10"),
             (vec![spin(0, 4, [1.0, 1.0, 0.0], 3.0)], "unit vector"),
             (vec![spin(0, 4, x, f64::NAN)], "finite"),

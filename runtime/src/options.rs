@@ -149,8 +149,9 @@ pub enum Method {
     /// The options used: `rtol` (which must exceed 10 ε, as RADAU5 requires), `atol`,
     /// `max_steps`, `h_init`, `h_max`, `h_min`, `t_stop`, `solver` (for `E₁`; `E₂` always
     /// uses the complex sparse LU), `check_initial`,
-    /// `max_convergence_failures` and `max_error_test_failures`. `max_order`,
-    /// `max_newton_iterations`, `newton_tolerance` and `polish_algebraic` belong to BDF.
+    /// `max_convergence_failures`, `max_error_test_failures` and its own
+    /// `radau_jacobian_reuse`. `max_order`, `max_newton_iterations`, `newton_tolerance` and
+    /// `polish_algebraic` belong to BDF.
     Radau5,
 }
 
@@ -224,6 +225,16 @@ pub struct Options {
     /// it (0.05 s: 1.38 s against 0.148 s wall, 1593 against 64 Jacobians). Hence off by
     /// default: turn it on when the constraints must hold below the tolerance.
     pub polish_algebraic: bool,
+    /// Radau IIA keeps its Jacobian for the next step when the Newton iteration of the step
+    /// just accepted contracted at least this fast (RADAU5's `THET`, default 0.001; RADAU5
+    /// advises about 0.1 when a Jacobian costs much against a step). Must be in [0, 1).
+    ///
+    /// On the maglev pump with co-rotating unknowns ([`crate::CoRotating`]), the first
+    /// second of the fixed deck: 0.001 gives 926 steps, 352 Jacobians and 693
+    /// factorisations; 0.01 gives 933, 120 and 485; 0.1 gives 970, 29 and 241. In the
+    /// inertial unknowns the iteration matrix turns with the rotor, and 0.1 took 1.7× the
+    /// steps from Newton failures.
+    pub radau_jacobian_reuse: f64,
 }
 
 impl Default for Options {
@@ -245,6 +256,7 @@ impl Default for Options {
             max_error_test_failures: 10,
             newton_tolerance: 0.33,
             polish_algebraic: false,
+            radau_jacobian_reuse: 0.001,
         }
     }
 }
@@ -309,6 +321,12 @@ impl Options {
         }
         if self.newton_tolerance.is_nan() || self.newton_tolerance <= 0.0 {
             return Err("newton_tolerance must be > 0".into());
+        }
+        if !(0.0..1.0).contains(&self.radau_jacobian_reuse) {
+            return Err(format!(
+                "radau_jacobian_reuse must be in [0, 1), got {}",
+                self.radau_jacobian_reuse
+            ));
         }
         Ok(())
     }

@@ -22,9 +22,6 @@ const SAFE: f64 = 0.9;
 /// The new step is at least `h/5` and at most `8h` (RADAU5's `FACL`, `FACR`).
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 8.0;
-/// The Jacobian is kept for the next step when Newton contracted at least this fast
-/// (RADAU5's `THET`, default 0.001).
-const JACOBIAN_REUSE_RATE: f64 = 0.001;
 /// The step size (and so the factorisations) is kept when the proposed one is within this
 /// ratio of it (RADAU5's `QUOT1`, `QUOT2`).
 const KEEP_STEP: std::ops::RangeInclusive<f64> = 1.0..=1.2;
@@ -615,7 +612,7 @@ impl<M: Model> Radau<M> {
                 }
                 self.first = false;
                 self.reject = false;
-                let contracted = self.theta <= JACOBIAN_REUSE_RATE;
+                let contracted = self.theta <= self.options.radau_jacobian_reuse;
                 self.have_jacobian = contracted;
                 self.jacobian_fresh = false;
                 if !(contracted && KEEP_STEP.contains(&(h_new / self.h))) {
@@ -689,7 +686,7 @@ impl<M: Model> Radau<M> {
         self.faccon = self.faccon.max(UROUND).powf(0.8);
         // RADAU5's THETA = |THET|: a solve that converges in one iteration measures no rate,
         // and counts as contracting enough to keep the Jacobian.
-        self.theta = JACOBIAN_REUSE_RATE;
+        self.theta = self.options.radau_jacobian_reuse;
         let mut dyno_old = 0.0;
         let mut thq_old = 0.0;
         for newt in 1..=NEWTON_ITERATIONS {

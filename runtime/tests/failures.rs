@@ -351,6 +351,14 @@ fn bad_inputs_are_refused_not_panicked_on() {
             h_init: Some(-1.0),
             ..Options::default()
         },
+        Options {
+            radau_jacobian_reuse: 1.0,
+            ..Options::default()
+        },
+        Options {
+            radau_jacobian_reuse: f64::NAN,
+            ..Options::default()
+        },
     ];
     for options in bad {
         let err = Integrator::new(decay(0.0), 0.0, options.clone()).unwrap_err();
