@@ -191,17 +191,6 @@ fn co_rotating_and_inertial_unknowns_give_the_same_response() {
     }
 }
 
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-}
-
 fn compiled_pump() -> Box<dyn Model> {
     Box::new(mbd_models::maglev_pump::model(&Default::default()).expect("pattern"))
 }
@@ -213,7 +202,7 @@ fn compiled_pump() -> Box<dyn Model> {
 fn the_co_rotating_jacobian_equals_central_differences() {
     let m = co_rotating(compiled_pump()).unwrap_or_else(|e| panic!("{e}"));
     let n = m.n_unknowns();
-    let mut rng = Lcg(11);
+    let mut rng = mbd_runtime::Lcg(11);
     let y: Vec<f64> = (0..n).map(|_| rng.next()).collect();
     let yp: Vec<f64> = (0..n).map(|_| rng.next()).collect();
     let check = mbd_runtime::check_jacobian(&m, 0.2037, &y, &yp, 15.0, &vec![1e-3; n], 1e-9);

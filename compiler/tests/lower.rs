@@ -65,18 +65,6 @@ fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0_f64, |a, x| a.max(x.abs()))
 }
 
-/// A repeatable pseudo-random sequence (no dependency needed for test states).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-}
-
 #[test]
 fn jacobians_equal_central_differences_at_random_states() {
     for (name, text) in [
@@ -87,7 +75,7 @@ fn jacobians_equal_central_differences_at_random_states() {
     ] {
         let m = interpreter(text);
         let n = m.n_unknowns();
-        let mut rng = Lcg(7);
+        let mut rng = mbd_runtime::Lcg(7);
         for trial in 0..3 {
             let y: Vec<f64> = (0..n).map(|_| rng.next()).collect();
             let yp: Vec<f64> = (0..n).map(|_| rng.next()).collect();
@@ -310,7 +298,7 @@ fn symbolic_velocity_forces_equal_the_closed_form_up_to_the_quaternion_direction
             [-l[3], l[2], -l[1], l[0]],
         ]
     };
-    let mut rng = Lcg(11);
+    let mut rng = mbd_runtime::Lcg(11);
     for _ in 0..5 {
         let mut l = [rng.next(), rng.next(), rng.next(), rng.next()];
         let n = l.iter().map(|x| x * x).sum::<f64>().sqrt();

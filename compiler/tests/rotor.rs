@@ -60,18 +60,6 @@ fn reference_value(file: &str, section: &str, index: usize, key: &str) -> f64 {
     panic!("{file}: no `{key}` in [{section}] #{index}")
 }
 
-/// A repeatable pseudo-random sequence in [-1, 1).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-}
-
 /// A typical magnitude of each unknown, from its name: positions 5e-5 m, quaternion parts
 /// 5e-5 (so a bearing's gap stays well inside the pump's 0.5 mm air gap), loop states 1e-5, velocities and multipliers 1 (the residual is at most quadratic
 /// in them, so central differences are exact in them for any step, and a large step keeps
@@ -147,7 +135,7 @@ fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_state
         let n = m.n_unknowns();
         let (y0, _) = m.initial(0.0).unwrap_or_else(|e| panic!("{name}: {e}"));
         let scale = scales(&m);
-        let mut rng = Lcg(11);
+        let mut rng = mbd_runtime::Lcg(11);
         for trial in 0..2 {
             // Displaced by up to a scale, moving at up to 10 scales per second (velocities: up
             // to 1 m/s and 1/s on top of the initial spin).

@@ -28,17 +28,6 @@ fn compiled(name: &str) -> Box<dyn Model> {
 
 const MODELS: &[&str] = mbd_models::COMPILED;
 
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-}
-
 fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
     let scale = a.iter().chain(b).fold(1e-300_f64, |m, x| m.max(x.abs()));
     a.iter()
@@ -56,7 +45,7 @@ fn compiled_models_equal_the_interpreter() {
         assert_eq!(c.unknown_names(), i.unknown_names());
         assert_eq!(c.output_names(), i.output_names());
         assert_eq!(c.pattern(), i.pattern());
-        let mut rng = Lcg(3);
+        let mut rng = mbd_runtime::Lcg(3);
         for _ in 0..5 {
             let y: Vec<f64> = (0..n).map(|_| rng.next()).collect();
             let yp: Vec<f64> = (0..n).map(|_| rng.next()).collect();
@@ -96,7 +85,7 @@ fn compiled_jacobians_equal_central_differences() {
     for name in MODELS {
         let m = compiled(name);
         let n = m.n_unknowns();
-        let mut rng = Lcg(5);
+        let mut rng = mbd_runtime::Lcg(5);
         let y: Vec<f64> = (0..n).map(|_| rng.next()).collect();
         let yp: Vec<f64> = (0..n).map(|_| rng.next()).collect();
         let check = mbd_runtime::check_jacobian(&m, 0.2, &y, &yp, 15.0, &vec![1e-3; n], 1e-9);

@@ -5,6 +5,27 @@ use std::cell::RefCell;
 
 use crate::model::{CscPattern, Model, ModelError, ParamError};
 
+/// A repeatable pseudo-random sequence in [-1, 1) (a 64-bit linear congruential generator,
+/// Knuth's MMIX constants): the non-trivial test states at which [`check_jacobian`] and the
+/// compiled-against-interpreted tests compare, the same on every machine.
+#[derive(Clone, Debug)]
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    /// The next value.
+    #[allow(
+        clippy::should_implement_trait,
+        reason = "an infinite f64 stream, not an Iterator"
+    )]
+    pub fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
 /// Wraps a model and replaces its Jacobian by forward differences of its residual.
 ///
 /// Column `j` of `J = ∂F/∂y + c_j ∂F/∂y'` is one directional difference:

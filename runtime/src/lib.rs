@@ -71,7 +71,7 @@ mod radau;
 
 pub use corotating::{CoRotating, Spin};
 pub use error::{IntegrateError, Unknown};
-pub use fd::{FiniteDifference, JacobianCheck, check_jacobian};
+pub use fd::{FiniteDifference, JacobianCheck, Lcg, check_jacobian};
 pub use integrator::{Integrator, Statistics};
 pub use linear::{
     ComplexSparseLu, DenseLu, LinearError, LinearSolver, SolverChoice, SparseLu, SparseLuKind,
