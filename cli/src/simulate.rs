@@ -47,6 +47,10 @@ pub struct Args {
     /// matrix that does not turn with a rotor; see `mbd pump`).
     #[arg(long, value_enum, default_value_t = Frame::Inertial)]
     pub frame: Frame,
+    /// Radau IIA keeps its Jacobian while Newton contracts at least this fast (RADAU5's THET;
+    /// `mbd pump` uses 0.1 with co-rotating unknowns, where Jacobians stay valid for long).
+    #[arg(long, value_name = "RATE", default_value_t = Options::default().radau_jacobian_reuse)]
+    pub jacobian_reuse: f64,
     /// The most integration steps before the run stops with an error.
     #[arg(long, value_name = "N", default_value_t = Options::default().max_steps)]
     pub max_steps: usize,
@@ -173,12 +177,19 @@ pub fn run(args: &Args) -> Result<(), String> {
             .set_param(param, *value)
             .map_err(|e| format!("--set {param}={value}: {e}"))?;
     }
+    if !(0.0..1.0).contains(&args.jacobian_reuse) {
+        return Err(format!(
+            "--jacobian-reuse must be in [0, 1), got {}",
+            args.jacobian_reuse
+        ));
+    }
     if args.frame == Frame::CoRotating {
         model = co_rotating(model).map_err(|e| format!("{name}: {e}"))?;
     }
     let options = Options {
         max_steps: args.max_steps,
         method: args.method.into(),
+        radau_jacobian_reuse: args.jacobian_reuse,
         ..Options::with_tolerances(args.rtol, args.atol)
     };
     let out = args

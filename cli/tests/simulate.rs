@@ -444,3 +444,57 @@ fn invalid_times_are_refused() {
         assert!(stderr.contains(message), "{args:?}: {stderr}");
     }
 }
+
+/// `--frame co-rotating` and `--jacobian-reuse`: a spinning compiled model runs with them to
+/// the same outputs as without (an exact change of unknowns), and a reuse rate outside [0, 1)
+/// is refused with the reason.
+#[test]
+fn co_rotating_unknowns_run_and_a_bad_reuse_rate_is_refused() {
+    let dir = Scratch::new("frame");
+    let run = |out: &str, extra: &[&str]| {
+        let mut args = vec![
+            "simulate",
+            "rotating_cantilever",
+            "--t-end",
+            "0.05",
+            "--dt-out",
+            "0.01",
+            "--method",
+            "radau",
+            "--out",
+            out,
+        ];
+        args.extend_from_slice(extra);
+        let (code, _, stderr) = mbd(&dir.0, &args);
+        assert_eq!(code, 0, "{extra:?}: {stderr}");
+        read_csv(&dir.0.join(out)).1
+    };
+    let inertial = run("inertial.csv", &[]);
+    let co_rotating = run(
+        "co_rotating.csv",
+        &["--frame", "co-rotating", "--jacobian-reuse", "0.1"],
+    );
+    assert_eq!(inertial.len(), co_rotating.len());
+    for (a, b) in inertial.iter().zip(&co_rotating) {
+        for (x, y) in a.iter().zip(b) {
+            // Tip deflections of about 1e-4 m, each run within atol = 1e-8 m per step.
+            assert!((x - y).abs() < 1e-7, "{a:?} against {b:?}");
+        }
+    }
+    let (code, _, stderr) = mbd(
+        &dir.0,
+        &[
+            "simulate",
+            "rotating_cantilever",
+            "--t-end",
+            "0.01",
+            "--jacobian-reuse",
+            "1",
+        ],
+    );
+    assert_ne!(code, 0);
+    assert!(
+        stderr.contains("--jacobian-reuse must be in [0, 1), got 1"),
+        "{stderr}"
+    );
+}
