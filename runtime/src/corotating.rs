@@ -196,8 +196,8 @@ impl<M: Model> CoRotating<M> {
             }
             for k in 0..4 {
                 for (index, role) in [
-                    (spin.lambda + k, Role::Lambda(s, k)),
-                    (spin.rate + k, Role::Rate(s, k)),
+                    (spin.lambda.saturating_add(k), Role::Lambda(s, k)),
+                    (spin.rate.saturating_add(k), Role::Rate(s, k)),
                 ] {
                     match roles.get_mut(index) {
                         Some(r @ Role::Plain) => *r = role,
@@ -248,8 +248,7 @@ impl<M: Model> CoRotating<M> {
     pub fn to_inner(&self, t: f64, y: &[f64], yp: &[f64], y_out: &mut [f64], yp_out: &mut [f64]) {
         y_out.copy_from_slice(y);
         yp_out.copy_from_slice(yp);
-        for spin in &self.spins {
-            let [p, pd, pdd] = spin.matrices(t);
+        for (spin, [p, pd, pdd]) in each_spin(&self.spins, t) {
             let l = group(y, spin.lambda);
             let w = group(y, spin.rate);
             let lp = group(yp, spin.lambda);
@@ -268,8 +267,7 @@ impl<M: Model> CoRotating<M> {
 
     /// The inverse of [`CoRotating::to_inner`]: `(ỹ, ỹ')` from the wrapped model's `(y, y')`.
     fn inner_to_own(&self, t: f64, y: &mut [f64], yp: &mut [f64]) {
-        for spin in &self.spins {
-            let [p, pd, pdd] = spin.matrices(t);
+        for (spin, [p, pd, pdd]) in each_spin(&self.spins, t) {
             // Pᵀ x, and the products of P's derivatives with the new values.
             let back = |x: [f64; 4]| -> [f64; 4] {
                 std::array::from_fn(|j| (0..4).map(|k| p[k][j] * x[k]).sum())
@@ -293,6 +291,20 @@ impl<M: Model> CoRotating<M> {
             }
         }
     }
+}
+
+/// Each spin with its P, Ṗ and P̈ at `t`, computed once for a run of spins that share Ω and a
+/// (a shaft's nodes; computed per spin, the sines and cosines took about 3 % of the pump's run).
+fn each_spin(spins: &[Spin], t: f64) -> impl Iterator<Item = (&Spin, [[[f64; 4]; 4]; 3])> {
+    let mut last: Option<(&Spin, [[[f64; 4]; 4]; 3])> = None;
+    spins.iter().map(move |spin| {
+        let matrices = match last {
+            Some((prev, m)) if prev.omega == spin.omega && prev.axis == spin.axis => m,
+            _ => spin.matrices(t),
+        };
+        last = Some((spin, matrices));
+        (spin, matrices)
+    })
 }
 
 fn group(x: &[f64], at: usize) -> [f64; 4] {
@@ -391,8 +403,7 @@ impl<M: Model> Model for CoRotating<M> {
         self.to_inner(t, y, yp, yi, ypi);
         self.inner.residual(t, yi, ypi, ri);
         r.copy_from_slice(ri);
-        for spin in &self.spins {
-            let p = spin.matrices(t)[0];
+        for (spin, [p, ..]) in each_spin(&self.spins, t) {
             for at in [spin.lambda, spin.rate] {
                 let x = group(ri, at);
                 for j in 0..4 {
@@ -432,9 +443,8 @@ impl<M: Model> Model for CoRotating<M> {
                 *jy = (a - *jy) / cj;
             }
         }
-        for (s, spin) in self.spins.iter().enumerate() {
+        for (s, (_, matrices)) in each_spin(&self.spins, t).enumerate() {
             let slot = coef_slot(s, 0, 0, 0) as usize;
-            let matrices = spin.matrices(t);
             coefs[slot..slot + 48].copy_from_slice(matrices.as_flattened().as_flattened());
         }
         values.fill(0.0);
@@ -645,6 +655,7 @@ mod tests {
             (vec![spin(0, 2, x, 3.0)], "in two groups"),
             (vec![spin(0, 4, [f64::NAN; 3], 3.0)], "unit vector"),
             (vec![spin(0, 7, x, 3.0)], "past the model's 10"),
+            (vec![spin(usize::MAX, 4, x, 3.0)], "past the model's 10"),
             (vec![spin(0, 4, [1.0, 1.0, 0.0], 3.0)], "unit vector"),
             (vec![spin(0, 4, x, f64::NAN)], "finite"),
         ];
