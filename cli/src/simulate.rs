@@ -1,6 +1,7 @@
 //! `mbd simulate`: loads a model (a `.mbd` file, run by the interpreter, or a model compiled
-//! into `mbd-models` by name), sets its params, integrates it with the BDF integrator, streams
-//! the outputs to CSV with a progress bar on a terminal, and prints a summary.
+//! into `mbd-models` by name), sets its params, integrates it (BDF or Radau IIA, `--method`;
+//! spinning bodies in inertial or co-rotating unknowns, `--frame`), streams the outputs to CSV
+//! with a progress bar on a terminal, and prints a summary.
 
 use std::fs::File;
 use std::io::{BufWriter, IsTerminal};
