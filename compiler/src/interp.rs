@@ -353,35 +353,35 @@ impl Compiled {
             let (ops, at) = (&self.operands[start..end], self.base + start);
             start = end;
             // `v` is the scratch, `[a, b, c]` an instruction's operands.
-            let mut each = |value: fn(&[f64], [usize; 3]) -> f64| {
-                for (s, op) in (at..).zip(ops) {
-                    scratch[s] = value(scratch, op.map(|i| i as usize));
-                }
-            };
             match batch.kind {
-                Kind::Add => each(|v, [a, b, _]| v[a] + v[b]),
-                Kind::Sub => each(|v, [a, b, _]| v[a] - v[b]),
-                Kind::Mul => each(|v, [a, b, _]| v[a] * v[b]),
-                Kind::MulAdd => each(|v, [a, b, c]| v[a] * v[b] + v[c]),
-                Kind::Div => each(|v, [a, b, _]| v[a] / v[b]),
-                Kind::Neg => each(|v, [a, _, _]| -v[a]),
-                Kind::Powi => each(|v, [a, n, _]| v[a].powi(n as u32 as i32)),
-                Kind::Pow => each(|v, [a, b, _]| v[a].powf(v[b])),
-                Kind::Call(f) => {
-                    for (s, op) in (at..).zip(ops) {
-                        scratch[s] = f.apply(scratch[op[0] as usize]);
-                    }
-                }
-                Kind::Call2(f) => {
-                    for (s, op) in (at..).zip(ops) {
-                        scratch[s] = f.apply(scratch[op[0] as usize], scratch[op[1] as usize]);
-                    }
-                }
+                Kind::Add => each(scratch, at, ops, |v, [a, b, _]| v[a] + v[b]),
+                Kind::Sub => each(scratch, at, ops, |v, [a, b, _]| v[a] - v[b]),
+                Kind::Mul => each(scratch, at, ops, |v, [a, b, _]| v[a] * v[b]),
+                Kind::MulAdd => each(scratch, at, ops, |v, [a, b, c]| v[a] * v[b] + v[c]),
+                Kind::Div => each(scratch, at, ops, |v, [a, b, _]| v[a] / v[b]),
+                Kind::Neg => each(scratch, at, ops, |v, [a, _, _]| -v[a]),
+                Kind::Powi => each(scratch, at, ops, |v, [a, n, _]| v[a].powi(n as u32 as i32)),
+                Kind::Pow => each(scratch, at, ops, |v, [a, b, _]| v[a].powf(v[b])),
+                Kind::Call(f) => each(scratch, at, ops, |v, [a, _, _]| f.apply(v[a])),
+                Kind::Call2(f) => each(scratch, at, ops, |v, [a, b, _]| f.apply(v[a], v[b])),
             }
         }
         for (o, &s) in out.iter_mut().zip(&self.outputs) {
             *o = scratch[s as usize];
         }
+    }
+}
+
+/// Runs one batch: instruction `k` of `ops` writes `value(scratch, its operands)` into slot
+/// `at + k` (a loop per kind, monomorphised, with no dispatch inside).
+fn each(
+    scratch: &mut [f64],
+    at: usize,
+    ops: &[[u32; 3]],
+    value: impl Fn(&[f64], [usize; 3]) -> f64,
+) {
+    for (s, op) in (at..).zip(ops) {
+        scratch[s] = value(scratch, op.map(|i| i as usize));
     }
 }
 
