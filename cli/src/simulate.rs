@@ -52,6 +52,11 @@ pub struct Args {
     /// `mbd pump` uses 0.1 with co-rotating unknowns, where Jacobians stay valid for long).
     #[arg(long, value_name = "RATE", default_value_t = Options::default().radau_jacobian_reuse)]
     pub jacobian_reuse: f64,
+    /// Radau IIA keeps its step size (and its factorisations) while the proposed one is
+    /// within LO..HI times it (RADAU5's WORK(5), WORK(6); RADAU5 suggests 0.99,2 for large
+    /// systems). Given as `LO,HI` with 0 < LO <= 1 <= HI.
+    #[arg(long, value_name = "LO,HI", value_parser = parse_range, default_value = "1,1.2")]
+    pub keep_step: [f64; 2],
     /// The most integration steps before the run stops with an error.
     #[arg(long, value_name = "N", default_value_t = Options::default().max_steps)]
     pub max_steps: usize,
@@ -119,6 +124,20 @@ pub fn parse_assignment(text: &str) -> Result<(String, f64), String> {
     Ok((name.to_owned(), value))
 }
 
+/// `LO,HI` into `[LO, HI]`, for `--keep-step` (the bounds are checked with the run's other
+/// options).
+pub fn parse_range(text: &str) -> Result<[f64; 2], String> {
+    let number = |s: &str| {
+        s.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("`{}` is not a number (in `{text}`)", s.trim()))
+    };
+    match text.split_once(',') {
+        Some((lo, hi)) => Ok([number(lo)?, number(hi)?]),
+        None => Err(format!("expected LO,HI, got `{text}`")),
+    }
+}
+
 /// The most output rows a run may ask for (a typo in `--dt-out` should not fill the disk).
 const MAX_ROWS: f64 = 1e8;
 
@@ -184,6 +203,12 @@ pub fn run(args: &Args) -> Result<(), String> {
             args.jacobian_reuse
         ));
     }
+    let [lo, hi] = args.keep_step;
+    if !(lo > 0.0 && lo <= 1.0 && hi >= 1.0 && hi.is_finite()) {
+        return Err(format!(
+            "--keep-step must be LO,HI with 0 < LO <= 1 <= HI (finite), got {lo},{hi}"
+        ));
+    }
     if args.frame == Frame::CoRotating {
         model = co_rotating(model).map_err(|e| format!("{name}: {e}"))?;
     }
@@ -191,6 +216,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         max_steps: args.max_steps,
         method: args.method.into(),
         radau_jacobian_reuse: args.jacobian_reuse,
+        radau_keep_step: args.keep_step,
         ..Options::with_tolerances(args.rtol, args.atol)
     };
     let out = args

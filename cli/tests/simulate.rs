@@ -445,9 +445,10 @@ fn invalid_times_are_refused() {
     }
 }
 
-/// `--frame co-rotating` and `--jacobian-reuse`: a spinning compiled model runs with them to
-/// the same outputs as without (an exact change of unknowns), and a reuse rate outside [0, 1)
-/// is refused with the reason.
+/// `--frame co-rotating`, `--jacobian-reuse` and `--keep-step`: a spinning compiled model
+/// runs with them to the same outputs as without (an exact change of unknowns, and step
+/// sizes within the same error test), and a reuse rate outside [0, 1) or a keep range that
+/// does not hold 1 is refused with the reason.
 #[test]
 fn co_rotating_unknowns_run_and_a_bad_reuse_rate_is_refused() {
     let dir = Scratch::new("frame");
@@ -472,7 +473,14 @@ fn co_rotating_unknowns_run_and_a_bad_reuse_rate_is_refused() {
     let inertial = run("inertial.csv", &[]);
     let co_rotating = run(
         "co_rotating.csv",
-        &["--frame", "co-rotating", "--jacobian-reuse", "0.1"],
+        &[
+            "--frame",
+            "co-rotating",
+            "--jacobian-reuse",
+            "0.1",
+            "--keep-step",
+            "0.99,2",
+        ],
     );
     assert_eq!(inertial.len(), co_rotating.len());
     for (a, b) in inertial.iter().zip(&co_rotating) {
@@ -497,4 +505,23 @@ fn co_rotating_unknowns_run_and_a_bad_reuse_rate_is_refused() {
         stderr.contains("--jacobian-reuse must be in [0, 1), got 1"),
         "{stderr}"
     );
+    for (range, message) in [
+        ("1.1,2", "--keep-step must be LO,HI with 0 < LO <= 1 <= HI"),
+        ("0.9", "expected LO,HI, got `0.9`"),
+        ("0.9,x", "`x` is not a number"),
+    ] {
+        let (code, _, stderr) = mbd(
+            &dir.0,
+            &[
+                "simulate",
+                "rotating_cantilever",
+                "--t-end",
+                "0.01",
+                "--keep-step",
+                range,
+            ],
+        );
+        assert_ne!(code, 0);
+        assert!(stderr.contains(message), "{range}: {stderr}");
+    }
 }

@@ -1,7 +1,8 @@
 //! The pump study's claims on short runs of the compiled pump (issue 6): on a fixed deck the
 //! closed loop at 3000 rpm is stable and settles to the unbalance response, periodic at the
 //! spin frequency; the moving decks move the rotor more than the fixed one; no run fails; BDF
-//! and Radau IIA give the same response, and so do the co-rotating and the inertial unknowns.
+//! and Radau IIA give the same response, and so do the co-rotating and the inertial unknowns;
+//! the default tolerances give the gaps within atol of a much tighter run.
 
 use mbd_cli::simulate::co_rotating;
 use mbd_cli::studies::pump::{CASES, Frame, Settings, run_case};
@@ -191,6 +192,28 @@ fn co_rotating_and_inertial_unknowns_give_the_same_response() {
     }
 }
 
+/// The study's default tolerances (rtol 1e-6, atol 1e-8) against a run a thousand times
+/// tighter (rtol 1e-9, atol 1e-11): the error of the default run's gaps, which the README's
+/// tables and figures are made of. Over the whole 10.5 s cases the same comparison gave
+/// 2.4e-10 m (fixed deck) and 2.7e-9 m (pitching deck), against a reference whose own error
+/// (rtol 1e-9, atol 1e-12 against it) was 1.1e-11 m.
+#[test]
+fn the_default_tolerances_give_the_gaps_within_atol() {
+    let tight = Settings {
+        rtol: 1e-9,
+        atol: 1e-11,
+        ..short("pump_tight")
+    };
+    for (diff, size) in compare(&short("pump_default"), &tight) {
+        // The local error test holds each step within rtol·|y| + atol, atol = 1e-8 m on the
+        // positions; the global error should stay within that (measured 2.4e-10 m here).
+        assert!(
+            diff < 1e-8,
+            "{diff:e} m off the tight run (gaps up to {size:e} m)"
+        );
+    }
+}
+
 fn compiled_pump() -> Box<dyn Model> {
     Box::new(mbd_models::maglev_pump::model(&Default::default()).expect("pattern"))
 }
@@ -301,4 +324,29 @@ fn co_rotating_quaternions_stay_put_while_the_rotor_turns() {
     // vibrates (measured 6e-5 at most).
     assert!(turning.iter().all(|&d| d > 0.5), "{turning:?}");
     assert!(still.iter().all(|&d| d < 1e-3), "{still:?}");
+}
+
+/// `mbd pump` refuses bad flags with the flag and the value, before running anything.
+#[test]
+fn bad_pump_flags_are_refused_with_the_reason() {
+    for (args, message) in [
+        (&["--atol", "0"][..], "--atol must be positive, got 0"),
+        (&["--rtol", "NaN"][..], "--rtol must be positive, got NaN"),
+        (&["--periods=-1"][..], "--periods must be positive, got -1"),
+        (
+            &["--cases", "fixed,sideways"][..],
+            "no case `sideways`; the cases are fixed, pitching, rolling",
+        ),
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_mbd"))
+            .arg("pump")
+            .args(args)
+            .arg("--out")
+            .arg(std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pump_bad_flags"))
+            .output()
+            .expect("mbd runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} was accepted");
+        assert!(stderr.contains(message), "{args:?}: {stderr}");
+    }
 }

@@ -11,6 +11,7 @@ use faer::sparse::linalg::lu::{
     LuRef, LuSymbolicParams, NumericLu, SymbolicLu, factorize_symbolic_lu,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::traits::ComplexField;
 use faer::{Conj, MatMut, Par, c64};
 use nalgebra::{DMatrix, DVectorViewMut};
 
@@ -173,7 +174,7 @@ impl LinearSolver for DenseLu {
     }
 }
 
-/// Which of faer's sparse LU variants [`SparseLu`] uses.
+/// Which of faer's sparse LU variants [`SparseLu`] and [`ComplexSparseLu`] use.
 ///
 /// Only the simplicial variant refactorises without allocating (faer 0.24's supernodal
 /// numeric LU builds fresh vectors on every factorisation), so it is the default: it keeps
@@ -194,23 +195,9 @@ pub enum SparseLuKind {
 /// Sparse LU (faer): COLAMD ordering and symbolic analysis once at construction, numeric
 /// factorisation with partial pivoting on every [`LinearSolver::factor`], reusing its storage
 /// (simplicial variant; see [`SparseLuKind`]).
+#[derive(Debug)]
 pub struct SparseLu {
-    n: usize,
-    symbolic_matrix: SymbolicSparseColMat<usize>,
-    symbolic: SymbolicLu<usize>,
-    numeric: NumericLu<usize, f64>,
-    factor_mem: MemBuffer,
-    solve_mem: MemBuffer,
-    factored: bool,
-}
-
-impl fmt::Debug for SparseLu {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("SparseLu")
-            .field("n", &self.n)
-            .field("nnz", &self.symbolic_matrix.row_idx().len())
-            .finish_non_exhaustive()
-    }
+    lu: FaerLu<f64>,
 }
 
 impl SparseLu {
@@ -222,85 +209,19 @@ impl SparseLu {
 
     /// Like [`SparseLu::new`], choosing the simplicial or supernodal variant.
     pub fn with_kind(pattern: &CscPattern, kind: SparseLuKind) -> Result<Self, LinearError> {
-        let (symbolic_matrix, symbolic) = analyse(pattern, kind)?;
-        let factor_req = symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default());
-        let solve_req = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
         Ok(Self {
-            n: pattern.n_cols(),
-            symbolic_matrix,
-            symbolic,
-            numeric: NumericLu::new(),
-            factor_mem: scratch(factor_req)?,
-            solve_mem: scratch(solve_req)?,
-            factored: false,
+            lu: FaerLu::new(pattern, kind)?,
         })
     }
 }
 
-/// COLAMD ordering and symbolic LU analysis of a square pattern, for the real and the
-/// complex sparse LU alike.
-fn analyse(
-    pattern: &CscPattern,
-    kind: SparseLuKind,
-) -> Result<(SymbolicSparseColMat<usize>, SymbolicLu<usize>), LinearError> {
-    let n = pattern.n_cols();
-    if pattern.n_rows() != n {
-        return Err(LinearError::Structure(format!(
-            "pattern is {}×{n}, not square",
-            pattern.n_rows()
-        )));
-    }
-    let symbolic_matrix = SymbolicSparseColMat::new_checked(
-        n,
-        n,
-        pattern.col_ptr().to_vec(),
-        None,
-        pattern.row_idx().to_vec(),
-    );
-    let params = LuSymbolicParams {
-        supernodal_flop_ratio_threshold: match kind {
-            SparseLuKind::Auto => SupernodalThreshold::AUTO,
-            SparseLuKind::Simplicial => SupernodalThreshold::FORCE_SIMPLICIAL,
-            SparseLuKind::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
-        },
-        ..LuSymbolicParams::default()
-    };
-    let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), params)
-        .map_err(|e| LinearError::Structure(format!("{e:?}")))?;
-    Ok((symbolic_matrix, symbolic))
-}
-
-fn scratch(req: faer::dyn_stack::StackReq) -> Result<MemBuffer, LinearError> {
-    MemBuffer::try_new(req).map_err(|e| LinearError::Structure(format!("{e:?}")))
-}
-
 impl LinearSolver for SparseLu {
     fn factor(&mut self, values: &[f64]) -> Result<(), LinearError> {
-        if self.n == 0 {
-            self.factored = true;
-            return Ok(());
-        }
-        self.factored = false;
-        let a = SparseColMatRef::new(self.symbolic_matrix.as_ref(), values);
-        let stack = MemStack::new(&mut self.factor_mem);
-        self.symbolic
-            .factorize_numeric_lu(&mut self.numeric, a, Par::Seq, stack, Default::default())
-            .map_err(|_| LinearError::Singular)?;
-        self.factored = true;
-        Ok(())
+        self.lu.factor(values)
     }
 
     fn solve(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
-        if !self.factored {
-            return Err(LinearError::Singular);
-        }
-        if self.n == 0 {
-            return Ok(());
-        }
-        let lu = LuRef::new_unchecked(&self.symbolic, &self.numeric);
-        let stack = MemStack::new(&mut self.solve_mem);
-        let b = MatMut::from_column_major_slice_mut(rhs, self.n, 1);
-        lu.solve_in_place_with_conj(Conj::No, b, Par::Seq, stack);
+        self.lu.solve(rhs)?;
         // faer accepts a zero pivot and divides by it; a singular matrix shows up here.
         if rhs.iter().any(|x| !x.is_finite()) {
             return Err(LinearError::Singular);
@@ -317,49 +238,25 @@ impl LinearSolver for SparseLu {
 /// [`CscPattern`] (faer, complex arithmetic): the second iteration matrix of the Radau IIA
 /// integrator, `∂F/∂y + ((α − iβ)/h) ∂F/∂y'`. Same ordering and variants as [`SparseLu`];
 /// refactorising reuses its storage (simplicial variant).
+#[derive(Debug)]
 pub struct ComplexSparseLu {
-    n: usize,
-    symbolic_matrix: SymbolicSparseColMat<usize>,
-    symbolic: SymbolicLu<usize>,
-    numeric: NumericLu<usize, c64>,
+    lu: FaerLu<c64>,
     values: Vec<c64>,
     rhs: Vec<c64>,
-    factor_mem: MemBuffer,
-    solve_mem: MemBuffer,
-    factored: bool,
-}
-
-impl fmt::Debug for ComplexSparseLu {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("ComplexSparseLu")
-            .field("n", &self.n)
-            .field("nnz", &self.values.len())
-            .finish_non_exhaustive()
-    }
 }
 
 impl ComplexSparseLu {
     /// A complex sparse solver for matrices with this (square) pattern.
     pub fn with_kind(pattern: &CscPattern, kind: SparseLuKind) -> Result<Self, LinearError> {
-        let (symbolic_matrix, symbolic) = analyse(pattern, kind)?;
-        let factor_req = symbolic.factorize_numeric_lu_scratch::<c64>(Par::Seq, Default::default());
-        let solve_req = symbolic.solve_in_place_scratch::<c64>(1, Par::Seq);
         Ok(Self {
-            n: pattern.n_cols(),
-            symbolic_matrix,
-            symbolic,
-            numeric: NumericLu::new(),
+            lu: FaerLu::new(pattern, kind)?,
             values: vec![c64::new(0.0, 0.0); pattern.nnz()],
             rhs: vec![c64::new(0.0, 0.0); pattern.n_cols()],
-            factor_mem: scratch(factor_req)?,
-            solve_mem: scratch(solve_req)?,
-            factored: false,
         })
     }
 
     /// Factorises `A + iB`, given the values of `A` and of `B` in the pattern.
     pub fn factor(&mut self, re: &[f64], im: &[f64]) -> Result<(), LinearError> {
-        self.factored = false;
         let nnz = self.values.len();
         if re.len() != nnz || im.len() != nnz {
             return Err(LinearError::Structure(format!(
@@ -371,43 +268,24 @@ impl ComplexSparseLu {
         for ((v, &a), &b) in self.values.iter_mut().zip(re).zip(im) {
             *v = c64::new(a, b);
         }
-        if self.n == 0 {
-            self.factored = true;
-            return Ok(());
-        }
-        let a = SparseColMatRef::new(self.symbolic_matrix.as_ref(), &self.values);
-        let stack = MemStack::new(&mut self.factor_mem);
-        self.symbolic
-            .factorize_numeric_lu(&mut self.numeric, a, Par::Seq, stack, Default::default())
-            .map_err(|_| LinearError::Singular)?;
-        self.factored = true;
-        Ok(())
+        self.lu.factor(&self.values)
     }
 
     /// Overwrites `x + iy` with `(A + iB)⁻¹ (x + iy)`, using the last factorisation; on an
     /// error `x` and `y` are left as they were.
     pub fn solve(&mut self, x: &mut [f64], y: &mut [f64]) -> Result<(), LinearError> {
-        if !self.factored {
-            return Err(LinearError::Singular);
-        }
-        if x.len() != self.n || y.len() != self.n {
+        let n = self.rhs.len();
+        if x.len() != n || y.len() != n {
             return Err(LinearError::Structure(format!(
-                "right-hand sides of lengths {} and {} for {} unknowns",
+                "right-hand sides of lengths {} and {} for {n} unknowns",
                 x.len(),
                 y.len(),
-                self.n
             )));
-        }
-        if self.n == 0 {
-            return Ok(());
         }
         for ((r, &a), &b) in self.rhs.iter_mut().zip(x.iter()).zip(y.iter()) {
             *r = c64::new(a, b);
         }
-        let lu = LuRef::new_unchecked(&self.symbolic, &self.numeric);
-        let stack = MemStack::new(&mut self.solve_mem);
-        let b = MatMut::from_column_major_slice_mut(&mut self.rhs, self.n, 1);
-        lu.solve_in_place_with_conj(Conj::No, b, Par::Seq, stack);
+        self.lu.solve(&mut self.rhs)?;
         if self
             .rhs
             .iter()
@@ -421,6 +299,113 @@ impl ComplexSparseLu {
         }
         Ok(())
     }
+}
+
+/// faer's sparse LU of a real or complex matrix, behind [`SparseLu`] and [`ComplexSparseLu`]:
+/// COLAMD ordering and symbolic analysis once, numeric factorisation with partial pivoting
+/// every time.
+struct FaerLu<T> {
+    n: usize,
+    symbolic_matrix: SymbolicSparseColMat<usize>,
+    symbolic: SymbolicLu<usize>,
+    numeric: NumericLu<usize, T>,
+    factor_mem: MemBuffer,
+    solve_mem: MemBuffer,
+    factored: bool,
+}
+
+impl<T> fmt::Debug for FaerLu<T> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("FaerLu")
+            .field("n", &self.n)
+            .field("nnz", &self.symbolic_matrix.row_idx().len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl<T: ComplexField> FaerLu<T> {
+    fn new(pattern: &CscPattern, kind: SparseLuKind) -> Result<Self, LinearError> {
+        let n = pattern.n_cols();
+        if pattern.n_rows() != n {
+            return Err(LinearError::Structure(format!(
+                "pattern is {}×{n}, not square",
+                pattern.n_rows()
+            )));
+        }
+        let symbolic_matrix = SymbolicSparseColMat::new_checked(
+            n,
+            n,
+            pattern.col_ptr().to_vec(),
+            None,
+            pattern.row_idx().to_vec(),
+        );
+        let params = LuSymbolicParams {
+            supernodal_flop_ratio_threshold: match kind {
+                SparseLuKind::Auto => SupernodalThreshold::AUTO,
+                SparseLuKind::Simplicial => SupernodalThreshold::FORCE_SIMPLICIAL,
+                SparseLuKind::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
+            },
+            ..LuSymbolicParams::default()
+        };
+        let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), params)
+            .map_err(|e| LinearError::Structure(format!("{e:?}")))?;
+        let factor_req = symbolic.factorize_numeric_lu_scratch::<T>(Par::Seq, Default::default());
+        let solve_req = symbolic.solve_in_place_scratch::<T>(1, Par::Seq);
+        Ok(Self {
+            n,
+            symbolic_matrix,
+            symbolic,
+            numeric: NumericLu::new(),
+            factor_mem: scratch(factor_req)?,
+            solve_mem: scratch(solve_req)?,
+            factored: false,
+        })
+    }
+
+    fn factor(&mut self, values: &[T]) -> Result<(), LinearError> {
+        self.factored = false;
+        if values.len() != self.symbolic_matrix.row_idx().len() {
+            return Err(LinearError::Structure(format!(
+                "{} values for a pattern of {} entries",
+                values.len(),
+                self.symbolic_matrix.row_idx().len()
+            )));
+        }
+        if self.n > 0 {
+            let a = SparseColMatRef::new(self.symbolic_matrix.as_ref(), values);
+            let stack = MemStack::new(&mut self.factor_mem);
+            self.symbolic
+                .factorize_numeric_lu(&mut self.numeric, a, Par::Seq, stack, Default::default())
+                .map_err(|_| LinearError::Singular)?;
+        }
+        self.factored = true;
+        Ok(())
+    }
+
+    fn solve(&mut self, rhs: &mut [T]) -> Result<(), LinearError> {
+        if !self.factored {
+            return Err(LinearError::Singular);
+        }
+        if rhs.len() != self.n {
+            return Err(LinearError::Structure(format!(
+                "a right-hand side of length {} for {} unknowns",
+                rhs.len(),
+                self.n
+            )));
+        }
+        if self.n == 0 {
+            return Ok(());
+        }
+        let lu = LuRef::new_unchecked(&self.symbolic, &self.numeric);
+        let stack = MemStack::new(&mut self.solve_mem);
+        let b = MatMut::from_column_major_slice_mut(rhs, self.n, 1);
+        lu.solve_in_place_with_conj(Conj::No, b, Par::Seq, stack);
+        Ok(())
+    }
+}
+
+fn scratch(req: faer::dyn_stack::StackReq) -> Result<MemBuffer, LinearError> {
+    MemBuffer::try_new(req).map_err(|e| LinearError::Structure(format!("{e:?}")))
 }
 
 #[cfg(test)]
@@ -493,6 +478,20 @@ mod tests {
         let mut r = [1.0, 2.0];
         let res = s.factor(&v).and_then(|_| s.solve(&mut r));
         assert_eq!(res, Err(LinearError::Singular));
+    }
+
+    #[test]
+    fn wrong_lengths_are_errors_not_panics() {
+        let (p, v) = tridiag(5);
+        let structure = |r: Result<(), LinearError>| matches!(r, Err(LinearError::Structure(_)));
+        let mut s = SparseLu::new(&p).unwrap();
+        assert!(structure(s.factor(&v[1..])));
+        s.factor(&v).unwrap();
+        assert!(structure(s.solve(&mut [1.0; 4])));
+        let mut c = ComplexSparseLu::with_kind(&p, SparseLuKind::Supernodal).unwrap();
+        assert!(structure(c.factor(&v, &v[1..])));
+        c.factor(&v, &v).unwrap();
+        assert!(structure(c.solve(&mut [1.0; 5], &mut [1.0; 6])));
     }
 
     #[test]

@@ -132,8 +132,10 @@ pub enum Method {
     ///   `atol' = atol·rtol'/rtol`, which makes the global error track the requested `rtol`.
     /// * **Step size**: `h_new = h·min(8, max(1/5, fac/‖e‖^(1/4)))`, `fac = 0.9(1 + 2·7)/(k + 2·7)`
     ///   after `k` Newton iterations, with Gustafsson's predictive controller after accepted
-    ///   steps. `h` and the factorisations are kept when `h_new/h ∈ [1, 1.2]` and Newton
-    ///   contracted by `θ ≤ 0.001`; the Jacobian is kept when `θ ≤ 0.001`.
+    ///   steps. `h` and the factorisations are kept when `h_new/h` is within
+    ///   `radau_keep_step` (default `[1, 1.2]`) and Newton contracted by
+    ///   `θ ≤ radau_jacobian_reuse` (default 0.001); the Jacobian is kept when `θ` is that
+    ///   small.
     /// * **Starting values** for Newton: the collocation polynomial of the last step, extrapolated;
     ///   on the first step `Zᵢ = cᵢ h y'₀`. The same polynomial (through `yₙ₋₁` and the three
     ///   stages) gives the output between steps ([`crate::Integrator::interpolate`]).
@@ -150,7 +152,7 @@ pub enum Method {
     /// `max_steps`, `h_init`, `h_max`, `h_min`, `t_stop`, `solver` (for `E₁`; `E₂` always
     /// uses the complex sparse LU), `check_initial`,
     /// `max_convergence_failures`, `max_error_test_failures` and its own
-    /// `radau_jacobian_reuse`. `max_order`, `max_newton_iterations`, `newton_tolerance` and
+    /// `radau_jacobian_reuse` and `radau_keep_step`. `max_order`, `max_newton_iterations`, `newton_tolerance` and
     /// `polish_algebraic` belong to BDF.
     Radau5,
 }
@@ -235,6 +237,28 @@ pub struct Options {
     /// inertial unknowns the iteration matrix turns with the rotor, and 0.1 took 1.7× the
     /// steps from Newton failures.
     pub radau_jacobian_reuse: f64,
+    /// Radau IIA keeps its step size, and so its factorisations, when the size proposed
+    /// after an accepted step is within this range of it, `[lo, hi]` with `lo ≤ 1 ≤ hi`, and
+    /// the Jacobian is kept too (RADAU5's `WORK(5)`, `WORK(6)`, default `[1, 1.2]`). RADAU5
+    /// suggests `[0.99, 2]` for large systems, where a factorisation costs much against a
+    /// Newton iteration: a step a little longer than proposed stays under the error test's
+    /// control, and one shorter than allowed costs steps, not accuracy.
+    ///
+    /// Steps and factorisations on the maglev pump with co-rotating unknowns over 10.5 s
+    /// (`radau_jacobian_reuse` 0.1; a real and a complex factorisation cost about six Newton
+    /// iterations there):
+    ///
+    /// | range | fixed deck | pitching deck | rolling deck |
+    /// |---|---|---|---|
+    /// | `[1, 1.2]` | 7495, 241 | 6135, 2589 | 7393, 493 |
+    /// | `[0.9, 1.2]` | 7424, 178 | 6059, 2038 | 7160, 220 |
+    /// | `[0.95, 1.5]` | 8085, 81 | 6614, 574 | 7850, 117 |
+    /// | `[0.99, 2]` | 11196, 34 | 7567, 494 | 9773, 87 |
+    ///
+    /// A wide range saves the pitching deck's factorisations, but holds the step below what
+    /// the error allows elsewhere; no range was faster on all three cases, so the pump study
+    /// keeps the default.
+    pub radau_keep_step: [f64; 2],
 }
 
 impl Default for Options {
@@ -257,6 +281,7 @@ impl Default for Options {
             newton_tolerance: 0.33,
             polish_algebraic: false,
             radau_jacobian_reuse: 0.001,
+            radau_keep_step: [1.0, 1.2],
         }
     }
 }
@@ -326,6 +351,12 @@ impl Options {
             return Err(format!(
                 "radau_jacobian_reuse must be in [0, 1), got {}",
                 self.radau_jacobian_reuse
+            ));
+        }
+        let [lo, hi] = self.radau_keep_step;
+        if !(lo > 0.0 && lo <= 1.0 && hi >= 1.0 && hi.is_finite()) {
+            return Err(format!(
+                "radau_keep_step must be [lo, hi] with 0 < lo <= 1 <= hi < inf, got [{lo}, {hi}]"
             ));
         }
         Ok(())

@@ -22,9 +22,6 @@ const SAFE: f64 = 0.9;
 /// The new step is at least `h/5` and at most `8h` (RADAU5's `FACL`, `FACR`).
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 8.0;
-/// The step size (and so the factorisations) is kept when the proposed one is within this
-/// ratio of it (RADAU5's `QUOT1`, `QUOT2`).
-const KEEP_STEP: std::ops::RangeInclusive<f64> = 1.0..=1.2;
 
 /// The Radau IIA tableau and its transformation to the eigenbasis of `A⁻¹`.
 ///
@@ -615,7 +612,8 @@ impl<M: Model> Radau<M> {
                 let contracted = self.theta <= self.options.radau_jacobian_reuse;
                 self.have_jacobian = contracted;
                 self.jacobian_fresh = false;
-                if !(contracted && KEEP_STEP.contains(&(h_new / self.h))) {
+                let [lo, hi] = self.options.radau_keep_step;
+                if !(contracted && (lo..=hi).contains(&(h_new / self.h))) {
                     self.h = h_new;
                 }
                 return Ok(());

@@ -359,6 +359,18 @@ fn bad_inputs_are_refused_not_panicked_on() {
             radau_jacobian_reuse: f64::NAN,
             ..Options::default()
         },
+        Options {
+            radau_keep_step: [1.1, 2.0],
+            ..Options::default()
+        },
+        Options {
+            radau_keep_step: [0.9, 0.95],
+            ..Options::default()
+        },
+        Options {
+            radau_keep_step: [f64::NAN, 2.0],
+            ..Options::default()
+        },
     ];
     for options in bad {
         let err = Integrator::new(decay(0.0), 0.0, options.clone()).unwrap_err();

@@ -382,6 +382,14 @@ pub struct Args {
     /// that the iteration matrix does not turn with it) or inertial (as the model states them).
     #[arg(long, value_enum, default_value_t = Frame::CoRotating)]
     pub frame: Frame,
+    /// Relative tolerance of the integrator's local error test.
+    #[arg(long, value_name = "R", default_value_t = Settings::default().rtol)]
+    pub rtol: f64,
+    /// Absolute tolerance of the integrator's local error test, for all unknowns (m for the
+    /// positions the gaps are made of). The README's table gives the gaps' error and the
+    /// speed for several values (`cargo bench -p mbd-cli --bench pump_tolerances`).
+    #[arg(long, value_name = "A", default_value_t = Settings::default().atol)]
+    pub atol: f64,
 }
 
 /// `mbd pump --lu`: faer's sparse LU variants.
@@ -407,6 +415,11 @@ pub fn command(args: &Args) -> Result<(), String> {
     if !(args.ramp > 0.0 && args.ramp.is_finite()) {
         return Err(format!("--ramp must be positive, got {}", args.ramp));
     }
+    for (flag, value) in [("--rtol", args.rtol), ("--atol", args.atol)] {
+        if !(value > 0.0 && value.is_finite()) {
+            return Err(format!("{flag} must be positive, got {value}"));
+        }
+    }
     let cases = args
         .cases
         .iter()
@@ -431,6 +444,8 @@ pub fn command(args: &Args) -> Result<(), String> {
         out: args.out.clone(),
         method: args.method.into(),
         frame: args.frame,
+        rtol: args.rtol,
+        atol: args.atol,
         ..Settings::default()
     };
     let report = run(&settings)?;

@@ -1,0 +1,95 @@
+//! Accuracy against speed on the pump study (`mbd pump`'s defaults: compiled, Radau IIA,
+//! co-rotating unknowns): each deck case at several tolerances, against a reference run at
+//! rtol 1e-9, atol 1e-11. Prints a table: wall time and real-time factor of each run (one at
+//! a time, so each has a core), its steps, Jacobians and factorisations, and the largest
+//! error of its gaps (the five bearing axes, every output row) against the reference.
+//!
+//! `cargo bench -p mbd-cli --bench pump_tolerances` (about two minutes; the references take
+//! most of it). `-- fixed` runs only the cases whose names contain `fixed`.
+
+use mbd_cli::studies::pump::{AXES, CASES, CaseResult, Settings, run_case};
+
+/// (rtol, atol) of the runs compared; the first is the study's default.
+const TOLERANCES: [(f64, f64); 5] = [
+    (1e-6, 1e-8),
+    (1e-6, 3e-8),
+    (1e-6, 1e-7),
+    (1e-5, 1e-8),
+    (1e-5, 1e-7),
+];
+
+/// The reference: a thousand times tighter than the default. On the pitching deck it differs
+/// by 1.1e-11 m at most from a run at atol 1e-12, so errors above 1e-10 m in the table are
+/// the compared run's. (At atol 1e-12 the rolling deck's Newton iteration stalls at round-off
+/// in the multipliers at t = 3.46 s.)
+const REFERENCE: (f64, f64) = (1e-9, 1e-11);
+
+fn run(case: usize, (rtol, atol): (f64, f64)) -> CaseResult {
+    let settings = Settings {
+        rtol,
+        atol,
+        out: std::env::temp_dir().join(format!("mbd_pump_tolerances_{rtol:e}_{atol:e}")),
+        ..Settings::default()
+    };
+    let result = run_case(CASES[case], &settings).unwrap_or_else(|e| panic!("{e}"));
+    if let Some(e) = &result.error {
+        panic!("{} at rtol {rtol:e}, atol {atol:e}: {e}", CASES[case].name);
+    }
+    result
+}
+
+/// The largest |gap − reference gap| over the axes and rows, m.
+fn error(run: &CaseResult, reference: &CaseResult) -> f64 {
+    AXES.iter()
+        .map(|axis| {
+            let (a, b) = (
+                run.table.column(axis).expect("a gap column"),
+                reference.table.column(axis).expect("a gap column"),
+            );
+            assert_eq!(a.len(), b.len(), "the same output rows");
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max)
+}
+
+fn row(name: &str, (rtol, atol): (f64, f64), r: &CaseResult, error: &str) {
+    println!(
+        "{:<9} {:>6.0e} {:>6.0e} {:>8.2} {:>8.1}x {:>7} {:>6} {:>6} {:>11}",
+        name,
+        rtol,
+        atol,
+        r.wall,
+        r.real_time_factor(),
+        r.stats.steps,
+        r.stats.jacobian_evaluations,
+        r.stats.factorizations,
+        error
+    );
+}
+
+fn main() {
+    let filter = std::env::args().skip(1).find(|a| !a.starts_with('-'));
+    println!(
+        "{:<9} {:>6} {:>6} {:>8} {:>9} {:>7} {:>6} {:>6} {:>11}",
+        "case", "rtol", "atol", "wall s", "real-time", "steps", "Jac", "LU", "gap error m"
+    );
+    for (case, c) in CASES.iter().enumerate() {
+        if filter.as_deref().is_some_and(|f| !c.name.contains(f)) {
+            continue;
+        }
+        let reference = run(case, REFERENCE);
+        for tolerances in TOLERANCES {
+            let r = run(case, tolerances);
+            row(
+                c.name,
+                tolerances,
+                &r,
+                &format!("{:.1e}", error(&r, &reference)),
+            );
+        }
+        row(c.name, REFERENCE, &reference, "reference");
+    }
+}
