@@ -168,7 +168,7 @@ fn bdf_and_radau_give_the_same_response() {
     };
     for (diff, _) in compare(&bdf, &radau) {
         // Each keeps its local errors within rtol·|y| + atol, atol = 1e-8 m for the
-        // positions the gaps are made of: the two agree to that (measured 1.9e-9 m at most,
+        // positions the gaps are made of: the two agree to that (measured 2.5e-10 m at most,
         // the gaps up to 1.2e-4 m).
         assert!(diff < 1e-8, "the methods differ by {diff:e} m");
     }
@@ -206,7 +206,7 @@ fn the_default_tolerances_give_the_gaps_within_atol() {
     };
     for (diff, size) in compare(&short("pump_default"), &tight) {
         // The local error test holds each step within rtol·|y| + atol, atol = 1e-8 m on the
-        // positions; the global error should stay within that (measured 2.4e-10 m here).
+        // positions; the global error should stay within that (measured 2.2e-10 m here).
         assert!(
             diff < 1e-8,
             "{diff:e} m off the tight run (gaps up to {size:e} m)"

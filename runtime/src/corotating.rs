@@ -26,11 +26,18 @@
 //!
 //! with J_y' = ((J_y + c J_y') − J_y)/c from two Jacobians of the wrapped model.
 //!
-//! The solution is the wrapped model's, but the error test sees other unknowns: the model's
-//! [`Model::norm_groups`] weigh a quaternion's rate by its norm, ‖λ'‖ = |ω|/2, and ‖w̃‖ is
-//! only the motion relative to the spin. The same rtol and atol hold a rotor's rates about
-//! `rtol·Ω/2 / atol` times more tightly in co-rotating unknowns (1.6e4 at 3000 rpm, rtol 1e-6,
-//! atol 1e-8).
+//! The solution is the wrapped model's, but the error test sees other unknowns, and weighs
+//! them component by component: the wrapper drops the model's [`Model::norm_groups`] of the
+//! spinning bodies. Those groups are there because an inertial quaternion's components cross
+//! zero twice per revolution, where a component's own size would collapse its tolerance to
+//! atol; λ̃ does not turn, its small components are the rotor's tilt (what a bearing gap is
+//! made of), and weighed by the group's ‖λ̃‖ = 1 they would be held only to rtol. So the same
+//! rtol and atol hold a rotor's tilt to atol, and its rates to atol where the model's groups
+//! held them to rtol·‖λ'‖ = rtol·Ω/2 (1.6e4 times looser at 3000 rpm, rtol 1e-6, atol 1e-8).
+//! On the maglev pump's pitching deck (10.5 s, Radau IIA) this took 7102 steps instead of
+//! 6135 with the groups, but 34 error-test failures instead of 174 and 688 factorisations
+//! instead of 2589, and its gaps' error against a much tighter run fell from 2.7e-9 to
+//! 8.2e-10 m; the fixed deck was unchanged (7514 against 7495 steps).
 
 use std::cell::RefCell;
 
@@ -463,8 +470,21 @@ impl<M: Model> Model for CoRotating<M> {
         self.inner.differential()
     }
 
+    /// The wrapped model's groups but those of the spinning bodies' λ̃ and w̃, which are
+    /// weighed component by component (module docs).
     fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
-        self.inner.norm_groups()
+        let spinning = |r: &std::ops::Range<usize>| {
+            self.spins.iter().any(|s| {
+                [s.lambda, s.rate]
+                    .iter()
+                    .any(|&at| r.start < at.saturating_add(4) && at < r.end)
+            })
+        };
+        self.inner
+            .norm_groups()
+            .into_iter()
+            .filter(|r| !spinning(r))
+            .collect()
     }
 
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
@@ -612,6 +632,10 @@ mod tests {
         fn differential(&self) -> &[bool] {
             &[]
         }
+        /// Two quaternion-like groups and one of two unknowns.
+        fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
+            vec![0..4, 4..8, 8..10]
+        }
         fn initial(&self, _t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
             Ok((vec![0.0; self.0], vec![0.0; self.0]))
         }
@@ -667,6 +691,23 @@ mod tests {
                 .to_string();
             assert!(error.contains(reason), "{error}");
         }
+    }
+
+    /// The wrapper weighs a spinning body's λ̃ and w̃ component by component and keeps the
+    /// model's other norm groups; a finite-difference wrapper keeps them all.
+    #[test]
+    fn spinning_bodies_leave_the_norm_groups() {
+        let spin = Spin {
+            lambda: 0,
+            rate: 4,
+            axis: [1.0, 0.0, 0.0],
+            omega: 3.0,
+        };
+        let wrapped =
+            CoRotating::new(Unknowns(10, CscPattern::dense(10)), vec![spin]).expect("a valid spin");
+        assert_eq!(wrapped.norm_groups(), vec![8..10]);
+        let differences = crate::FiniteDifference::new(Unknowns(10, CscPattern::dense(10)));
+        assert_eq!(differences.norm_groups(), vec![0..4, 4..8, 8..10]);
     }
 
     /// A body spinning at Ω about a: the spin read back from its initial values.

@@ -192,6 +192,10 @@ impl<M: Model> Model for FiniteDifference<M> {
         self.inner.differential()
     }
 
+    fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
+        self.inner.norm_groups()
+    }
+
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
         self.inner.initial(t0)
     }
