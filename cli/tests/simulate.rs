@@ -450,7 +450,7 @@ fn invalid_times_are_refused() {
 /// sizes within the same error test), and a reuse rate outside [0, 1) or a keep range that
 /// does not hold 1 is refused with the reason.
 #[test]
-fn co_rotating_unknowns_run_and_a_bad_reuse_rate_is_refused() {
+fn co_rotating_unknowns_run_and_bad_reuse_options_are_refused() {
     let dir = Scratch::new("frame");
     let run = |out: &str, extra: &[&str]| {
         let mut args = vec![
@@ -489,26 +489,19 @@ fn co_rotating_unknowns_run_and_a_bad_reuse_rate_is_refused() {
             assert!((x - y).abs() < 1e-7, "{a:?} against {b:?}");
         }
     }
-    let (code, _, stderr) = mbd(
-        &dir.0,
-        &[
-            "simulate",
-            "rotating_cantilever",
-            "--t-end",
-            "0.01",
+    for (flag, value, message) in [
+        (
             "--jacobian-reuse",
             "1",
-        ],
-    );
-    assert_ne!(code, 0);
-    assert!(
-        stderr.contains("--jacobian-reuse must be in [0, 1), got 1"),
-        "{stderr}"
-    );
-    for (range, message) in [
-        ("1.1,2", "--keep-step must be LO,HI with 0 < LO <= 1 <= HI"),
-        ("0.9", "expected LO,HI, got `0.9`"),
-        ("0.9,x", "`x` is not a number"),
+            "--jacobian-reuse must be in [0, 1), got 1",
+        ),
+        (
+            "--keep-step",
+            "1.1,2",
+            "--keep-step must be LO,HI with 0 < LO <= 1 <= HI",
+        ),
+        ("--keep-step", "0.9", "expected LO,HI, got `0.9`"),
+        ("--keep-step", "0.9,x", "`x` is not a number"),
     ] {
         let (code, _, stderr) = mbd(
             &dir.0,
@@ -517,11 +510,11 @@ fn co_rotating_unknowns_run_and_a_bad_reuse_rate_is_refused() {
                 "rotating_cantilever",
                 "--t-end",
                 "0.01",
-                "--keep-step",
-                range,
+                flag,
+                value,
             ],
         );
         assert_ne!(code, 0);
-        assert!(stderr.contains(message), "{range}: {stderr}");
+        assert!(stderr.contains(message), "{flag} {value}: {stderr}");
     }
 }
