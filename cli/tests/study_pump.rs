@@ -168,7 +168,7 @@ fn bdf_and_radau_give_the_same_response() {
     };
     for (diff, _) in compare(&bdf, &radau) {
         // Each keeps its local errors within rtol·|y| + atol, atol = 1e-8 m for the
-        // positions the gaps are made of: the two agree to that (measured 2.5e-10 m at most,
+        // positions the gaps are made of: the two agree to that (measured 2.4e-10 m at most,
         // the gaps up to 1.2e-4 m).
         assert!(diff < 1e-8, "the methods differ by {diff:e} m");
     }
@@ -195,8 +195,9 @@ fn co_rotating_and_inertial_unknowns_give_the_same_response() {
 /// The study's default tolerances (rtol 1e-6, atol 1e-8) against a run a thousand times
 /// tighter (rtol 1e-9, atol 1e-11): the error of the default run's gaps, which the README's
 /// tables and figures are made of. Over the whole 10.5 s cases the same comparison gave
-/// 2.4e-10 m (fixed deck) and 2.7e-9 m (pitching deck), against a reference whose own error
-/// (rtol 1e-9, atol 1e-12 against it) was 1.1e-11 m.
+/// 2.3e-10 m (fixed deck), 7.8e-10 m (pitching) and 2.6e-10 m (rolling; the `pump_tolerances`
+/// bench), against a reference whose own error (rtol 1e-9, atol 1e-12 against it) was
+/// 1.1e-11 m on the pitching deck.
 #[test]
 fn the_default_tolerances_give_the_gaps_within_atol() {
     let tight = Settings {
@@ -206,7 +207,7 @@ fn the_default_tolerances_give_the_gaps_within_atol() {
     };
     for (diff, size) in compare(&short("pump_default"), &tight) {
         // The local error test holds each step within rtol·|y| + atol, atol = 1e-8 m on the
-        // positions; the global error should stay within that (measured 2.2e-10 m here).
+        // positions; the global error should stay within that (measured 2.3e-10 m here).
         assert!(
             diff < 1e-8,
             "{diff:e} m off the tight run (gaps up to {size:e} m)"

@@ -152,8 +152,8 @@ pub enum Method {
     /// `max_steps`, `h_init`, `h_max`, `h_min`, `t_stop`, `solver` (for `E₁`; `E₂` always
     /// uses the complex sparse LU), `check_initial`,
     /// `max_convergence_failures`, `max_error_test_failures` and its own
-    /// `radau_jacobian_reuse` and `radau_keep_step`. `max_order`, `max_newton_iterations`, `newton_tolerance` and
-    /// `polish_algebraic` belong to BDF.
+    /// `radau_jacobian_reuse` and `radau_keep_step`. `max_order`, `max_newton_iterations`,
+    /// `newton_tolerance` and `polish_algebraic` belong to BDF.
     Radau5,
 }
 
@@ -239,25 +239,28 @@ pub struct Options {
     pub radau_jacobian_reuse: f64,
     /// Radau IIA keeps its step size, and so its factorisations, when the size proposed
     /// after an accepted step is within this range of it, `[lo, hi]` with `lo ≤ 1 ≤ hi`, and
-    /// the Jacobian is kept too (RADAU5's `WORK(5)`, `WORK(6)`, default `[1, 1.2]`). RADAU5
-    /// suggests `[0.99, 2]` for large systems, where a factorisation costs much against a
-    /// Newton iteration: a step a little longer than proposed stays under the error test's
-    /// control, and one shorter than allowed costs steps, not accuracy.
+    /// Newton contracted fast enough to keep the Jacobian (`radau_jacobian_reuse`); RADAU5's
+    /// `WORK(5)`, `WORK(6)`, default `[1, 1.2]`. RADAU5 suggests `[0.99, 2]` for large
+    /// systems, where a factorisation costs much against a Newton iteration: a step a little
+    /// longer than proposed stays under the error test's control, and one shorter than
+    /// allowed costs steps, not accuracy.
     ///
-    /// Steps and factorisations on the maglev pump with co-rotating unknowns over 10.5 s
-    /// (`radau_jacobian_reuse` 0.1; a real and a complex factorisation cost about six Newton
-    /// iterations there):
+    /// Steps, factorisations and residuals (thousands) on the maglev pump in co-rotating
+    /// unknowns over 10.5 s (`mbd simulate maglev_pump --t-end 10.5 --method radau --frame
+    /// co-rotating --jacobian-reuse 0.1 --set deck_start=1.5 --keep-step LO,HI`, and
+    /// `--set pitch=0.5235987755982988` or `--set roll=0.5235987755982988` for the moving
+    /// decks; a real and a complex factorisation cost about six Newton iterations of three
+    /// residuals there):
     ///
     /// | range | fixed deck | pitching deck | rolling deck |
     /// |---|---|---|---|
-    /// | `[1, 1.2]` | 7495, 241 | 6135, 2589 | 7393, 493 |
-    /// | `[0.9, 1.2]` | 7424, 178 | 6059, 2038 | 7160, 220 |
-    /// | `[0.95, 1.5]` | 8085, 81 | 6614, 574 | 7850, 117 |
-    /// | `[0.99, 2]` | 11196, 34 | 7567, 494 | 9773, 87 |
+    /// | `[1, 1.2]` | 7514, 237, 44.9 | 7102, 688, 45.6 | 7408, 489, 64.0 |
+    /// | `[0.9, 1.2]` | 6815, 179, 40.7 | 6986, 466, 44.9 | 7079, 220, 61.6 |
+    /// | `[0.95, 1.5]` | 7603, 98, 48.8 | 7234, 353, 46.4 | 8085, 131, 68.9 |
+    /// | `[0.99, 2]` | 7512, 33, 44.7 | 7327, 299, 46.4 | 8763, 71, 71.9 |
     ///
-    /// A wide range saves the pitching deck's factorisations, but holds the step below what
-    /// the error allows elsewhere; no range was faster on all three cases, so the pump study
-    /// keeps the default.
+    /// `[0.99, 2]` ran each deck 5–25 % faster than the default, cases interleaved, and
+    /// `mbd pump` uses it with co-rotating unknowns.
     pub radau_keep_step: [f64; 2],
 }
 

@@ -206,6 +206,14 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
             Frame::CoRotating => 0.1,
             Frame::Inertial => Options::default().radau_jacobian_reuse,
         },
+        // And keeps its step while the proposed one is within [0.99, 2] of it, RADAU5's
+        // advice for large systems: a factorisation pair costs about six Newton iterations
+        // here. Over 10.5 s, 33 / 299 / 71 factorisations on the fixed / pitching / rolling
+        // deck instead of 237 / 688 / 489, for 0 / +3 / +18 % steps (`Options::radau_keep_step`).
+        radau_keep_step: match settings.frame {
+            Frame::CoRotating => [0.99, 2.0],
+            Frame::Inertial => Options::default().radau_keep_step,
+        },
         ..Options::with_tolerances(settings.rtol, settings.atol)
     };
     let start = Instant::now();
