@@ -518,3 +518,19 @@ fn co_rotating_unknowns_run_and_bad_reuse_options_are_refused() {
         assert!(stderr.contains(message), "{flag} {value}: {stderr}");
     }
 }
+
+/// `--keep-step`'s default is the runtime's.
+#[test]
+fn the_keep_step_default_is_the_runtimes() {
+    use clap::Args as _;
+    let command = mbd_cli::simulate::Args::augment_args(clap::Command::new("simulate"));
+    let default = command
+        .get_arguments()
+        .find(|a| a.get_id() == "keep_step")
+        .and_then(|a| a.get_default_values().first().cloned())
+        .expect("a default");
+    assert_eq!(
+        mbd_cli::simulate::parse_range(default.to_str().expect("text")),
+        Ok(mbd_runtime::Options::default().radau_keep_step)
+    );
+}

@@ -5,7 +5,7 @@
 //! the default tolerances give the gaps within atol of a much tighter run.
 
 use mbd_cli::simulate::co_rotating;
-use mbd_cli::studies::pump::{CASES, Frame, Settings, run_case};
+use mbd_cli::studies::pump::{CASES, Case, Frame, Settings, run_case};
 use mbd_runtime::{Integrator, Model, Options, Solution};
 
 fn settings(dir: &str) -> Settings {
@@ -114,11 +114,15 @@ fn a_pitching_and_a_rolling_deck_move_the_rotor_more_than_a_fixed_one() {
     }
 }
 
-/// The gaps of two runs of the fixed deck's first 0.4 s, row by row: the largest difference
-/// and the largest gap.
+/// The gaps of two runs of the fixed deck, row by row: the largest difference and the
+/// largest gap.
 fn compare(a: &Settings, b: &Settings) -> Vec<(f64, f64)> {
+    compare_case(CASES[0], a, b)
+}
+
+fn compare_case(case: Case, a: &Settings, b: &Settings) -> Vec<(f64, f64)> {
     let run = |s: &Settings| {
-        let r = run_case(CASES[0], s).unwrap_or_else(|e| panic!("{e}"));
+        let r = run_case(case, s).unwrap_or_else(|e| panic!("{e}"));
         assert!(
             r.error.is_none(),
             "{:?} {:?}: {:?}",
@@ -205,9 +209,30 @@ fn the_default_tolerances_give_the_gaps_within_atol() {
         atol: 1e-11,
         ..short("pump_tight")
     };
-    for (diff, size) in compare(&short("pump_default"), &tight) {
+    // The pitching deck too, over the first 0.6 s of its motion (ramped up over 1 s): the
+    // case whose error the co-rotating weights brought down.
+    let moving = |dir: &str| Settings {
+        settle: 0.6,
+        ramp: 1.0,
+        t_end: Some(1.2),
+        ..settings(dir)
+    };
+    let pitching = compare_case(
+        CASES[1],
+        &moving("pump_pitching_default"),
+        &Settings {
+            rtol: 1e-9,
+            atol: 1e-11,
+            ..moving("pump_pitching_tight")
+        },
+    );
+    for (diff, size) in compare(&short("pump_default"), &tight)
+        .into_iter()
+        .chain(pitching)
+    {
         // The local error test holds each step within rtol·|y| + atol, atol = 1e-8 m on the
-        // positions; the global error should stay within that (measured 2.3e-10 m here).
+        // positions; the global error should stay within that (measured 2.3e-10 m on the
+        // fixed deck, 7.4e-10 m on the pitching one).
         assert!(
             diff < 1e-8,
             "{diff:e} m off the tight run (gaps up to {size:e} m)"

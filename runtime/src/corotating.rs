@@ -34,10 +34,13 @@
 //! made of), and weighed by the group's ‖λ̃‖ = 1 they would be held only to rtol. So the same
 //! rtol and atol hold a rotor's tilt to atol, and its rates to atol where the model's groups
 //! held them to rtol·‖λ'‖ = rtol·Ω/2 (1.6e4 times looser at 3000 rpm, rtol 1e-6, atol 1e-8).
-//! On the maglev pump's pitching deck (10.5 s, Radau IIA) this took 7102 steps instead of
-//! 6135 with the groups, but 34 error-test failures instead of 174 and 688 factorisations
-//! instead of 2589, and its gaps' error against a much tighter run fell from 2.7e-9 to
-//! 8.2e-10 m; the fixed deck was unchanged (7514 against 7495 steps).
+//! On the maglev pump's pitching deck (10.5 s, Radau IIA with RADAU5's default step keeping)
+//! this took 7102 steps instead of 6135 with the groups, but 34 error-test failures instead
+//! of 174 and 688 factorisations instead of 2589, and its gaps' error against a much tighter
+//! run fell from 2.7e-9 to 8.2e-10 m; the fixed deck was unchanged (7514 against 7495 steps).
+//! A group that only partly overlaps a spinning body's λ or w is dropped whole. The argument
+//! holds while the body spins near Ω: in a run-up λ̃ turns about the axis, its components
+//! cross zero, and component weights hold them to atol there (tighter, not looser).
 
 use std::cell::RefCell;
 
@@ -693,19 +696,33 @@ mod tests {
         }
     }
 
-    /// The wrapper weighs a spinning body's λ̃ and w̃ component by component and keeps the
-    /// model's other norm groups; a finite-difference wrapper keeps them all.
-    #[test]
-    fn spinning_bodies_leave_the_norm_groups() {
-        let spin = Spin {
+    /// A body at unknowns 0..8 spinning about x.
+    fn spin_x() -> Spin {
+        Spin {
             lambda: 0,
             rate: 4,
             axis: [1.0, 0.0, 0.0],
             omega: 3.0,
-        };
+        }
+    }
+
+    /// The wrapper weighs a spinning body's λ̃ and w̃ component by component and keeps the
+    /// model's other norm groups; a finite-difference wrapper keeps them all.
+    #[test]
+    fn spinning_bodies_leave_the_norm_groups() {
+        let spin = spin_x();
         let wrapped =
             CoRotating::new(Unknowns(10, CscPattern::dense(10)), vec![spin]).expect("a valid spin");
         assert_eq!(wrapped.norm_groups(), vec![8..10]);
+        // Groups that only partly overlap a spin's blocks (2..6 and 6..10) go too.
+        let shifted = Spin {
+            lambda: 2,
+            rate: 6,
+            ..spin_x()
+        };
+        let wrapped = CoRotating::new(Unknowns(10, CscPattern::dense(10)), vec![shifted])
+            .expect("a valid spin");
+        assert!(wrapped.norm_groups().is_empty());
         let differences = crate::FiniteDifference::new(Unknowns(10, CscPattern::dense(10)));
         assert_eq!(differences.norm_groups(), vec![0..4, 4..8, 8..10]);
     }

@@ -126,6 +126,13 @@ impl LinearSolver for DenseLu {
     fn factor(&mut self, values: &[f64]) -> Result<(), LinearError> {
         let n = self.pattern.n_cols();
         self.factored = false;
+        if values.len() != self.pattern.nnz() {
+            return Err(LinearError::Structure(format!(
+                "{} values for a pattern of {} entries",
+                values.len(),
+                self.pattern.nnz()
+            )));
+        }
         self.lu.fill(0.0);
         for j in 0..n {
             for k in self.pattern.col_range(j) {
@@ -155,6 +162,12 @@ impl LinearSolver for DenseLu {
             return Err(LinearError::Singular);
         }
         let n = rhs.len();
+        if n != self.piv.len() {
+            return Err(LinearError::Structure(format!(
+                "a right-hand side of length {n} for {} unknowns",
+                self.piv.len()
+            )));
+        }
         if n == 0 {
             return Ok(());
         }
@@ -257,6 +270,8 @@ impl ComplexSparseLu {
 
     /// Factorises `A + iB`, given the values of `A` and of `B` in the pattern.
     pub fn factor(&mut self, re: &[f64], im: &[f64]) -> Result<(), LinearError> {
+        // A refused matrix leaves no factorisation behind for `solve` to use.
+        self.lu.factored = false;
         let nnz = self.values.len();
         if re.len() != nnz || im.len() != nnz {
             return Err(LinearError::Structure(format!(
@@ -480,18 +495,28 @@ mod tests {
         assert_eq!(res, Err(LinearError::Singular));
     }
 
+    /// Wrong lengths are errors, and a refused matrix leaves no factorisation to solve with.
     #[test]
     fn wrong_lengths_are_errors_not_panics() {
         let (p, v) = tridiag(5);
         let structure = |r: Result<(), LinearError>| matches!(r, Err(LinearError::Structure(_)));
-        let mut s = SparseLu::new(&p).unwrap();
-        assert!(structure(s.factor(&v[1..])));
-        s.factor(&v).unwrap();
-        assert!(structure(s.solve(&mut [1.0; 4])));
+        for mut s in [
+            Box::new(DenseLu::new(&p)) as Box<dyn LinearSolver>,
+            Box::new(SparseLu::new(&p).unwrap()),
+        ] {
+            s.factor(&v).unwrap();
+            assert!(structure(s.solve(&mut [1.0; 4])), "{}", s.name());
+            assert!(structure(s.factor(&v[1..])), "{}", s.name());
+            assert_eq!(s.solve(&mut [1.0; 5]), Err(LinearError::Singular));
+        }
         let mut c = ComplexSparseLu::with_kind(&p, SparseLuKind::Supernodal).unwrap();
-        assert!(structure(c.factor(&v, &v[1..])));
         c.factor(&v, &v).unwrap();
         assert!(structure(c.solve(&mut [1.0; 5], &mut [1.0; 6])));
+        assert!(structure(c.factor(&v, &v[1..])));
+        assert_eq!(
+            c.solve(&mut [1.0; 5], &mut [1.0; 5]),
+            Err(LinearError::Singular)
+        );
     }
 
     #[test]

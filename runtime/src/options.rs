@@ -245,9 +245,10 @@ pub struct Options {
     /// longer than proposed stays under the error test's control, and one shorter than
     /// allowed costs steps, not accuracy.
     ///
-    /// Steps, factorisations and residuals (thousands) on the maglev pump in co-rotating
-    /// unknowns over 10.5 s (`mbd simulate maglev_pump --t-end 10.5 --method radau --frame
-    /// co-rotating --jacobian-reuse 0.1 --set deck_start=1.5 --keep-step LO,HI`, and
+    /// Steps, factorisations and thousands of residual evaluations on the maglev pump in
+    /// co-rotating unknowns over 10.5 s (`mbd simulate maglev_pump --t-end 10.5 --dt-out 0.01
+    /// --method radau --frame co-rotating --jacobian-reuse 0.1 --set deck_start=1.5
+    /// --keep-step LO,HI`, and
     /// `--set pitch=0.5235987755982988` or `--set roll=0.5235987755982988` for the moving
     /// decks; a real and a complex factorisation cost about six Newton iterations of three
     /// residuals there):
@@ -259,7 +260,7 @@ pub struct Options {
     /// | `[0.95, 1.5]` | 7603, 98, 48.8 | 7234, 353, 46.4 | 8085, 131, 68.9 |
     /// | `[0.99, 2]` | 7512, 33, 44.7 | 7327, 299, 46.4 | 8763, 71, 71.9 |
     ///
-    /// `[0.99, 2]` ran each deck 5–25 % faster than the default, cases interleaved, and
+    /// `[0.99, 2]` ran each deck 10–29 % faster than the default, cases interleaved, and
     /// `mbd pump` uses it with co-rotating unknowns.
     pub radau_keep_step: [f64; 2],
 }

@@ -390,7 +390,8 @@ pub struct Args {
     /// that the iteration matrix does not turn with it) or inertial (as the model states them).
     #[arg(long, value_enum, default_value_t = Frame::CoRotating)]
     pub frame: Frame,
-    /// Relative tolerance of the integrator's local error test.
+    /// Relative tolerance of the integrator's local error test (Radau IIA needs more than
+    /// 1e-15).
     #[arg(long, value_name = "R", default_value_t = Settings::default().rtol)]
     pub rtol: f64,
     /// Absolute tolerance of the integrator's local error test, for all unknowns (m for the
