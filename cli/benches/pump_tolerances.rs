@@ -24,6 +24,7 @@ const TOLERANCES: [(f64, f64); 5] = [
 /// in the multipliers at t = 3.46 s.)
 const REFERENCE: (f64, f64) = (1e-9, 1e-11);
 
+/// Runs one case into a scratch directory, removed again once the CSV is read back.
 fn run(case: usize, (rtol, atol): (f64, f64)) -> CaseResult {
     let settings = Settings {
         rtol,
@@ -32,6 +33,7 @@ fn run(case: usize, (rtol, atol): (f64, f64)) -> CaseResult {
         ..Settings::default()
     };
     let result = run_case(CASES[case], &settings).unwrap_or_else(|e| panic!("{e}"));
+    let _ = std::fs::remove_dir_all(&settings.out);
     if let Some(e) = &result.error {
         panic!("{} at rtol {rtol:e}, atol {atol:e}: {e}", CASES[case].name);
     }
