@@ -1,11 +1,12 @@
 //! Accuracy against speed on the pump study (`mbd pump`'s defaults: compiled, Radau IIA,
 //! co-rotating unknowns): each deck case at several tolerances, against a reference run at
 //! rtol 1e-9, atol 1e-11. Prints a table: wall time and real-time factor of each run (one at
-//! a time, so each has a core), its steps, Jacobians and factorisations, and the largest
-//! error of its gaps (the five bearing axes, every output row) against the reference.
+//! a time, so each has a core; the fastest of three), its steps, Jacobians and
+//! factorisations, and the largest error of its gaps (the five bearing axes, every output
+//! row) against the reference.
 //!
-//! `cargo bench -p mbd-cli --bench pump_tolerances` (about two minutes; the references take
-//! most of it). `-- fixed` runs only the cases whose names contain `fixed`.
+//! `cargo bench -p mbd-cli --bench pump_tolerances` (about four minutes). `-- fixed` runs
+//! only the cases whose names contain `fixed`.
 
 use mbd_cli::studies::pump::{AXES, CASES, CaseResult, Settings, run_case};
 
@@ -23,6 +24,9 @@ const TOLERANCES: [(f64, f64); 5] = [
 /// the compared run's. (At atol 1e-12 the rolling deck's Newton iteration stalls at round-off
 /// in the multipliers at t = 3.46 s.)
 const REFERENCE: (f64, f64) = (1e-9, 1e-11);
+
+/// Runs of each compared pair of tolerances; the table shows the fastest.
+const ROUNDS: usize = 3;
 
 /// Runs one case into a scratch directory, removed again once the CSV is read back.
 fn run(case: usize, (rtol, atol): (f64, f64)) -> CaseResult {
@@ -83,13 +87,23 @@ fn main() {
             continue;
         }
         let reference = run(case, REFERENCE);
-        for tolerances in TOLERANCES {
-            let r = run(case, tolerances);
+        // The fastest of ROUNDS runs of each, the tolerances taking turns, so that a change in
+        // the shared machine's load hits them alike (the runs are the same to the last step).
+        let mut best: Vec<CaseResult> = TOLERANCES.iter().map(|&t| run(case, t)).collect();
+        for _ in 1..ROUNDS {
+            for (b, &t) in best.iter_mut().zip(&TOLERANCES) {
+                let r = run(case, t);
+                if r.wall < b.wall {
+                    *b = r;
+                }
+            }
+        }
+        for (r, &tolerances) in best.iter().zip(&TOLERANCES) {
             row(
                 c.name,
                 tolerances,
-                &r,
-                &format!("{:.1e}", error(&r, &reference)),
+                r,
+                &format!("{:.1e}", error(r, &reference)),
             );
         }
         row(c.name, REFERENCE, &reference, "reference");
