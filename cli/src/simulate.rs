@@ -203,8 +203,8 @@ pub fn run(args: &Args) -> Result<(), String> {
             args.jacobian_reuse
         ));
     }
-    let [lo, hi] = args.keep_step;
-    if !(lo > 0.0 && lo <= 1.0 && hi >= 1.0 && hi.is_finite()) {
+    if !Options::is_keep_step_range(args.keep_step) {
+        let [lo, hi] = args.keep_step;
         return Err(format!(
             "--keep-step must be LO,HI with 0 < LO <= 1 <= HI (finite), got {lo},{hi}"
         ));

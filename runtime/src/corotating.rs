@@ -538,10 +538,9 @@ mod tests {
     #[test]
     fn the_spin_matrices_are_right_multiplication_and_its_derivatives() {
         let spin = Spin {
-            lambda: 0,
-            rate: 4,
             axis: [0.6, 0.0, 0.8],
             omega: 7.0,
+            ..spin_x()
         };
         let p = [0.3, -0.5, 0.7, 0.2];
         let (t, h) = (0.37, 1e-5);
@@ -593,10 +592,8 @@ mod tests {
     #[test]
     fn the_spin_acts_in_the_body_frame() {
         let spin = Spin {
-            lambda: 0,
-            rate: 4,
             axis: [0.0, 0.6, 0.8],
-            omega: 3.0,
+            ..spin_x()
         };
         let t = 0.41;
         let (s, c) = (0.5 * spin.omega * t).sin_cos();

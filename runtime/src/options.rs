@@ -300,6 +300,11 @@ impl Options {
         }
     }
 
+    /// Whether `[lo, hi]` can be [`Options::radau_keep_step`]: `0 < lo ≤ 1 ≤ hi < ∞`.
+    pub fn is_keep_step_range([lo, hi]: [f64; 2]) -> bool {
+        lo > 0.0 && lo <= 1.0 && hi >= 1.0 && hi.is_finite()
+    }
+
     /// Checks the options against a model of `n` unknowns.
     pub(crate) fn validate(&self, n: usize) -> Result<(), String> {
         if !(self.rtol.is_finite() && self.rtol >= 0.0) {
@@ -357,8 +362,8 @@ impl Options {
                 self.radau_jacobian_reuse
             ));
         }
-        let [lo, hi] = self.radau_keep_step;
-        if !(lo > 0.0 && lo <= 1.0 && hi >= 1.0 && hi.is_finite()) {
+        if !Self::is_keep_step_range(self.radau_keep_step) {
+            let [lo, hi] = self.radau_keep_step;
             return Err(format!(
                 "radau_keep_step must be [lo, hi] with 0 < lo <= 1 <= hi < inf, got [{lo}, {hi}]"
             ));
