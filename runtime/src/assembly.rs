@@ -351,6 +351,16 @@ impl<K: Kernels> Model for Assembled<K> {
             .collect()
     }
 
+    /// Each body's kinematic rows `q̇ − w − Φ_qᵀη` (at its seven q unknowns) with the
+    /// velocities w they define (the seven unknowns after q).
+    fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
+        self.layout
+            .bodies
+            .iter()
+            .flat_map(|&(q, _)| (q..q + 7).map(|i| (i, i + 7)))
+            .collect()
+    }
+
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
         if let Some(reason) = self.layout.invalid(&self.data) {
             return Err(ModelError::new(format!(

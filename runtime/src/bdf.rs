@@ -117,7 +117,8 @@ impl<M: Model> Bdf<M> {
         let n = model.n_unknowns();
         let differential = model.differential().to_vec();
         let pattern = model.pattern();
-        let lin = options.solver.build(pattern).map_err(|e| match e {
+        let pairs = drive::kinematic_pairs(&model, &options);
+        let lin = options.solver.build(pattern, &pairs).map_err(|e| match e {
             LinearError::Singular => IntegrateError::SingularJacobian { t: t0 },
             LinearError::Structure(s) => IntegrateError::InvalidInput(s),
         })?;

@@ -490,6 +490,13 @@ impl<M: Model> Model for CoRotating<M> {
             .collect()
     }
 
+    /// The wrapped model's: a spinning body's kinematic rows keep their form,
+    /// `Pᵀ(λ' − w − Φ_λᵀη) = λ̃' − w̃ − PᵀΦ_λᵀη`, so their entries on w̃ are `Pᵀ(−I)P = −I`
+    /// (to round-off, in a 4 × 4 block of the pattern).
+    fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
+        self.inner.kinematic_pairs()
+    }
+
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
         let (mut y, mut yp) = self.inner.initial(t0)?;
         self.inner_to_own(t0, &mut y, &mut yp);

@@ -146,6 +146,19 @@ pub(crate) fn clip_to_stop(
     Ok(())
 }
 
+/// The kinematic pairs the sparse LUs condense by: the model's, unless
+/// [`Options::condense_kinematics`] is off.
+pub(crate) fn kinematic_pairs<M: Model + ?Sized>(
+    model: &M,
+    options: &Options,
+) -> Vec<(usize, usize)> {
+    if options.condense_kinematics {
+        model.kinematic_pairs()
+    } else {
+        Vec::new()
+    }
+}
+
 /// The smallest step size at `tn`: `h_min`, or round-off relative to `t`.
 pub(crate) fn h_floor(options: &Options, tn: f64) -> f64 {
     options.h_min.max(4.0 * UROUND * tn.abs()).max(1e-300)

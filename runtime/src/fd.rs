@@ -196,6 +196,10 @@ impl<M: Model> Model for FiniteDifference<M> {
         self.inner.norm_groups()
     }
 
+    fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
+        self.inner.kinematic_pairs()
+    }
+
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
         self.inner.initial(t0)
     }

@@ -101,11 +101,13 @@ impl<M: Model> Integrator<M> {
     }
 
     /// Uses faer's sparse LU of this variant for every iteration matrix (BDF's, and both of
-    /// Radau's), whatever [`Options::solver`] says.
+    /// Radau's), whatever [`Options::solver`] says; condensed as
+    /// [`Options::condense_kinematics`] says.
     pub fn with_sparse_lu(mut self, kind: SparseLuKind) -> Result<Self, IntegrateError> {
         let pattern = self.model().pattern();
         let to_error = |e: LinearError| IntegrateError::InvalidInput(e.to_string());
-        let real = SparseLu::with_kind(pattern, kind).map_err(to_error)?;
+        let pairs = drive::kinematic_pairs(self.model(), self.options());
+        let real = SparseLu::condensed(pattern, &pairs, kind).map_err(to_error)?;
         match &mut self.engine {
             Engine::Bdf(e) => e.set_linear_solver(Box::new(real)),
             Engine::Radau(e) => e.set_sparse_lu(real, kind).map_err(to_error)?,

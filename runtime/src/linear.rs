@@ -2,6 +2,13 @@
 //! [`LinearSolver`] trait, a dense LU ([`DenseLu`], nalgebra) and a sparse LU ([`SparseLu`],
 //! faer) with the symbolic analysis done once per pattern and a numeric refactorisation per
 //! Jacobian update. [`SolverChoice::Auto`] picks sparse above [`SPARSE_THRESHOLD`] unknowns.
+//! The sparse LUs can first eliminate the velocities by the kinematic rows
+//! ([`SparseLu::condensed`], the module `condensed`), which shrinks a mechanical system's
+//! factors several-fold.
+
+mod condensed;
+
+pub use condensed::MAX_PIVOT_BLOCK;
 
 use std::fmt;
 
@@ -16,6 +23,7 @@ use faer::{Conj, MatMut, Par, c64};
 use nalgebra::{DMatrix, DVectorViewMut};
 
 use crate::model::CscPattern;
+use condensed::{CondensedLu, Scalar};
 
 /// With [`SolverChoice::Auto`], systems with more unknowns than this use [`SparseLu`] (unless
 /// the pattern is nearly dense, see [`SPARSE_MAX_DENSITY`]). Measured on the mass–spring
@@ -54,10 +62,19 @@ impl SolverChoice {
         }
     }
 
-    /// Builds the solver for this pattern.
-    pub fn build(self, pattern: &CscPattern) -> Result<Box<dyn LinearSolver>, LinearError> {
+    /// Builds the solver for this pattern; a sparse one condensed by these kinematic pairs
+    /// ([`SparseLu::condensed`]; none: the whole matrix).
+    pub fn build(
+        self,
+        pattern: &CscPattern,
+        pairs: &[(usize, usize)],
+    ) -> Result<Box<dyn LinearSolver>, LinearError> {
         Ok(match self.resolve(pattern) {
-            SolverChoice::Sparse => Box::new(SparseLu::new(pattern)?),
+            SolverChoice::Sparse => Box::new(SparseLu::condensed(
+                pattern,
+                pairs,
+                SparseLuKind::default(),
+            )?),
             _ => Box::new(DenseLu::new(pattern)),
         })
     }
@@ -207,10 +224,11 @@ pub enum SparseLuKind {
 
 /// Sparse LU (faer): COLAMD ordering and symbolic analysis once at construction, numeric
 /// factorisation with partial pivoting on every [`LinearSolver::factor`], reusing its storage
-/// (simplicial variant; see [`SparseLuKind`]).
+/// (simplicial variant; see [`SparseLuKind`]). [`SparseLu::condensed`] factorises the matrix
+/// condensed by its kinematic rows instead.
 #[derive(Debug)]
 pub struct SparseLu {
-    lu: FaerLu<f64>,
+    lu: Lu<f64>,
 }
 
 impl SparseLu {
@@ -222,8 +240,21 @@ impl SparseLu {
 
     /// Like [`SparseLu::new`], choosing the simplicial or supernodal variant.
     pub fn with_kind(pattern: &CscPattern, kind: SparseLuKind) -> Result<Self, LinearError> {
+        Self::condensed(pattern, &[], kind)
+    }
+
+    /// Like [`SparseLu::with_kind`], eliminating first the unknown of each pair
+    /// `(row, unknown)` by its row ([`crate::Model::kinematic_pairs`]): the LU is of the
+    /// Schur complement on the other unknowns, and the solution that of the whole matrix.
+    /// The pairs' entries must form a block-diagonal submatrix with blocks of at most
+    /// [`MAX_PIVOT_BLOCK`] (an error otherwise); no pairs is [`SparseLu::with_kind`].
+    pub fn condensed(
+        pattern: &CscPattern,
+        pairs: &[(usize, usize)],
+        kind: SparseLuKind,
+    ) -> Result<Self, LinearError> {
         Ok(Self {
-            lu: FaerLu::new(pattern, kind)?,
+            lu: Lu::new(pattern, pairs, kind)?,
         })
     }
 }
@@ -243,17 +274,20 @@ impl LinearSolver for SparseLu {
     }
 
     fn name(&self) -> &'static str {
-        "sparse"
+        match self.lu {
+            Lu::Whole(_) => "sparse",
+            Lu::Condensed(_) => "sparse, condensed",
+        }
     }
 }
 
 /// Sparse LU of a complex matrix `A + iB` whose real and imaginary parts share one
 /// [`CscPattern`] (faer, complex arithmetic): the second iteration matrix of the Radau IIA
-/// integrator, `∂F/∂y + ((α − iβ)/h) ∂F/∂y'`. Same ordering and variants as [`SparseLu`];
-/// refactorising reuses its storage (simplicial variant).
+/// integrator, `∂F/∂y + ((α − iβ)/h) ∂F/∂y'`. Same ordering, variants and condensation as
+/// [`SparseLu`]; refactorising reuses its storage (simplicial variant).
 #[derive(Debug)]
 pub struct ComplexSparseLu {
-    lu: FaerLu<c64>,
+    lu: Lu<c64>,
     values: Vec<c64>,
     rhs: Vec<c64>,
 }
@@ -261,8 +295,18 @@ pub struct ComplexSparseLu {
 impl ComplexSparseLu {
     /// A complex sparse solver for matrices with this (square) pattern.
     pub fn with_kind(pattern: &CscPattern, kind: SparseLuKind) -> Result<Self, LinearError> {
+        Self::condensed(pattern, &[], kind)
+    }
+
+    /// Like [`ComplexSparseLu::with_kind`], condensed by the pairs as
+    /// [`SparseLu::condensed`].
+    pub fn condensed(
+        pattern: &CscPattern,
+        pairs: &[(usize, usize)],
+        kind: SparseLuKind,
+    ) -> Result<Self, LinearError> {
         Ok(Self {
-            lu: FaerLu::new(pattern, kind)?,
+            lu: Lu::new(pattern, pairs, kind)?,
             values: vec![c64::new(0.0, 0.0); pattern.nnz()],
             rhs: vec![c64::new(0.0, 0.0); pattern.n_cols()],
         })
@@ -271,7 +315,7 @@ impl ComplexSparseLu {
     /// Factorises `A + iB`, given the values of `A` and of `B` in the pattern.
     pub fn factor(&mut self, re: &[f64], im: &[f64]) -> Result<(), LinearError> {
         // A refused matrix leaves no factorisation behind for `solve` to use.
-        self.lu.factored = false;
+        self.lu.forget();
         let nnz = self.values.len();
         if re.len() != nnz || im.len() != nnz {
             return Err(LinearError::Structure(format!(
@@ -313,6 +357,50 @@ impl ComplexSparseLu {
             *b = r.im;
         }
         Ok(())
+    }
+}
+
+/// The LU behind [`SparseLu`] and [`ComplexSparseLu`]: of the whole matrix, or of its
+/// condensation by kinematic rows.
+#[derive(Debug)]
+enum Lu<T> {
+    Whole(Box<FaerLu<T>>),
+    Condensed(Box<CondensedLu<T>>),
+}
+
+impl<T: Scalar> Lu<T> {
+    fn new(
+        pattern: &CscPattern,
+        pairs: &[(usize, usize)],
+        kind: SparseLuKind,
+    ) -> Result<Self, LinearError> {
+        Ok(if pairs.is_empty() {
+            Lu::Whole(Box::new(FaerLu::new(pattern, kind)?))
+        } else {
+            Lu::Condensed(Box::new(CondensedLu::new(pattern, pairs, kind)?))
+        })
+    }
+
+    fn factor(&mut self, values: &[T]) -> Result<(), LinearError> {
+        match self {
+            Lu::Whole(lu) => lu.factor(values),
+            Lu::Condensed(lu) => lu.factor(values),
+        }
+    }
+
+    fn solve(&mut self, rhs: &mut [T]) -> Result<(), LinearError> {
+        match self {
+            Lu::Whole(lu) => lu.solve(rhs),
+            Lu::Condensed(lu) => lu.solve(rhs),
+        }
+    }
+
+    /// Drops the last factorisation: `solve` is refused until the next `factor`.
+    fn forget(&mut self) {
+        match self {
+            Lu::Whole(lu) => lu.factored = false,
+            Lu::Condensed(lu) => lu.forget(),
+        }
     }
 }
 

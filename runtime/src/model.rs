@@ -58,6 +58,17 @@ pub trait Model {
     fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
         Vec::new()
     }
+    /// The kinematic rows and the velocity each one defines: pairs `(row, unknown)` such
+    /// that row `row` of `F` is `q̇ − w − Φ_qᵀη = 0` for the velocity `w` = `unknown`: the
+    /// iteration matrix's block on the pairs, `E[rows, velocities]`, is `−I` (or, in rotated
+    /// unknowns, a few pairs coupled in a small block close to it), non-singular whatever
+    /// the state and `c_j`. The sparse LUs eliminate these velocities before they factorise
+    /// ([`crate::SparseLu::condensed`], [`crate::Options::condense_kinematics`]): an exact
+    /// change of the linear algebra that shrinks a mechanical system's factors several-fold.
+    /// The block may couple at most [`crate::MAX_PIVOT_BLOCK`] pairs. Default: none.
+    fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
+        Vec::new()
+    }
     /// Consistent initial values `(y₀, y'₀)` at `t0`.
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError>;
     /// The number of outputs.
@@ -95,6 +106,9 @@ impl<M: Model + ?Sized> Model for Box<M> {
     }
     fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
         (**self).norm_groups()
+    }
+    fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
+        (**self).kinematic_pairs()
     }
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
         (**self).initial(t0)

@@ -187,6 +187,11 @@ pub struct Options {
     pub t_stop: Option<f64>,
     /// Dense, sparse or automatic linear solver (default automatic).
     pub solver: SolverChoice,
+    /// Sparse LUs eliminate the velocities by the model's kinematic rows first
+    /// ([`crate::Model::kinematic_pairs`], [`crate::SparseLu::condensed`]; default true): the
+    /// same solutions of the same iteration matrices, from smaller factors. The dense LU
+    /// ignores it.
+    pub condense_kinematics: bool,
     /// Check `F(t₀, y₀, y'₀) ≈ 0` before the first step (default true).
     pub check_initial: bool,
     /// Newton iterations per attempt (IDA's `maxcor`, default 4).
@@ -278,6 +283,7 @@ impl Default for Options {
             h_min: 0.0,
             t_stop: None,
             solver: SolverChoice::Auto,
+            condense_kinematics: true,
             check_initial: true,
             max_newton_iterations: 4,
             max_convergence_failures: 10,

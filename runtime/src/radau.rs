@@ -240,9 +240,10 @@ impl<M: Model> Radau<M> {
             LinearError::Singular => IntegrateError::SingularJacobian { t: t0 },
             LinearError::Structure(s) => IntegrateError::InvalidInput(s),
         };
-        let real_lu = options.solver.build(pattern).map_err(build_error)?;
-        let complex_lu =
-            ComplexSparseLu::with_kind(pattern, SparseLuKind::default()).map_err(build_error)?;
+        let pairs = drive::kinematic_pairs(&model, &options);
+        let real_lu = options.solver.build(pattern, &pairs).map_err(build_error)?;
+        let complex_lu = ComplexSparseLu::condensed(pattern, &pairs, SparseLuKind::default())
+            .map_err(build_error)?;
         let nnz = pattern.nnz();
         let rtol = 0.1 * options.rtol.powf(2.0 / 3.0);
         let atol_scale = rtol / options.rtol;
@@ -309,7 +310,8 @@ impl<M: Model> Radau<M> {
         real: SparseLu,
         kind: SparseLuKind,
     ) -> Result<(), LinearError> {
-        self.complex_lu = ComplexSparseLu::with_kind(self.model.pattern(), kind)?;
+        let pairs = drive::kinematic_pairs(&self.model, &self.options);
+        self.complex_lu = ComplexSparseLu::condensed(self.model.pattern(), &pairs, kind)?;
         self.set_linear_solver(Box::new(real));
         Ok(())
     }

@@ -97,3 +97,62 @@ fn sparse_variants_agree_on_block_coupled_models() {
         assert_eq!(stats.steps, dense_stats.steps, "{kind:?}");
     }
 }
+
+/// Eliminating the velocities by the kinematic rows before the LU
+/// (`Options::condense_kinematics`) changes how the iteration matrices are factorised, not
+/// their solutions: with both methods the runs agree to round-off, step by step.
+#[test]
+fn condensing_by_the_kinematic_rows_changes_only_the_factors() {
+    use mbd_runtime::Method;
+    let t_end = 0.2;
+    for method in [Method::Bdf, Method::Radau5] {
+        let start = |condense_kinematics: bool| {
+            let options = Options {
+                method,
+                solver: SolverChoice::Sparse,
+                condense_kinematics,
+                ..Options::with_tolerances(1e-6, 1e-9)
+            };
+            let model = common::blockchain::BlockChain::new(30);
+            Integrator::new(model, 0.0, options).unwrap()
+        };
+        let (mut whole, mut condensed) = (start(false), start(true));
+        assert_eq!(
+            (whole.solver_name(), condensed.solver_name()),
+            ("sparse", "sparse, condensed")
+        );
+        // In lockstep while the two take the same steps. Round-off can flip a step-size
+        // decision (measured: `run` through four outputs to t = 0.2 took 50 Radau steps whole
+        // and 51 condensed; faer's supernodal LU against its simplicial one flips such
+        // decisions too), after which they are two valid runs; before it they agree to
+        // round-off. Stepped freely, both go all the way in lockstep (183 BDF and 50 Radau
+        // steps).
+        let (mut steps, mut scale) = (0, 0.0f64);
+        while whole.t() < t_end
+            && (whole.h_next() - condensed.h_next()).abs() <= 1e-9 * whole.h_next()
+        {
+            let (t_whole, t_condensed) =
+                (whole.step(t_end).unwrap(), condensed.step(t_end).unwrap());
+            assert!(
+                (t_whole - t_condensed).abs() <= 1e-12 * t_whole,
+                "{method:?}, step {steps}"
+            );
+            scale = whole.y().iter().fold(scale, |m, v| m.max(v.abs()));
+            let diff = whole
+                .y()
+                .iter()
+                .zip(condensed.y())
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(
+                diff <= 1e-12 * scale.max(1e-6),
+                "{method:?}, step {steps}: differs by {diff:e}"
+            );
+            steps += 1;
+        }
+        assert!(
+            steps >= 20 && scale > 1e-6,
+            "{method:?}: {steps} steps to t = {}, scale {scale:e}",
+            whole.t()
+        );
+    }
+}

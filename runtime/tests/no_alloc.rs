@@ -205,7 +205,8 @@ fn the_step_loop_does_not_allocate() {
         None,
     );
     check("chain", || chain(10), SolverChoice::Dense, 1.0, false, None);
-    // Dense 6×6 coupling blocks. (faer's supernodal variant, SparseLuKind::Supernodal,
+    // Dense 6×6 coupling blocks, the LU condensed by the kinematic rows (the default for a
+    // model that names them). (faer's supernodal variant, SparseLuKind::Supernodal,
     // allocates inside each numeric factorisation and is not checked here.)
     check(
         "block chain",

@@ -77,6 +77,9 @@ pub struct Settings {
     /// 3.3× faster than the simplicial one (259 against 860 µs), at the price of allocating
     /// in each factorisation (the runtime's allocation-free default is simplicial).
     pub lu: SparseLuKind,
+    /// Condense the iteration matrices by the bodies' kinematic rows before the LU
+    /// ([`Options::condense_kinematics`]; off only for comparison).
+    pub condense: bool,
     /// The integration method (Radau IIA by default: the faster of the two on the pump; the
     /// README compares them).
     pub method: Method,
@@ -101,6 +104,7 @@ impl Default for Settings {
             atol: 1e-8,
             interpreted: false,
             lu: SparseLuKind::Supernodal,
+            condense: true,
             method: Method::Radau5,
             frame: Frame::CoRotating,
             t_end: None,
@@ -214,6 +218,7 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
             Frame::CoRotating => [0.99, 2.0],
             Frame::Inertial => Options::default().radau_keep_step,
         },
+        condense_kinematics: settings.condense,
         ..Options::with_tolerances(settings.rtol, settings.atol)
     };
     let start = Instant::now();
@@ -383,6 +388,10 @@ pub struct Args {
     /// The sparse LU variant: supernodal (faster on the pump) or simplicial (allocation-free).
     #[arg(long, value_enum, default_value_t = Lu::Supernodal)]
     pub lu: Lu,
+    /// Factorise the whole iteration matrices instead of first eliminating the bodies'
+    /// velocities by their kinematic rows (slower; for comparison).
+    #[arg(long)]
+    pub no_condense: bool,
     /// The integration method.
     #[arg(long, value_enum, default_value_t = MethodArg::Radau)]
     pub method: MethodArg,
@@ -450,6 +459,7 @@ pub fn command(args: &Args) -> Result<(), String> {
             Lu::Supernodal => SparseLuKind::Supernodal,
             Lu::Simplicial => SparseLuKind::Simplicial,
         },
+        condense: !args.no_condense,
         out: args.out.clone(),
         method: args.method.into(),
         frame: args.frame,

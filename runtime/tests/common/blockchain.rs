@@ -123,6 +123,13 @@ impl Model for BlockChain {
         &self.differential
     }
 
+    /// Each `q_i' − w_i = 0` row defines its `w_i`.
+    fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
+        (0..self.n_node)
+            .flat_map(|i| (12 * i..12 * i + 6).map(|q| (q, q + 6)))
+            .collect()
+    }
+
     fn initial(&self, _t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
         let n = self.n_unknowns();
         Ok((vec![0.0; n], vec![0.0; n]))
