@@ -178,14 +178,43 @@ pub struct Assembled<K> {
     /// Per instance: the pattern slot of each Jacobian output, with [`RATE`] set for a
     /// derivative with respect to a rate and [`NOWHERE`] for none.
     jac_slots: Vec<Vec<u32>>,
+    /// Per [`Which`]: the instances that contribute to it, so that an evaluation skips the
+    /// others' gathers and kernels (the residual, the pump's output kernels; the outputs,
+    /// its beams and bodies).
+    active: [Vec<usize>; 4],
     scratch: RefCell<Scratch>,
 }
 
+/// What [`Assembled::each`] evaluates, with the kernel it runs.
 #[derive(Clone, Copy)]
 enum Which {
+    /// The residual rows (residual kernels).
     Residual,
+    /// The output columns (residual kernels).
+    Outputs,
+    /// The Jacobian (Jacobian kernels).
     Jacobian,
+    /// The acceleration-level constraints (acceleration kernels).
     Accel,
+}
+
+impl Which {
+    const ALL: [Which; 4] = [
+        Which::Residual,
+        Which::Outputs,
+        Which::Jacobian,
+        Which::Accel,
+    ];
+
+    /// Whether the instance contributes to this evaluation.
+    fn uses(self, inst: &InstanceLayout) -> bool {
+        match self {
+            Which::Residual => inst.rows.iter().any(Option::is_some),
+            Which::Outputs => !inst.output_cols.is_empty(),
+            Which::Jacobian => inst.jac.iter().any(Option::is_some),
+            Which::Accel => !inst.accel.is_empty(),
+        }
+    }
 }
 
 impl<K: Kernels> Assembled<K> {
@@ -217,6 +246,13 @@ impl<K: Kernels> Assembled<K> {
             })
             .collect();
         let params = layout.params.iter().map(|p| p.1).collect();
+        let active = Which::ALL.map(|which| {
+            let instances = layout.instances.iter().enumerate();
+            instances
+                .filter(|(_, inst)| which.uses(inst))
+                .map(|(k, _)| k)
+                .collect()
+        });
         let mut model = Assembled {
             data: vec![0.0; layout.data],
             layout,
@@ -225,6 +261,7 @@ impl<K: Kernels> Assembled<K> {
             sources,
             gather,
             jac_slots,
+            active,
             scratch: RefCell::new(scratch),
         };
         model.kernels.data(&model.params, &mut model.data);
@@ -255,7 +292,8 @@ impl<K: Kernels> Assembled<K> {
         &self.params
     }
 
-    /// Runs one kind of kernel output for every instance; `sink` takes the results.
+    /// Runs one kind of kernel output for every instance that contributes to `which`;
+    /// `sink` takes the results (with the instance's index).
     fn each(
         &self,
         t: f64,
@@ -272,22 +310,20 @@ impl<K: Kernels> Assembled<K> {
         s.sources[at.time] = t;
         self.kernels
             .frames(t, &self.params, &mut s.sources[at.frames..at.len]);
-        for (k, (inst, gather)) in self.layout.instances.iter().zip(&self.gather).enumerate() {
+        for &k in &self.active[which as usize] {
+            let (inst, gather) = (&self.layout.instances[k], &self.gather[k]);
             let n_in = gather.len();
             for (slot, &i) in s.inputs[..n_in].iter_mut().zip(gather) {
                 *slot = s.sources[i as usize];
             }
             let n_out = match which {
-                Which::Residual => inst.rows.len(),
+                Which::Residual | Which::Outputs => inst.rows.len(),
                 Which::Jacobian => inst.jac.len(),
                 Which::Accel => inst.accel.len(),
             };
-            if n_out == 0 {
-                continue;
-            }
             let (inputs, out) = (&s.inputs[..n_in], &mut s.out[..n_out]);
             match which {
-                Which::Residual => self.kernels.residual(inst.kernel, inputs, out),
+                Which::Residual | Which::Outputs => self.kernels.residual(inst.kernel, inputs, out),
                 Which::Jacobian => self.kernels.jacobian(inst.kernel, inputs, out),
                 Which::Accel => self.kernels.accel(inst.kernel, inputs, out),
             }
@@ -375,7 +411,7 @@ impl<K: Kernels> Model for Assembled<K> {
     }
 
     fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
-        self.each(t, y, yp, Which::Residual, |_, inst, v| {
+        self.each(t, y, yp, Which::Outputs, |_, inst, v| {
             for (col, x) in inst.output_cols.iter().zip(v) {
                 out[*col] = *x;
             }
@@ -568,4 +604,92 @@ fn consistent_initial<K: Kernels>(
         y[layout.mu + k] = z[w_cols.len() + k];
     }
     Ok((y, yp))
+}
+
+#[cfg(test)]
+mod tests {
+    use std::cell::Cell;
+
+    use super::{Assembled, InstanceLayout, Kernels, Layout, Src};
+    use crate::{CscPattern, Model};
+
+    /// `ẋ + k x = 0` (kernel 0) and the output `2x` (kernel 1), counting the calls of each.
+    struct Counting {
+        calls: [Cell<usize>; 2],
+    }
+
+    impl Kernels for Counting {
+        fn data(&self, _params: &[f64], data: &mut [f64]) {
+            data[0] = 3.0;
+        }
+        fn frames(&self, _t: f64, _params: &[f64], _frames: &mut [f64]) {}
+        fn residual(&self, kernel: usize, inputs: &[f64], out: &mut [f64]) {
+            self.calls[kernel].set(self.calls[kernel].get() + 1);
+            out[0] = match kernel {
+                0 => inputs[1] + inputs[2] * inputs[0],
+                _ => 2.0 * inputs[0],
+            };
+        }
+        fn jacobian(&self, kernel: usize, inputs: &[f64], out: &mut [f64]) {
+            self.calls[kernel].set(self.calls[kernel].get() + 1);
+            out[..2].copy_from_slice(&[inputs[2], 1.0]);
+        }
+        fn accel(&self, _kernel: usize, _inputs: &[f64], _out: &mut [f64]) {}
+        fn sizes(&self) -> (usize, usize) {
+            (3, 2)
+        }
+    }
+
+    /// Each evaluation runs only the instances that contribute to it: the residual and the
+    /// Jacobian not the output's kernel, the outputs not the equation's.
+    #[test]
+    fn evaluations_run_only_the_instances_they_use() {
+        let instance = |kernel, inputs, rows, output_cols, jac| InstanceLayout {
+            kernel,
+            inputs,
+            rows,
+            output_cols,
+            jac,
+            accel: vec![],
+        };
+        let layout = Layout {
+            unknowns: vec!["x".into()],
+            differential: vec![true],
+            params: vec![],
+            outputs: vec!["twice_x".into()],
+            data: 1,
+            frames: 1,
+            instances: vec![
+                instance(
+                    0,
+                    vec![Src::Y(0), Src::Yp(0), Src::Data(0)],
+                    vec![Some(0)],
+                    vec![],
+                    vec![Some((0, false)), Some((0, true))],
+                ),
+                instance(1, vec![Src::Y(0)], vec![None], vec![0], vec![]),
+            ],
+            pattern: CscPattern::dense(1),
+            bodies: vec![],
+            constraints: 0,
+            mu: 1,
+            states: 1..1,
+            guards: vec![],
+        };
+        let kernels = Counting {
+            calls: [Cell::new(0), Cell::new(0)],
+        };
+        let model = Assembled::new(layout, kernels);
+        let calls = || model.kernels().calls.each_ref().map(Cell::get);
+        let (y, yp) = ([0.5], [0.25]);
+        let mut r = [0.0];
+        model.residual(0.0, &y, &yp, &mut r);
+        assert_eq!((r, calls()), ([0.25 + 3.0 * 0.5], [1, 0]));
+        let mut jac = [0.0];
+        model.jacobian(0.0, &y, &yp, 10.0, &mut jac);
+        assert_eq!((jac, calls()), ([3.0 + 10.0], [2, 0]));
+        let mut out = [0.0];
+        model.outputs(0.0, &y, &yp, &mut out);
+        assert_eq!((out, calls()), ([1.0], [2, 1]));
+    }
 }

@@ -540,7 +540,8 @@ mod tests {
         (p, v)
     }
 
-    fn matvec(p: &CscPattern, v: &[f64], x: &[f64]) -> Vec<f64> {
+    /// `A x` for the values `v` of `A` in the pattern `p` (also the condensed LU's tests').
+    pub(super) fn matvec(p: &CscPattern, v: &[f64], x: &[f64]) -> Vec<f64> {
         let mut y = vec![0.0; p.n_rows()];
         for (j, xj) in x.iter().enumerate() {
             for k in p.col_range(j) {

@@ -567,6 +567,7 @@ fn dense_solve<T: Scalar>(a: &[T], n: usize, piv: &[usize], b: &mut [T]) {
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::matvec;
     use super::super::{ComplexSparseLu, LinearSolver, SparseLu};
     use super::*;
 
@@ -641,16 +642,6 @@ mod tests {
             }
         }
         v
-    }
-
-    fn matvec(p: &CscPattern, v: &[f64], x: &[f64]) -> Vec<f64> {
-        let mut y = vec![0.0; p.n_rows()];
-        for (j, xj) in x.iter().enumerate() {
-            for k in p.col_range(j) {
-                y[p.row_idx()[k]] += v[k] * xj;
-            }
-        }
-        y
     }
 
     /// The condensed LU solves `E u = b` as the whole one does, for real and complex
