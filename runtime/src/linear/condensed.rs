@@ -437,7 +437,7 @@ impl<T: Scalar> CondensedLu<T> {
             self.s[s] = values[k];
         }
         for &(s, j, x) in &plan.s_terms {
-            self.s[s] = self.s[s] - self.rv[j] * self.x[x];
+            self.s[s] -= self.rv[j] * self.x[x];
         }
         self.lu.factor(&self.s)?;
         self.factored = true;
