@@ -31,6 +31,14 @@ pub enum Src {
     Frame(usize),
 }
 
+impl Src {
+    /// Whether the value stays the same between evaluations (data and params change only
+    /// by [`Model::set_param`]).
+    fn is_constant(self) -> bool {
+        matches!(self, Src::Data(_) | Src::Param(_))
+    }
+}
+
 /// One element instance: its kernel and index tables.
 #[derive(Clone, Debug, PartialEq)]
 pub struct InstanceLayout {
@@ -113,6 +121,9 @@ pub trait Kernels {
 }
 
 struct Scratch {
+    /// Every instance's inputs, instance `k`'s at `input_at[k]..input_at[k + 1]`: the data
+    /// and params among them are stored once ([`Assembled::store_constants`]), the rest
+    /// gathered at each evaluation.
     inputs: Vec<f64>,
     out: Vec<f64>,
     /// Every value an input can come from, in one block: `[y | y' | data | params | t |
@@ -173,8 +184,12 @@ pub struct Assembled<K> {
     params: Vec<f64>,
     data: Vec<f64>,
     sources: Sources,
-    /// Per instance: the index in [`Scratch::sources`] of each input.
-    gather: Vec<Vec<u32>>,
+    /// Where each instance's inputs start in [`Scratch::inputs`] (and the end, last).
+    input_at: Vec<usize>,
+    /// Per instance: its inputs that change between evaluations (unknowns, rates, time,
+    /// frames), as (input slot, index in [`Scratch::sources`]). About a third of the
+    /// pump's inputs are data or params, which need no gathering.
+    gather: Vec<Vec<(u32, u32)>>,
     /// Per instance: the pattern slot of each Jacobian output, with [`RATE`] set for a
     /// derivative with respect to a rate and [`NOWHERE`] for none.
     jac_slots: Vec<Vec<u32>>,
@@ -220,17 +235,27 @@ impl Which {
 impl<K: Kernels> Assembled<K> {
     /// A model from its layout and kernels, with the params at their defaults.
     pub fn new(layout: Layout, kernels: K) -> Self {
-        let (inputs, out) = kernels.sizes();
+        let (_, out) = kernels.sizes();
         let sources = Sources::new(&layout);
+        let mut input_at = vec![0];
+        for inst in &layout.instances {
+            input_at.push(input_at.last().copied().unwrap_or(0) + inst.inputs.len());
+        }
         let scratch = Scratch {
-            inputs: vec![0.0; inputs],
+            inputs: vec![0.0; input_at.last().copied().unwrap_or(0)],
             out: vec![0.0; out],
             sources: vec![0.0; sources.len],
         };
         let gather = layout
             .instances
             .iter()
-            .map(|inst| inst.inputs.iter().map(|&s| sources.index(s)).collect())
+            .map(|inst| {
+                let inputs = inst.inputs.iter().enumerate();
+                inputs
+                    .filter(|(_, src)| !src.is_constant())
+                    .map(|(slot, &src)| (slot as u32, sources.index(src)))
+                    .collect()
+            })
             .collect();
         let jac_slots = layout
             .instances
@@ -259,6 +284,7 @@ impl<K: Kernels> Assembled<K> {
             kernels,
             params,
             sources,
+            input_at,
             gather,
             jac_slots,
             active,
@@ -269,12 +295,20 @@ impl<K: Kernels> Assembled<K> {
         model
     }
 
-    /// Copies the data and the params into their places in the sources block.
+    /// Copies the data and the params into their places in the sources block, and into
+    /// the inputs of the instances that read them.
     fn store_constants(&mut self) {
-        let s = self.sources;
-        let sources = &mut self.scratch.get_mut().sources;
-        sources[s.data..s.params].copy_from_slice(&self.data);
-        sources[s.params..s.time].copy_from_slice(&self.params);
+        let at = self.sources;
+        let s = self.scratch.get_mut();
+        s.sources[at.data..at.params].copy_from_slice(&self.data);
+        s.sources[at.params..at.time].copy_from_slice(&self.params);
+        for (inst, &start) in self.layout.instances.iter().zip(&self.input_at) {
+            for (slot, &src) in inst.inputs.iter().enumerate() {
+                if src.is_constant() {
+                    s.inputs[start + slot] = s.sources[at.index(src) as usize];
+                }
+            }
+        }
     }
 
     /// The layout.
@@ -303,25 +337,32 @@ impl<K: Kernels> Assembled<K> {
         mut sink: impl FnMut(usize, &InstanceLayout, &[f64]),
     ) {
         let mut guard = self.scratch.borrow_mut();
-        let s = &mut *guard;
+        // Borrowed apart as slices, so that the loops below keep the buffers in registers
+        // instead of reloading them after every store.
+        let Scratch {
+            inputs: all_inputs,
+            out: all_out,
+            sources,
+        } = &mut *guard;
         let at = self.sources;
-        s.sources[..at.n].copy_from_slice(y);
-        s.sources[at.n..at.data].copy_from_slice(yp);
-        s.sources[at.time] = t;
+        sources[..at.n].copy_from_slice(y);
+        sources[at.n..at.data].copy_from_slice(yp);
+        sources[at.time] = t;
         self.kernels
-            .frames(t, &self.params, &mut s.sources[at.frames..at.len]);
+            .frames(t, &self.params, &mut sources[at.frames..at.len]);
+        let (sources, all_inputs, all_out) = (&sources[..], &mut all_inputs[..], &mut all_out[..]);
         for &k in &self.active[which as usize] {
-            let (inst, gather) = (&self.layout.instances[k], &self.gather[k]);
-            let n_in = gather.len();
-            for (slot, &i) in s.inputs[..n_in].iter_mut().zip(gather) {
-                *slot = s.sources[i as usize];
+            let inst = &self.layout.instances[k];
+            let inputs = &mut all_inputs[self.input_at[k]..self.input_at[k + 1]];
+            for &(slot, i) in &self.gather[k] {
+                inputs[slot as usize] = sources[i as usize];
             }
             let n_out = match which {
                 Which::Residual | Which::Outputs => inst.rows.len(),
                 Which::Jacobian => inst.jac.len(),
                 Which::Accel => inst.accel.len(),
             };
-            let (inputs, out) = (&s.inputs[..n_in], &mut s.out[..n_out]);
+            let out = &mut all_out[..n_out];
             match which {
                 Which::Residual | Which::Outputs => self.kernels.residual(inst.kernel, inputs, out),
                 Which::Jacobian => self.kernels.jacobian(inst.kernel, inputs, out),
@@ -691,5 +732,62 @@ mod tests {
         let mut out = [0.0];
         model.outputs(0.0, &y, &yp, &mut out);
         assert_eq!((out, calls()), ([1.0], [2, 1]));
+    }
+
+    /// `ẋ + d x + k = 0` with the data `d = 2k` from the param `k`.
+    struct Shifted;
+
+    impl Kernels for Shifted {
+        fn data(&self, params: &[f64], data: &mut [f64]) {
+            data[0] = 2.0 * params[0];
+        }
+        fn frames(&self, _t: f64, _params: &[f64], _frames: &mut [f64]) {}
+        fn residual(&self, _kernel: usize, x: &[f64], out: &mut [f64]) {
+            out[0] = x[1] + x[2] * x[0] + x[3];
+        }
+        fn jacobian(&self, _kernel: usize, _inputs: &[f64], _out: &mut [f64]) {}
+        fn accel(&self, _kernel: usize, _inputs: &[f64], _out: &mut [f64]) {}
+        fn sizes(&self) -> (usize, usize) {
+            (4, 1)
+        }
+    }
+
+    /// The data and params an instance reads are stored in its inputs once, not gathered at
+    /// each evaluation: they must follow `set_param`, and a refused value must leave them.
+    #[test]
+    fn constant_inputs_follow_set_param() {
+        let layout = Layout {
+            unknowns: vec!["x".into()],
+            differential: vec![true],
+            params: vec![("k".into(), 1.0)],
+            outputs: vec![],
+            data: 1,
+            frames: 0,
+            instances: vec![InstanceLayout {
+                kernel: 0,
+                inputs: vec![Src::Y(0), Src::Yp(0), Src::Data(0), Src::Param(0)],
+                rows: vec![Some(0)],
+                output_cols: vec![],
+                jac: vec![],
+                accel: vec![],
+            }],
+            pattern: CscPattern::dense(1),
+            bodies: vec![],
+            constraints: 0,
+            mu: 1,
+            states: 1..1,
+            guards: vec![],
+        };
+        let mut model = Assembled::new(layout, Shifted);
+        let residual = |model: &Assembled<Shifted>| {
+            let mut r = [0.0];
+            model.residual(0.0, &[0.5], &[0.25], &mut r);
+            r[0]
+        };
+        assert_eq!(residual(&model), 0.25 + 2.0 * 0.5 + 1.0);
+        model.set_param("k", 3.0).unwrap();
+        assert_eq!(residual(&model), 0.25 + 6.0 * 0.5 + 3.0);
+        assert!(model.set_param("k", f64::NAN).is_err());
+        assert_eq!(residual(&model), 0.25 + 6.0 * 0.5 + 3.0);
     }
 }

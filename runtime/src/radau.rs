@@ -167,6 +167,9 @@ pub(crate) struct Radau<M: Model> {
     /// `J_y` and `J_p` at the point of the last Jacobian evaluation.
     jy: Vec<f64>,
     jp: Vec<f64>,
+    /// `J_p`'s nonzero entries as (row, column, value), for the error estimate's product:
+    /// most of the pattern is zero in `J_p` (504 of the pump's 6364 entries are not).
+    jp_entries: Vec<(usize, usize, f64)>,
     /// Values of `E₁` and of `E₂`'s real and imaginary parts.
     e1: Vec<f64>,
     e2_re: Vec<f64>,
@@ -262,6 +265,7 @@ impl<M: Model> Radau<M> {
             complex_lu,
             jy: vec![0.0; nnz],
             jp: vec![0.0; nnz],
+            jp_entries: Vec::with_capacity(nnz),
             e1: vec![0.0; nnz],
             e2_re: vec![0.0; nnz],
             e2_im: vec![0.0; nnz],
@@ -394,6 +398,16 @@ impl<M: Model> Radau<M> {
         for k in 0..self.jp.len() {
             self.jp[k] = (self.e1[k] - self.e2_re[k]) / (c1 - c2);
             self.jy[k] = self.e2_re[k] - c2 * self.jp[k];
+        }
+        let pattern = self.model.pattern();
+        self.jp_entries.clear();
+        for col in 0..self.n {
+            for k in pattern.col_range(col) {
+                if self.jp[k] != 0.0 {
+                    let row = pattern.row_idx()[k];
+                    self.jp_entries.push((row, col, self.jp[k]));
+                }
+            }
         }
         self.have_jacobian = true;
         self.jacobian_fresh = true;
@@ -649,25 +663,27 @@ impl<M: Model> Radau<M> {
             }
             return;
         }
-        for i in 0..3 {
+        let [p0, p1, p2] = &self.z_prev;
+        for (i, zi) in self.z.iter_mut().enumerate() {
             let s = 1.0 + self.tab.c[i] * self.h / self.h_used;
             let (l, _) = self.tab.lagrange(s);
-            for k in 0..self.n {
-                self.z[i][k] =
-                    l[0] * self.z_prev[0][k] + l[1] * self.z_prev[1][k] + l[2] * self.z_prev[2][k]
-                        - self.z_prev[2][k];
+            for (z, ((a, b), c)) in zi.iter_mut().zip(p0.iter().zip(p1).zip(p2)) {
+                *z = l[0] * a + l[1] * b + l[2] * c - c;
             }
         }
     }
 
     /// The stage residuals `gᵢ = F(tₙ + cᵢ h, yₙ + Zᵢ, (1/h) Σⱼ Wᵢⱼ Zⱼ)`.
     fn stage_residuals(&mut self) -> Result<(), IntegrateError> {
+        let inv_h = 1.0 / self.h;
         for i in 0..3 {
-            let w = self.tab.w[i];
-            for k in 0..self.n {
-                self.stage_y[k] = self.y[k] + self.z[i][k];
-                self.stage_yp[k] =
-                    (w[0] * self.z[0][k] + w[1] * self.z[1][k] + w[2] * self.z[2][k]) / self.h;
+            let w = self.tab.w[i].map(|wj| wj * inv_h);
+            let [z0, z1, z2] = &self.z;
+            for (sy, (y, zi)) in self.stage_y.iter_mut().zip(self.y.iter().zip(&self.z[i])) {
+                *sy = y + zi;
+            }
+            for (syp, ((a, b), c)) in self.stage_yp.iter_mut().zip(z0.iter().zip(z1).zip(z2)) {
+                *syp = w[0] * a + w[1] * b + w[2] * c;
             }
             let t = self.tn + self.tab.c[i] * self.h;
             self.stats.residual_evaluations += 1;
@@ -694,22 +710,26 @@ impl<M: Model> Radau<M> {
             self.stage_residuals()?;
             // Transformed right-hand sides −T⁻¹ g into dz, then the two solves.
             let ti = self.tab.ti;
-            for k in 0..self.n {
-                let g = [self.g[0][k], self.g[1][k], self.g[2][k]];
-                for (j, row) in ti.iter().enumerate() {
-                    self.dz[j][k] = -(row[0] * g[0] + row[1] * g[1] + row[2] * g[2]);
-                }
+            let [g0, g1, g2] = &self.g;
+            let [d0, d1, d2] = &mut self.dz;
+            let dz = d0.iter_mut().zip(d1.iter_mut()).zip(d2.iter_mut());
+            for (((d0, d1), d2), ((a, b), c)) in dz.zip(g0.iter().zip(g1).zip(g2)) {
+                *d0 = -(ti[0][0] * a + ti[0][1] * b + ti[0][2] * c);
+                *d1 = -(ti[1][0] * a + ti[1][1] * b + ti[1][2] * c);
+                *d2 = -(ti[2][0] * a + ti[2][1] * b + ti[2][2] * c);
             }
             let [d1, d2, d3] = &mut self.dz;
             if self.real_lu.solve(d1).is_err() || self.complex_lu.solve(d2, d3).is_err() {
                 return Ok(Err(Failure::Singular));
             }
             let t = self.tab.t;
-            for k in 0..self.n {
-                let v = [self.dz[0][k], self.dz[1][k], self.dz[2][k]];
-                for (j, row) in t.iter().enumerate() {
-                    self.g[j][k] = row[0] * v[0] + row[1] * v[1] + row[2] * v[2];
-                }
+            let [d0, d1, d2] = &self.dz;
+            let [g0, g1, g2] = &mut self.g;
+            let g = g0.iter_mut().zip(g1.iter_mut()).zip(g2.iter_mut());
+            for (((g0, g1), g2), ((a, b), c)) in g.zip(d0.iter().zip(d1).zip(d2)) {
+                *g0 = t[0][0] * a + t[0][1] * b + t[0][2] * c;
+                *g1 = t[1][0] * a + t[1][1] * b + t[1][2] * c;
+                *g2 = t[2][0] * a + t[2][1] * b + t[2][2] * c;
             }
             // g now holds the corrections ΔZ.
             let dyno = self.norm3(&self.g);
@@ -767,10 +787,11 @@ impl<M: Model> Radau<M> {
     /// RADAU5's embedded error estimate, in the WRMS norm over the differential unknowns.
     fn error_estimate(&mut self) -> Result<f64, IntegrateError> {
         // v = y'ₙ + Σ dᵢ Zᵢ / h into stage_yp, then err = E₁⁻¹ J_p v.
-        let d = self.tab.d;
-        for k in 0..self.n {
-            self.stage_yp[k] = self.yp[k]
-                + (d[0] * self.z[0][k] + d[1] * self.z[1][k] + d[2] * self.z[2][k]) / self.h;
+        let d = self.tab.d.map(|dj| dj / self.h);
+        let [z0, z1, z2] = &self.z;
+        let v = self.stage_yp.iter_mut().zip(&self.yp);
+        for ((v, yp), ((a, b), c)) in v.zip(z0.iter().zip(z1).zip(z2)) {
+            *v = yp + (d[0] * a + d[1] * b + d[2] * c);
         }
         self.jp_times_v();
         if self.real_lu.solve(&mut self.err).is_err() {
@@ -801,13 +822,10 @@ impl<M: Model> Radau<M> {
 
     /// `err = J_p · stage_yp`.
     fn jp_times_v(&mut self) {
-        self.err.fill(0.0);
-        let pattern = self.model.pattern();
-        for col in 0..self.n {
-            let v = self.stage_yp[col];
-            for k in pattern.col_range(col) {
-                self.err[pattern.row_idx()[k]] += self.jp[k] * v;
-            }
+        let (err, v) = (&mut self.err[..], &self.stage_yp[..]);
+        err.fill(0.0);
+        for &(row, col, jp) in &self.jp_entries {
+            err[row] += jp * v[col];
         }
     }
 
@@ -825,11 +843,14 @@ impl<M: Model> Radau<M> {
 
     /// Moves to `tₙ + h`: `y ← y + Z₃`, `y' ← Y'₃`, and keeps the step's polynomial.
     fn accept(&mut self) {
-        let w = self.tab.w[2];
-        for k in 0..self.n {
-            self.y_prev[k] = self.y[k];
-            self.y[k] += self.z[2][k];
-            self.yp[k] = (w[0] * self.z[0][k] + w[1] * self.z[1][k] + w[2] * self.z[2][k]) / self.h;
+        let w = self.tab.w[2].map(|wj| wj / self.h);
+        self.y_prev.copy_from_slice(&self.y);
+        let [z0, z1, z2] = &self.z;
+        for (y, z) in self.y.iter_mut().zip(z2) {
+            *y += z;
+        }
+        for (yp, ((a, b), c)) in self.yp.iter_mut().zip(z0.iter().zip(z1).zip(z2)) {
+            *yp = w[0] * a + w[1] * b + w[2] * c;
         }
         std::mem::swap(&mut self.z_prev, &mut self.z);
         self.tn += self.h;

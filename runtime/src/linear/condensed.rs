@@ -32,7 +32,7 @@
 //! `−I`: its condition does not depend on `c` or the state.
 
 use std::fmt;
-use std::ops::{Add, Div, Mul, MulAssign, Sub, SubAssign};
+use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Sub, SubAssign};
 
 use faer::c64;
 use faer::traits::ComplexField;
@@ -51,6 +51,7 @@ pub(crate) trait Scalar:
     + Sub<Output = Self>
     + Mul<Output = Self>
     + Div<Output = Self>
+    + AddAssign
     + SubAssign
     + MulAssign
 {
@@ -463,49 +464,61 @@ impl<T: Scalar> CondensedLu<T> {
                 plan.n
             )));
         }
+        // Borrowed apart as slices, so that the loops keep them in registers.
+        let (d, d_piv, x, rv) = (&self.d[..], &self.d_piv[..], &self.x[..], &self.rv[..]);
+        let (y, u) = (&mut self.y[..], &mut self.u[..]);
         // y = D⁻¹ b_K.
-        for (y, &i) in self.y.iter_mut().zip(&plan.pivot_rows) {
+        for (y, &i) in y.iter_mut().zip(&plan.pivot_rows) {
             *y = rhs[i];
         }
         for block in &plan.blocks {
             let range = block.start..block.start + block.size;
             dense_solve(
-                &self.d[block.dense..],
+                &d[block.dense..],
                 block.size,
-                &self.d_piv[range.clone()],
-                &mut self.y[range],
+                &d_piv[range.clone()],
+                &mut y[range],
             );
         }
         // S u_C = b_R − E_RV y.
-        for (u, &i) in self.u.iter_mut().zip(&plan.kept_rows) {
-            *u = rhs[i];
-        }
-        for (r, u) in self.u.iter_mut().enumerate() {
+        for (r, (u, &i)) in u.iter_mut().zip(&plan.kept_rows).enumerate() {
             let entries = plan.rv_ptr[r]..plan.rv_ptr[r + 1];
-            let mut acc = *u;
-            for (&pos, &v) in plan.rv_pos[entries.clone()].iter().zip(&self.rv[entries]) {
-                acc -= v * self.y[pos];
-            }
-            *u = acc;
+            *u = rhs[i] - sparse_dot(&plan.rv_pos[entries.clone()], &rv[entries], y);
         }
-        self.lu.solve(&mut self.u)?;
+        self.lu.solve(u)?;
         // u_V = y − X u_C.
         for xc in &plan.x_cols {
             let block = plan.blocks[xc.block];
-            let uc = self.u[xc.col];
-            for l in 0..block.size {
-                let y = &mut self.y[block.start + l];
-                *y -= self.x[xc.x + l] * uc;
+            let uc = u[xc.col];
+            let rows = &mut y[block.start..block.start + block.size];
+            for (y, &x) in rows.iter_mut().zip(&x[xc.x..xc.x + block.size]) {
+                *y -= x * uc;
             }
         }
-        for (&u, &j) in self.u.iter().zip(&plan.kept_cols) {
+        for (&u, &j) in u.iter().zip(&plan.kept_cols) {
             rhs[j] = u;
         }
-        for (&y, &j) in self.y.iter().zip(&plan.eliminated) {
+        for (&y, &j) in y.iter().zip(&plan.eliminated) {
             rhs[j] = y;
         }
         Ok(())
     }
+}
+
+/// `Σₖ vₖ x[iₖ]`, in two sums: a row of `E_RV` has about fifteen entries, and one sum
+/// would wait on each addition before the next.
+#[inline]
+fn sparse_dot<T: Scalar>(index: &[usize], values: &[T], x: &[T]) -> T {
+    let mut acc = [T::ZERO; 2];
+    let (pairs, rest) = index.split_at(index.len() & !1);
+    for (i, v) in pairs.chunks_exact(2).zip(values.chunks_exact(2)) {
+        acc[0] += v[0] * x[i[0]];
+        acc[1] += v[1] * x[i[1]];
+    }
+    if let (Some(&i), Some(&v)) = (rest.first(), values.last()) {
+        acc[0] += v * x[i];
+    }
+    acc[0] + acc[1]
 }
 
 /// LU with partial pivoting of the `n × n` row-major block at the start of `a`, in place,
@@ -699,16 +712,45 @@ mod tests {
                 matvec(&chain.pattern, &v, &xi),
                 matvec(&chain.pattern, &im, &x),
             );
-            let mut re: Vec<f64> = axr.iter().zip(&bxi).map(|(a, b)| a - b).collect();
-            let mut imag: Vec<f64> = axi.iter().zip(&bxr).map(|(a, b)| a + b).collect();
+            let re_b: Vec<f64> = axr.iter().zip(&bxi).map(|(a, b)| a - b).collect();
+            let im_b: Vec<f64> = axi.iter().zip(&bxr).map(|(a, b)| a + b).collect();
             let mut lu =
                 ComplexSparseLu::condensed(&chain.pattern, &chain.pairs, SparseLuKind::Simplicial)
                     .unwrap();
             lu.factor(&v, &im).unwrap();
+            let (mut re, mut imag) = (re_b.clone(), im_b.clone());
             lu.solve(&mut re, &mut imag).unwrap();
-            for i in 0..n {
-                assert!((re[i] - x[i]).abs() < 1e-9 && (imag[i] - xi[i]).abs() < 1e-9);
-            }
+            // Backward error of (A + iB) u = b, relative to ‖A + iB‖ ‖u‖, with the real
+            // case's bound (2e-14 measured). The forward error is the condition's: 1.2e-9 at
+            // the velocities of the coupled chain, and moves with the order of the sums.
+            let (ar, bi) = (
+                matvec(&chain.pattern, &v, &re),
+                matvec(&chain.pattern, &im, &imag),
+            );
+            let (ai, br) = (
+                matvec(&chain.pattern, &v, &imag),
+                matvec(&chain.pattern, &im, &re),
+            );
+            let norm_e = (0..n)
+                .map(|i| {
+                    let p = &chain.pattern;
+                    (0..n)
+                        .filter_map(|j| p.find(i, j))
+                        .map(|k| v[k].abs() + im[k].abs())
+                        .sum::<f64>()
+                })
+                .fold(0.0, f64::max);
+            let norm_u = re
+                .iter()
+                .zip(&imag)
+                .fold(0.0f64, |m, (a, b)| m.max(a.abs() + b.abs()));
+            let back = (0..n)
+                .map(|i| (ar[i] - bi[i] - re_b[i]).abs() + (ai[i] + br[i] - im_b[i]).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                back <= 1e-13 * norm_e * norm_u,
+                "{back:e} for ‖E‖ {norm_e:e}"
+            );
         }
     }
 
