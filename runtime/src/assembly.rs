@@ -654,6 +654,48 @@ mod tests {
     use super::{Assembled, InstanceLayout, Kernels, Layout, Src};
     use crate::{CscPattern, Model};
 
+    /// An instance without acceleration-level outputs.
+    fn instance(
+        kernel: usize,
+        inputs: Vec<Src>,
+        rows: Vec<Option<usize>>,
+        output_cols: Vec<usize>,
+        jac: Vec<Option<(usize, bool)>>,
+    ) -> InstanceLayout {
+        InstanceLayout {
+            kernel,
+            inputs,
+            rows,
+            output_cols,
+            jac,
+            accel: vec![],
+        }
+    }
+
+    /// A model of one differential unknown `x` and one data slot, with these params,
+    /// outputs and instances.
+    fn layout_of_x(
+        params: Vec<(String, f64)>,
+        outputs: Vec<String>,
+        instances: Vec<InstanceLayout>,
+    ) -> Layout {
+        Layout {
+            unknowns: vec!["x".into()],
+            differential: vec![true],
+            params,
+            outputs,
+            data: 1,
+            frames: 0,
+            instances,
+            pattern: CscPattern::dense(1),
+            bodies: vec![],
+            constraints: 0,
+            mu: 1,
+            states: 1..1,
+            guards: vec![],
+        }
+    }
+
     /// `ẋ + k x = 0` (kernel 0) and the output `2x` (kernel 1), counting the calls of each.
     struct Counting {
         calls: [Cell<usize>; 2],
@@ -685,22 +727,10 @@ mod tests {
     /// Jacobian not the output's kernel, the outputs not the equation's.
     #[test]
     fn evaluations_run_only_the_instances_they_use() {
-        let instance = |kernel, inputs, rows, output_cols, jac| InstanceLayout {
-            kernel,
-            inputs,
-            rows,
-            output_cols,
-            jac,
-            accel: vec![],
-        };
-        let layout = Layout {
-            unknowns: vec!["x".into()],
-            differential: vec![true],
-            params: vec![],
-            outputs: vec!["twice_x".into()],
-            data: 1,
-            frames: 1,
-            instances: vec![
+        let layout = layout_of_x(
+            vec![],
+            vec!["twice_x".into()],
+            vec![
                 instance(
                     0,
                     vec![Src::Y(0), Src::Yp(0), Src::Data(0)],
@@ -710,13 +740,7 @@ mod tests {
                 ),
                 instance(1, vec![Src::Y(0)], vec![None], vec![0], vec![]),
             ],
-            pattern: CscPattern::dense(1),
-            bodies: vec![],
-            constraints: 0,
-            mu: 1,
-            states: 1..1,
-            guards: vec![],
-        };
+        );
         let kernels = Counting {
             calls: [Cell::new(0), Cell::new(0)],
         };
@@ -756,28 +780,12 @@ mod tests {
     /// each evaluation: they must follow `set_param`, and a refused value must leave them.
     #[test]
     fn constant_inputs_follow_set_param() {
-        let layout = Layout {
-            unknowns: vec!["x".into()],
-            differential: vec![true],
-            params: vec![("k".into(), 1.0)],
-            outputs: vec![],
-            data: 1,
-            frames: 0,
-            instances: vec![InstanceLayout {
-                kernel: 0,
-                inputs: vec![Src::Y(0), Src::Yp(0), Src::Data(0), Src::Param(0)],
-                rows: vec![Some(0)],
-                output_cols: vec![],
-                jac: vec![],
-                accel: vec![],
-            }],
-            pattern: CscPattern::dense(1),
-            bodies: vec![],
-            constraints: 0,
-            mu: 1,
-            states: 1..1,
-            guards: vec![],
-        };
+        let inputs = vec![Src::Y(0), Src::Yp(0), Src::Data(0), Src::Param(0)];
+        let layout = layout_of_x(
+            vec![("k".into(), 1.0)],
+            vec![],
+            vec![instance(0, inputs, vec![Some(0)], vec![], vec![])],
+        );
         let mut model = Assembled::new(layout, Shifted);
         let residual = |model: &Assembled<Shifted>| {
             let mut r = [0.0];

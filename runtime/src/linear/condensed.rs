@@ -659,6 +659,34 @@ mod tests {
 
     /// The condensed LU solves `E u = b` as the whole one does, for real and complex
     /// matrices, with `D = −I` and with a block of `D` that needs pivoting.
+    /// The largest row sum of `|entry k|` over the pattern `p` (the ∞-norm).
+    fn max_row_sum(p: &CscPattern, entry: impl Fn(usize) -> f64) -> f64 {
+        let mut sums = vec![0.0; p.n_rows()];
+        for j in 0..p.n_cols() {
+            for k in p.col_range(j) {
+                sums[p.row_idx()[k]] += entry(k);
+            }
+        }
+        sums.into_iter().fold(0.0, f64::max)
+    }
+
+    /// `(A + iB)(x + iy)` as its real and imaginary parts, for `A` and `B` on the pattern `p`.
+    fn complex_matvec(
+        p: &CscPattern,
+        (a, b): (&[f64], &[f64]),
+        (x, y): (&[f64], &[f64]),
+    ) -> (Vec<f64>, Vec<f64>) {
+        let (ax, by, ay, bx) = (
+            matvec(p, a, x),
+            matvec(p, b, y),
+            matvec(p, a, y),
+            matvec(p, b, x),
+        );
+        let re = ax.iter().zip(&by).map(|(u, v)| u - v).collect();
+        let im = ay.iter().zip(&bx).map(|(u, v)| u + v).collect();
+        (re, im)
+    }
+
     #[test]
     fn condensed_solves_match_the_whole_matrix() {
         for coupled in [false, true] {
@@ -677,15 +705,7 @@ mod tests {
                 // entry at q is c = 1e3 grows S's entries by up to c, so about c ε (2e-14
                 // measured; faer's LU of the whole matrix, 1e-16).
                 let r = matvec(&chain.pattern, &v, &u);
-                let norm_e = (0..n)
-                    .map(|i| {
-                        let p = &chain.pattern;
-                        (0..n)
-                            .filter_map(|j| p.find(i, j))
-                            .map(|k| v[k].abs())
-                            .sum::<f64>()
-                    })
-                    .fold(0.0, f64::max);
+                let norm_e = max_row_sum(&chain.pattern, |k| v[k].abs());
                 let norm_u = u.iter().fold(0.0f64, |m, x| m.max(x.abs()));
                 let back = r
                     .iter()
@@ -704,16 +724,7 @@ mod tests {
             // (A + iB)(xr + i xi) with B another set of values on the same pattern.
             let im = values(&chain, coupled, 1.9);
             let xi: Vec<f64> = (0..n).map(|i| (0.2 * i as f64).sin()).collect();
-            let (axr, bxi) = (
-                matvec(&chain.pattern, &v, &x),
-                matvec(&chain.pattern, &im, &xi),
-            );
-            let (axi, bxr) = (
-                matvec(&chain.pattern, &v, &xi),
-                matvec(&chain.pattern, &im, &x),
-            );
-            let re_b: Vec<f64> = axr.iter().zip(&bxi).map(|(a, b)| a - b).collect();
-            let im_b: Vec<f64> = axi.iter().zip(&bxr).map(|(a, b)| a + b).collect();
+            let (re_b, im_b) = complex_matvec(&chain.pattern, (&v, &im), (&x, &xi));
             let mut lu =
                 ComplexSparseLu::condensed(&chain.pattern, &chain.pairs, SparseLuKind::Simplicial)
                     .unwrap();
@@ -723,29 +734,14 @@ mod tests {
             // Backward error of (A + iB) u = b, relative to ‖A + iB‖ ‖u‖, with the real
             // case's bound (2e-14 measured). The forward error is the condition's: 1.2e-9 at
             // the velocities of the coupled chain, and moves with the order of the sums.
-            let (ar, bi) = (
-                matvec(&chain.pattern, &v, &re),
-                matvec(&chain.pattern, &im, &imag),
-            );
-            let (ai, br) = (
-                matvec(&chain.pattern, &v, &imag),
-                matvec(&chain.pattern, &im, &re),
-            );
-            let norm_e = (0..n)
-                .map(|i| {
-                    let p = &chain.pattern;
-                    (0..n)
-                        .filter_map(|j| p.find(i, j))
-                        .map(|k| v[k].abs() + im[k].abs())
-                        .sum::<f64>()
-                })
-                .fold(0.0, f64::max);
+            let (ur, ui) = complex_matvec(&chain.pattern, (&v, &im), (&re, &imag));
+            let norm_e = max_row_sum(&chain.pattern, |k| v[k].abs() + im[k].abs());
             let norm_u = re
                 .iter()
                 .zip(&imag)
                 .fold(0.0f64, |m, (a, b)| m.max(a.abs() + b.abs()));
             let back = (0..n)
-                .map(|i| (ar[i] - bi[i] - re_b[i]).abs() + (ai[i] + br[i] - im_b[i]).abs())
+                .map(|i| (ur[i] - re_b[i]).abs() + (ui[i] - im_b[i]).abs())
                 .fold(0.0, f64::max);
             assert!(
                 back <= 1e-13 * norm_e * norm_u,
