@@ -263,14 +263,15 @@ impl<M: Model> CoRotating<M> {
             let w = group(y, spin.rate);
             let lp = group(yp, spin.lambda);
             let wp = group(yp, spin.rate);
+            // Seven products: Ṗ λ̃ serves λ and λ', and Ṗ (w̃ + λ̃') the two Ṗ terms of w'.
+            let (p_l, pd_l, pdd_l) = (times(&p, l), times(&pd, l), times(&pdd, l));
+            let (p_w, p_lp, p_wp) = (times(&p, w), times(&p, lp), times(&p, wp));
+            let pd_w_lp = times(&pd, plus(w, lp));
             for k in 0..4 {
-                let row = |m: &[[f64; 4]; 4], x: &[f64; 4]| -> f64 {
-                    (0..4).map(|j| m[k][j] * x[j]).sum()
-                };
-                y_out[spin.lambda + k] = row(&p, &l);
-                y_out[spin.rate + k] = row(&p, &w) + row(&pd, &l);
-                yp_out[spin.lambda + k] = row(&p, &lp) + row(&pd, &l);
-                yp_out[spin.rate + k] = row(&p, &wp) + row(&pd, &w) + row(&pdd, &l) + row(&pd, &lp);
+                y_out[spin.lambda + k] = p_l[k];
+                y_out[spin.rate + k] = p_w[k] + pd_l[k];
+                yp_out[spin.lambda + k] = p_lp[k] + pd_l[k];
+                yp_out[spin.rate + k] = p_wp[k] + pd_w_lp[k] + pdd_l[k];
             }
         }
     }
@@ -282,17 +283,14 @@ impl<M: Model> CoRotating<M> {
             let back = |x: [f64; 4]| -> [f64; 4] {
                 std::array::from_fn(|j| (0..4).map(|k| p[k][j] * x[k]).sum())
             };
-            let times = |m: &[[f64; 4]; 4], x: &[f64; 4]| -> [f64; 4] {
-                std::array::from_fn(|k| (0..4).map(|j| m[k][j] * x[j]).sum())
-            };
             let minus =
                 |a: [f64; 4], b: [f64; 4]| -> [f64; 4] { std::array::from_fn(|k| a[k] - b[k]) };
             let l = back(group(y, spin.lambda));
-            let w = back(minus(group(y, spin.rate), times(&pd, &l)));
-            let lp = back(minus(group(yp, spin.lambda), times(&pd, &l)));
-            let rest = minus(group(yp, spin.rate), times(&pd, &w));
-            let rest = minus(rest, times(&pdd, &l));
-            let wp = back(minus(rest, times(&pd, &lp)));
+            let w = back(minus(group(y, spin.rate), times(&pd, l)));
+            let lp = back(minus(group(yp, spin.lambda), times(&pd, l)));
+            let rest = minus(group(yp, spin.rate), times(&pd, w));
+            let rest = minus(rest, times(&pdd, l));
+            let wp = back(minus(rest, times(&pd, lp)));
             for k in 0..4 {
                 y[spin.lambda + k] = l[k];
                 y[spin.rate + k] = w[k];
@@ -319,6 +317,18 @@ fn each_spin(spins: &[Spin], t: f64) -> impl Iterator<Item = (&Spin, [[[f64; 4];
 
 fn group(x: &[f64], at: usize) -> [f64; 4] {
     [x[at], x[at + 1], x[at + 2], x[at + 3]]
+}
+
+/// `M x` for a 4 × 4 `M` (inlined: called out of line, the calls cost what the products do).
+#[inline(always)]
+fn times(m: &[[f64; 4]; 4], x: [f64; 4]) -> [f64; 4] {
+    m.map(|row| row[0] * x[0] + row[1] * x[1] + row[2] * x[2] + row[3] * x[3])
+}
+
+/// `a + b`.
+#[inline(always)]
+fn plus(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    std::array::from_fn(|k| a[k] + b[k])
 }
 
 /// The wrapper's pattern and the terms of its Jacobian's entries, from the wrapped pattern.
