@@ -283,11 +283,10 @@ impl<M: Model> CoRotating<M> {
             let back = |x: [f64; 4]| -> [f64; 4] {
                 std::array::from_fn(|j| (0..4).map(|k| p[k][j] * x[k]).sum())
             };
-            let minus =
-                |a: [f64; 4], b: [f64; 4]| -> [f64; 4] { std::array::from_fn(|k| a[k] - b[k]) };
             let l = back(group(y, spin.lambda));
-            let w = back(minus(group(y, spin.rate), times(&pd, l)));
-            let lp = back(minus(group(yp, spin.lambda), times(&pd, l)));
+            let pd_l = times(&pd, l);
+            let w = back(minus(group(y, spin.rate), pd_l));
+            let lp = back(minus(group(yp, spin.lambda), pd_l));
             let rest = minus(group(yp, spin.rate), times(&pd, w));
             let rest = minus(rest, times(&pdd, l));
             let wp = back(minus(rest, times(&pd, lp)));
@@ -329,6 +328,11 @@ fn times(m: &[[f64; 4]; 4], x: [f64; 4]) -> [f64; 4] {
 #[inline(always)]
 fn plus(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
     std::array::from_fn(|k| a[k] + b[k])
+}
+
+/// `a − b`.
+fn minus(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    std::array::from_fn(|k| a[k] - b[k])
 }
 
 /// The wrapper's pattern and the terms of its Jacobian's entries, from the wrapped pattern.
