@@ -12,7 +12,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use mbd_compiler::{Source, Style};
 use mbd_runtime::{
     CoRotating, CsvSink, Header, IntegrateError, Integrator, Method, Model, Options, Progress,
-    Sink, Spin, Statistics,
+    RadauCosts, Sink, Spin, Statistics,
 };
 
 use crate::plot;
@@ -57,6 +57,13 @@ pub struct Args {
     /// systems). Given as `LO,HI` with 0 < LO <= 1 <= HI.
     #[arg(long, value_name = "LO,HI", value_parser = parse_range, default_value = "1,1.2")]
     pub keep_step: [f64; 2],
+    /// Radau IIA's renewal costs in Newton iterations, `FACTORISATION,JACOBIAN` (a real and a
+    /// complex factorisation; a Jacobian evaluation): within --keep-step and
+    /// --jacobian-reuse it also renews a step kept shorter than proposed, or a Jacobian that
+    /// costs extra iterations, once keeping it has cost that much (`mbd pump` uses 4.7,6.7).
+    /// Without it, RADAU5's rules alone.
+    #[arg(long, value_name = "F,J", value_parser = parse_costs)]
+    pub costs: Option<[f64; 2]>,
     /// The most integration steps before the run stops with an error.
     #[arg(long, value_name = "N", default_value_t = Options::default().max_steps)]
     pub max_steps: usize,
@@ -127,14 +134,24 @@ pub fn parse_assignment(text: &str) -> Result<(String, f64), String> {
 /// `LO,HI` into `[LO, HI]`, for `--keep-step` (the bounds are checked with the run's other
 /// options).
 pub fn parse_range(text: &str) -> Result<[f64; 2], String> {
+    parse_pair(text, "LO,HI")
+}
+
+/// `F,J` into `[F, J]`, for `--costs` (checked with the run's other options).
+pub fn parse_costs(text: &str) -> Result<[f64; 2], String> {
+    parse_pair(text, "F,J")
+}
+
+/// Two numbers separated by a comma, in the `form` the error message names.
+fn parse_pair(text: &str, form: &str) -> Result<[f64; 2], String> {
     let number = |s: &str| {
         s.trim()
             .parse::<f64>()
             .map_err(|_| format!("`{}` is not a number (in `{text}`)", s.trim()))
     };
     match text.split_once(',') {
-        Some((lo, hi)) => Ok([number(lo)?, number(hi)?]),
-        None => Err(format!("expected LO,HI, got `{text}`")),
+        Some((a, b)) => Ok([number(a)?, number(b)?]),
+        None => Err(format!("expected {form}, got `{text}`")),
     }
 }
 
@@ -209,6 +226,13 @@ pub fn run(args: &Args) -> Result<(), String> {
             "--keep-step must be LO,HI with 0 < LO <= 1 <= HI (finite), got {lo},{hi}"
         ));
     }
+    if let Some([f, j]) = args.costs
+        && !(f >= 0.0 && j >= 0.0)
+    {
+        return Err(format!(
+            "--costs must be F,J with F >= 0 and J >= 0 (Newton iterations), got {f},{j}"
+        ));
+    }
     if args.frame == Frame::CoRotating {
         model = co_rotating(model).map_err(|e| format!("{name}: {e}"))?;
     }
@@ -217,6 +241,10 @@ pub fn run(args: &Args) -> Result<(), String> {
         method: args.method.into(),
         radau_jacobian_reuse: args.jacobian_reuse,
         radau_keep_step: args.keep_step,
+        radau_costs: args.costs.map(|[factorisation, jacobian]| RadauCosts {
+            factorisation,
+            jacobian,
+        }),
         ..Options::with_tolerances(args.rtol, args.atol)
     };
     let out = args

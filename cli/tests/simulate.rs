@@ -445,10 +445,10 @@ fn invalid_times_are_refused() {
     }
 }
 
-/// `--frame co-rotating`, `--jacobian-reuse` and `--keep-step`: a spinning compiled model
-/// runs with them to the same outputs as without (an exact change of unknowns, and step
-/// sizes within the same error test), and a reuse rate outside [0, 1) or a keep range that
-/// does not hold 1 is refused with the reason.
+/// `--frame co-rotating`, `--jacobian-reuse`, `--keep-step` and `--costs`: a spinning
+/// compiled model runs with them to the same outputs as without (an exact change of unknowns,
+/// and step sizes within the same error test), and a reuse rate outside [0, 1), a keep range
+/// that does not hold 1 or a negative cost is refused with the reason.
 #[test]
 fn co_rotating_unknowns_run_and_bad_reuse_options_are_refused() {
     let dir = Scratch::new("frame");
@@ -479,7 +479,9 @@ fn co_rotating_unknowns_run_and_bad_reuse_options_are_refused() {
             "--jacobian-reuse",
             "0.1",
             "--keep-step",
-            "0.99,2",
+            "0.9,2",
+            "--costs",
+            "4.7,6.7",
         ],
     );
     assert_eq!(inertial.len(), co_rotating.len());
@@ -502,6 +504,12 @@ fn co_rotating_unknowns_run_and_bad_reuse_options_are_refused() {
         ),
         ("--keep-step", "0.9", "expected LO,HI, got `0.9`"),
         ("--keep-step", "0.9,x", "`x` is not a number"),
+        (
+            "--costs",
+            "5,-1",
+            "--costs must be F,J with F >= 0 and J >= 0",
+        ),
+        ("--costs", "5", "expected F,J, got `5`"),
     ] {
         let (code, _, stderr) = mbd(
             &dir.0,

@@ -232,7 +232,7 @@ fn the_default_tolerances_give_the_gaps_within_atol() {
     {
         // The local error test holds each step within rtol·|y| + atol, atol = 1e-8 m on the
         // positions; the global error should stay within that (measured 2.3e-10 m on the
-        // fixed deck, 7.4e-10 m on the pitching one).
+        // fixed deck, 6.8e-10 m on the pitching one).
         assert!(
             diff < 1e-8,
             "{diff:e} m off the tight run (gaps up to {size:e} m)"

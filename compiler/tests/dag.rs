@@ -211,8 +211,11 @@ proptest! {
         let e = build(&mut dag, &t, &exprs);
         let d = dag.diff(e, vars[which].0);
         prop_assert!(dag.verify().is_ok(), "{:?}", dag.verify());
-        // Central differences at two steps; where they disagree the function is not smooth
-        // enough there (a kink of abs/min/max, a pole nearby) for a difference to be a reference.
+        // Central differences at two steps; where they disagree by more than a tenth of what
+        // the assertion allows, the function is not smooth enough there (a kink of
+        // abs/min/max, a pole nearby), or the difference loses too many digits to round-off
+        // (sin(3.3e5 − f(x)): an argument's rounding of 4e-11 against a change of 1e-6 is
+        // 4e-5 of the difference), for a difference to be a reference.
         let central = |h: f64| -> Option<f64> {
             let (mut lo, mut hi) = (x, x);
             lo[which] -= h;
@@ -222,7 +225,7 @@ proptest! {
         };
         prop_assume!(finite_everywhere(&t, &x) && naive(&t, &x).abs() < 1e6);
         let (Some(coarse), Some(fd)) = (central(1e-4), central(1e-6)) else { return Ok(()) };
-        prop_assume!(fd.abs() < 1e6 && close(coarse, fd, 1e-4, 1e-6));
+        prop_assume!(fd.abs() < 1e6 && close(coarse, fd, 1e-6, 1e-7));
         let sym = dag.eval(d, &x);
         prop_assert!(close(sym, fd, 1e-5, 1e-6), "d/dx{which}: symbolic {sym} vs difference {fd} for {t:?}");
     }

@@ -78,5 +78,5 @@ pub use linear::{
     SparseLuKind,
 };
 pub use model::{CscPattern, Model, ModelError, ParamError, PatternError};
-pub use options::{Method, Options, Tolerance};
+pub use options::{Method, Options, RadauCosts, Tolerance};
 pub use output::{CsvSink, Header, NullSink, Progress, Sink, Solution};

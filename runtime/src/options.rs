@@ -135,7 +135,8 @@ pub enum Method {
     ///   steps. `h` and the factorisations are kept when `h_new/h` is within
     ///   `radau_keep_step` (default `[1, 1.2]`) and Newton contracted by
     ///   `θ ≤ radau_jacobian_reuse` (default 0.001); the Jacobian is kept when `θ` is that
-    ///   small.
+    ///   small. With `radau_costs`, each is renewed within those limits once keeping it has
+    ///   cost more Newton iterations than renewing it would.
     /// * **Starting values** for Newton: the collocation polynomial of the last step, extrapolated;
     ///   on the first step `Zᵢ = cᵢ h y'₀`. The same polynomial (through `yₙ₋₁` and the three
     ///   stages) gives the output between steps ([`crate::Integrator::interpolate`]).
@@ -152,7 +153,7 @@ pub enum Method {
     /// `max_steps`, `h_init`, `h_max`, `h_min`, `t_stop`, `solver` (for `E₁`; `E₂` always
     /// uses the complex sparse LU), `check_initial`,
     /// `max_convergence_failures`, `max_error_test_failures` and its own
-    /// `radau_jacobian_reuse` and `radau_keep_step`. `max_order`, `max_newton_iterations`,
+    /// `radau_jacobian_reuse`, `radau_keep_step` and `radau_costs`. `max_order`, `max_newton_iterations`,
     /// `newton_tolerance` and `polish_algebraic` belong to BDF.
     Radau5,
 }
@@ -265,9 +266,40 @@ pub struct Options {
     /// | `[0.95, 1.5]` | 7603, 98, 48.8 | 7234, 353, 46.4 | 8085, 131, 68.9 |
     /// | `[0.99, 2]` | 7512, 33, 44.7 | 7327, 299, 46.4 | 8763, 71, 71.9 |
     ///
-    /// `[0.99, 2]` ran each deck 10–29 % faster than the default, cases interleaved, and
-    /// `mbd pump` uses it with co-rotating unknowns.
+    /// `[0.99, 2]` ran each deck 10–29 % faster than the default, cases interleaved. But a
+    /// window alone can hold the step under what the error test allows for a whole run (the
+    /// rolling deck's 8763 steps against 7079); `mbd pump` now uses `[0.9, 2]` with
+    /// [`Options::radau_costs`], which end that: 6978, 7016 and 6954 steps.
     pub radau_keep_step: [f64; 2],
+    /// What Radau IIA's renewals cost, for rules that weigh them against the work they save
+    /// (default `None`: RADAU5's rules, [`Options::radau_jacobian_reuse`] and
+    /// [`Options::radau_keep_step`] alone). With costs, those two stay limits, and within
+    /// them Radau also renews when keeping has cost more than renewing would:
+    ///
+    /// * **The step size.** A step `h` kept under the proposed `h_new` loses the part
+    ///   `1 − h/h_new` of its `k` Newton iterations. When the iterations lost since the last
+    ///   factorisation add up to more than [`RadauCosts::factorisation`], Radau takes `h_new`
+    ///   and refactorises.
+    /// * **The Jacobian.** A step that needs `k` Newton iterations where the fewest since the
+    ///   last Jacobian was `k₀` loses `k − k₀`. When the iterations lost since that Jacobian
+    ///   add up to more than [`RadauCosts::jacobian`] plus [`RadauCosts::factorisation`],
+    ///   Radau evaluates a new one.
+    ///
+    /// Either loss ends once it has cost as much as the renewal would have (the rule that never
+    /// pays more than twice the best choice made in hindsight), where RADAU5's window and rate
+    /// can keep a step at half what the error test allows, or a Jacobian that costs an
+    /// extra iteration at every step, for a whole run.
+    pub radau_costs: Option<RadauCosts>,
+}
+
+/// What renewing Radau IIA's iteration matrices costs, in Newton iterations of the model
+/// (each three residuals, a real and a complex solve): [`Options::radau_costs`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RadauCosts {
+    /// A real and a complex factorisation.
+    pub factorisation: f64,
+    /// A Jacobian evaluation (`J_y` and `J_p`), without the factorisations that follow it.
+    pub jacobian: f64,
 }
 
 impl Default for Options {
@@ -292,6 +324,7 @@ impl Default for Options {
             polish_algebraic: false,
             radau_jacobian_reuse: 0.001,
             radau_keep_step: [1.0, 1.2],
+            radau_costs: None,
         }
     }
 }
@@ -372,6 +405,14 @@ impl Options {
             let [lo, hi] = self.radau_keep_step;
             return Err(format!(
                 "radau_keep_step must be [lo, hi] with 0 < lo <= 1 <= hi < inf, got [{lo}, {hi}]"
+            ));
+        }
+        if let Some(costs) = self.radau_costs
+            && !(costs.factorisation >= 0.0 && costs.jacobian >= 0.0)
+        {
+            return Err(format!(
+                "radau_costs must be >= 0 (Newton iterations), got factorisation {}, jacobian {}",
+                costs.factorisation, costs.jacobian
             ));
         }
         Ok(())

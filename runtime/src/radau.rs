@@ -202,6 +202,12 @@ pub(crate) struct Radau<M: Model> {
     theta: f64,
     h_accepted: f64,
     err_accepted: f64,
+    /// Newton iterations lost by keeping `h` under the proposed size since the last
+    /// factorisation, and by keeping the Jacobian since it was evaluated, with the fewest
+    /// iterations of a step since then ([`Options::radau_costs`]).
+    step_loss: f64,
+    jacobian_loss: f64,
+    fewest_iterations: usize,
     first: bool,
     reject: bool,
     started: bool,
@@ -290,6 +296,9 @@ impl<M: Model> Radau<M> {
             theta: 1.0,
             h_accepted: 0.0,
             err_accepted: 1e-2,
+            step_loss: 0.0,
+            jacobian_loss: 0.0,
+            fewest_iterations: usize::MAX,
             first: true,
             reject: false,
             started: false,
@@ -412,6 +421,8 @@ impl<M: Model> Radau<M> {
         self.have_jacobian = true;
         self.jacobian_fresh = true;
         self.factored_h = f64::NAN;
+        self.jacobian_loss = 0.0;
+        self.fewest_iterations = usize::MAX;
         Ok(())
     }
 
@@ -449,6 +460,7 @@ impl<M: Model> Radau<M> {
         }
         self.stats.factorizations += 1;
         self.factored_h = f64::NAN;
+        self.step_loss = 0.0;
         self.real_lu
             .factor(&self.e1)
             .map_err(|_| Failure::Singular)?;
@@ -625,11 +637,11 @@ impl<M: Model> Radau<M> {
                 }
                 self.first = false;
                 self.reject = false;
-                let contracted = self.theta <= self.options.radau_jacobian_reuse;
-                self.have_jacobian = contracted;
+                let ratio = h_new / self.h;
+                let (keep_jacobian, keep_h) = self.keep_after_accept(iterations, ratio);
+                self.have_jacobian = keep_jacobian;
                 self.jacobian_fresh = false;
-                let [lo, hi] = self.options.radau_keep_step;
-                if !(contracted && (lo..=hi).contains(&(h_new / self.h))) {
+                if !keep_h {
                     self.h = h_new;
                 }
                 return Ok(());
@@ -649,6 +661,27 @@ impl<M: Model> Radau<M> {
                 self.have_jacobian = false;
             }
         }
+    }
+
+    /// Whether to keep the Jacobian, and the step size with its factorisations, after an
+    /// accepted step that took `iterations` Newton iterations and proposed `ratio · h`:
+    /// RADAU5's rate and window, and within them [`Options::radau_costs`]'s losses.
+    fn keep_after_accept(&mut self, iterations: usize, ratio: f64) -> (bool, bool) {
+        let mut keep_jacobian = self.theta <= self.options.radau_jacobian_reuse;
+        let [lo, hi] = self.options.radau_keep_step;
+        let mut keep_h = (lo..=hi).contains(&ratio);
+        if let Some(costs) = self.options.radau_costs {
+            let k = iterations as f64;
+            self.fewest_iterations = self.fewest_iterations.min(iterations);
+            self.jacobian_loss += (iterations - self.fewest_iterations) as f64;
+            keep_jacobian &= self.jacobian_loss <= costs.jacobian + costs.factorisation;
+            if ratio > 1.0 {
+                self.step_loss += (1.0 - 1.0 / ratio) * k;
+            }
+            keep_h &= self.step_loss <= costs.factorisation;
+        }
+        // A new Jacobian brings new factorisations, and with them the proposed step.
+        (keep_jacobian, keep_jacobian && keep_h)
     }
 
     /// Newton's starting increments: the last step's collocation polynomial extrapolated to

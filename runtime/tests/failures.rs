@@ -371,6 +371,20 @@ fn bad_inputs_are_refused_not_panicked_on() {
             radau_keep_step: [f64::NAN, 2.0],
             ..Options::default()
         },
+        Options {
+            radau_costs: Some(mbd_runtime::RadauCosts {
+                factorisation: -1.0,
+                jacobian: 2.0,
+            }),
+            ..Options::default()
+        },
+        Options {
+            radau_costs: Some(mbd_runtime::RadauCosts {
+                factorisation: 5.0,
+                jacobian: f64::NAN,
+            }),
+            ..Options::default()
+        },
     ];
     for options in bad {
         let err = Integrator::new(decay(0.0), 0.0, options.clone()).unwrap_err();

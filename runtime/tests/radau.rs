@@ -6,7 +6,7 @@
 mod common;
 
 use common::{G, L, THETA0};
-use mbd_runtime::{Integrator, Method, Options, Solution, Tolerance};
+use mbd_runtime::{Integrator, Method, Options, RadauCosts, Solution, Statistics, Tolerance};
 
 fn radau(rtol: f64, atol: Tolerance) -> Options {
     Options {
@@ -140,4 +140,110 @@ fn a_relative_tolerance_at_round_off_is_refused() {
         );
         assert!(err.to_string().contains("rtol"), "{err}");
     }
+}
+
+/// The costs the two tests below give [`Options::radau_costs`], in Newton iterations: of the
+/// order the maglev pump measures (on these three-unknown models a factorisation costs
+/// less). Both tests compare runs by the same costs, so they check that the rules spend
+/// less by the costs they are given.
+const COSTS: RadauCosts = RadauCosts {
+    factorisation: 5.0,
+    jacobian: 2.0,
+};
+
+/// A run's work in Newton iterations by [`COSTS`].
+fn work(s: &Statistics) -> f64 {
+    s.newton_iterations as f64
+        + COSTS.factorisation * s.factorizations as f64
+        + COSTS.jacobian * s.jacobian_evaluations as f64
+}
+
+#[test]
+fn costs_end_a_kept_step_that_stays_short() {
+    // With the window [0.99, 8] RADAU5's rule keeps every step whose proposal grows by less
+    // than the most it may (8×), so the first step (2e-8 s) is never grown; with costs the
+    // iterations lost end that after a few steps.
+    let times = common::linspace(0.0, 10.0, 200);
+    let options = |radau_costs| Options {
+        radau_keep_step: [0.99, 8.0],
+        radau_costs,
+        max_steps: 20_000,
+        ..radau(1e-6, Tolerance::Scalar(1e-8))
+    };
+    let mut kept = Integrator::new(common::oscillator(), 0.0, options(None)).unwrap();
+    let err = kept.run(&times, &mut Solution::new(), None).unwrap_err();
+    println!("without costs: {err}, {:?}", kept.stats());
+    assert!(
+        matches!(err, mbd_runtime::IntegrateError::TooManySteps { t, .. } if t < 1e-3),
+        "{err}"
+    );
+
+    let mut costed = Integrator::new(common::oscillator(), 0.0, options(Some(COSTS))).unwrap();
+    let mut sol = Solution::new();
+    costed.run(&times, &mut sol, None).unwrap();
+    let mut plain = Integrator::new(
+        common::oscillator(),
+        0.0,
+        radau(1e-6, Tolerance::Scalar(1e-8)),
+    )
+    .unwrap();
+    plain.run(&times, &mut Solution::new(), None).unwrap();
+    // It takes more steps than RADAU5's default window [1, 1.2] (measured 213 against 130:
+    // Newton converges in one iteration on this linear problem, so a factorisation costs
+    // five steps), but no more work (568 against 603 iterations), and it has the accuracy
+    // of the first test (measured 1.5e-6).
+    let (costed_work, plain_work) = (work(&costed.stats()), work(&plain.stats()));
+    println!("with costs: {costed_work}, {:?}", costed.stats());
+    println!("the default window: {plain_work}, {:?}", plain.stats());
+    assert!(
+        costed_work <= plain_work,
+        "work {costed_work} against {plain_work}"
+    );
+    let err = times
+        .iter()
+        .zip(&sol.y)
+        .map(|(&t, y)| {
+            let e = common::oscillator_exact(t);
+            (0..3).map(|i| (y[i] - e[i]).abs()).fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max);
+    assert!(err < 0.1 * 1e-6f64.powf(2.0 / 3.0), "error {err:e}");
+}
+
+#[test]
+fn costs_renew_a_jacobian_that_costs_iterations() {
+    // Robertson to t = 4e5 with a Jacobian kept while Newton contracts at all (rate 0.9):
+    // the Jacobian found at the start of a stiff phase is kept while it costs one or two
+    // extra iterations per step. With costs, the run renews it once those add up to a renewal.
+    let run = |radau_costs| {
+        let options = Options {
+            radau_jacobian_reuse: 0.9,
+            radau_costs,
+            ..radau(1e-6, Tolerance::Vector(vec![1e-10, 1e-14, 1e-10]))
+        };
+        let mut integrator = Integrator::new(common::robertson(), 0.0, options).unwrap();
+        let mut sol = Solution::new();
+        integrator
+            .run(&[0.4, 4.0, 40.0, 4e3, 4e5], &mut sol, None)
+            .unwrap();
+        let s = integrator.stats();
+        let work = work(&s);
+        println!("costs {radau_costs:?}: work {work}, {s:?}");
+        let at_40 = &sol.y[2];
+        for (y, reference) in at_40.iter().zip(common::ROBERTSON_40) {
+            assert!(
+                ((y - reference) / reference).abs() < 1e-5,
+                "{y} vs {reference}"
+            );
+        }
+        (work, s.newton_iterations as f64 / s.steps as f64)
+    };
+    // Measured: work 1029 -> 866, 3.5 -> 2.7 iterations per step, 10 -> 17 Jacobians.
+    let (kept, kept_rate) = run(None);
+    let (costed, costed_rate) = run(Some(COSTS));
+    assert!(costed < 0.9 * kept, "work {costed} against {kept}");
+    assert!(
+        costed_rate < kept_rate - 0.5,
+        "{costed_rate} against {kept_rate} iterations per step"
+    );
 }

@@ -16,7 +16,9 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use mbd_runtime::{CsvSink, Integrator, Method, Model, Options, SparseLuKind, Statistics};
+use mbd_runtime::{
+    CsvSink, Integrator, Method, Model, Options, RadauCosts, SparseLuKind, Statistics,
+};
 
 use crate::plot::{self, Layout, Table};
 pub use crate::simulate::Frame;
@@ -85,6 +87,9 @@ pub struct Settings {
     pub method: Method,
     /// The unknowns the rotor's quaternions are integrated in.
     pub frame: Frame,
+    /// How Radau IIA decides when to renew its step size and Jacobian, with co-rotating
+    /// unknowns.
+    pub renewal: Renewal,
     /// Stop here instead of after the deck periods (tests: a part of the ramp), s.
     pub t_end: Option<f64>,
     /// Where the CSV files and figures go.
@@ -107,6 +112,7 @@ impl Default for Settings {
             condense: true,
             method: Method::Radau5,
             frame: Frame::CoRotating,
+            renewal: Renewal::Costs,
             t_end: None,
             out: PathBuf::from("results"),
             cases: CASES.to_vec(),
@@ -174,6 +180,30 @@ fn model(interpreted: bool) -> Result<Box<dyn Model>, String> {
     }
 }
 
+/// How Radau IIA renews its step size and Jacobian in co-rotating unknowns (`--renewal`).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Renewal {
+    /// By what keeping them has cost ([`Options::radau_costs`] with [`PUMP_COSTS`]), within
+    /// the window [0.9, 2] and Newton's rate 0.1 (the README compares the two).
+    Costs,
+    /// RADAU5's rules alone: the step kept while the proposed one is within [0.99, 2] of it
+    /// (RADAU5's advice for large systems), the Jacobian while Newton contracts by 0.1. Such a
+    /// window can hold the step at two thirds of what the error test allows for a whole run.
+    Radau5,
+}
+
+/// What renewing Radau's iteration matrices costs on the pump in co-rotating unknowns, in
+/// Newton iterations: instructions per event by least squares over five whole runs of the
+/// decks with different rules (`valgrind --tool=cachegrind`; the fit is within 4 M of each
+/// run's 13–21 G): an iteration 0.75 M, a factorisation pair 3.5 M (4.7 iterations), a
+/// Jacobian 5.0 M (6.7: two of the model's and the co-rotating transform), a step's own work
+/// 0.26 M. The steps and the gaps' errors hardly change with these values (5 and 2.3 gave
+/// the same within 1 %).
+pub const PUMP_COSTS: RadauCosts = RadauCosts {
+    factorisation: 4.7,
+    jacobian: 6.7,
+};
+
 /// Runs one case into `out/pump_<case>.csv`.
 pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     let mut m = model(settings.interpreted)?;
@@ -210,13 +240,18 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
             Frame::CoRotating => 0.1,
             Frame::Inertial => Options::default().radau_jacobian_reuse,
         },
-        // And keeps its step while the proposed one is within [0.99, 2] of it, RADAU5's
-        // advice for large systems: a factorisation pair costs about six Newton iterations
-        // here. Over 10.5 s, 33 / 299 / 71 factorisations on the fixed / pitching / rolling
-        // deck instead of 237 / 688 / 489, for 0 / +3 / +18 % steps (`Options::radau_keep_step`).
-        radau_keep_step: match settings.frame {
-            Frame::CoRotating => [0.99, 2.0],
-            Frame::Inertial => Options::default().radau_keep_step,
+        // And keeps its step while the proposed one is within [0.9, 2] of it, each kept step
+        // then passing the error test by the proposal's safety factor ((0.84/0.9)^4 = 0.76
+        // at two iterations), but, by the costs, only until a shorter step than proposed
+        // has cost a factorisation (`Renewal`).
+        radau_keep_step: match (settings.frame, settings.renewal) {
+            (Frame::CoRotating, Renewal::Costs) => [0.9, 2.0],
+            (Frame::CoRotating, Renewal::Radau5) => [0.99, 2.0],
+            (Frame::Inertial, _) => Options::default().radau_keep_step,
+        },
+        radau_costs: match (settings.frame, settings.renewal) {
+            (Frame::CoRotating, Renewal::Costs) => Some(PUMP_COSTS),
+            _ => None,
         },
         condense_kinematics: settings.condense,
         ..Options::with_tolerances(settings.rtol, settings.atol)
@@ -399,6 +434,10 @@ pub struct Args {
     /// that the iteration matrix does not turn with it) or inertial (as the model states them).
     #[arg(long, value_enum, default_value_t = Frame::CoRotating)]
     pub frame: Frame,
+    /// How Radau IIA decides when to renew its step size and Jacobian in co-rotating
+    /// unknowns: by what keeping them has cost, or by RADAU5's rules alone (for comparison).
+    #[arg(long, value_enum, default_value_t = Renewal::Costs)]
+    pub renewal: Renewal,
     /// Relative tolerance of the integrator's local error test (Radau IIA needs more than
     /// 1e-15).
     #[arg(long, value_name = "R", default_value_t = Settings::default().rtol)]
@@ -463,6 +502,7 @@ pub fn command(args: &Args) -> Result<(), String> {
         out: args.out.clone(),
         method: args.method.into(),
         frame: args.frame,
+        renewal: args.renewal,
         rtol: args.rtol,
         atol: args.atol,
         ..Settings::default()
