@@ -60,7 +60,7 @@ pub struct Args {
     /// Radau IIA's renewal costs in Newton iterations, `FACTORISATION,JACOBIAN` (a real and a
     /// complex factorisation; a Jacobian evaluation): within --keep-step and
     /// --jacobian-reuse it also renews a step kept shorter than proposed, or a Jacobian that
-    /// costs extra iterations, once keeping it has cost that much (`mbd pump` uses 4.7,6.7).
+    /// costs extra iterations, once keeping it has cost that much (`mbd pump` uses 4.7,3).
     /// Without it, RADAU5's rules alone.
     #[arg(long, value_name = "F,J", value_parser = parse_costs)]
     pub costs: Option<[f64; 2]>,

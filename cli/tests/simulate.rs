@@ -481,7 +481,7 @@ fn co_rotating_unknowns_run_and_bad_reuse_options_are_refused() {
             "--keep-step",
             "0.9,2",
             "--costs",
-            "4.7,6.7",
+            "4.7,3",
         ],
     );
     assert_eq!(inertial.len(), co_rotating.len());

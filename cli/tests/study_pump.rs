@@ -246,7 +246,8 @@ fn compiled_pump() -> Box<dyn Model> {
 
 /// The co-rotating pump's Jacobian against central differences of its residual at a random
 /// state and t = 0.2037 s (Ωt/2 = 10.185π: σ = [0.84, 0.55, 0, 0], far from the identity that
-/// a whole number of turns gives); its pattern holds every non-zero the differences find.
+/// a whole number of turns gives), at c = 15 and c = 0 (so `∂F̃/∂ỹ` and `∂F̃/∂ỹ'` each); its
+/// pattern holds every non-zero the differences find.
 #[test]
 fn the_co_rotating_jacobian_equals_central_differences() {
     let m = co_rotating(compiled_pump()).unwrap_or_else(|e| panic!("{e}"));
@@ -254,13 +255,29 @@ fn the_co_rotating_jacobian_equals_central_differences() {
     let mut rng = mbd_runtime::Lcg(11);
     let y: Vec<f64> = (0..n).map(|_| rng.next()).collect();
     let yp: Vec<f64> = (0..n).map(|_| rng.next()).collect();
-    let check = mbd_runtime::check_jacobian(&m, 0.2037, &y, &yp, 15.0, &vec![1e-3; n], 1e-9);
-    assert!(check.missing.is_empty(), "missing: {:?}", check.missing);
+    // At two values of c, so that both parts are checked.
+    for c in [15.0, 0.0] {
+        let check = mbd_runtime::check_jacobian(&m, 0.2037, &y, &yp, c, &vec![1e-3; n], 1e-9);
+        assert!(check.missing.is_empty(), "missing: {:?}", check.missing);
+        assert!(
+            check.error <= 1e-6,
+            "c = {c}: error {:e} at {:?}",
+            check.error,
+            check.at
+        );
+    }
+    // The parts Radau takes, from one evaluation of the pump's, are the matrix's.
+    let nnz = m.pattern().nnz();
+    let (mut jy, mut jp, mut whole) = (vec![0.0; nnz], vec![0.0; nnz], vec![0.0; nnz]);
+    assert!(m.jacobian_parts(0.2037, &y, &yp, &mut jy, &mut jp));
+    m.jacobian(0.2037, &y, &yp, 15.0, &mut whole);
+    let largest = whole.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let off = (0..nnz)
+        .map(|k| (jy[k] + 15.0 * jp[k] - whole[k]).abs())
+        .fold(0.0, f64::max);
     assert!(
-        check.error <= 1e-6,
-        "error {:e} at {:?}",
-        check.error,
-        check.at
+        off <= 1e-12 * largest,
+        "parts off by {off:e} of {largest:e}"
     );
 }
 

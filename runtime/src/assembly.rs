@@ -415,6 +415,34 @@ impl<K: Kernels> Model for Assembled<K> {
         });
     }
 
+    /// One pass over the kernels' Jacobian outputs, each into `jy` or `jp` by whether it is
+    /// a derivative with respect to a rate: exact, where two [`Model::jacobian`]s would
+    /// leave `jp` with the round-off of `jy`.
+    fn jacobian_parts(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        jy: &mut [f64],
+        jp: &mut [f64],
+    ) -> bool {
+        jy.fill(0.0);
+        jp.fill(0.0);
+        self.each(t, y, yp, Which::Jacobian, |k, _, v| {
+            for (&cell, x) in self.jac_slots[k].iter().zip(v) {
+                if cell != NOWHERE {
+                    let slot = (cell & !RATE) as usize;
+                    if cell & RATE == 0 {
+                        jy[slot] += x;
+                    } else {
+                        jp[slot] += x;
+                    }
+                }
+            }
+        });
+        true
+    }
+
     fn differential(&self) -> &[bool] {
         &self.layout.differential
     }
@@ -724,7 +752,8 @@ mod tests {
     }
 
     /// Each evaluation runs only the instances that contribute to it: the residual and the
-    /// Jacobian not the output's kernel, the outputs not the equation's.
+    /// Jacobian (whole, or its parts apart in one pass) not the output's kernel, the outputs
+    /// not the equation's.
     #[test]
     fn evaluations_run_only_the_instances_they_use() {
         let layout = layout_of_x(
@@ -753,9 +782,12 @@ mod tests {
         let mut jac = [0.0];
         model.jacobian(0.0, &y, &yp, 10.0, &mut jac);
         assert_eq!((jac, calls()), ([3.0 + 10.0], [2, 0]));
+        let (mut jy, mut jp) = ([0.0], [0.0]);
+        assert!(model.jacobian_parts(0.0, &y, &yp, &mut jy, &mut jp));
+        assert_eq!((jy, jp, calls()), ([3.0], [1.0], [3, 0]));
         let mut out = [0.0];
         model.outputs(0.0, &y, &yp, &mut out);
-        assert_eq!((out, calls()), ([1.0], [2, 1]));
+        assert_eq!((out, calls()), ([1.0], [3, 1]));
     }
 
     /// `ẋ + d x + k = 0` with the data `d = 2k` from the param `k`.

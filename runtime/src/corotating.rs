@@ -159,8 +159,9 @@ struct Work {
     y: Vec<f64>,
     yp: Vec<f64>,
     r: Vec<f64>,
+    /// The wrapped model's `J_y + c J_y'` (or `J_y`) and `J_y'`.
     a: Vec<f64>,
-    jy: Vec<f64>,
+    rates: Vec<f64>,
     coefs: Vec<f64>,
 }
 
@@ -233,7 +234,7 @@ impl<M: Model> CoRotating<M> {
             yp: vec![0.0; n],
             r: vec![0.0; n],
             a: vec![0.0; nnz],
-            jy: vec![0.0; nnz],
+            rates: vec![0.0; nnz],
             coefs: vec![1.0; 1 + 48 * spins.len()],
         });
         Ok(CoRotating {
@@ -249,6 +250,30 @@ impl<M: Model> CoRotating<M> {
     /// The wrapped model.
     pub fn inner(&self) -> &M {
         &self.inner
+    }
+
+    /// The spin matrices R(σ), Ṙ, R̈ at `t` into their slots of `coefs` ([`coef_slot`]).
+    fn spin_coefs(&self, t: f64, coefs: &mut [f64]) {
+        for (s, (_, matrices)) in each_spin(&self.spins, t).enumerate() {
+            let slot = coef_slot(s, 0, 0, 0) as usize;
+            coefs[slot..slot + 48].copy_from_slice(matrices.as_flattened().as_flattened());
+        }
+    }
+
+    /// `S (A T + R Ṫ)` into `values`, from the wrapped model's `A` and `R` in its pattern
+    /// (`rates` none: `S A T`), with the spin matrices in `coefs`.
+    fn turn(&self, coefs: &[f64], a: &[f64], rates: Option<&[f64]>, values: &mut [f64]) {
+        values.fill(0.0);
+        for &(from, into) in &self.terms.copies {
+            values[into as usize] = a[from as usize];
+        }
+        let of_rates = rates.map(|r| (&self.terms.of_rates, r));
+        for (list, source) in std::iter::once((&self.terms.of_a, a)).chain(of_rates) {
+            for term in list {
+                let factor = coefs[term.row as usize] * coefs[term.col as usize];
+                values[term.into as usize] += factor * source[term.from as usize];
+            }
+        }
     }
 
     /// The wrapped model's unknowns `(y, y')` from the wrapper's `(ỹ, ỹ')` at `t`.
@@ -447,40 +472,62 @@ impl<M: Model> Model for CoRotating<M> {
             y: yi,
             yp: ypi,
             a,
-            jy,
+            rates,
             coefs,
             ..
         } = &mut *work;
         self.to_inner(t, y, yp, yi, ypi);
-        // A = J_y + c J_y' and J_y' = (A − J_y)/c; when c is 0, A = J_y and
+        // A = J_y + c J_y', from one evaluation of the parts, or else from two of the
+        // wrapped model's Jacobian: J_y' = (A − J_y)/c, and when c is 0, A = J_y and
         // J_y' = (J_y + J_y') − J_y.
-        if cj == 0.0 {
+        if self.inner.jacobian_parts(t, yi, ypi, a, rates) {
+            for (a, r) in a.iter_mut().zip(rates.iter()) {
+                *a += cj * r;
+            }
+        } else if cj == 0.0 {
             self.inner.jacobian(t, yi, ypi, 0.0, a);
-            self.inner.jacobian(t, yi, ypi, 1.0, jy);
-            for (jy, a) in jy.iter_mut().zip(a.iter()) {
-                *jy -= a;
+            self.inner.jacobian(t, yi, ypi, 1.0, rates);
+            for (r, a) in rates.iter_mut().zip(a.iter()) {
+                *r -= a;
             }
         } else {
             self.inner.jacobian(t, yi, ypi, cj, a);
-            self.inner.jacobian(t, yi, ypi, 0.0, jy);
-            for (jy, a) in jy.iter_mut().zip(a.iter()) {
-                *jy = (a - *jy) / cj;
+            self.inner.jacobian(t, yi, ypi, 0.0, rates);
+            for (r, a) in rates.iter_mut().zip(a.iter()) {
+                *r = (a - *r) / cj;
             }
         }
-        for (s, (_, matrices)) in each_spin(&self.spins, t).enumerate() {
-            let slot = coef_slot(s, 0, 0, 0) as usize;
-            coefs[slot..slot + 48].copy_from_slice(matrices.as_flattened().as_flattened());
+        self.spin_coefs(t, coefs);
+        self.turn(coefs, a, Some(rates), values);
+    }
+
+    /// `∂F̃/∂ỹ = S (J_y T + J_y' Ṫ)` and `∂F̃/∂ỹ' = S J_y' T` from one evaluation of the wrapped
+    /// model's parts, if it gives them.
+    fn jacobian_parts(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        jy: &mut [f64],
+        jp: &mut [f64],
+    ) -> bool {
+        let mut work = self.work.borrow_mut();
+        let Work {
+            y: yi,
+            yp: ypi,
+            a,
+            rates,
+            coefs,
+            ..
+        } = &mut *work;
+        self.to_inner(t, y, yp, yi, ypi);
+        if !self.inner.jacobian_parts(t, yi, ypi, a, rates) {
+            return false;
         }
-        values.fill(0.0);
-        for &(from, into) in &self.terms.copies {
-            values[into as usize] = a[from as usize];
-        }
-        for (list, source) in [(&self.terms.of_a, &a[..]), (&self.terms.of_rates, &jy[..])] {
-            for term in list {
-                let factor = coefs[term.row as usize] * coefs[term.col as usize];
-                values[term.into as usize] += factor * source[term.from as usize];
-            }
-        }
+        self.spin_coefs(t, coefs);
+        self.turn(coefs, a, Some(rates), jy);
+        self.turn(coefs, rates, None, jp);
+        true
     }
 
     fn differential(&self) -> &[bool] {

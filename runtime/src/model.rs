@@ -47,6 +47,21 @@ pub trait Model {
     /// `values[k] = (∂F/∂y + cj ∂F/∂y')` at pattern entry `k` (length
     /// [`CscPattern::nnz`]).
     fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], cj: f64, values: &mut [f64]);
+    /// `∂F/∂y` into `jy` and `∂F/∂y'` into `jp` (values in the pattern) from one evaluation,
+    /// for an integrator that needs them apart (Radau IIA refactorises `∂F/∂y + c ∂F/∂y'`
+    /// for new step sizes). Returns `false`, leaving both alone, for a model that gives only
+    /// their combination (the default): the caller then separates them from two
+    /// [`Model::jacobian`]s.
+    fn jacobian_parts(
+        &self,
+        _t: f64,
+        _y: &[f64],
+        _yp: &[f64],
+        _jy: &mut [f64],
+        _jp: &mut [f64],
+    ) -> bool {
+        false
+    }
     /// `false` for algebraic unknowns excluded from the error test (multipliers).
     fn differential(&self) -> &[bool];
     /// Groups of unknowns that are the components of one vector whose size, not each
@@ -100,6 +115,16 @@ impl<M: Model + ?Sized> Model for Box<M> {
     }
     fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], cj: f64, values: &mut [f64]) {
         (**self).jacobian(t, y, yp, cj, values)
+    }
+    fn jacobian_parts(
+        &self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        jy: &mut [f64],
+        jp: &mut [f64],
+    ) -> bool {
+        (**self).jacobian_parts(t, y, yp, jy, jp)
     }
     fn differential(&self) -> &[bool] {
         (**self).differential()

@@ -115,10 +115,11 @@ pub enum Method {
     /// * **Newton.** The simplified Newton matrix `I ⊗ J_y + (W/h) ⊗ J_p` (`J_y = ∂F/∂y`,
     ///   `J_p = ∂F/∂y'` at one point of the step, see below) splits in `W`'s eigenbasis into a real matrix
     ///   `E₁ = J_y + (γ/h) J_p` and a complex one `E₂ = J_y + ((α − iβ)/h) J_p` of size `n`:
-    ///   per iteration three residuals, one real and one complex solve. [`crate::Model::jacobian`] gives
-    ///   `J_y + c J_p`; it is evaluated at `c = γ/h` and `c = α/h`, and `J_p` is their difference
-    ///   over `(γ − α)/h`, so `E₁` and `E₂` can be refactorised for a new `h` without a new
-    ///   Jacobian. The Jacobian is evaluated in the middle of the step, at `tₙ + h/2` on the
+    ///   per iteration three residuals, one real and one complex solve. `J_y` and `J_p` are
+    ///   kept apart, so that `E₁` and `E₂` can be refactorised for a new `h` without a new
+    ///   Jacobian: from one evaluation of [`crate::Model::jacobian_parts`], or, for a model
+    ///   without it, from [`crate::Model::jacobian`]'s `J_y + c J_p` at `c = γ/h` and
+    ///   `c = α/h`, `J_p` their difference over `(γ − α)/h`. The Jacobian is evaluated in the middle of the step, at `tₙ + h/2` on the
     ///   starting values' polynomial: on a spinning rotor `J` turns with the rotor, and the
     ///   middle is nearest to all three stages (measured on the pump's first second: 1242
     ///   steps and 562 Newton failures, against 1556 and 719 with `J` at `tₙ`). Convergence and the early rejection of slow iterations follow RADAU5 (rate
@@ -144,7 +145,7 @@ pub enum Method {
     ///   factor RADAU5 predicts; an error-test failure takes `h_new` (`h/10` on the first
     ///   step); each re-evaluates the Jacobian unless it is fresh.
     ///
-    /// Each step costs two Jacobian evaluations and a real and a complex factorisation
+    /// Each step costs a Jacobian evaluation and a real and a complex factorisation
     /// unless the Jacobian can be kept, which RADAU5's rule allows only when Newton
     /// contracts fast; the method pays off when its longer steps (it is not held back by
     /// lightly damped stiff modes, as BDF of orders 3–5 is) outweigh that.

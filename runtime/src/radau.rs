@@ -381,8 +381,8 @@ impl<M: Model> Radau<M> {
         (s / (3 * self.n).max(1) as f64).sqrt()
     }
 
-    /// Evaluates `J_y` and `J_p` from `J_y + c J_p` at two values of `c`, at the middle of
-    /// the step on the starting values' polynomial (`tₙ + h/2`); if that extrapolated point
+    /// Evaluates `J_y` and `J_p` (from one evaluation of the model's parts, or two of
+    /// `J_y + c J_p`), at the middle of the step on the starting values' polynomial (`tₙ + h/2`); if that extrapolated point
     /// gives a NaN or an infinity, at `(tₙ, yₙ, y'ₙ)`, where BDF would evaluate it.
     fn evaluate_jacobian(&mut self) -> Result<(), IntegrateError> {
         self.stats.jacobian_evaluations += 1;
@@ -403,11 +403,6 @@ impl<M: Model> Radau<M> {
                 }
             })?;
         }
-        let (c1, c2) = (self.tab.gamma / self.h, self.tab.alpha / self.h);
-        for k in 0..self.jp.len() {
-            self.jp[k] = (self.e1[k] - self.e2_re[k]) / (c1 - c2);
-            self.jy[k] = self.e2_re[k] - c2 * self.jp[k];
-        }
         let pattern = self.model.pattern();
         self.jp_entries.clear();
         for col in 0..self.n {
@@ -426,22 +421,31 @@ impl<M: Model> Radau<M> {
         Ok(())
     }
 
-    /// `J_y + c J_p` at `c = γ/h` into `e1` and at `c = α/h` into `e2_re`, at time `t` and
-    /// the stage buffers, or at `(tₙ, yₙ, y'ₙ)` when `at_start`; `Err(k)`: entry `k` is
-    /// not finite.
+    /// `J_y` and `J_p` at time `t` and the stage buffers, or at `(tₙ, yₙ, y'ₙ)` when
+    /// `at_start`: from [`Model::jacobian_parts`], or else from `J_y + c J_p` at `c = γ/h`
+    /// and `c = α/h` (in `e1`, `e2_re`); `Err(k)`: entry `k` is not finite.
     fn jacobian_at(&mut self, t: f64, at_start: bool) -> Result<(), usize> {
-        let (c1, c2) = (self.tab.gamma / self.h, self.tab.alpha / self.h);
         let (y, yp) = if at_start {
             (&self.y, &self.yp)
         } else {
             (&self.stage_y, &self.stage_yp)
         };
-        self.model.jacobian(t, y, yp, c1, &mut self.e1);
-        self.model.jacobian(t, y, yp, c2, &mut self.e2_re);
+        if !self
+            .model
+            .jacobian_parts(t, y, yp, &mut self.jy, &mut self.jp)
+        {
+            let (c1, c2) = (self.tab.gamma / self.h, self.tab.alpha / self.h);
+            self.model.jacobian(t, y, yp, c1, &mut self.e1);
+            self.model.jacobian(t, y, yp, c2, &mut self.e2_re);
+            for k in 0..self.jp.len() {
+                self.jp[k] = (self.e1[k] - self.e2_re[k]) / (c1 - c2);
+                self.jy[k] = self.e2_re[k] - c2 * self.jp[k];
+            }
+        }
         match self
-            .e1
+            .jy
             .iter()
-            .zip(&self.e2_re)
+            .zip(&self.jp)
             .position(|(a, b)| !(a.is_finite() && b.is_finite()))
         {
             Some(k) => Err(k),

@@ -195,13 +195,14 @@ pub enum Renewal {
 /// What renewing Radau's iteration matrices costs on the pump in co-rotating unknowns, in
 /// Newton iterations: instructions per event by least squares over five whole runs of the
 /// decks with different rules (`valgrind --tool=cachegrind`; the fit is within 4 M of each
-/// run's 13–21 G): an iteration 0.75 M, a factorisation pair 3.5 M (4.7 iterations), a
-/// Jacobian 5.0 M (6.7: two of the model's and the co-rotating transform), a step's own work
-/// 0.26 M. The steps and the gaps' errors hardly change with these values (5 and 2.3 gave
-/// the same within 1 %).
+/// run's 13–21 G): an iteration 0.75 M, a factorisation pair 3.5 M (4.7 iterations), a step's
+/// own work 0.26 M; a Jacobian, from one evaluation of the pump's parts
+/// (`Model::jacobian_parts`), 2.25 M on the pitching and on the rolling deck once the rest is
+/// taken off (3.0; 5.0 M when it took four evaluations). The steps and the gaps' errors
+/// hardly change with these values (5 and 2.3 gave the same within 1 %).
 pub const PUMP_COSTS: RadauCosts = RadauCosts {
     factorisation: 4.7,
-    jacobian: 6.7,
+    jacobian: 3.0,
 };
 
 /// Runs one case into `out/pump_<case>.csv`.
