@@ -24,7 +24,9 @@
 //! ∂F̃/∂ỹ + c ∂F̃/∂ỹ' = S ((J_y + c J_y') T + J_y' Ṫ)
 //! ```
 //!
-//! with J_y' = ((J_y + c J_y') − J_y)/c from two Jacobians of the wrapped model.
+//! with J_y and J_y' from one evaluation of the wrapped model's parts
+//! ([`Model::jacobian_parts`]), or else J_y' = ((J_y + c J_y') − J_y)/c from two of its
+//! Jacobians.
 //!
 //! The solution is the wrapped model's, but the error test sees other unknowns, and weighs
 //! them component by component: the wrapper drops the model's [`Model::norm_groups`] of the

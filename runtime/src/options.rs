@@ -145,7 +145,8 @@ pub enum Method {
     ///   factor RADAU5 predicts; an error-test failure takes `h_new` (`h/10` on the first
     ///   step); each re-evaluates the Jacobian unless it is fresh.
     ///
-    /// Each step costs a Jacobian evaluation and a real and a complex factorisation
+    /// Each step costs a Jacobian evaluation (one `jacobian_parts`, or two `jacobian`s of a
+    /// model without parts) and a real and a complex factorisation
     /// unless the Jacobian can be kept, which RADAU5's rule allows only when Newton
     /// contracts fast; the method pays off when its longer steps (it is not held back by
     /// lightly damped stiff modes, as BDF of orders 3–5 is) outweigh that.
@@ -286,15 +287,16 @@ pub struct Options {
     ///   add up to more than [`RadauCosts::jacobian`] plus [`RadauCosts::factorisation`],
     ///   Radau evaluates a new one.
     ///
-    /// Either loss ends once it has cost as much as the renewal would have (the rule that never
-    /// pays more than twice the best choice made in hindsight), where RADAU5's window and rate
+    /// Either loss ends once it has cost as much as the renewal would have (the break-even
+    /// rule of rent-or-buy problems), where RADAU5's window and rate
     /// can keep a step at half what the error test allows, or a Jacobian that costs an
     /// extra iteration at every step, for a whole run.
     pub radau_costs: Option<RadauCosts>,
 }
 
 /// What renewing Radau IIA's iteration matrices costs, in Newton iterations of the model
-/// (each three residuals, a real and a complex solve): [`Options::radau_costs`].
+/// (each three residuals, a real and a complex solve): [`Options::radau_costs`]. An infinite
+/// cost never renews for cost: RADAU5's rule for that renewal.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RadauCosts {
     /// A real and a complex factorisation.

@@ -188,7 +188,8 @@ pub enum Renewal {
     Costs,
     /// RADAU5's rules alone: the step kept while the proposed one is within [0.99, 2] of it
     /// (RADAU5's advice for large systems), the Jacobian while Newton contracts by 0.1. Such a
-    /// window can hold the step at two thirds of what the error test allows for a whole run.
+    /// window can hold the step at up to half of what the error test allows for a whole run
+    /// (at two thirds, on the rolling deck).
     Radau5,
 }
 
@@ -242,7 +243,7 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
             Frame::Inertial => Options::default().radau_jacobian_reuse,
         },
         // And keeps its step while the proposed one is within [0.9, 2] of it, each kept step
-        // then passing the error test by the proposal's safety factor ((0.84/0.9)^4 = 0.76
+        // then passing the error test by the proposal's safety factor ((0.84/0.9)^4 = 0.77
         // at two iterations), but, by the costs, only until a shorter step than proposed
         // has cost a factorisation (`Renewal`).
         radau_keep_step: match (settings.frame, settings.renewal) {
