@@ -183,10 +183,11 @@ fn model(interpreted: bool) -> Result<Box<dyn Model>, String> {
 /// How Radau IIA renews its step size and Jacobian in co-rotating unknowns (`--renewal`).
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Renewal {
-    /// By what keeping them has cost ([`Options::radau_costs`] with [`PUMP_COSTS`]), within
-    /// the window [0.9, 2] and Newton's rate 0.1 (the README compares the two).
+    /// By what keeping them has cost, against the pump's measured renewal costs (`PUMP_COSTS`,
+    /// the runtime's `Options::radau_costs`), within the window 0.9..2 and Newton's rate 0.1
+    /// (the README compares the two).
     Costs,
-    /// RADAU5's rules alone: the step kept while the proposed one is within [0.99, 2] of it
+    /// RADAU5's rules alone: the step kept while the proposed one is within 0.99..2 of it
     /// (RADAU5's advice for large systems), the Jacobian while Newton contracts by 0.1. Such a
     /// window can hold the step at up to half of what the error test allows for a whole run
     /// (at two thirds, on the rolling deck).
