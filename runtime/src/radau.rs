@@ -382,8 +382,9 @@ impl<M: Model> Radau<M> {
     }
 
     /// Evaluates `J_y` and `J_p` (from one evaluation of the model's parts, or two of
-    /// `J_y + c J_p`), at the middle of the step on the starting values' polynomial (`tₙ + h/2`); if that extrapolated point
-    /// gives a NaN or an infinity, at `(tₙ, yₙ, y'ₙ)`, where BDF would evaluate it.
+    /// `J_y + c J_p`) at the middle of the step on the starting values' polynomial
+    /// (`tₙ + h/2`); if that extrapolated point gives a NaN or an infinity, at `(tₙ, yₙ, y'ₙ)`,
+    /// where BDF would evaluate it.
     fn evaluate_jacobian(&mut self) -> Result<(), IntegrateError> {
         self.stats.jacobian_evaluations += 1;
         on_polynomial(
