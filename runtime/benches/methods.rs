@@ -39,17 +39,6 @@ fn run(case: &Case, method: Method) -> (Statistics, Option<f64>, Duration) {
     (integrator.stats(), case.error.map(|e| e(&sol)), wall)
 }
 
-fn oscillator_error(sol: &Solution) -> f64 {
-    sol.t
-        .iter()
-        .zip(&sol.y)
-        .map(|(&t, y)| {
-            let e = common::oscillator_exact(t);
-            (0..3).map(|i| (y[i] - e[i]).abs()).fold(0.0, f64::max)
-        })
-        .fold(0.0, f64::max)
-}
-
 fn robertson_error(sol: &Solution) -> f64 {
     let y = sol.y.last().expect("a row at t = 40");
     y.iter()
@@ -66,7 +55,7 @@ fn main() {
             rtol: 1e-6,
             atol: Tolerance::Scalar(1e-8),
             times: common::linspace(0.0, 10.0, 200),
-            error: Some(oscillator_error),
+            error: Some(common::oscillator_error),
         },
         Case {
             name: "oscillator 1e-9",
@@ -74,7 +63,7 @@ fn main() {
             rtol: 1e-9,
             atol: Tolerance::Scalar(1e-11),
             times: common::linspace(0.0, 10.0, 200),
-            error: Some(oscillator_error),
+            error: Some(common::oscillator_error),
         },
         Case {
             name: "robertson 1e-8",

@@ -17,19 +17,6 @@ fn radau(rtol: f64, atol: Tolerance) -> Options {
     }
 }
 
-/// The largest error of a run of [`common::oscillator`] against its closed form, over the
-/// output times and the three unknowns.
-fn oscillator_error(times: &[f64], sol: &Solution) -> f64 {
-    times
-        .iter()
-        .zip(&sol.y)
-        .map(|(&t, y)| {
-            let e = common::oscillator_exact(t);
-            (0..3).map(|i| (y[i] - e[i]).abs()).fold(0.0, f64::max)
-        })
-        .fold(0.0, f64::max)
-}
-
 #[test]
 fn oscillator_error_follows_the_tolerance() {
     // 200 outputs over 10 s: most fall between steps, so this checks the collocation
@@ -41,7 +28,7 @@ fn oscillator_error_follows_the_tolerance() {
         let mut integrator = Integrator::new(common::oscillator(), 0.0, options).unwrap();
         let mut sol = Solution::new();
         integrator.run(&times, &mut sol, None).unwrap();
-        let err = oscillator_error(&times, &sol);
+        let err = common::oscillator_error(&sol);
         println!("rtol {rtol:e}: max error {err:e}, {:?}", integrator.stats());
         // The solution is of size 1. The local error test runs at RADAU5's mapped tolerance
         // rtol' = 0.1 rtol^(2/3) (4.6e-5, 2.2e-6, 1e-7), and the global error stays below it
@@ -205,7 +192,7 @@ fn costs_end_a_kept_step_that_stays_short() {
         costed_work <= plain_work,
         "work {costed_work} against {plain_work}"
     );
-    let err = oscillator_error(&times, &sol);
+    let err = common::oscillator_error(&sol);
     assert!(err < 0.1 * 1e-6f64.powf(2.0 / 3.0), "error {err:e}");
 }
 

@@ -5,7 +5,7 @@
 pub mod blockchain;
 pub mod chain;
 
-use mbd_runtime::{CscPattern, Model, ModelError, ParamError};
+use mbd_runtime::{CscPattern, Model, ModelError, ParamError, Solution};
 
 /// Residual `F(p, t, y, y', r)` with parameters `p`.
 pub type ResidualFn = fn(&[f64], f64, &[f64], &[f64], &mut [f64]);
@@ -182,6 +182,19 @@ pub fn oscillator_exact(t: f64) -> [f64; 3] {
     let x = e * ((wd * t).cos() + z * w / wd * (wd * t).sin());
     let v = -(w * w / wd) * e * (wd * t).sin();
     [x, v, x + v]
+}
+
+/// The largest error of a run of [`oscillator`] against [`oscillator_exact`], over its output
+/// rows and the three unknowns.
+pub fn oscillator_error(sol: &Solution) -> f64 {
+    sol.t
+        .iter()
+        .zip(&sol.y)
+        .map(|(&t, y)| {
+            let e = oscillator_exact(t);
+            (0..3).map(|i| (y[i] - e[i]).abs()).fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max)
 }
 
 /// Robertson's chemical kinetics as an index-1 DAE (IDA's `idaRoberts_dns` form):
