@@ -226,11 +226,16 @@ pub fn run(args: &Args) -> Result<(), String> {
             "--keep-step must be LO,HI with 0 < LO <= 1 <= HI (finite), got {lo},{hi}"
         ));
     }
-    if let Some([f, j]) = args.costs
-        && !(f >= 0.0 && j >= 0.0)
+    let costs = args.costs.map(|[factorisation, jacobian]| RadauCosts {
+        factorisation,
+        jacobian,
+    });
+    if let Some(c) = costs
+        && !c.is_valid()
     {
         return Err(format!(
-            "--costs must be F,J with F >= 0 and J >= 0 (Newton iterations), got {f},{j}"
+            "--costs must be F,J with F >= 0 and J >= 0 (Newton iterations), got {},{}",
+            c.factorisation, c.jacobian
         ));
     }
     if args.frame == Frame::CoRotating {
@@ -241,10 +246,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         method: args.method.into(),
         radau_jacobian_reuse: args.jacobian_reuse,
         radau_keep_step: args.keep_step,
-        radau_costs: args.costs.map(|[factorisation, jacobian]| RadauCosts {
-            factorisation,
-            jacobian,
-        }),
+        radau_costs: costs,
         ..Options::with_tolerances(args.rtol, args.atol)
     };
     let out = args

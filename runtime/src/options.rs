@@ -305,6 +305,13 @@ pub struct RadauCosts {
     pub jacobian: f64,
 }
 
+impl RadauCosts {
+    /// Whether both costs are `>= 0` (infinity allowed, NaN not).
+    pub fn is_valid(&self) -> bool {
+        self.factorisation >= 0.0 && self.jacobian >= 0.0
+    }
+}
+
 impl Default for Options {
     fn default() -> Self {
         Self {
@@ -411,7 +418,7 @@ impl Options {
             ));
         }
         if let Some(costs) = self.radau_costs
-            && !(costs.factorisation >= 0.0 && costs.jacobian >= 0.0)
+            && !costs.is_valid()
         {
             return Err(format!(
                 "radau_costs must be >= 0 (Newton iterations), got factorisation {}, jacobian {}",
