@@ -5,7 +5,7 @@
 //! the default tolerances give the gaps within atol of a much tighter run.
 
 use mbd_cli::simulate::co_rotating;
-use mbd_cli::studies::pump::{CASES, Case, Frame, Settings, run_case};
+use mbd_cli::studies::pump::{CASES, Case, Frame, SLOWEST_MODE, Settings, run_case};
 use mbd_runtime::{Integrator, Model, Options, Solution};
 
 fn settings(dir: &str) -> Settings {
@@ -172,8 +172,9 @@ fn bdf_and_radau_give_the_same_response() {
     };
     for (diff, _) in compare(&bdf, &radau) {
         // Each keeps its local errors within rtol·|y| + atol, atol = 1e-8 m for the
-        // positions the gaps are made of: the two agree to that (measured 2.4e-10 m at most,
-        // the gaps up to 1.2e-4 m).
+        // positions the gaps are made of: the two agree to that (measured 5.3e-9 m at most,
+        // in the rotor's lift-off in the first 0.1 s, Radau's error there; the gaps up to
+        // 1.2e-4 m).
         assert!(diff < 1e-8, "the methods differ by {diff:e} m");
     }
 }
@@ -191,17 +192,18 @@ fn co_rotating_and_inertial_unknowns_give_the_same_response() {
         ..short("pump_co_rotating")
     };
     for (diff, _) in compare(&inertial, &co_rotating) {
-        // As above: both within atol = 1e-8 m of the positions (measured 5e-10 m).
+        // As above: both within atol = 1e-8 m of the positions (measured 8.1e-9 m, in the
+        // lift-off: each run's error there is about 5e-9 m, of either sign).
         assert!(diff < 1e-8, "the unknowns differ by {diff:e} m");
     }
 }
 
 /// The study's default tolerances (rtol 1e-6, atol 1e-8) against a run a thousand times
-/// tighter (rtol 1e-9, atol 1e-11): the error of the default run's gaps, which the README's
-/// tables and figures are made of. Over the whole 10.5 s cases the same comparison gave
-/// 2.3e-10 m (fixed deck), 7.8e-10 m (pitching) and 2.6e-10 m (rolling; the `pump_tolerances`
-/// bench), against a reference whose own error (rtol 1e-9, atol 1e-12 against it) was
-/// 1.1e-11 m on the pitching deck.
+/// tighter (rtol 1e-9, atol 1e-11; the velocities' atol 52 times each, `Settings::rate_atol`):
+/// the error of the default run's gaps, which the README's tables and figures are made of.
+/// Over the whole 10.5 s cases the same comparison gave 5.3e-9 m on each deck, in the rotor's
+/// lift-off in the first 0.1 s (after it 4.7e-9, 5.3e-9 and 4.8e-9 m), against a reference whose own error (rtol 1e-9, atol 1e-12 against
+/// it) was 1.1e-11 m on the pitching deck.
 #[test]
 fn the_default_tolerances_give_the_gaps_within_atol() {
     let tight = Settings {
@@ -231,8 +233,8 @@ fn the_default_tolerances_give_the_gaps_within_atol() {
         .chain(pitching)
     {
         // The local error test holds each step within rtol·|y| + atol, atol = 1e-8 m on the
-        // positions; the global error should stay within that (measured 2.3e-10 m on the
-        // fixed deck, 6.8e-10 m on the pitching one).
+        // positions; the global error should stay within that (measured 5.3e-9 m on both,
+        // in the lift-off).
         assert!(
             diff < 1e-8,
             "{diff:e} m off the tight run (gaps up to {size:e} m)"
@@ -242,6 +244,28 @@ fn the_default_tolerances_give_the_gaps_within_atol() {
 
 fn compiled_pump() -> Box<dyn Model> {
     Box::new(mbd_models::maglev_pump::model(&Default::default()).expect("pattern"))
+}
+
+/// The velocities' tolerance assumes the pump's slowest oscillation ([`SLOWEST_MODE`]): the
+/// smallest |λ| of the oscillating eigenvalues (damping ratio −Re λ/|λ| below 0.995: the
+/// controllers' double real poles at −17.9 rad/s come out of the eigensolver with imaginary
+/// parts up to 0.014) of the linearised pump at rest (shift and bound as the cantilever study's: the
+/// index-2 part's spurious eigenvalues lie far beyond 1e4).
+#[test]
+fn the_slowest_mode_is_the_one_the_rate_tolerance_assumes() {
+    let m = compiled_pump();
+    let (y, yp) = m.initial(0.0).expect("initial state");
+    let lambda = mbd_runtime::linearise::eigenvalues(&*m, 0.0, &y, &yp, 0.37, 1e4).unwrap();
+    let slowest = lambda
+        .iter()
+        .filter(|l| l.im > 0.1 * l.norm())
+        .map(|l| l.norm())
+        .fold(f64::INFINITY, f64::min);
+    let near: Vec<_> = lambda.iter().filter(|l| l.norm() < 60.0).collect();
+    assert!(
+        (slowest - SLOWEST_MODE).abs() < 0.05,
+        "slowest mode {slowest} rad/s; eigenvalues below 60 rad/s: {near:?}"
+    );
 }
 
 /// The co-rotating pump's Jacobian against central differences of its residual at a random

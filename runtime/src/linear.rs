@@ -7,10 +7,13 @@
 //! factors several-fold.
 
 mod condensed;
+mod refactoring;
 
 pub use condensed::MAX_PIVOT_BLOCK;
+pub use refactoring::PIVOT_THRESHOLD;
 
 use std::fmt;
+use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Sub, SubAssign};
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::SupernodalThreshold;
@@ -23,7 +26,42 @@ use faer::{Conj, MatMut, Par, c64};
 use nalgebra::{DMatrix, DVectorViewMut};
 
 use crate::model::CscPattern;
-use condensed::{CondensedLu, Scalar};
+use condensed::CondensedLu;
+use refactoring::RefactoringLu;
+
+/// The arithmetic the sparse LUs and the condensation need, for real and complex matrices.
+pub(crate) trait Scalar:
+    ComplexField
+    + Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + AddAssign
+    + SubAssign
+    + MulAssign
+{
+    const ZERO: Self;
+    const ONE: Self;
+    /// A magnitude for pivoting (|re| + |im| for complex numbers, as LAPACK's `cabs1`).
+    fn magnitude(self) -> f64;
+}
+
+impl Scalar for f64 {
+    const ZERO: Self = 0.0;
+    const ONE: Self = 1.0;
+    fn magnitude(self) -> f64 {
+        self.abs()
+    }
+}
+
+impl Scalar for c64 {
+    const ZERO: Self = c64::new(0.0, 0.0);
+    const ONE: Self = c64::new(1.0, 0.0);
+    fn magnitude(self) -> f64 {
+        self.re.abs() + self.im.abs()
+    }
+}
 
 /// With [`SolverChoice::Auto`], systems with more unknowns than this use [`SparseLu`] (unless
 /// the pattern is nearly dense, see [`SPARSE_MAX_DENSITY`]). Measured on the mass–spring
@@ -220,6 +258,11 @@ pub enum SparseLuKind {
     Simplicial,
     /// Supernodal LU with dense kernels; allocates inside each numeric factorisation.
     Supernodal,
+    /// Refactorises on the pivot order and patterns of its last pivoting factorisation
+    /// (faer's simplicial) while those pivots pass threshold partial pivoting's test
+    /// ([`PIVOT_THRESHOLD`]), and pivots afresh when one does not; allocation-free but for
+    /// those. Its solves run by compressed rows.
+    Refactoring,
 }
 
 /// Sparse LU (faer): COLAMD ordering and symbolic analysis once at construction, numeric
@@ -364,7 +407,7 @@ impl ComplexSparseLu {
 /// condensation by kinematic rows.
 #[derive(Debug)]
 enum Lu<T> {
-    Whole(Box<FaerLu<T>>),
+    Whole(Factor<T>),
     Condensed(Box<CondensedLu<T>>),
 }
 
@@ -375,7 +418,7 @@ impl<T: Scalar> Lu<T> {
         kind: SparseLuKind,
     ) -> Result<Self, LinearError> {
         Ok(if pairs.is_empty() {
-            Lu::Whole(Box::new(FaerLu::new(pattern, kind)?))
+            Lu::Whole(Factor::new(pattern, kind)?)
         } else {
             Lu::Condensed(Box::new(CondensedLu::new(pattern, pairs, kind)?))
         })
@@ -398,8 +441,66 @@ impl<T: Scalar> Lu<T> {
     /// Drops the last factorisation: `solve` is refused until the next `factor`.
     fn forget(&mut self) {
         match self {
-            Lu::Whole(lu) => lu.factored = false,
+            Lu::Whole(lu) => lu.forget(),
             Lu::Condensed(lu) => lu.forget(),
+        }
+    }
+}
+
+/// The sparse LU of a whole matrix, or of a condensed one, by [`SparseLuKind`].
+enum Factor<T> {
+    Faer(Box<FaerLu<T>>),
+    Refactoring(Box<RefactoringLu<T>>),
+}
+
+impl<T> fmt::Debug for Factor<T> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Factor::Faer(lu) => lu.fmt(f),
+            Factor::Refactoring(lu) => lu.fmt(f),
+        }
+    }
+}
+
+impl<T: Scalar> Factor<T> {
+    fn new(pattern: &CscPattern, kind: SparseLuKind) -> Result<Self, LinearError> {
+        if pattern.n_rows() != pattern.n_cols() {
+            return Err(LinearError::Structure(format!(
+                "pattern is {}×{}, not square",
+                pattern.n_rows(),
+                pattern.n_cols()
+            )));
+        }
+        let faer = |threshold| Ok(Factor::Faer(Box::new(FaerLu::new(pattern, threshold)?)));
+        match kind {
+            SparseLuKind::Auto => faer(SupernodalThreshold::AUTO),
+            SparseLuKind::Simplicial => faer(SupernodalThreshold::FORCE_SIMPLICIAL),
+            SparseLuKind::Supernodal => faer(SupernodalThreshold::FORCE_SUPERNODAL),
+            SparseLuKind::Refactoring => {
+                Ok(Factor::Refactoring(Box::new(RefactoringLu::new(pattern)?)))
+            }
+        }
+    }
+
+    fn factor(&mut self, values: &[T]) -> Result<(), LinearError> {
+        match self {
+            Factor::Faer(lu) => lu.factor(values),
+            Factor::Refactoring(lu) => lu.factor(values),
+        }
+    }
+
+    fn solve(&mut self, rhs: &mut [T]) -> Result<(), LinearError> {
+        match self {
+            Factor::Faer(lu) => lu.solve(rhs),
+            Factor::Refactoring(lu) => lu.solve(rhs),
+        }
+    }
+
+    /// Drops the last factorisation: `solve` is refused until the next `factor`.
+    fn forget(&mut self) {
+        match self {
+            Factor::Faer(lu) => lu.factored = false,
+            Factor::Refactoring(lu) => lu.factored = false,
         }
     }
 }
@@ -427,14 +528,9 @@ impl<T> fmt::Debug for FaerLu<T> {
 }
 
 impl<T: ComplexField> FaerLu<T> {
-    fn new(pattern: &CscPattern, kind: SparseLuKind) -> Result<Self, LinearError> {
+    /// For a square pattern ([`Factor::new`] checks).
+    fn new(pattern: &CscPattern, threshold: SupernodalThreshold) -> Result<Self, LinearError> {
         let n = pattern.n_cols();
-        if pattern.n_rows() != n {
-            return Err(LinearError::Structure(format!(
-                "pattern is {}×{n}, not square",
-                pattern.n_rows()
-            )));
-        }
         let symbolic_matrix = SymbolicSparseColMat::new_checked(
             n,
             n,
@@ -443,11 +539,7 @@ impl<T: ComplexField> FaerLu<T> {
             pattern.row_idx().to_vec(),
         );
         let params = LuSymbolicParams {
-            supernodal_flop_ratio_threshold: match kind {
-                SparseLuKind::Auto => SupernodalThreshold::AUTO,
-                SparseLuKind::Simplicial => SupernodalThreshold::FORCE_SIMPLICIAL,
-                SparseLuKind::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
-            },
+            supernodal_flop_ratio_threshold: threshold,
             ..LuSymbolicParams::default()
         };
         let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), params)
@@ -561,6 +653,7 @@ mod tests {
             Box::new(SparseLu::new(&p).unwrap()),
             Box::new(SparseLu::with_kind(&p, SparseLuKind::Simplicial).unwrap()),
             Box::new(SparseLu::with_kind(&p, SparseLuKind::Supernodal).unwrap()),
+            Box::new(SparseLu::with_kind(&p, SparseLuKind::Refactoring).unwrap()),
         ] {
             s.factor(&v).unwrap();
             let mut r = b.clone();
@@ -578,10 +671,12 @@ mod tests {
         let v = [1.0, 1.0, 1.0, 1.0];
         let mut d = DenseLu::new(&p);
         assert_eq!(d.factor(&v), Err(LinearError::Singular));
-        let mut s = SparseLu::new(&p).unwrap();
-        let mut r = [1.0, 2.0];
-        let res = s.factor(&v).and_then(|_| s.solve(&mut r));
-        assert_eq!(res, Err(LinearError::Singular));
+        for kind in [SparseLuKind::Simplicial, SparseLuKind::Refactoring] {
+            let mut s = SparseLu::with_kind(&p, kind).unwrap();
+            let mut r = [1.0, 2.0];
+            let res = s.factor(&v).and_then(|_| s.solve(&mut r));
+            assert_eq!(res, Err(LinearError::Singular), "{kind:?}");
+        }
     }
 
     /// Wrong lengths are errors, and a refused matrix leaves no factorisation to solve with.
@@ -592,6 +687,7 @@ mod tests {
         for mut s in [
             Box::new(DenseLu::new(&p)) as Box<dyn LinearSolver>,
             Box::new(SparseLu::new(&p).unwrap()),
+            Box::new(SparseLu::with_kind(&p, SparseLuKind::Refactoring).unwrap()),
         ] {
             s.factor(&v).unwrap();
             assert!(structure(s.solve(&mut [1.0; 4])), "{}", s.name());
@@ -632,18 +728,23 @@ mod tests {
         let b: Vec<f64> = (0..p.nnz())
             .map(|k| 0.3 * a[k] + 0.05 * (k % 7) as f64)
             .collect();
-        let mut lu = ComplexSparseLu::with_kind(&p, SparseLuKind::Simplicial).unwrap();
-        lu.factor(&a, &b).unwrap();
-        let xr: Vec<f64> = (0..40).map(|i| (i as f64 * 0.3).sin()).collect();
-        let xi: Vec<f64> = (0..40).map(|i| (i as f64 * 0.7).cos()).collect();
-        // rhs = (A + iB)(xr + i xi) = (A xr − B xi) + i (A xi + B xr)
-        let (axr, bxi) = (matvec(&p, &a, &xr), matvec(&p, &b, &xi));
-        let (axi, bxr) = (matvec(&p, &a, &xi), matvec(&p, &b, &xr));
-        let mut re: Vec<f64> = axr.iter().zip(&bxi).map(|(u, v)| u - v).collect();
-        let mut im: Vec<f64> = axi.iter().zip(&bxr).map(|(u, v)| u + v).collect();
-        lu.solve(&mut re, &mut im).unwrap();
-        for i in 0..40 {
-            assert!((re[i] - xr[i]).abs() < 1e-12 && (im[i] - xi[i]).abs() < 1e-12);
+        for kind in [SparseLuKind::Simplicial, SparseLuKind::Refactoring] {
+            let mut lu = ComplexSparseLu::with_kind(&p, kind).unwrap();
+            lu.factor(&a, &b).unwrap();
+            let xr: Vec<f64> = (0..40).map(|i| (i as f64 * 0.3).sin()).collect();
+            let xi: Vec<f64> = (0..40).map(|i| (i as f64 * 0.7).cos()).collect();
+            // rhs = (A + iB)(xr + i xi) = (A xr − B xi) + i (A xi + B xr)
+            let (axr, bxi) = (matvec(&p, &a, &xr), matvec(&p, &b, &xi));
+            let (axi, bxr) = (matvec(&p, &a, &xi), matvec(&p, &b, &xr));
+            let mut re: Vec<f64> = axr.iter().zip(&bxi).map(|(u, v)| u - v).collect();
+            let mut im: Vec<f64> = axi.iter().zip(&bxr).map(|(u, v)| u + v).collect();
+            lu.solve(&mut re, &mut im).unwrap();
+            for i in 0..40 {
+                assert!(
+                    (re[i] - xr[i]).abs() < 1e-12 && (im[i] - xi[i]).abs() < 1e-12,
+                    "{kind:?}"
+                );
+            }
         }
     }
 }

@@ -1,6 +1,7 @@
 //! [`Options`] of the integrator and the absolute [`Tolerance`], with IDA's defaults.
 
 use crate::linear::SolverChoice;
+use crate::model::Model;
 
 /// The absolute tolerance: one value for all unknowns, or one per unknown.
 #[derive(Debug, Clone, PartialEq)]
@@ -12,6 +13,27 @@ pub enum Tolerance {
 }
 
 impl Tolerance {
+    /// `atol` for every unknown of `model` but the velocities its kinematic rows define
+    /// ([`crate::Model::kinematic_pairs`]: the bodies' velocities and quaternion rates), which
+    /// get `rate_atol`.
+    ///
+    /// The unknowns carry different units, and one `atol` in all of them asks far more of
+    /// the velocities than of the positions: a velocity error `δv` in a motion at frequency
+    /// `ω` moves its position by `δv/ω`. So `rate_atol = ω·atol`, with `ω` the lowest
+    /// frequency whose motions the positions' `atol` must hold, asks the same of both (as
+    /// Modelica tools scale each state's tolerance by its `nominal` value).
+    pub fn with_rates(model: &(impl Model + ?Sized), atol: f64, rate_atol: f64) -> Self {
+        let mut tolerances = vec![atol; model.n_unknowns()];
+        for (_, velocity) in model.kinematic_pairs() {
+            // (A pair outside the unknowns is the model's error, reported where the
+            // condensation checks the pairs.)
+            if let Some(tolerance) = tolerances.get_mut(velocity) {
+                *tolerance = rate_atol;
+            }
+        }
+        Tolerance::Vector(tolerances)
+    }
+
     /// The tolerance of unknown `i`.
     pub fn get(&self, i: usize) -> f64 {
         match self {

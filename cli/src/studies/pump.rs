@@ -17,7 +17,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use mbd_runtime::{
-    CsvSink, Integrator, Method, Model, Options, RadauCosts, SparseLuKind, Statistics,
+    CsvSink, Integrator, Method, Model, Options, RadauCosts, SparseLuKind, Statistics, Tolerance,
 };
 
 use crate::plot::{self, Layout, Table};
@@ -71,13 +71,19 @@ pub struct Settings {
     pub dt_out: f64,
     /// Relative tolerance.
     pub rtol: f64,
-    /// Absolute tolerance.
+    /// Absolute tolerance of the positions, quaternions and controller states.
     pub atol: f64,
+    /// Absolute tolerance of the velocities and quaternion rates (m/s, 1/s;
+    /// [`Tolerance::with_rates`]); `None`: `atol` times [`SLOWEST_MODE`], which asks of a
+    /// velocity in the slowest motion what `atol` asks of its position (and less than that
+    /// of every faster one).
+    pub rate_atol: Option<f64>,
     /// Run the interpreter instead of the compiled model (for comparison).
     pub interpreted: bool,
-    /// The sparse LU variant. Supernodal by default: on the pump's Jacobian it factorises
-    /// 3.3× faster than the simplicial one (259 against 860 µs), at the price of allocating
-    /// in each factorisation (the runtime's allocation-free default is simplicial).
+    /// The sparse LU variant. Refactoring by default (it keeps its pivot order and solves by
+    /// rows): 4 % (fixed deck) and 12 % (pitching) faster than faer's supernodal LU in
+    /// interleaved runs, which factorises the pump's Jacobian 3.3× faster than the
+    /// simplicial one but allocates in each factorisation.
     pub lu: SparseLuKind,
     /// Condense the iteration matrices by the bodies' kinematic rows before the LU
     /// ([`Options::condense_kinematics`]; off only for comparison).
@@ -107,8 +113,9 @@ impl Default for Settings {
             dt_out: 1e-3,
             rtol: 1e-6,
             atol: 1e-8,
+            rate_atol: None,
             interpreted: false,
-            lu: SparseLuKind::Supernodal,
+            lu: SparseLuKind::Refactoring,
             condense: true,
             method: Method::Radau5,
             frame: Frame::CoRotating,
@@ -207,6 +214,21 @@ pub const PUMP_COSTS: RadauCosts = RadauCosts {
     jacobian: 3.0,
 };
 
+/// The slowest oscillation of the pump at rest, rad/s: the smallest |λ| of the complex
+/// eigenvalues of its linearised model at t = 0 ([`mbd_runtime::linearise::eigenvalues`];
+/// 52.0 rad/s, 8.3 Hz, damped by ζ = 0.05; checked by the test
+/// `the_slowest_mode_is_the_one_the_rate_tolerance_assumes`). The deck's 1/3 Hz is no mode:
+/// it moves the casing and the rotor together, and their positions hold atol themselves.
+pub const SLOWEST_MODE: f64 = 52.0;
+
+impl Settings {
+    /// The velocities' and rates' absolute tolerance: `rate_atol`, or `atol ·`
+    /// [`SLOWEST_MODE`].
+    pub fn rate_atol(&self) -> f64 {
+        self.rate_atol.unwrap_or(self.atol * SLOWEST_MODE)
+    }
+}
+
 /// Runs one case into `out/pump_<case>.csv`.
 pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     let mut m = model(settings.interpreted)?;
@@ -257,6 +279,7 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
             _ => None,
         },
         condense_kinematics: settings.condense,
+        atol: Tolerance::with_rates(&*m, settings.atol, settings.rate_atol()),
         ..Options::with_tolerances(settings.rtol, settings.atol)
     };
     let start = Instant::now();
@@ -423,8 +446,8 @@ pub struct Args {
     /// The cases to run (fixed, pitching, rolling).
     #[arg(long, value_delimiter = ',', default_value = "fixed,pitching,rolling")]
     pub cases: Vec<String>,
-    /// The sparse LU variant: supernodal (faster on the pump) or simplicial (allocation-free).
-    #[arg(long, value_enum, default_value_t = Lu::Supernodal)]
+    /// The sparse LU variant: refactoring (the fastest on the pump), supernodal or simplicial.
+    #[arg(long, value_enum, default_value_t = Lu::Refactoring)]
     pub lu: Lu,
     /// Factorise the whole iteration matrices instead of first eliminating the bodies'
     /// velocities by their kinematic rows (slower; for comparison).
@@ -450,15 +473,23 @@ pub struct Args {
     /// speed for several values (`cargo bench -p mbd-cli --bench pump_tolerances`).
     #[arg(long, value_name = "A", default_value_t = Settings::default().atol)]
     pub atol: f64,
+    /// Absolute tolerance of the velocities and quaternion rates (m/s, 1/s). Default: A
+    /// times the pump's slowest mode, 52.0 rad/s (5.2e-7 at the defaults), which asks of a
+    /// velocity in the slowest motion what A asks of its position.
+    #[arg(long, value_name = "V")]
+    pub rate_atol: Option<f64>,
 }
 
-/// `mbd pump --lu`: faer's sparse LU variants.
+/// `mbd pump --lu`: the sparse LU variants.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Lu {
     /// Supernodal: dense kernels on the factors' blocks; allocates in each factorisation.
     Supernodal,
     /// Simplicial: column by column; refactorises without allocating.
     Simplicial,
+    /// Refactoring: keeps the pivot order of its last pivoting factorisation while those
+    /// pivots pass the threshold test; solves by rows.
+    Refactoring,
 }
 
 /// Runs `mbd pump`.
@@ -475,7 +506,8 @@ pub fn command(args: &Args) -> Result<(), String> {
     if !(args.ramp > 0.0 && args.ramp.is_finite()) {
         return Err(format!("--ramp must be positive, got {}", args.ramp));
     }
-    for (flag, value) in [("--rtol", args.rtol), ("--atol", args.atol)] {
+    let rate_atol = ("--rate-atol", args.rate_atol.unwrap_or(1.0));
+    for (flag, value) in [("--rtol", args.rtol), ("--atol", args.atol), rate_atol] {
         if !(value > 0.0 && value.is_finite()) {
             return Err(format!("{flag} must be positive, got {value}"));
         }
@@ -500,6 +532,7 @@ pub fn command(args: &Args) -> Result<(), String> {
         lu: match args.lu {
             Lu::Supernodal => SparseLuKind::Supernodal,
             Lu::Simplicial => SparseLuKind::Simplicial,
+            Lu::Refactoring => SparseLuKind::Refactoring,
         },
         condense: !args.no_condense,
         out: args.out.clone(),
@@ -508,6 +541,7 @@ pub fn command(args: &Args) -> Result<(), String> {
         renewal: args.renewal,
         rtol: args.rtol,
         atol: args.atol,
+        rate_atol: args.rate_atol,
         ..Settings::default()
     };
     let report = run(&settings)?;

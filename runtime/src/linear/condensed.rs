@@ -32,50 +32,12 @@
 //! `−I`: its condition does not depend on `c` or the state.
 
 use std::fmt;
-use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Sub, SubAssign};
 
-use faer::c64;
-use faer::traits::ComplexField;
-
-use super::{FaerLu, LinearError, SparseLuKind};
+use super::{Factor, LinearError, Scalar, SparseLuKind};
 use crate::model::CscPattern;
 
 /// The largest block of `D` that is factorised densely: the co-rotating wrapper's are 4 × 4.
 pub const MAX_PIVOT_BLOCK: usize = 8;
-
-/// The arithmetic the condensation needs, for real and complex matrices.
-pub(crate) trait Scalar:
-    ComplexField
-    + Copy
-    + Add<Output = Self>
-    + Sub<Output = Self>
-    + Mul<Output = Self>
-    + Div<Output = Self>
-    + AddAssign
-    + SubAssign
-    + MulAssign
-{
-    const ZERO: Self;
-    const ONE: Self;
-    /// A magnitude for pivoting (|re| + |im| for complex numbers, as LAPACK's `cabs1`).
-    fn magnitude(self) -> f64;
-}
-
-impl Scalar for f64 {
-    const ZERO: Self = 0.0;
-    const ONE: Self = 1.0;
-    fn magnitude(self) -> f64 {
-        self.abs()
-    }
-}
-
-impl Scalar for c64 {
-    const ZERO: Self = c64::new(0.0, 0.0);
-    const ONE: Self = c64::new(1.0, 0.0);
-    fn magnitude(self) -> f64 {
-        self.re.abs() + self.im.abs()
-    }
-}
 
 /// A block of `D`: positions `start..start + size` of the pivot rows and eliminated
 /// unknowns, stored densely (row-major) from `dense`.
@@ -348,7 +310,7 @@ impl Plan {
 /// behind [`super::SparseLu::condensed`] and [`super::ComplexSparseLu::condensed`].
 pub(crate) struct CondensedLu<T> {
     plan: Plan,
-    lu: FaerLu<T>,
+    lu: Factor<T>,
     /// `D`'s blocks, LU-factorised in place, with their row pivots (local indices).
     d: Vec<T>,
     d_piv: Vec<usize>,
@@ -383,7 +345,7 @@ impl<T: Scalar> CondensedLu<T> {
         kind: SparseLuKind,
     ) -> Result<Self, LinearError> {
         let plan = Plan::new(pattern, pairs)?;
-        let lu = FaerLu::new(&plan.pattern, kind)?;
+        let lu = Factor::new(&plan.pattern, kind)?;
         Ok(Self {
             d: vec![T::ZERO; plan.d_len],
             d_piv: vec![0; plan.eliminated.len()],
@@ -448,7 +410,7 @@ impl<T: Scalar> CondensedLu<T> {
     /// Drops the last factorisation: `solve` is refused until the next `factor`.
     pub(crate) fn forget(&mut self) {
         self.factored = false;
-        self.lu.factored = false;
+        self.lu.forget();
     }
 
     /// Overwrites `rhs` with `E⁻¹ rhs`, using the last factorisation.
@@ -695,7 +657,11 @@ mod tests {
             let v = values(&chain, coupled, 0.3);
             let x: Vec<f64> = (0..n).map(|i| (0.7 * i as f64).cos()).collect();
             let b = matvec(&chain.pattern, &v, &x);
-            for kind in [SparseLuKind::Simplicial, SparseLuKind::Supernodal] {
+            for kind in [
+                SparseLuKind::Simplicial,
+                SparseLuKind::Supernodal,
+                SparseLuKind::Refactoring,
+            ] {
                 let mut lu = SparseLu::condensed(&chain.pattern, &chain.pairs, kind).unwrap();
                 assert_eq!(lu.name(), "sparse, condensed");
                 lu.factor(&v).unwrap();
@@ -725,28 +691,29 @@ mod tests {
             let im = values(&chain, coupled, 1.9);
             let xi: Vec<f64> = (0..n).map(|i| (0.2 * i as f64).sin()).collect();
             let (re_b, im_b) = complex_matvec(&chain.pattern, (&v, &im), (&x, &xi));
-            let mut lu =
-                ComplexSparseLu::condensed(&chain.pattern, &chain.pairs, SparseLuKind::Simplicial)
-                    .unwrap();
-            lu.factor(&v, &im).unwrap();
-            let (mut re, mut imag) = (re_b.clone(), im_b.clone());
-            lu.solve(&mut re, &mut imag).unwrap();
-            // Backward error of (A + iB) u = b, relative to ‖A + iB‖ ‖u‖, with the real
-            // case's bound (2e-14 measured). The forward error is the condition's: 1.2e-9 at
-            // the velocities of the coupled chain, and moves with the order of the sums.
-            let (ur, ui) = complex_matvec(&chain.pattern, (&v, &im), (&re, &imag));
-            let norm_e = max_row_sum(&chain.pattern, |k| v[k].abs() + im[k].abs());
-            let norm_u = re
-                .iter()
-                .zip(&imag)
-                .fold(0.0f64, |m, (a, b)| m.max(a.abs() + b.abs()));
-            let back = (0..n)
-                .map(|i| (ur[i] - re_b[i]).abs() + (ui[i] - im_b[i]).abs())
-                .fold(0.0, f64::max);
-            assert!(
-                back <= 1e-13 * norm_e * norm_u,
-                "{back:e} for ‖E‖ {norm_e:e}"
-            );
+            for kind in [SparseLuKind::Simplicial, SparseLuKind::Refactoring] {
+                let mut lu =
+                    ComplexSparseLu::condensed(&chain.pattern, &chain.pairs, kind).unwrap();
+                lu.factor(&v, &im).unwrap();
+                let (mut re, mut imag) = (re_b.clone(), im_b.clone());
+                lu.solve(&mut re, &mut imag).unwrap();
+                // Backward error of (A + iB) u = b, relative to ‖A + iB‖ ‖u‖, with the real
+                // case's bound (2e-14 measured). The forward error is the condition's: 1.2e-9
+                // at the velocities of the coupled chain, and moves with the order of the sums.
+                let (ur, ui) = complex_matvec(&chain.pattern, (&v, &im), (&re, &imag));
+                let norm_e = max_row_sum(&chain.pattern, |k| v[k].abs() + im[k].abs());
+                let norm_u = re
+                    .iter()
+                    .zip(&imag)
+                    .fold(0.0f64, |m, (a, b)| m.max(a.abs() + b.abs()));
+                let back = (0..n)
+                    .map(|i| (ur[i] - re_b[i]).abs() + (ui[i] - im_b[i]).abs())
+                    .fold(0.0, f64::max);
+                assert!(
+                    back <= 1e-13 * norm_e * norm_u,
+                    "{kind:?}: {back:e} for ‖E‖ {norm_e:e}"
+                );
+            }
         }
     }
 
