@@ -531,19 +531,7 @@ impl<T: ComplexField> FaerLu<T> {
     /// For a square pattern ([`Factor::new`] checks).
     fn new(pattern: &CscPattern, threshold: SupernodalThreshold) -> Result<Self, LinearError> {
         let n = pattern.n_cols();
-        let symbolic_matrix = SymbolicSparseColMat::new_checked(
-            n,
-            n,
-            pattern.col_ptr().to_vec(),
-            None,
-            pattern.row_idx().to_vec(),
-        );
-        let params = LuSymbolicParams {
-            supernodal_flop_ratio_threshold: threshold,
-            ..LuSymbolicParams::default()
-        };
-        let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), params)
-            .map_err(|e| LinearError::Structure(format!("{e:?}")))?;
+        let (symbolic_matrix, symbolic) = symbolic_lu(pattern, threshold)?;
         let factor_req = symbolic.factorize_numeric_lu_scratch::<T>(Par::Seq, Default::default());
         let solve_req = symbolic.solve_in_place_scratch::<T>(1, Par::Seq);
         Ok(Self {
@@ -597,6 +585,29 @@ impl<T: ComplexField> FaerLu<T> {
         lu.solve_in_place_with_conj(Conj::No, b, Par::Seq, stack);
         Ok(())
     }
+}
+
+/// faer's copy of a square pattern and its symbolic LU (COLAMD order; simplicial or
+/// supernodal by `threshold`).
+fn symbolic_lu(
+    pattern: &CscPattern,
+    threshold: SupernodalThreshold,
+) -> Result<(SymbolicSparseColMat<usize>, SymbolicLu<usize>), LinearError> {
+    let n = pattern.n_cols();
+    let symbolic_matrix = SymbolicSparseColMat::new_checked(
+        n,
+        n,
+        pattern.col_ptr().to_vec(),
+        None,
+        pattern.row_idx().to_vec(),
+    );
+    let params = LuSymbolicParams {
+        supernodal_flop_ratio_threshold: threshold,
+        ..LuSymbolicParams::default()
+    };
+    let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), params)
+        .map_err(|e| LinearError::Structure(format!("{e:?}")))?;
+    Ok((symbolic_matrix, symbolic))
 }
 
 fn scratch(req: faer::dyn_stack::StackReq) -> Result<MemBuffer, LinearError> {

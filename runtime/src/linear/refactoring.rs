@@ -32,10 +32,9 @@ use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::lu::simplicial::{
     SimplicialLu, factorize_simplicial_numeric_lu, factorize_simplicial_numeric_lu_scratch,
 };
-use faer::sparse::linalg::lu::{LuSymbolicParams, factorize_symbolic_lu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 
-use super::{LinearError, Scalar, scratch};
+use super::{LinearError, Scalar, scratch, symbolic_lu};
 use crate::model::CscPattern;
 
 /// A kept pivot must be at least this fraction of the largest entry it eliminates
@@ -175,19 +174,8 @@ impl<T: Scalar> RefactoringLu<T> {
     /// The column order (COLAMD) for matrices with this square pattern.
     pub(crate) fn new(pattern: &CscPattern) -> Result<Self, LinearError> {
         let n = pattern.n_cols();
-        let symbolic_matrix = SymbolicSparseColMat::new_checked(
-            n,
-            n,
-            pattern.col_ptr().to_vec(),
-            None,
-            pattern.row_idx().to_vec(),
-        );
-        let params = LuSymbolicParams {
-            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
-            ..LuSymbolicParams::default()
-        };
-        let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), params)
-            .map_err(|e| LinearError::Structure(format!("{e:?}")))?;
+        let (symbolic_matrix, symbolic) =
+            symbolic_lu(pattern, SupernodalThreshold::FORCE_SIMPLICIAL)?;
         let (fwd, inv) = symbolic.col_perm().arrays();
         let pivot_req = factorize_simplicial_numeric_lu_scratch::<usize, T>(n, n);
         Ok(Self {
