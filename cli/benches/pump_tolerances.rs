@@ -1,11 +1,11 @@
 //! Accuracy against speed on the pump study (`mbd pump`'s defaults: compiled, Radau IIA,
-//! co-rotating unknowns): each deck case at several tolerances (the velocities' atol scaled
-//! with each, `Settings::rate_atol`), against a reference run at rtol 1e-9, atol 1e-11. Prints a table: wall time and real-time factor of each run (one at
-//! a time, so each has a core; the fastest of three), its steps, Jacobians and
-//! factorisations, and the largest error of its gaps (the five bearing axes, every output
-//! row) against the reference. A last row per case runs the defaults with the whole
-//! iteration matrices factorised (`mbd pump --no-condense`), side by side with the condensed
-//! default.
+//! co-rotating unknowns): each deck case at several tolerances (the velocities' atol scaled with
+//! each, `Settings::rate_atol`), against a reference run at rtol 1e-9, atol 1e-11. Prints a table:
+//! wall time and real-time factor of each run (one at a time, so each has a core; the fastest of
+//! three), its steps, Jacobians and factorisations, and the largest error of its gaps (the five
+//! bearing axes, every output row) against the reference. A last row per case runs the defaults
+//! with the whole iteration matrices factorised (`mbd pump --no-condense`), side by side with the
+//! condensed default.
 //!
 //! `cargo bench -p mbd-cli --bench pump_tolerances` (about four minutes). `-- fixed` runs
 //! only the cases whose names contain `fixed`.

@@ -198,12 +198,12 @@ fn co_rotating_and_inertial_unknowns_give_the_same_response() {
     }
 }
 
-/// The study's default tolerances (rtol 1e-6, atol 1e-8) against a run a thousand times
-/// tighter (rtol 1e-9, atol 1e-11; the velocities' atol 52 times each, `Settings::rate_atol`):
-/// the error of the default run's gaps, which the README's tables and figures are made of.
-/// Over the whole 10.5 s cases the same comparison gave 5.3e-9 m on each deck, in the rotor's
-/// lift-off in the first 0.1 s (after it 4.7e-9, 5.3e-9 and 4.8e-9 m), against a reference whose own error (rtol 1e-9, atol 1e-12 against
-/// it) was 1.1e-11 m on the pitching deck.
+/// The study's default tolerances (rtol 1e-6, atol 1e-8) against a run a thousand times tighter
+/// (rtol 1e-9, atol 1e-11; the velocities' atol 52 times each, `Settings::rate_atol`): the error of
+/// the default run's gaps, which the README's tables and figures are made of. Over the whole 10.5 s
+/// cases the same comparison gave 5.3e-9 m on each deck, in the rotor's lift-off in the first 0.1 s
+/// (after it 4.7e-9, 5.3e-9 and 4.8e-9 m), against a reference whose own error (rtol 1e-9, atol
+/// 1e-12 against it) was 1.1e-11 m on the pitching deck.
 #[test]
 fn the_default_tolerances_give_the_gaps_within_atol() {
     let tight = Settings {
@@ -248,8 +248,8 @@ fn compiled_pump() -> Box<dyn Model> {
 
 /// The velocities' tolerance assumes the pump's slowest oscillation ([`SLOWEST_MODE`]): the
 /// smallest |λ| of the oscillating eigenvalues (damping ratio −Re λ/|λ| below 0.995: the
-/// controllers' double real poles at −17.9 rad/s come out of the eigensolver with imaginary
-/// parts up to 0.014) of the linearised pump at rest (shift and bound as the cantilever study's: the
+/// controllers' double real poles at −17.9 rad/s come out of the eigensolver with imaginary parts
+/// up to 0.014) of the linearised pump at rest (shift and bound as the cantilever study's: the
 /// index-2 part's spurious eigenvalues lie far beyond 1e4).
 #[test]
 fn the_slowest_mode_is_the_one_the_rate_tolerance_assumes() {
@@ -398,6 +398,10 @@ fn co_rotating_quaternions_stay_put_while_the_rotor_turns() {
 fn bad_pump_flags_are_refused_with_the_reason() {
     for (args, message) in [
         (&["--atol", "0"][..], "--atol must be positive, got 0"),
+        (
+            &["--rate-atol=-1"][..],
+            "--rate-atol must be positive, got -1",
+        ),
         (&["--rtol", "NaN"][..], "--rtol must be positive, got NaN"),
         (&["--periods=-1"][..], "--periods must be positive, got -1"),
         (

@@ -74,8 +74,8 @@ pub use error::{IntegrateError, Unknown};
 pub use fd::{FiniteDifference, JacobianCheck, Lcg, check_jacobian};
 pub use integrator::{Integrator, Statistics};
 pub use linear::{
-    ComplexSparseLu, DenseLu, LinearError, LinearSolver, MAX_PIVOT_BLOCK, SolverChoice, SparseLu,
-    SparseLuKind,
+    ComplexSparseLu, DenseLu, LinearError, LinearSolver, MAX_PIVOT_BLOCK, PIVOT_THRESHOLD,
+    SolverChoice, SparseLu, SparseLuKind,
 };
 pub use model::{CscPattern, Model, ModelError, ParamError, PatternError};
 pub use options::{Method, Options, RadauCosts, Tolerance};

@@ -1,10 +1,10 @@
-//! Linear solvers for the Newton iteration matrix `J = ∂F/∂y + c_j ∂F/∂y'`: one
-//! [`LinearSolver`] trait, a dense LU ([`DenseLu`], nalgebra) and a sparse LU ([`SparseLu`],
-//! faer) with the symbolic analysis done once per pattern and a numeric refactorisation per
-//! Jacobian update. [`SolverChoice::Auto`] picks sparse above [`SPARSE_THRESHOLD`] unknowns.
-//! The sparse LUs can first eliminate the velocities by the kinematic rows
-//! ([`SparseLu::condensed`], the module `condensed`), which shrinks a mechanical system's
-//! factors several-fold.
+//! Linear solvers for the Newton iteration matrix `J = ∂F/∂y + c_j ∂F/∂y'`: one [`LinearSolver`]
+//! trait, a dense LU ([`DenseLu`], nalgebra) and a sparse LU ([`SparseLu`]: faer's, or the module
+//! `refactoring`'s, which keeps its pivots) with the symbolic analysis done once per pattern and a
+//! numeric refactorisation per Jacobian update. [`SolverChoice::Auto`] picks sparse above
+//! [`SPARSE_THRESHOLD`] unknowns. The sparse LUs can first eliminate the velocities by the
+//! kinematic rows ([`SparseLu::condensed`], the module `condensed`), which shrinks a mechanical
+//! system's factors several-fold.
 
 mod condensed;
 mod refactoring;
@@ -217,12 +217,7 @@ impl LinearSolver for DenseLu {
             return Err(LinearError::Singular);
         }
         let n = rhs.len();
-        if n != self.piv.len() {
-            return Err(LinearError::Structure(format!(
-                "a right-hand side of length {n} for {} unknowns",
-                self.piv.len()
-            )));
-        }
+        check_length(rhs, self.piv.len())?;
         if n == 0 {
             return Ok(());
         }
@@ -242,13 +237,15 @@ impl LinearSolver for DenseLu {
     }
 }
 
-/// Which of faer's sparse LU variants [`SparseLu`] and [`ComplexSparseLu`] use.
+/// Which sparse LU [`SparseLu`] and [`ComplexSparseLu`] use: faer's variants, or
+/// [`SparseLuKind::Refactoring`].
 ///
-/// Only the simplicial variant refactorises without allocating (faer 0.24's supernodal
-/// numeric LU builds fresh vectors on every factorisation), so it is the default: it keeps
-/// the integrator's step loop allocation-free. The supernodal variant is faster when the
-/// factors have large dense blocks; its allocations happen only in factorisations (BDF's
-/// Jacobian updates; with Radau IIA, every change of the step size too).
+/// faer's simplicial variant refactorises without allocating (faer 0.24's supernodal numeric LU
+/// builds fresh vectors on every factorisation), so it is the default: it keeps the integrator's
+/// step loop allocation-free (`tests/no_alloc.rs`; the refactoring LU allocates when it pivots
+/// afresh, which that test does not cover). The supernodal variant is faster when the factors have
+/// large dense blocks; its allocations happen only in factorisations (BDF's Jacobian updates; with
+/// Radau IIA, every change of the step size too).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SparseLuKind {
     /// faer decides from the flop count of the symbolic analysis.
@@ -281,7 +278,7 @@ impl SparseLu {
         Self::with_kind(pattern, SparseLuKind::default())
     }
 
-    /// Like [`SparseLu::new`], choosing the simplicial or supernodal variant.
+    /// Like [`SparseLu::new`], choosing the variant.
     pub fn with_kind(pattern: &CscPattern, kind: SparseLuKind) -> Result<Self, LinearError> {
         Self::condensed(pattern, &[], kind)
     }
@@ -569,13 +566,7 @@ impl<T: ComplexField> FaerLu<T> {
         if !self.factored {
             return Err(LinearError::Singular);
         }
-        if rhs.len() != self.n {
-            return Err(LinearError::Structure(format!(
-                "a right-hand side of length {} for {} unknowns",
-                rhs.len(),
-                self.n
-            )));
-        }
+        check_length(rhs, self.n)?;
         if self.n == 0 {
             return Ok(());
         }
@@ -608,6 +599,17 @@ fn symbolic_lu(
     let symbolic = factorize_symbolic_lu(symbolic_matrix.as_ref(), params)
         .map_err(|e| LinearError::Structure(format!("{e:?}")))?;
     Ok((symbolic_matrix, symbolic))
+}
+
+/// A right-hand side for `n` unknowns, or the error that says it is not.
+fn check_length<T>(rhs: &[T], n: usize) -> Result<(), LinearError> {
+    if rhs.len() == n {
+        return Ok(());
+    }
+    Err(LinearError::Structure(format!(
+        "a right-hand side of length {} for {n} unknowns",
+        rhs.len()
+    )))
 }
 
 fn scratch(req: faer::dyn_stack::StackReq) -> Result<MemBuffer, LinearError> {

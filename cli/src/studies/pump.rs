@@ -506,8 +506,9 @@ pub fn command(args: &Args) -> Result<(), String> {
     if !(args.ramp > 0.0 && args.ramp.is_finite()) {
         return Err(format!("--ramp must be positive, got {}", args.ramp));
     }
-    let rate_atol = ("--rate-atol", args.rate_atol.unwrap_or(1.0));
-    for (flag, value) in [("--rtol", args.rtol), ("--atol", args.atol), rate_atol] {
+    let rate_atol = args.rate_atol.map(|value| ("--rate-atol", value));
+    let tolerances = [("--rtol", args.rtol), ("--atol", args.atol)];
+    for (flag, value) in tolerances.into_iter().chain(rate_atol) {
         if !(value > 0.0 && value.is_finite()) {
             return Err(format!("{flag} must be positive, got {value}"));
         }

@@ -33,7 +33,7 @@
 
 use std::fmt;
 
-use super::{Factor, LinearError, Scalar, SparseLuKind};
+use super::{Factor, LinearError, Scalar, SparseLuKind, check_length};
 use crate::model::CscPattern;
 
 /// The largest block of `D` that is factorised densely: the co-rotating wrapper's are 4 × 4.
@@ -306,7 +306,8 @@ impl Plan {
     }
 }
 
-/// Sparse LU of the condensed iteration matrix `S` (faer), with the dense blocks of `D`:
+/// Sparse LU of the condensed iteration matrix `S` (by [`SparseLuKind`]), with the dense
+/// blocks of `D`:
 /// behind [`super::SparseLu::condensed`] and [`super::ComplexSparseLu::condensed`].
 pub(crate) struct CondensedLu<T> {
     plan: Plan,
@@ -419,13 +420,7 @@ impl<T: Scalar> CondensedLu<T> {
             return Err(LinearError::Singular);
         }
         let plan = &self.plan;
-        if rhs.len() != plan.n {
-            return Err(LinearError::Structure(format!(
-                "a right-hand side of length {} for {} unknowns",
-                rhs.len(),
-                plan.n
-            )));
-        }
+        check_length(rhs, plan.n)?;
         // Borrowed apart as slices, so that the loops keep them in registers.
         let (d, d_piv, x, rv) = (&self.d[..], &self.d_piv[..], &self.x[..], &self.rv[..]);
         let (y, u) = (&mut self.y[..], &mut self.u[..]);

@@ -34,7 +34,7 @@ use faer::sparse::linalg::lu::simplicial::{
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 
-use super::{LinearError, Scalar, scratch, symbolic_lu};
+use super::{LinearError, Scalar, check_length, scratch, symbolic_lu};
 use crate::model::CscPattern;
 
 /// A kept pivot must be at least this fraction of the largest entry it eliminates
@@ -127,11 +127,9 @@ struct Structure<T> {
     u_rows: Rows<T>,
 }
 
-/// Why a refactorisation on the kept orders stopped.
-enum Refused {
-    /// Column `j`'s kept pivot fails the threshold test (or is zero, or not finite).
-    Pivot,
-}
+/// A refactorisation on the kept orders stopped: a kept pivot failed the threshold test (or
+/// was zero, or not a number).
+struct PivotRefused;
 
 /// Sparse LU that refactorises on the pivot order and patterns of its last pivoting
 /// factorisation (see the module documentation).
@@ -147,9 +145,11 @@ pub(crate) struct RefactoringLu<T> {
     kept: Option<Structure<T>>,
     /// Dense work column, zero between columns.
     work: Vec<T>,
-    /// Pivoting factorisations and refactorisations so far.
+    /// Pivoting factorisations so far.
     pub(crate) pivotings: usize,
+    /// Refactorisations on kept orders so far.
     pub(crate) refactorisations: usize,
+    /// Whether the last `factor` succeeded (`solve` refuses otherwise).
     pub(crate) factored: bool,
 }
 
@@ -213,10 +213,12 @@ impl<T: Scalar> RefactoringLu<T> {
             self.factored = true;
             return Ok(());
         }
+        // The new orders' values come from a refactorisation rather than from faer's factors:
+        // one code path writes the factors, and pivoting afresh is the exception.
         self.pivot(values)?;
         let kept = self.kept.as_mut().expect("pivot keeps a structure");
         refactor(kept, &self.symbolic_matrix, values, &mut self.work)
-            .map_err(|Refused::Pivot| LinearError::Singular)?;
+            .map_err(|PivotRefused| LinearError::Singular)?;
         self.pivotings += 1;
         self.factored = true;
         Ok(())
@@ -286,13 +288,7 @@ impl<T: Scalar> RefactoringLu<T> {
         let Some(kept) = self.kept.as_ref().filter(|_| self.factored) else {
             return Err(LinearError::Singular);
         };
-        if rhs.len() != self.n {
-            return Err(LinearError::Structure(format!(
-                "a right-hand side of length {} for {} unknowns",
-                rhs.len(),
-                self.n
-            )));
-        }
+        check_length(rhs, self.n)?;
         let w = &mut self.work[..];
         for (&b, &position) in rhs.iter().zip(&kept.position_of_row) {
             w[position] = b;
@@ -320,7 +316,7 @@ fn refactor<T: Scalar>(
     pattern: &SymbolicSparseColMat<usize>,
     values: &[T],
     work: &mut [T],
-) -> Result<(), Refused> {
+) -> Result<(), PivotRefused> {
     let (col_ptr, n) = (pattern.col_ptr(), kept.col_of.len());
     for j in 0..n {
         let col = kept.col_of[j];
@@ -348,7 +344,7 @@ fn refactor<T: Scalar>(
         // Not `size < threshold · largest`: a NaN must fail too.
         if !(size >= PIVOT_THRESHOLD * largest && size > 0.0 && size.is_finite()) {
             work.fill(T::ZERO);
-            return Err(Refused::Pivot);
+            return Err(PivotRefused);
         }
         let inverse = T::ONE / pivot;
         kept.inv_diag[j] = inverse;
@@ -391,7 +387,8 @@ mod tests {
     #[test]
     fn a_kept_pivot_is_kept_only_while_it_passes_the_threshold() {
         // Column-major [[a, 0.5], [b, 1]]: the first factorisation pivots on row 0 (a = 1 >
-        // b = 0.1).
+        // b = 0.1). (COLAMD keeps a dense 2 × 2's column order, which the comments assume;
+        // the counts would catch it if it did not.)
         let p = CscPattern::dense(2);
         let mut lu = RefactoringLu::<f64>::new(&p).unwrap();
         lu.factor(&[1.0, 0.1, 0.5, 1.0]).unwrap();
@@ -406,16 +403,18 @@ mod tests {
         lu.factor(&swapped).unwrap();
         assert_eq!((lu.pivotings, lu.refactorisations), (2, 1));
         assert!(backward_error(&mut lu, &p, &swapped) < 1e-15);
-        // a = 0 exactly (a zero kept pivot would divide by zero): pivots again, on row 1.
+        // a = 0 on the kept row 1's order: its pivot b = 1 is kept.
         lu.factor(&[0.0, 1.0, 0.5, 1.0]).unwrap();
         assert_eq!((lu.pivotings, lu.refactorisations), (2, 2));
+        // b = 0 exactly (the kept pivot would divide by zero): pivots afresh, on row 0.
         lu.factor(&[1.0, 0.0, 0.5, 1.0]).unwrap();
-        assert_eq!(lu.pivotings, 3);
+        assert_eq!((lu.pivotings, lu.refactorisations), (3, 2));
     }
 
-    /// Values that make the matrix singular are refused, with no factorisation left behind.
+    /// Values that make the matrix singular, or a pivot not a number, are refused, with no
+    /// factorisation left behind.
     #[test]
-    fn singular_and_non_finite_values_are_refused() {
+    fn singular_values_and_a_nan_pivot_are_refused() {
         let p = CscPattern::dense(2);
         let mut lu = RefactoringLu::<f64>::new(&p).unwrap();
         lu.factor(&[1.0, 0.1, 0.5, 1.0]).unwrap();
@@ -429,19 +428,26 @@ mod tests {
         assert!(backward_error(&mut lu, &p, &[1.0, 0.1, 0.5, 1.0]) < 1e-15);
     }
 
-    /// A sparse pattern: the diagonal and `extra` entries `(row, col)`, all `< n`.
+    /// A sparse pattern: the diagonal, the entries `(σ₁(j), j)` and `(σ₂(j), j)` of the two
+    /// shifts `σₖ(j) = (j + k) mod n`, and `extra` entries `(row, col)`, all `< n`.
     fn pattern(n: usize, extra: &[(usize, usize)]) -> CscPattern {
-        let entries = (0..n).map(|i| (i, i)).chain(extra.iter().copied());
+        let entries = (0..n)
+            .flat_map(|j| [(j, j), ((j + 1) % n, j), ((j + 2) % n, j)])
+            .chain(extra.iter().copied());
         CscPattern::from_entries(n, entries).unwrap()
     }
 
     proptest! {
-        /// On random sparse matrices with small diagonals (so that pivoting moves rows), a
-        /// first factorisation and refactorisations at values moved by up to `drift` all
-        /// solve with a backward error of round-off, whether they keep the orders or pivot afresh.
+        /// Random sparse matrices dominated by the shift σ₁ (200 against at most 39 entries
+        /// of at most 4 in each column, so that partial pivoting picks σ₁'s rows and
+        /// elimination in that order keeps every pivot the largest of its column), moved by
+        /// `drift`, then dominated by σ₂: the first factorisation pivots, the moved matrix is
+        /// refactorised on its orders, the σ₂ one fails the kept pivot (at most 4/200 of the
+        /// entry below it) and pivots afresh, and the moved σ₂ one is refactorised again.
+        /// Each solves with a backward error of round-off.
         #[test]
-        fn refactorisations_solve_random_sparse_systems(
-            n in 2usize..40,
+        fn refactorisations_keep_good_pivots_and_replace_bad_ones(
+            n in 3usize..40,
             extra in prop::collection::vec((0usize..40, 0usize..40), 0..160),
             seed in 0u64..1000,
             drift in prop::sample::select(vec![0.01, 0.3, 3.0]),
@@ -452,32 +458,29 @@ mod tests {
                 let x = ((k as u64 * 2654435761 + seed * 97 + round as u64 * 31) % 1000) as f64;
                 x / 500.0 - 1.0
             };
+            let matrix = |shift: usize, round: usize| -> Vec<f64> {
+                let mut v = vec![0.0; p.nnz()];
+                for j in 0..n {
+                    for k in p.col_range(j) {
+                        let moved = 1.0 + drift * value(k, round) * (round % 2) as f64;
+                        v[k] = if p.row_idx()[k] == (j + shift) % n {
+                            200.0
+                        } else {
+                            value(k, 0) * moved
+                        };
+                    }
+                }
+                v
+            };
             let mut lu = RefactoringLu::<f64>::new(&p).unwrap();
-            let mut base: Vec<f64> = (0..p.nnz()).map(|k| value(k, 0)).collect();
-            for j in 0..n {
-                for k in p.col_range(j) {
-                    if p.row_idx()[k] == j {
-                        // A nonsingular matrix: a dominant diagonal, shrunk for half the
-                        // columns so that their pivots come from elsewhere.
-                        base[k] = if j % 2 == 0 { 0.01 } else { 50.0 };
-                    }
-                }
+            let expected = [(1, 0), (1, 1), (2, 1), (2, 2)];
+            for (round, (shift, counts)) in [1, 1, 2, 2].into_iter().zip(expected).enumerate() {
+                let values = matrix(shift, round);
+                lu.factor(&values).unwrap();
+                prop_assert_eq!((lu.pivotings, lu.refactorisations), counts, "round {}", round);
+                let error = backward_error(&mut lu, &p, &values);
+                prop_assert!(error < 1e-13, "round {round}: error {error:e}, {lu:?}");
             }
-            for round in 0..4 {
-                let values: Vec<f64> = base
-                    .iter()
-                    .enumerate()
-                    .map(|(k, b)| b * (1.0 + drift * value(k, round + 1) * (round > 0) as u8 as f64))
-                    .collect();
-                match lu.factor(&values) {
-                    Ok(()) => {
-                        let error = backward_error(&mut lu, &p, &values);
-                        prop_assert!(error < 1e-13, "round {round}: error {error:e}, {lu:?}");
-                    }
-                    Err(e) => prop_assert_eq!(e, LinearError::Singular),
-                }
-            }
-            prop_assert!(lu.pivotings + lu.refactorisations <= 4);
         }
     }
 }
