@@ -468,9 +468,10 @@ pub struct Args {
     /// 1e-15).
     #[arg(long, value_name = "R", default_value_t = Settings::default().rtol)]
     pub rtol: f64,
-    /// Absolute tolerance of the integrator's local error test, for all unknowns (m for the
-    /// positions the gaps are made of). The README's table gives the gaps' error and the
-    /// speed for several values (`cargo bench -p mbd-cli --bench pump_tolerances`).
+    /// Absolute tolerance of the integrator's local error test, for every unknown but the
+    /// velocities (--rate-atol): m for the positions the gaps are made of. The README's table
+    /// gives the gaps' error and the speed for several values (`cargo bench -p mbd-cli --bench
+    /// pump_tolerances`).
     #[arg(long, value_name = "A", default_value_t = Settings::default().atol)]
     pub atol: f64,
     /// Absolute tolerance of the velocities and quaternion rates (m/s, 1/s). Default: A
