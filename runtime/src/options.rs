@@ -20,8 +20,11 @@ impl Tolerance {
     /// The unknowns carry different units, and one `atol` in all of them asks far more of
     /// the velocities than of the positions: a velocity error `δv` in a motion at frequency
     /// `ω` moves its position by `δv/ω`. So `rate_atol = ω·atol`, with `ω` the lowest
-    /// frequency whose motions the positions' `atol` must hold, asks the same of both (as
-    /// Modelica tools scale each state's tolerance by its `nominal` value).
+    /// frequency whose motions the positions' `atol` must hold, asks about the same of both
+    /// (as Modelica tools scale each state's tolerance by its `nominal` value). A heuristic,
+    /// to check against a tighter run: on the pump the gaps stay within `atol` (README); on
+    /// the rotating cantilever's impact, `ω` its first mode, the tip moved 1.4e-7 m from the
+    /// scalar-`atol` run at 0.01 s.
     pub fn with_rates(model: &(impl Model + ?Sized), atol: f64, rate_atol: f64) -> Self {
         let mut tolerances = vec![atol; model.n_unknowns()];
         for (_, velocity) in model.kinematic_pairs() {
