@@ -109,9 +109,6 @@ impl<T: Scalar> Rows<T> {
 /// The kept orders and patterns, in pivot positions: `P A Q = L U`.
 #[derive(Debug, Default)]
 struct Structure<T> {
-    /// Position → column of `A` (`Q`), row of `A` → position (`P`).
-    col_of: Vec<usize>,
-    position_of_row: Vec<usize>,
     /// For each entry of `A`, its row's position.
     entry_position: Vec<usize>,
     /// `L` below and `U` above the diagonal, by columns (`U`'s rows ascending).
@@ -136,9 +133,11 @@ struct PivotRefused;
 pub(crate) struct RefactoringLu<T> {
     n: usize,
     symbolic_matrix: SymbolicSparseColMat<usize>,
+    /// Position → column of `A` (`Q`, COLAMD's) and its inverse.
     col_perm: Vec<usize>,
     col_perm_inv: Vec<usize>,
     simplicial: SimplicialLu<usize, T>,
+    /// Position → row of `A` (`P`, the last pivoting's) and its inverse, row → position.
     row_perm: Vec<usize>,
     row_perm_inv: Vec<usize>,
     pivot_mem: MemBuffer,
@@ -207,7 +206,14 @@ impl<T: Scalar> RefactoringLu<T> {
             )));
         }
         if let Some(kept) = &mut self.kept
-            && refactor(kept, &self.symbolic_matrix, values, &mut self.work).is_ok()
+            && refactor(
+                kept,
+                &self.col_perm,
+                &self.symbolic_matrix,
+                values,
+                &mut self.work,
+            )
+            .is_ok()
         {
             self.refactorisations += 1;
             self.factored = true;
@@ -217,8 +223,14 @@ impl<T: Scalar> RefactoringLu<T> {
         // one code path writes the factors, and pivoting afresh is the exception.
         self.pivot(values)?;
         let kept = self.kept.as_mut().expect("pivot keeps a structure");
-        refactor(kept, &self.symbolic_matrix, values, &mut self.work)
-            .map_err(|PivotRefused| LinearError::Singular)?;
+        refactor(
+            kept,
+            &self.col_perm,
+            &self.symbolic_matrix,
+            values,
+            &mut self.work,
+        )
+        .map_err(|PivotRefused| LinearError::Singular)?;
         self.pivotings += 1;
         self.factored = true;
         Ok(())
@@ -255,20 +267,13 @@ impl<T: Scalar> RefactoringLu<T> {
             u_row[start..].sort_unstable();
             u_ptr.push(u_row.len());
         }
-        // faer's row_perm maps positions to rows; the positions of A's entries follow.
-        let mut position_of_row = vec![0; n];
-        for (position, &row) in self.row_perm.iter().enumerate() {
-            position_of_row[row] = position;
-        }
         let entry_position = self
             .symbolic_matrix
             .row_idx()
             .iter()
-            .map(|&row| position_of_row[row])
+            .map(|&row| self.row_perm_inv[row])
             .collect();
         self.kept = Some(Structure {
-            col_of: self.col_perm.clone(),
-            position_of_row,
             entry_position,
             l_rows: Rows::transpose(n, &l_ptr, &l_row),
             u_rows: Rows::transpose(n, &u_ptr, &u_row),
@@ -290,7 +295,7 @@ impl<T: Scalar> RefactoringLu<T> {
         };
         check_length(rhs, self.n)?;
         let w = &mut self.work[..];
-        for (&b, &position) in rhs.iter().zip(&kept.position_of_row) {
+        for (&b, &position) in rhs.iter().zip(&self.row_perm_inv) {
             w[position] = b;
         }
         for i in 0..self.n {
@@ -301,7 +306,7 @@ impl<T: Scalar> RefactoringLu<T> {
             let s = kept.u_rows.dot(i, w);
             w[i] = (w[i] - s) * kept.inv_diag[i];
         }
-        for (w, &col) in w.iter_mut().zip(&kept.col_of) {
+        for (w, &col) in w.iter_mut().zip(&self.col_perm) {
             rhs[col] = *w;
             *w = T::ZERO;
         }
@@ -309,17 +314,17 @@ impl<T: Scalar> RefactoringLu<T> {
     }
 }
 
-/// Refactorises `P A Q = L U` on the kept orders and patterns (the module documentation's
-/// left-looking column); `work` is zero before and after.
+/// Refactorises `P A Q = L U` on the kept orders and patterns, `Q` given as `col_perm` (the
+/// module documentation's left-looking column); `work` is zero before and after.
 fn refactor<T: Scalar>(
     kept: &mut Structure<T>,
+    col_perm: &[usize],
     pattern: &SymbolicSparseColMat<usize>,
     values: &[T],
     work: &mut [T],
 ) -> Result<(), PivotRefused> {
-    let (col_ptr, n) = (pattern.col_ptr(), kept.col_of.len());
-    for j in 0..n {
-        let col = kept.col_of[j];
+    let col_ptr = pattern.col_ptr();
+    for (j, &col) in col_perm.iter().enumerate() {
         for k in col_ptr[col]..col_ptr[col + 1] {
             work[kept.entry_position[k]] = values[k];
         }
