@@ -1,6 +1,7 @@
 //! `mbd simulate`: loads a model (a `.mbd` file, run by the interpreter, or a model compiled
 //! into `mbd-models` by name), sets its params, integrates it (BDF or Radau IIA, `--method`;
-//! spinning bodies in inertial or co-rotating unknowns, `--frame`), streams the outputs to CSV
+//! spinning bodies in inertial or co-rotating unknowns, `--frame`, and the bodies on a moving
+//! base relative to it, `--relative-to`), streams the outputs to CSV
 //! with a progress bar on a terminal, and prints a summary.
 
 use std::fs::File;
@@ -11,8 +12,8 @@ use std::time::{Duration, Instant};
 use indicatif::{ProgressBar, ProgressStyle};
 use mbd_compiler::{Source, Style};
 use mbd_runtime::{
-    CoRotating, CsvSink, Header, IntegrateError, Integrator, Method, Model, Options, Progress,
-    RadauCosts, Sink, Spin, Statistics,
+    BodyUnknowns, Carrier, CoRotating, CsvSink, Header, IntegrateError, Integrator, Method, Model,
+    Options, Progress, RadauCosts, Sink, Spin, Statistics,
 };
 
 use crate::plot;
@@ -48,6 +49,11 @@ pub struct Args {
     /// matrix that does not turn with a rotor; see `mbd pump`).
     #[arg(long, value_enum, default_value_t = Frame::Inertial)]
     pub frame: Frame,
+    /// With `--frame co-rotating`: every body's position and orientation relative to this
+    /// frame of the model (a moving base, such as `mbd pump`'s `deck`), so that the iteration
+    /// matrix does not turn with the base either. The same solution.
+    #[arg(long, value_name = "FRAME")]
+    pub relative_to: Option<String>,
     /// Radau IIA keeps its Jacobian while Newton contracts at least this fast (RADAU5's THET;
     /// `mbd pump` uses 0.1 with co-rotating unknowns, where Jacobians stay valid for long).
     #[arg(long, value_name = "RATE", default_value_t = Options::default().radau_jacobian_reuse)]
@@ -187,11 +193,60 @@ pub fn spins(m: &dyn Model) -> Result<Vec<Spin>, String> {
         .collect())
 }
 
-/// `m` with every body that spins at t = 0 ([`spins`]) integrated relative to its spin.
-pub fn co_rotating(m: Box<dyn Model>) -> Result<Box<dyn Model>, String> {
+/// The bodies of `m`, found by the compiler's names of their unknowns: `<body>.x`, `.y`, `.z`,
+/// `.l0` … `.l3` and `.vx`, `.vy`, `.vz`, `.dl0` … `.dl3`, each run in a row.
+pub fn bodies(m: &dyn Model) -> Vec<BodyUnknowns> {
+    let names = m.unknown_names();
+    let index: std::collections::HashMap<&str, usize> = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.as_str(), i))
+        .collect();
+    let run = |body: &str, names: &[&str]| -> Option<usize> {
+        let at = *index.get(format!("{body}.{}", names[0]).as_str())?;
+        let in_a_row = names
+            .iter()
+            .enumerate()
+            .all(|(k, n)| index.get(format!("{body}.{n}").as_str()) == Some(&(at + k)));
+        in_a_row.then_some(at)
+    };
+    names
+        .iter()
+        .filter_map(|name| {
+            let body = name.strip_suffix(".x")?;
+            Some(BodyUnknowns {
+                position: run(body, &["x", "y", "z"])?,
+                velocity: run(body, &["vx", "vy", "vz"])?,
+                lambda: run(body, &["l0", "l1", "l2", "l3"])?,
+                rate: run(body, &["dl0", "dl1", "dl2", "dl3"])?,
+            })
+        })
+        .collect()
+}
+
+/// `m` with every body that spins at t = 0 ([`spins`]) integrated relative to its spin, and,
+/// with `carrier`, every body ([`bodies`]) relative to that frame of the model (a moving
+/// base: the iteration matrix then turns with neither).
+pub fn co_rotating(m: Box<dyn Model>, carrier: Option<&str>) -> Result<Box<dyn Model>, String> {
     let spins = spins(&*m)?;
+    let carrier = match carrier {
+        None => None,
+        Some(name) => {
+            let frames = m.frame_names();
+            let frame = frames.iter().position(|f| f == name).ok_or_else(|| {
+                format!(
+                    "the model has no frame `{name}` to integrate its bodies relative to (its frames: {})",
+                    frames.join(", ")
+                )
+            })?;
+            Some(Carrier {
+                frame,
+                bodies: bodies(&*m),
+            })
+        }
+    };
     Ok(Box::new(
-        CoRotating::new(m, spins).map_err(|e| e.to_string())?,
+        CoRotating::with_carrier(m, spins, carrier).map_err(|e| e.to_string())?,
     ))
 }
 
@@ -238,8 +293,14 @@ pub fn run(args: &Args) -> Result<(), String> {
             c.factorisation, c.jacobian
         ));
     }
-    if args.frame == Frame::CoRotating {
-        model = co_rotating(model).map_err(|e| format!("{name}: {e}"))?;
+    match (args.frame, &args.relative_to) {
+        (Frame::CoRotating, carrier) => {
+            model = co_rotating(model, carrier.as_deref()).map_err(|e| format!("{name}: {e}"))?;
+        }
+        (Frame::Inertial, Some(_)) => {
+            return Err("--relative-to needs --frame co-rotating".to_string());
+        }
+        (Frame::Inertial, None) => {}
     }
     let options = Options {
         max_steps: args.max_steps,

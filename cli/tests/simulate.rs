@@ -527,6 +527,76 @@ fn co_rotating_unknowns_run_and_bad_reuse_options_are_refused() {
     }
 }
 
+/// `--relative-to FRAME`: the pump on a deck that pitches and rolls (from 0.05 s, as the rotor
+/// lifts off, ramped up over 1 s: a quicker deck drives the rotor past its touchdown
+/// clearance here) runs with its bodies relative to the deck to the same gaps as without (an
+/// exact change of unknowns; measured 5.2e-10 m apart); the flag
+/// without `--frame co-rotating`, or with a frame the model does not have, is refused with
+/// the reason.
+#[test]
+fn bodies_relative_to_a_moving_frame_run_and_unknown_frames_are_refused() {
+    let dir = Scratch::new("relative_to");
+    let base = [
+        "simulate",
+        "maglev_pump",
+        "--t-end",
+        "0.2",
+        "--dt-out",
+        "0.002",
+        "--method",
+        "radau",
+        "--set",
+        "deck_start=0.05",
+        "--set",
+        "deck_ramp=1",
+        "--set",
+        "pitch=0.3",
+        "--set",
+        "roll=0.3",
+    ];
+    let run = |out: &str, extra: &[&str]| {
+        let mut args = base.to_vec();
+        args.extend_from_slice(&["--out", out, "--frame", "co-rotating"]);
+        args.extend_from_slice(extra);
+        let (code, _, stderr) = mbd(&dir.0, &args);
+        assert_eq!(code, 0, "{extra:?}: {stderr}");
+        read_csv(&dir.0.join(out))
+    };
+    let (header, world) = run("world.csv", &[]);
+    let (_, deck) = run("deck.csv", &["--relative-to", "deck"]);
+    let gaps: Vec<usize> = header
+        .split(',')
+        .enumerate()
+        .filter(|(_, name)| ["front_y", "front_z", "back_y", "back_z", "axial"].contains(name))
+        .map(|(k, _)| k)
+        .collect();
+    assert_eq!(gaps.len(), 5, "{header}");
+    assert_eq!(world.len(), deck.len());
+    for (a, b) in world.iter().zip(&deck) {
+        for &k in &gaps {
+            // Gaps of up to 1e-4 m as the rotor lifts off, each run within atol = 1e-8 m
+            // per step.
+            assert!((a[k] - b[k]).abs() < 1e-8, "{a:?} against {b:?}");
+        }
+    }
+    for (extra, message) in [
+        (
+            &["--relative-to", "deck"][..],
+            "--relative-to needs --frame co-rotating",
+        ),
+        (
+            &["--frame", "co-rotating", "--relative-to", "hull"][..],
+            "the model has no frame `hull` to integrate its bodies relative to (its frames: ground, deck)",
+        ),
+    ] {
+        let mut args = base.to_vec();
+        args.extend_from_slice(extra);
+        let (code, _, stderr) = mbd(&dir.0, &args);
+        assert_ne!(code, 0);
+        assert!(stderr.contains(message), "{extra:?}: {stderr}");
+    }
+}
+
 /// `--keep-step`'s default is the runtime's.
 #[test]
 fn the_keep_step_default_is_the_runtimes() {

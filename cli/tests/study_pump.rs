@@ -198,6 +198,37 @@ fn co_rotating_and_inertial_unknowns_give_the_same_response() {
     }
 }
 
+/// The deck's unknowns are an exact change of variables too: on the rolling and the pitching
+/// deck, over the first 0.6 s of their motion (ramped up over 1 s), the gaps are those of the
+/// world frame's unknowns to the integration's tolerance.
+#[test]
+fn deck_relative_and_world_positions_give_the_same_response() {
+    for case in [CASES[1], CASES[2]] {
+        let moving = |dir: &str, deck_relative: bool| Settings {
+            settle: 0.6,
+            ramp: 1.0,
+            t_end: Some(1.2),
+            deck_relative,
+            ..settings(&format!("{dir}_{}", case.name))
+        };
+        for (diff, _) in compare_case(
+            case,
+            &moving("pump_deck", true),
+            &moving("pump_world", false),
+        ) {
+            // Each within atol = 1e-8 m of the positions (measured 7.7e-9 m at most, in the
+            // deck's first 0.4 s of motion: the sum of two errors of about 5e-9 m each, what
+            // the whole deck-relative cases measure against the world frame's much tighter
+            // runs after the lift-off, README).
+            assert!(
+                diff < 1e-8,
+                "{}: the unknowns differ by {diff:e} m",
+                case.name
+            );
+        }
+    }
+}
+
 /// The study's default tolerances (rtol 1e-6, atol 1e-8) against a run a thousand times tighter
 /// (rtol 1e-9, atol 1e-11; the velocities' atol 52 times each, `Settings::rate_atol`): the error of
 /// the default run's gaps, which the README's tables and figures are made of. Over the whole 10.5 s
@@ -268,41 +299,133 @@ fn the_slowest_mode_is_the_one_the_rate_tolerance_assumes() {
     );
 }
 
+/// The pump on a deck that rolls by 0.4 rad and pitches by 0.3 rad (Eq. 22 at 1/3 Hz, ramped
+/// up over 0.1 s from t = 0), so that at the tests' times the deck has turned, moves and
+/// accelerates, about both axes (a twist about the rotor's axis too).
+fn pump_on_a_moving_deck() -> Box<dyn Model> {
+    let mut m = compiled_pump();
+    for (name, value) in [
+        ("roll", 0.4),
+        ("pitch", 0.3),
+        ("deck_start", 0.0),
+        ("deck_ramp", 0.1),
+    ] {
+        m.set_param(name, value).unwrap_or_else(|e| panic!("{e}"));
+    }
+    m
+}
+
 /// The co-rotating pump's Jacobian against central differences of its residual at a random
 /// state and t = 0.2037 s (Ωt/2 = 10.185π: σ = [0.84, 0.55, 0, 0], far from the identity that
 /// a whole number of turns gives), at c = 15 and c = 0 (so `∂F̃/∂ỹ` and `∂F̃/∂ỹ'` each); its
-/// pattern holds every non-zero the differences find.
+/// pattern holds every non-zero the differences find. The same for the bodies taken relative
+/// to a moving deck (`pump_on_a_moving_deck`: at 0.2037 s the deck has rolled by 0.16 rad and
+/// pitched by 0.12 rad).
 #[test]
 fn the_co_rotating_jacobian_equals_central_differences() {
-    let m = co_rotating(compiled_pump()).unwrap_or_else(|e| panic!("{e}"));
-    let n = m.n_unknowns();
-    let mut rng = mbd_runtime::Lcg(11);
-    let y: Vec<f64> = (0..n).map(|_| rng.next()).collect();
-    let yp: Vec<f64> = (0..n).map(|_| rng.next()).collect();
-    // At two values of c, so that both parts are checked.
-    for c in [15.0, 0.0] {
-        let check = mbd_runtime::check_jacobian(&m, 0.2037, &y, &yp, c, &vec![1e-3; n], 1e-9);
-        assert!(check.missing.is_empty(), "missing: {:?}", check.missing);
+    for (model, carrier) in [
+        (compiled_pump(), None),
+        (pump_on_a_moving_deck(), Some("deck")),
+    ] {
+        let m = co_rotating(model, carrier).unwrap_or_else(|e| panic!("{e}"));
+        let n = m.n_unknowns();
+        let mut rng = mbd_runtime::Lcg(11);
+        let y: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        let yp: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        // At two values of c, so that both parts are checked.
+        for c in [15.0, 0.0] {
+            let check = mbd_runtime::check_jacobian(&m, 0.2037, &y, &yp, c, &vec![1e-3; n], 1e-9);
+            assert!(
+                check.missing.is_empty(),
+                "{carrier:?}: missing: {:?}",
+                check.missing
+            );
+            assert!(
+                check.error <= 1e-6,
+                "{carrier:?}, c = {c}: error {:e} at {:?}",
+                check.error,
+                check.at
+            );
+        }
+        // The parts Radau takes, from one evaluation of the pump's, are the matrix's.
+        let nnz = m.pattern().nnz();
+        let (mut jy, mut jp, mut whole) = (vec![0.0; nnz], vec![0.0; nnz], vec![0.0; nnz]);
+        assert!(m.jacobian_parts(0.2037, &y, &yp, &mut jy, &mut jp));
+        m.jacobian(0.2037, &y, &yp, 15.0, &mut whole);
+        let largest = whole.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let off = (0..nnz)
+            .map(|k| (jy[k] + 15.0 * jp[k] - whole[k]).abs())
+            .fold(0.0, f64::max);
         assert!(
-            check.error <= 1e-6,
-            "c = {c}: error {:e} at {:?}",
-            check.error,
-            check.at
+            off <= 1e-12 * largest,
+            "{carrier:?}: parts off by {off:e} of {largest:e}"
         );
     }
-    // The parts Radau takes, from one evaluation of the pump's, are the matrix's.
-    let nnz = m.pattern().nnz();
-    let (mut jy, mut jp, mut whole) = (vec![0.0; nnz], vec![0.0; nnz], vec![0.0; nnz]);
-    assert!(m.jacobian_parts(0.2037, &y, &yp, &mut jy, &mut jp));
-    m.jacobian(0.2037, &y, &yp, 15.0, &mut whole);
-    let largest = whole.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let off = (0..nnz)
-        .map(|k| (jy[k] + 15.0 * jp[k] - whole[k]).abs())
-        .fold(0.0, f64::max);
-    assert!(
-        off <= 1e-12 * largest,
-        "parts off by {off:e} of {largest:e}"
+}
+
+/// The point of the deck's unknowns: at fixed ỹ (every rotor node tilted by 0.01 rad), the
+/// iteration matrix at t = 0.75 s and 2.25 s (the deck rolled by 0.4 and −0.4 rad, pitched by
+/// 0.3 and −0.3 rad, at rest at both ends of its swing; the rotor 75 turns on, σ = −σ, the
+/// same rotation) is the same but for the unbalance and the deck's acceleration; the model's
+/// own matrix at the same states, y = T(t) ỹ + o(t), has turned with the deck. (Between the
+/// ends the deck's rate θ̇ adds Coriolis entries c_j m θ̇ to the positions' columns.)
+#[test]
+fn the_deck_relative_iteration_matrix_does_not_turn_with_the_deck() {
+    let model = pump_on_a_moving_deck();
+    let spins = mbd_cli::simulate::spins(&*model).unwrap_or_else(|e| panic!("{e}"));
+    let carrier = mbd_runtime::Carrier {
+        frame: model
+            .frame_names()
+            .iter()
+            .position(|f| f == "deck")
+            .expect("a deck"),
+        bodies: mbd_cli::simulate::bodies(&*model),
+    };
+    assert_eq!(
+        carrier.bodies.len(),
+        19,
+        "the casing and the shaft's 18 nodes"
     );
+    let m = mbd_runtime::CoRotating::with_carrier(model, spins, Some(carrier))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let (mut y, yp) = m.initial(0.0).unwrap_or_else(|e| panic!("{e}"));
+    let tilt = [0.005f64.cos(), 0.0, 0.0, 0.005f64.sin()];
+    for (i, name) in m.inner().unknown_names().iter().enumerate() {
+        if name.starts_with("rotor[") && name.ends_with(".l0") {
+            y[i..i + 4].copy_from_slice(&tilt);
+        }
+    }
+    let cj = 1e3;
+    let matrices = |t: f64| {
+        let mut own = vec![0.0; m.pattern().nnz()];
+        m.jacobian(t, &y, &yp, cj, &mut own);
+        let (mut yi, mut ypi) = (vec![0.0; y.len()], vec![0.0; y.len()]);
+        m.to_inner(t, &y, &yp, &mut yi, &mut ypi);
+        let mut model = vec![0.0; m.inner().pattern().nnz()];
+        m.inner().jacobian(t, &yi, &ypi, cj, &mut model);
+        (own, model)
+    };
+    let ((own1, model1), (own2, model2)) = (matrices(0.75), matrices(2.25));
+    let (still, turned) = (relative(&own1, &own2), relative(&model1, &model2));
+    println!(
+        "half a deck period changes the deck's matrix by {still:e}, the model's by {turned:e}"
+    );
+    // Relative to the largest entry (3e10, a beam's axial stiffness). What is left on the
+    // deck: its angular acceleration, m θ̈ with θ̈ = 0.4 (2π/3)² = 1.75 rad/s² on the 120 kg
+    // casing, ±210 at the two ends (420/3e10 = 1.4e-8; measured 1.3e-8 in all), and the
+    // unbalance (about 1e-9). In the world, the beams' axial stiffness EA/L = 8e9 N/m turns
+    // with the pitch: its x-z entries, EA/L sin 2θ/2, go from +2.3e9 to −2.3e9.
+    assert!(still < 1e-7, "{still:e}");
+    assert!(turned > 1e-2, "{turned:e}");
+}
+
+/// The largest difference of two matrices' values relative to the first's largest entry.
+fn relative(a: &[f64], b: &[f64]) -> f64 {
+    let size = a.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |d, (x, y)| d.max((x - y).abs()))
+        / size
 }
 
 /// The point of the co-rotating unknowns: at fixed ỹ (every rotor node tilted by 0.01 rad, so
@@ -330,13 +453,6 @@ fn the_co_rotating_iteration_matrix_does_not_turn_with_the_rotor() {
         let mut model = vec![0.0; m.inner().pattern().nnz()];
         m.inner().jacobian(t, &yi, &ypi, cj, &mut model);
         (own, model)
-    };
-    let relative = |a: &[f64], b: &[f64]| {
-        let size = a.iter().fold(0.0f64, |s, x| s.max(x.abs()));
-        a.iter()
-            .zip(b)
-            .fold(0.0f64, |d, (x, y)| d.max((x - y).abs()))
-            / size
     };
     let ((own1, model1), (own2, model2)) = (matrices(0.0123), matrices(0.0173));
     let (still, turned) = (relative(&own1, &own2), relative(&model1, &model2));
@@ -383,7 +499,7 @@ fn co_rotating_quaternions_stay_put_while_the_rotor_turns() {
             .collect()
     };
     let turning = run(compiled_pump());
-    let still = run(co_rotating(compiled_pump()).unwrap_or_else(|e| panic!("{e}")));
+    let still = run(co_rotating(compiled_pump(), None).unwrap_or_else(|e| panic!("{e}")));
     println!("largest |λ − λ(0)|: inertial {turning:?}, co-rotating {still:?}");
     // 3000 rpm: at 25, 50, 75 and 100 ms the rotor has made 1.25, 2.5, 3.75 and 5 turns,
     // λ = [cos θ/2, sin θ/2, 0, 0] moved from its start by 1.71, 1, 0.71 and 2. The

@@ -429,9 +429,9 @@ fn module(
         let (q, i) = (usize_lit(q), usize_lit(i));
         quote!((#q, #i))
     });
-    let (n_data, n_frames, constraints, mu) = (
+    let frame_names = layout.frames.iter().map(String::as_str);
+    let (n_data, constraints, mu) = (
         usize_lit(layout.data),
-        usize_lit(layout.frames),
         usize_lit(layout.constraints),
         usize_lit(layout.mu),
     );
@@ -503,7 +503,7 @@ fn module(
                 params: Params::NAMES.iter().map(|s| s.to_string()).zip(params.values()).collect(),
                 outputs: [#(#outputs),*].iter().map(|s: &&str| s.to_string()).collect(),
                 data: #n_data,
-                frames: #n_frames,
+                frames: [#(#frame_names),*].iter().map(|s| s.to_string()).collect(),
                 instances: vec![#(#instances),*],
                 pattern: CscPattern::new(#n, #n, vec![#(#col_ptr),*], vec![#(#row_idx),*])?,
                 bodies: vec![#(#bodies),*],

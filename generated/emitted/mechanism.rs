@@ -181,7 +181,7 @@ pub fn layout(params: &Params) -> Result<Layout, PatternError> {
             .map(|s: &&str| s.to_string())
             .collect(),
         data: 192,
-        frames: 2,
+        frames: ["ground", "hub"].iter().map(|s| s.to_string()).collect(),
         instances: vec![
             InstanceLayout { kernel : 0, inputs : vec![Src::Y(0), Src::Y(1), Src::Y(2),
             Src::Y(3), Src::Y(4), Src::Y(5), Src::Y(6), Src::Yp(0), Src::Yp(1),

@@ -71,8 +71,8 @@ pub struct Layout {
     pub outputs: Vec<String>,
     /// Number of per-instance data slots.
     pub data: usize,
-    /// Number of frames (ground included).
-    pub frames: usize,
+    /// The frames' names, ground first (frame `i`'s motion is [`Src::Frame`] `21 i..21 i + 21`).
+    pub frames: Vec<String>,
     /// The instances.
     pub instances: Vec<InstanceLayout>,
     /// The Jacobian's pattern.
@@ -156,7 +156,7 @@ impl Sources {
             params,
             time,
             frames,
-            len: frames + 21 * layout.frames,
+            len: frames + 21 * layout.frames.len(),
         }
     }
 
@@ -466,6 +466,14 @@ impl<K: Kernels> Model for Assembled<K> {
             .collect()
     }
 
+    fn frame_names(&self) -> Vec<String> {
+        self.layout.frames.clone()
+    }
+
+    fn frame_motion(&self, t: f64, motion: &mut [f64]) {
+        self.kernels.frames(t, &self.params, motion);
+    }
+
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
         if let Some(reason) = self.layout.invalid(&self.data) {
             return Err(ModelError::new(format!(
@@ -713,7 +721,7 @@ mod tests {
             params,
             outputs,
             data: 1,
-            frames: 0,
+            frames: vec!["ground".into()],
             instances,
             pattern: CscPattern::dense(1),
             bodies: vec![],

@@ -1,5 +1,6 @@
 //! [`CoRotating`]: a model whose spinning bodies' quaternions are integrated relative to a
-//! steady spin, so that the iteration matrix does not turn with the rotor.
+//! steady spin, and whose bodies on a moving base relative to that base, so that the
+//! iteration matrix turns neither with the rotor nor with the base.
 //!
 //! A body spinning at Ω about the unit axis a of its own frame has λ(t) = λ̃ ⊗ σ(t) with
 //! σ(t) = [cos(Ωt/2), sin(Ωt/2) a] and λ̃ constant. Its Jacobian in λ turns with σ, once per
@@ -8,17 +9,27 @@
 //! the spin angle, so the iteration matrix stays valid as long as the motion relative to the
 //! spin is slow.
 //!
-//! The change of unknowns is exact and linear in the unknowns, with P(t) = R(σ(t)) the 4×4
-//! orthogonal matrix of right multiplication by σ (λ̃ ⊗ σ = P λ̃):
+//! A body carried by a frame with prescribed motion (a [`Carrier`]: a ship's deck, origin
+//! p(t), orientation d(t)) is taken relative to it: r = p + A(d) r̃ for its position and
+//! λ = d ⊗ λ̃ (⊗ σ, if it spins) for its quaternion. As the deck pitches, the model's
+//! Jacobian turns with it (a beam's axial stiffness enters the rows of the directions it
+//! pitches into); in the deck's unknowns it does not.
+//!
+//! Each change of unknowns is exact and linear in the unknowns: a group u of three or four
+//! unknowns with the velocities w that its kinematic rows define is u = Q ũ + o, with Q(t)
+//! orthogonal (R(σ), the right multiplication by σ: λ̃ ⊗ σ = R(σ) λ̃; L(d) R(σ), with L(d)
+//! the left multiplication by d; or A(d) for positions) and o(t) the frame's origin for
+//! positions, zero for quaternions:
 //!
 //! ```text
-//! λ = P λ̃                      λ' = P λ̃' + Ṗ λ̃
-//! w = P w̃ + Ṗ λ̃                w' = P w̃' + Ṗ w̃ + P̈ λ̃ + Ṗ λ̃'
+//! u = Q ũ + o                   u' = Q ũ' + Q̇ ũ + ȯ
+//! w = Q w̃ + Q̇ ũ + ȯ             w' = Q w̃' + Q̇ w̃ + Q̈ ũ + Q̇ ũ' + ö
 //! ```
 //!
-//! (w the velocity unknowns of λ), that is y = T ỹ and y' = T ỹ' + Ṫ ỹ. The
-//! residual rows of λ and w are turned back by Pᵀ (S below), so that F̃ = S F(t, T ỹ, T ỹ' +
-//! Ṫ ỹ) is invariant under the spin too, and its Jacobian is
+//! that is y = T ỹ + o and y' = T ỹ' + Ṫ ỹ + ȯ. The kinematic rows keep their form
+//! (Qᵀ(u' − w − Φ_uᵀη) = ũ' − w̃ − (Φ_u Q)ᵀη). The residual rows of u and w are turned back by
+//! Qᵀ (S below), so that F̃ = S F(t, T ỹ + o, T ỹ' + Ṫ ỹ + ȯ) is invariant under the spin and
+//! the deck's motion too (a force in the deck's axes, a moment in λ̃'s), and its Jacobian is
 //!
 //! ```text
 //! ∂F̃/∂ỹ + c ∂F̃/∂ỹ' = S ((J_y + c J_y') T + J_y' Ṫ)
@@ -30,7 +41,7 @@
 //!
 //! The solution is the wrapped model's, but the error test sees other unknowns, and weighs
 //! them component by component: the wrapper drops the model's [`Model::norm_groups`] of the
-//! spinning bodies. Those groups are there because an inertial quaternion's components cross
+//! bodies it turns. Those groups are there because an inertial quaternion's components cross
 //! zero twice per revolution, where a component's own size would collapse its tolerance to
 //! atol; λ̃ does not turn, its small components are the rotor's tilt (what a bearing gap is
 //! made of), and weighed by the group's ‖λ̃‖ = 1 they would be held only to rtol. So the same
@@ -40,7 +51,7 @@
 //! this took 7102 steps instead of 6135 with the groups, but 34 error-test failures instead
 //! of 174 and 688 factorisations instead of 2589, and its gaps' error against a much tighter
 //! run fell from 2.7e-9 to 8.2e-10 m; the fixed deck was unchanged (7514 against 7495 steps).
-//! A group that only partly overlaps a spinning body's λ or w is dropped whole. The argument
+//! A group that only partly overlaps a turned body's λ or w is dropped whole. The argument
 //! holds while the body spins near Ω: in a run-up λ̃ turns about the axis, its components
 //! cross zero, and component weights hold them to atol there (tighter, not looser).
 
@@ -79,18 +90,48 @@ impl Spin {
             omega,
         })
     }
-
-    /// P, Ṗ and P̈ at `t`.
-    fn matrices(&self, t: f64) -> [[[f64; 4]; 4]; 3] {
-        let half = 0.5 * self.omega;
-        let (s, c) = (half * t).sin_cos();
-        let a = self.axis;
-        let sigma = [c, s * a[0], s * a[1], s * a[2]];
-        let rate = [-half * s, half * c * a[0], half * c * a[1], half * c * a[2]];
-        let accel = sigma.map(|x| -half * half * x);
-        [sigma, rate, accel].map(right_multiplication)
-    }
 }
+
+/// The rotation about the unit axis `a` by 2h, [cos h, sin h a], and its first two time
+/// derivatives, from h, ḣ and ḧ.
+fn about_axis(a: [f64; 3], [h, hd, hdd]: [f64; 3]) -> [[f64; 4]; 3] {
+    let (s, c) = h.sin_cos();
+    let q = |w: f64, v: f64| [w, v * a[0], v * a[1], v * a[2]];
+    [
+        q(c, s),
+        q(-hd * s, hd * c),
+        q(-hdd * s - hd * hd * c, hdd * c - hd * hd * s),
+    ]
+}
+
+/// Where a body's unknowns are: its position r (three, from `position`) with their velocity
+/// unknowns v (from `velocity`), its quaternion λ (four, from `lambda`) with theirs (from
+/// `rate`). As for a [`Spin`], the kinematic rows of r and λ have the indices of r and λ, the
+/// dynamic rows those of v and w.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BodyUnknowns {
+    /// Index of r_x (r_y, r_z follow).
+    pub position: usize,
+    /// Index of v_x.
+    pub velocity: usize,
+    /// Index of λ₀.
+    pub lambda: usize,
+    /// Index of w₀.
+    pub rate: usize,
+}
+
+/// Bodies taken relative to a frame whose motion the model prescribes ([`Model::frame_names`],
+/// [`Model::frame_motion`]): a moving base whose every body rides on it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Carrier {
+    /// The frame, by index in [`Model::frame_names`].
+    pub frame: usize,
+    /// The bodies it carries. One that also spins ([`Spin`] at the same λ and w) has
+    /// λ = d ⊗ λ̃ ⊗ σ.
+    pub bodies: Vec<BodyUnknowns>,
+}
+
+type Mat4 = [[f64; 4]; 4];
 
 /// The Hamilton product p ⊗ q.
 fn quat_mul(p: [f64; 4], q: [f64; 4]) -> [f64; 4] {
@@ -103,7 +144,7 @@ fn quat_mul(p: [f64; 4], q: [f64; 4]) -> [f64; 4] {
 }
 
 /// R(q) with p ⊗ q = R(q) p.
-fn right_multiplication(q: [f64; 4]) -> [[f64; 4]; 4] {
+fn right_multiplication(q: [f64; 4]) -> Mat4 {
     [
         [q[0], -q[1], -q[2], -q[3]],
         [q[1], q[0], q[3], -q[2]],
@@ -112,27 +153,181 @@ fn right_multiplication(q: [f64; 4]) -> [[f64; 4]; 4] {
     ]
 }
 
+/// L(q) with q ⊗ p = L(q) p.
+fn left_multiplication(q: [f64; 4]) -> Mat4 {
+    [
+        [q[0], -q[1], -q[2], -q[3]],
+        [q[1], q[0], -q[3], q[2]],
+        [q[2], q[3], q[0], -q[1]],
+        [q[3], -q[2], q[1], q[0]],
+    ]
+}
+
+/// `a b`.
+fn mat_mul(a: &Mat4, b: &Mat4) -> Mat4 {
+    std::array::from_fn(|i| std::array::from_fn(|j| (0..4).map(|k| a[i][k] * b[k][j]).sum()))
+}
+
+/// `a bᵀ`.
+fn mat_mul_t(a: &Mat4, b: &Mat4) -> Mat4 {
+    std::array::from_fn(|i| std::array::from_fn(|j| (0..4).map(|k| a[i][k] * b[j][k]).sum()))
+}
+
+/// `Σ wᵢ mᵢ`.
+fn combine<const N: usize>(terms: [(f64, Mat4); N]) -> Mat4 {
+    std::array::from_fn(|i| std::array::from_fn(|j| terms.iter().map(|(w, m)| w * m[i][j]).sum()))
+}
+
+/// How a group of unknowns is turned: the matrix Q(t) of u = Q ũ + o.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Turn {
+    /// λ = R(σ) λ̃, σ the spin at `omega` about `axis`.
+    Spin { omega: f64, axis: [f64; 3] },
+    /// λ = L(d) λ̃, d the carrier's orientation.
+    Carried,
+    /// λ = L(d) R(ρ) λ̃, ρ the spin less the carrier's twist about the spin axis, whose
+    /// direction on the carrier is `twist` (d = s ⊗ τ, τ the twist by 2h about it:
+    /// ρ = [cos(Ωt/2 − h), sin(Ωt/2 − h) a]). A freely spinning rotor follows the carrier's
+    /// turns of its axis but not its turn about it (no axial moment: its axial rate stays Ω
+    /// in the world), so with σ alone λ̃ would turn by the deck's roll about the axis; with d
+    /// whole (not its swing s) the beams between the nodes keep their form in the carrier's
+    /// positions r̃.
+    CarriedSpin {
+        omega: f64,
+        axis: [f64; 3],
+        twist: [f64; 3],
+    },
+    /// r = p + A(d) r̃, p the carrier's origin.
+    Position,
+}
+
+impl Turn {
+    /// Whether entry `[k][j]` of Q (and of its derivatives) is zero at all times. For a spin
+    /// alone it is ±σ_{k⊕j}, and σ₁..σ₃ are sin(Ωt/2) times the axis components; a carrier's
+    /// motion is known only by its values, so its entries are all kept.
+    fn always_zero(&self, k: usize, j: usize) -> bool {
+        match self {
+            Turn::Spin { axis, .. } => {
+                let component = k ^ j;
+                component > 0 && axis[component - 1] == 0.0
+            }
+            Turn::Carried | Turn::CarriedSpin { .. } | Turn::Position => false,
+        }
+    }
+
+    /// Q, Q̇, Q̈ (a position's A in the leading 3 × 3, zero around it) and o, ȯ, ö at `t`,
+    /// with the carrier's pose `q` = [p, d] and its rates (`motion`, 21 values; unused by a
+    /// spin alone).
+    fn matrices(&self, t: f64, motion: &[f64]) -> Matrices {
+        let quat = |order: usize| -> [f64; 4] {
+            let at = 7 * order + 3;
+            std::array::from_fn(|k| motion.get(at + k).copied().unwrap_or(0.0))
+        };
+        let origin = |order: usize| -> [f64; 3] {
+            std::array::from_fn(|k| motion.get(7 * order + k).copied().unwrap_or(0.0))
+        };
+        let left = || [0, 1, 2].map(|order| left_multiplication(quat(order)));
+        let mut offset = [[0.0; 3]; 3];
+        let q = match self {
+            Turn::Spin { omega, axis } => {
+                let half = 0.5 * omega;
+                about_axis(*axis, [half * t, half, 0.0]).map(right_multiplication)
+            }
+            Turn::Carried => left(),
+            Turn::CarriedSpin {
+                omega,
+                axis,
+                twist: u,
+            } => {
+                // ρ = [cos(Ωt/2 − h), sin(Ωt/2 − h) a]: the spin less the carrier's twist.
+                let [h, hd, hdd] = twist([0, 1, 2].map(quat), *u);
+                let half = [0.5 * omega * t - h, 0.5 * omega - hd, -hdd];
+                let [r0, r1, r2] = about_axis(*axis, half).map(right_multiplication);
+                let [l0, l1, l2] = left();
+                [
+                    mat_mul(&l0, &r0),
+                    combine([(1.0, mat_mul(&l1, &r0)), (1.0, mat_mul(&l0, &r1))]),
+                    combine([
+                        (1.0, mat_mul(&l2, &r0)),
+                        (2.0, mat_mul(&l1, &r1)),
+                        (1.0, mat_mul(&l0, &r2)),
+                    ]),
+                ]
+            }
+            Turn::Position => {
+                // A(d) v = vec(d ⊗ v ⊗ d*): the lower 3 × 3 of L(d) R(d)ᵀ, and its
+                // derivatives by the product rule.
+                let [l0, l1, l2] = left();
+                let [r0, r1, r2] = [0, 1, 2].map(|order| right_multiplication(quat(order)));
+                let m = [
+                    mat_mul_t(&l0, &r0),
+                    combine([(1.0, mat_mul_t(&l1, &r0)), (1.0, mat_mul_t(&l0, &r1))]),
+                    combine([
+                        (1.0, mat_mul_t(&l2, &r0)),
+                        (2.0, mat_mul_t(&l1, &r1)),
+                        (1.0, mat_mul_t(&l0, &r2)),
+                    ]),
+                ];
+                offset = [0, 1, 2].map(origin);
+                m.map(|m| {
+                    std::array::from_fn(|i| {
+                        std::array::from_fn(|j| if i < 3 && j < 3 { m[i + 1][j + 1] } else { 0.0 })
+                    })
+                })
+            }
+        };
+        Matrices { q, offset }
+    }
+}
+
+/// Half the angle by which the rotation d turns about the axis u, and its first two
+/// derivatives, from d's: d = s ⊗ [cos h, sin h u] with s turning no vector about u (the
+/// swing-twist decomposition), tan h = (d_v · u)/d₀. Defined while d does not turn u by half a
+/// turn (d₀ and d_v · u both zero).
+fn twist([d, dd, ddd]: [[f64; 4]; 3], u: [f64; 3]) -> [f64; 3] {
+    let along = |q: [f64; 4]| q[1] * u[0] + q[2] * u[1] + q[3] * u[2];
+    let (a, b) = (d[0], along(d));
+    let (ad, bd) = (dd[0], along(dd));
+    let (add, bdd) = (ddd[0], along(ddd));
+    let size = a * a + b * b;
+    let hd = (a * bd - b * ad) / size;
+    let hdd = (a * bdd - b * add) / size - 2.0 * hd * (a * ad + b * bd) / size;
+    [b.atan2(a), hd, hdd]
+}
+
+/// A turn's matrices at one time.
+#[derive(Clone, Copy, Debug, Default)]
+struct Matrices {
+    /// Q, Q̇, Q̈.
+    q: [Mat4; 3],
+    /// o, ȯ, ö.
+    offset: [[f64; 3]; 3],
+}
+
+/// A group of `size` unknowns from `value`, with the velocity unknowns their kinematic rows
+/// define from `rate`, turned by `turns[turn]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Block {
+    value: usize,
+    rate: usize,
+    size: usize,
+    turn: usize,
+}
+
 /// What an unknown (and the row of the same index) is to the change of unknowns.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Role {
     Plain,
-    /// Component `k` of spin `s`'s λ.
-    Lambda(usize, usize),
-    /// Component `k` of spin `s`'s w.
+    /// Component `k` of block `b`'s values.
+    Value(usize, usize),
+    /// Component `k` of block `b`'s rates.
     Rate(usize, usize),
 }
 
-/// The factors of the Jacobian's terms, one table per call: slot 0 holds 1, then each spin's
-/// P, Ṗ and P̈ (16 entries each, row-major).
-fn coef_slot(s: usize, order: usize, k: usize, j: usize) -> u32 {
-    (1 + 48 * s + 16 * order + 4 * k + j) as u32
-}
-
-/// Whether entry `[k][j]` of R(σ) (and of its derivatives) is zero at all times: it is
-/// ±σ_{k⊕j}, and σ₁..σ₃ are sin(Ωt/2) times the axis components.
-fn always_zero(axis: [f64; 3], k: usize, j: usize) -> bool {
-    let component = k ^ j;
-    component > 0 && axis[component - 1] == 0.0
+/// The factors of the Jacobian's terms, one table per call: slot 0 holds 1, then each turn's
+/// Q, Q̇ and Q̈ (16 entries each, row-major).
+fn coef_slot(turn: usize, order: usize, k: usize, j: usize) -> u32 {
+    (1 + 48 * turn + 16 * order + 4 * k + j) as u32
 }
 
 /// One term of an entry of the wrapper's Jacobian: `coefs[row] · coefs[col] · source[from]`
@@ -148,7 +343,7 @@ struct Term {
 /// The terms of the wrapper's Jacobian, by source.
 #[derive(Clone, Debug, Default, PartialEq)]
 struct Terms {
-    /// Entries of A that go unchanged into one entry (the unknowns and rows of no spin).
+    /// Entries of A that go unchanged into one entry (the unknowns and rows of no block).
     copies: Vec<(u32, u32)>,
     /// The other terms from A.
     of_a: Vec<Term>,
@@ -167,23 +362,46 @@ struct Work {
     coefs: Vec<f64>,
 }
 
+/// The turns' matrices at the time of the last call, with the frames' motion they came from.
+#[derive(Debug)]
+struct TurnsAt {
+    t: f64,
+    motion: Vec<f64>,
+    matrices: Vec<Matrices>,
+}
+
 /// Wraps a model and integrates the quaternions of its [`Spin`]s relative to their steady
-/// spin (module docs). Its unknowns λ̃ and w̃ replace λ and w of each spinning body; every
-/// other unknown, the outputs, the parameters and the differential flags are the wrapped
-/// model's. The spin reference is fixed when the wrapper is made.
+/// spin, and the bodies of its [`Carrier`] relative to the carrier (module docs). Its
+/// unknowns ũ and w̃ replace u and w of each turned group; every other unknown, the
+/// outputs, the parameters and the differential flags are the wrapped model's. The spin
+/// reference is fixed when the wrapper is made.
 #[derive(Debug)]
 pub struct CoRotating<M> {
     inner: M,
-    spins: Vec<Spin>,
+    turns: Vec<Turn>,
+    blocks: Vec<Block>,
     roles: Vec<Role>,
+    /// The carrier's frame: its index and name.
+    carrier: Option<(usize, String)>,
     pattern: CscPattern,
     terms: Terms,
     work: RefCell<Work>,
+    at: RefCell<TurnsAt>,
 }
 
 impl<M: Model> CoRotating<M> {
     /// The wrapper of `inner` with `spins` (groups of four unknowns that do not overlap).
     pub fn new(inner: M, spins: Vec<Spin>) -> Result<Self, ModelError> {
+        Self::with_carrier(inner, spins, None)
+    }
+
+    /// The wrapper of `inner` with `spins` and the bodies of `carrier` taken relative to its
+    /// frame (groups that do not overlap but where a spin is a carried body's λ and w).
+    pub fn with_carrier(
+        inner: M,
+        spins: Vec<Spin>,
+        carrier: Option<Carrier>,
+    ) -> Result<Self, ModelError> {
         let n = inner.n_unknowns();
         let pattern = inner.pattern();
         if pattern.n_rows() != n || pattern.n_cols() != n {
@@ -199,7 +417,6 @@ impl<M: Model> CoRotating<M> {
                 "the model's pattern is too large".to_string(),
             ));
         }
-        let mut roles = vec![Role::Plain; n];
         for (s, spin) in spins.iter().enumerate() {
             let axis_norm = spin.axis.iter().map(|x| x * x).sum::<f64>().sqrt();
             if !(spin.omega.is_finite() && (axis_norm - 1.0).abs() <= 1e-12) {
@@ -207,28 +424,78 @@ impl<M: Model> CoRotating<M> {
                     "spin {s}: the rate must be finite and the axis a unit vector"
                 )));
             }
-            for k in 0..4 {
+        }
+        let frames = inner.frame_names();
+        let carrier_frame = match &carrier {
+            Some(c) => match frames.get(c.frame) {
+                Some(name) => Some((c.frame, name.clone())),
+                None => {
+                    return Err(ModelError::new(format!(
+                        "the carrier is frame {} but the model has {} frames",
+                        c.frame,
+                        frames.len()
+                    )));
+                }
+            },
+            None => None,
+        };
+        // A carried spin's axis on the carrier: A(λ̃₀) a, λ̃₀ = d(0)* ⊗ λ(0) (the spins'
+        // reference time is 0).
+        let y0 = match &carrier {
+            Some(_) if !spins.is_empty() => inner.initial(0.0)?.0,
+            _ => Vec::new(),
+        };
+        let mut motion = vec![0.0; 21 * frames.len()];
+        inner.frame_motion(0.0, &mut motion);
+        let d0 = carrier_frame
+            .as_ref()
+            .map_or([1.0, 0.0, 0.0, 0.0], |(f, _)| {
+                std::array::from_fn(|k| motion[21 * f + 3 + k])
+            });
+        let twist = |spin: &Spin| -> [f64; 3] {
+            // (A spin past the unknowns is refused below.)
+            let l: [f64; 4] = y0
+                .get(spin.lambda..spin.lambda.saturating_add(4))
+                .and_then(|l| l.try_into().ok())
+                .unwrap_or([1.0, 0.0, 0.0, 0.0]);
+            let rel = quat_mul([d0[0], -d0[1], -d0[2], -d0[3]], l);
+            let a = spin.axis;
+            let turned = quat_mul(
+                quat_mul(rel, [0.0, a[0], a[1], a[2]]),
+                [rel[0], -rel[1], -rel[2], -rel[3]],
+            );
+            let size =
+                (turned[1] * turned[1] + turned[2] * turned[2] + turned[3] * turned[3]).sqrt();
+            [turned[1] / size, turned[2] / size, turned[3] / size]
+        };
+        let (turns, blocks) = blocks_of(&spins, carrier.as_ref(), twist);
+        let mut roles = vec![Role::Plain; n];
+        for (b, block) in blocks.iter().enumerate() {
+            for k in 0..block.size {
                 for (index, role) in [
-                    (spin.lambda.saturating_add(k), Role::Lambda(s, k)),
-                    (spin.rate.saturating_add(k), Role::Rate(s, k)),
+                    (block.value.saturating_add(k), Role::Value(b, k)),
+                    (block.rate.saturating_add(k), Role::Rate(b, k)),
                 ] {
                     match roles.get_mut(index) {
                         Some(r @ Role::Plain) => *r = role,
                         Some(_) => {
                             return Err(ModelError::new(format!(
-                                "spin {s}: unknown {index} is in two groups of four"
+                                "{}: unknown {index} is in two groups",
+                                describe(block, &turns)
                             )));
                         }
                         None => {
                             return Err(ModelError::new(format!(
-                                "spin {s}: unknown {index} is past the model's {n}"
+                                "{}: unknown {index} is past the model's {n}",
+                                describe(block, &turns)
                             )));
                         }
                     }
                 }
             }
         }
-        let (pattern, terms) = expand(inner.pattern(), &roles, &spins)
+        let pairs = inner.kinematic_pairs();
+        let (pattern, terms) = expand(inner.pattern(), &roles, &blocks, &turns, &pairs)
             .map_err(|e| ModelError::new(format!("the co-rotating pattern: {e}")))?;
         let nnz = inner.pattern().nnz();
         let work = RefCell::new(Work {
@@ -237,15 +504,23 @@ impl<M: Model> CoRotating<M> {
             r: vec![0.0; n],
             a: vec![0.0; nnz],
             rates: vec![0.0; nnz],
-            coefs: vec![1.0; 1 + 48 * spins.len()],
+            coefs: vec![1.0; 1 + 48 * turns.len()],
+        });
+        let at = RefCell::new(TurnsAt {
+            t: f64::NAN,
+            motion: vec![0.0; 21 * frames.len()],
+            matrices: vec![Matrices::default(); turns.len()],
         });
         Ok(CoRotating {
             inner,
-            spins,
+            turns,
+            blocks,
             roles,
+            carrier: carrier_frame,
             pattern,
             terms,
             work,
+            at,
         })
     }
 
@@ -254,16 +529,40 @@ impl<M: Model> CoRotating<M> {
         &self.inner
     }
 
-    /// The spin matrices R(σ), Ṙ, R̈ at `t` into their slots of `coefs` ([`coef_slot`]).
-    fn spin_coefs(&self, t: f64, coefs: &mut [f64]) {
-        for (s, (_, matrices)) in each_spin(&self.spins, t).enumerate() {
-            let slot = coef_slot(s, 0, 0, 0) as usize;
-            coefs[slot..slot + 48].copy_from_slice(matrices.as_flattened().as_flattened());
+    /// Runs `f` with the turns' matrices at `t`, computed once for a run of calls at one time
+    /// (the stages of a step evaluate the residual at a few times, many times each).
+    fn with_matrices<R>(&self, t: f64, f: impl FnOnce(&[Matrices]) -> R) -> R {
+        let mut at = self.at.borrow_mut();
+        if at.t.to_bits() != t.to_bits() {
+            let TurnsAt {
+                motion, matrices, ..
+            } = &mut *at;
+            if let Some((frame, _)) = self.carrier {
+                self.inner.frame_motion(t, motion);
+                let motion = &motion[21 * frame..21 * frame + 21];
+                for (m, turn) in matrices.iter_mut().zip(&self.turns) {
+                    *m = turn.matrices(t, motion);
+                }
+            } else {
+                for (m, turn) in matrices.iter_mut().zip(&self.turns) {
+                    *m = turn.matrices(t, &[]);
+                }
+            }
+            at.t = t;
+        }
+        f(&at.matrices)
+    }
+
+    /// The turns' Q, Q̇, Q̈ into their slots of `coefs` ([`coef_slot`]).
+    fn turn_coefs(matrices: &[Matrices], coefs: &mut [f64]) {
+        for (turn, m) in matrices.iter().enumerate() {
+            let slot = coef_slot(turn, 0, 0, 0) as usize;
+            coefs[slot..slot + 48].copy_from_slice(m.q.as_flattened().as_flattened());
         }
     }
 
     /// `S (A T + R Ṫ)` into `values`, from the wrapped model's `A` and `R` in its pattern
-    /// (`rates` none: `S A T`), with the spin matrices in `coefs`.
+    /// (`rates` none: `S A T`), with the turns' matrices in `coefs`.
     fn turn(&self, coefs: &[f64], a: &[f64], rates: Option<&[f64]>, values: &mut [f64]) {
         values.fill(0.0);
         for &(from, into) in &self.terms.copies {
@@ -285,121 +584,281 @@ impl<M: Model> CoRotating<M> {
     pub fn to_inner(&self, t: f64, y: &[f64], yp: &[f64], y_out: &mut [f64], yp_out: &mut [f64]) {
         y_out.copy_from_slice(y);
         yp_out.copy_from_slice(yp);
-        for (spin, [p, pd, pdd]) in each_spin(&self.spins, t) {
-            let l = group(y, spin.lambda);
-            let w = group(y, spin.rate);
-            let lp = group(yp, spin.lambda);
-            let wp = group(yp, spin.rate);
-            // Seven products: Ṗ λ̃ serves λ and λ', and Ṗ (w̃ + λ̃') the two Ṗ terms of w'.
-            let (p_l, pd_l, pdd_l) = (times(&p, l), times(&pd, l), times(&pdd, l));
-            let (p_w, p_lp, p_wp) = (times(&p, w), times(&p, lp), times(&p, wp));
-            let pd_w_lp = times(&pd, plus(w, lp));
-            for k in 0..4 {
-                y_out[spin.lambda + k] = p_l[k];
-                y_out[spin.rate + k] = p_w[k] + pd_l[k];
-                yp_out[spin.lambda + k] = p_lp[k] + pd_l[k];
-                yp_out[spin.rate + k] = p_wp[k] + pd_w_lp[k] + pdd_l[k];
+        self.with_matrices(t, |matrices| {
+            for block in &self.blocks {
+                let m = &matrices[block.turn];
+                match block.size {
+                    3 => block_to_inner::<3>(block, m, y, yp, y_out, yp_out),
+                    _ => block_to_inner::<4>(block, m, y, yp, y_out, yp_out),
+                }
             }
-        }
+        });
     }
 
     /// The inverse of [`CoRotating::to_inner`]: `(ỹ, ỹ')` from the wrapped model's `(y, y')`.
     fn inner_to_own(&self, t: f64, y: &mut [f64], yp: &mut [f64]) {
-        for (spin, [p, pd, pdd]) in each_spin(&self.spins, t) {
-            // Pᵀ x, and the products of P's derivatives with the new values.
-            let back = |x: [f64; 4]| -> [f64; 4] {
-                std::array::from_fn(|j| (0..4).map(|k| p[k][j] * x[k]).sum())
-            };
-            let l = back(group(y, spin.lambda));
-            let pd_l = times(&pd, l);
-            let w = back(minus(group(y, spin.rate), pd_l));
-            let lp = back(minus(group(yp, spin.lambda), pd_l));
-            let rest = minus(group(yp, spin.rate), times(&pd, w));
-            let rest = minus(rest, times(&pdd, l));
-            let wp = back(minus(rest, times(&pd, lp)));
-            for k in 0..4 {
-                y[spin.lambda + k] = l[k];
-                y[spin.rate + k] = w[k];
-                yp[spin.lambda + k] = lp[k];
-                yp[spin.rate + k] = wp[k];
+        self.with_matrices(t, |matrices| {
+            for block in &self.blocks {
+                let m = &matrices[block.turn];
+                match block.size {
+                    3 => block_to_own::<3>(block, m, y, yp),
+                    _ => block_to_own::<4>(block, m, y, yp),
+                }
             }
+        });
+    }
+
+    /// What the wrapper calls the blocks' unknowns.
+    fn suffix(&self, turn: Turn) -> String {
+        let frame = self.carrier.as_ref().map_or("", |c| c.1.as_str());
+        match turn {
+            Turn::Spin { .. } => " (co-rotating)".to_string(),
+            Turn::Carried | Turn::Position => format!(" (in {frame})"),
+            Turn::CarriedSpin { .. } => format!(" (co-rotating in {frame})"),
         }
     }
 }
 
-/// Each spin with its P, Ṗ and P̈ at `t`, computed once for a run of spins that share Ω and a
-/// (a shaft's nodes; computed per spin, the sines and cosines took about 3 % of the pump's run).
-fn each_spin(spins: &[Spin], t: f64) -> impl Iterator<Item = (&Spin, [[[f64; 4]; 4]; 3])> {
-    let mut last: Option<(&Spin, [[[f64; 4]; 4]; 3])> = None;
-    spins.iter().map(move |spin| {
-        let matrices = match last {
-            Some((prev, m)) if prev.omega == spin.omega && prev.axis == spin.axis => m,
-            _ => spin.matrices(t),
+/// The distinct turns and the blocks: a carried body's position and quaternion (with its
+/// spin, if one is at the same λ and w), then the spins of no carried body. Spins that
+/// share Ω and the axis (a shaft's nodes) share a turn, so that its matrices are computed
+/// once per call (per spin, the sines and cosines took about 3 % of the pump's run).
+/// `twist(spin)` is the spin axis's direction on the carrier.
+fn blocks_of(
+    spins: &[Spin],
+    carrier: Option<&Carrier>,
+    twist: impl Fn(&Spin) -> [f64; 3],
+) -> (Vec<Turn>, Vec<Block>) {
+    let mut turns: Vec<Turn> = Vec::new();
+    let mut turn_of = |turn: Turn| match turns.iter().position(|t| *t == turn) {
+        Some(i) => i,
+        None => {
+            turns.push(turn);
+            turns.len() - 1
+        }
+    };
+    let mut blocks = Vec::new();
+    let bodies = carrier.map_or(&[][..], |c| &c.bodies[..]);
+    for body in bodies {
+        blocks.push(Block {
+            value: body.position,
+            rate: body.velocity,
+            size: 3,
+            turn: turn_of(Turn::Position),
+        });
+        let spin = spins
+            .iter()
+            .find(|s| s.lambda == body.lambda && s.rate == body.rate);
+        let turn = match spin {
+            Some(s) => Turn::CarriedSpin {
+                omega: s.omega,
+                axis: s.axis,
+                twist: twist(s),
+            },
+            None => Turn::Carried,
         };
-        last = Some((spin, matrices));
-        (spin, matrices)
+        blocks.push(Block {
+            value: body.lambda,
+            rate: body.rate,
+            size: 4,
+            turn: turn_of(turn),
+        });
+    }
+    for spin in spins {
+        if !bodies
+            .iter()
+            .any(|b| b.lambda == spin.lambda && b.rate == spin.rate)
+        {
+            blocks.push(Block {
+                value: spin.lambda,
+                rate: spin.rate,
+                size: 4,
+                turn: turn_of(Turn::Spin {
+                    omega: spin.omega,
+                    axis: spin.axis,
+                }),
+            });
+        }
+    }
+    (turns, blocks)
+}
+
+/// A block in words, for an error.
+fn describe(block: &Block, turns: &[Turn]) -> String {
+    let what = match turns[block.turn] {
+        Turn::Spin { .. } => "spin",
+        Turn::Carried | Turn::CarriedSpin { .. } => "carried quaternion",
+        Turn::Position => "carried position",
+    };
+    format!("{what} at unknowns {} and {}", block.value, block.rate)
+}
+
+/// One block's part of [`CoRotating::to_inner`], for its size `N` (three or four).
+#[inline(always)]
+fn block_to_inner<const N: usize>(
+    block: &Block,
+    m: &Matrices,
+    y: &[f64],
+    yp: &[f64],
+    y_out: &mut [f64],
+    yp_out: &mut [f64],
+) {
+    let [q, qd, qdd] = &m.q;
+    let [o, od, odd] = m.offset.map(pad::<N>);
+    let u = group::<N>(y, block.value);
+    let w = group::<N>(y, block.rate);
+    let up = group::<N>(yp, block.value);
+    let wp = group::<N>(yp, block.rate);
+    // Seven products: Q̇ ũ serves u and u', and Q̇ (w̃ + ũ') the two Q̇ terms of w'.
+    let (q_u, qd_u, qdd_u) = (times(q, u), times(qd, u), times(qdd, u));
+    let (q_w, q_up, q_wp) = (times(q, w), times(q, up), times(q, wp));
+    let qd_w_up = times(qd, plus(w, up));
+    for k in 0..N {
+        y_out[block.value + k] = q_u[k] + o[k];
+        y_out[block.rate + k] = q_w[k] + qd_u[k] + od[k];
+        yp_out[block.value + k] = q_up[k] + qd_u[k] + od[k];
+        yp_out[block.rate + k] = q_wp[k] + qd_w_up[k] + qdd_u[k] + odd[k];
+    }
+}
+
+/// One block's part of [`CoRotating::inner_to_own`], for its size `N`.
+fn block_to_own<const N: usize>(block: &Block, m: &Matrices, y: &mut [f64], yp: &mut [f64]) {
+    let [q, qd, qdd] = &m.q;
+    let [o, od, odd] = m.offset.map(pad::<N>);
+    // Qᵀ x, and the products of Q's derivatives with the new values.
+    let u = times_t(q, minus(group(y, block.value), o));
+    let qd_u = times(qd, u);
+    let w = times_t(q, minus(minus(group(y, block.rate), qd_u), od));
+    let up = times_t(q, minus(minus(group(yp, block.value), qd_u), od));
+    let rest = minus(group(yp, block.rate), times(qd, plus(w, up)));
+    let wp = times_t(q, minus(minus(rest, times(qdd, u)), odd));
+    for k in 0..N {
+        y[block.value + k] = u[k];
+        y[block.rate + k] = w[k];
+        yp[block.value + k] = up[k];
+        yp[block.rate + k] = wp[k];
+    }
+}
+
+/// Rows `at..at + N` of `r` turned back by Qᵀ in place.
+#[inline(always)]
+fn turn_back<const N: usize>(q: &Mat4, r: &mut [f64], at: usize) {
+    let x = times_t(q, group::<N>(r, at));
+    r[at..at + N].copy_from_slice(&x);
+}
+
+/// `N` values of `x` from `at`.
+#[inline(always)]
+fn group<const N: usize>(x: &[f64], at: usize) -> [f64; N] {
+    std::array::from_fn(|k| x[at + k])
+}
+
+/// The first `N` components of a 3-vector, zero past it.
+fn pad<const N: usize>(v: [f64; 3]) -> [f64; N] {
+    std::array::from_fn(|k| v.get(k).copied().unwrap_or(0.0))
+}
+
+/// `M x` with the leading `N × N` of `M` (inlined: called out of line, the calls cost what the
+/// products do).
+#[inline(always)]
+fn times<const N: usize>(m: &Mat4, x: [f64; N]) -> [f64; N] {
+    std::array::from_fn(|i| {
+        let mut sum = 0.0;
+        for j in 0..N {
+            sum += m[i][j] * x[j];
+        }
+        sum
     })
 }
 
-fn group(x: &[f64], at: usize) -> [f64; 4] {
-    [x[at], x[at + 1], x[at + 2], x[at + 3]]
-}
-
-/// `M x` for a 4 × 4 `M` (inlined: called out of line, the calls cost what the products do).
+/// `Mᵀ x` with the leading `N × N` of `M`.
 #[inline(always)]
-fn times(m: &[[f64; 4]; 4], x: [f64; 4]) -> [f64; 4] {
-    m.map(|row| row[0] * x[0] + row[1] * x[1] + row[2] * x[2] + row[3] * x[3])
+fn times_t<const N: usize>(m: &Mat4, x: [f64; N]) -> [f64; N] {
+    std::array::from_fn(|j| {
+        let mut sum = 0.0;
+        for k in 0..N {
+            sum += m[k][j] * x[k];
+        }
+        sum
+    })
 }
 
 /// `a + b`.
 #[inline(always)]
-fn plus(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+fn plus<const N: usize>(a: [f64; N], b: [f64; N]) -> [f64; N] {
     std::array::from_fn(|k| a[k] + b[k])
 }
 
 /// `a − b`.
-fn minus(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+#[inline(always)]
+fn minus<const N: usize>(a: [f64; N], b: [f64; N]) -> [f64; N] {
     std::array::from_fn(|k| a[k] - b[k])
 }
 
 /// The wrapper's pattern and the terms of its Jacobian's entries, from the wrapped pattern.
-/// Factors that are zero at all times ([`always_zero`]) make no term and no entry.
+/// Factors that are zero at all times ([`Turn::always_zero`]) make no term and no entry. A
+/// block whose values' rows are kinematic rows of its rates (`pairs`, [`Model::kinematic_pairs`]:
+/// their entries on the rates are −I) has `Qᵀ(−I)Q = −I` there exactly, the sum of its terms:
+/// the wrapper keeps the model's diagonal instead, so that the condensed LU eliminates single
+/// pairs there and not blocks of three or four coupled by round-off.
 fn expand(
     inner: &CscPattern,
     roles: &[Role],
-    spins: &[Spin],
+    blocks: &[Block],
+    turns: &[Turn],
+    pairs: &[(usize, usize)],
 ) -> Result<(CscPattern, Terms), PatternError> {
     const ONE: u32 = 0;
+    // For each block, the model's entries (value_k, rate_k) if its rows are kinematic.
+    let diagonals: Vec<Option<Vec<usize>>> = blocks
+        .iter()
+        .map(|b| {
+            (0..b.size)
+                .map(|k| {
+                    let (row, col) = (b.value + k, b.rate + k);
+                    pairs
+                        .contains(&(row, col))
+                        .then(|| inner.find(row, col))
+                        .flatten()
+                })
+                .collect()
+        })
+        .collect();
+    let on_own_rates = |rr: usize, cc: usize| match (roles[rr], roles[cc]) {
+        (Role::Value(b, _), Role::Rate(c, _)) => b == c && diagonals[b].is_some(),
+        _ => false,
+    };
     /// (unknown or row, its factor's slot)
     type Factors = Vec<(usize, u32)>;
-    // (index, factor) pairs through the factor of R(σ)'s derivative `order`, entry [k][j].
-    let through = |s: usize, order: usize, k: usize, at: usize| {
-        (0..4)
-            .filter(move |&j| !always_zero(spins[s].axis, k, j))
-            .map(move |j| (at + j, coef_slot(s, order, k, j)))
+    // (index, factor) pairs through the factor of Q's derivative `order`, entry [k][j].
+    let through = |b: usize, order: usize, k: usize, at: usize| {
+        let Block { size, turn, .. } = blocks[b];
+        (0..size)
+            .filter(move |&j| !turns[turn].always_zero(k, j))
+            .map(move |j| (at + j, coef_slot(turn, order, k, j)))
     };
     // The unknowns ỹ_c̃ that y_c depends on through T (and through Ṫ), with the factor.
     let columns = |c: usize| -> (Factors, Factors) {
         match roles[c] {
             Role::Plain => (vec![(c, ONE)], Vec::new()),
-            Role::Lambda(s, k) => {
-                let l = spins[s].lambda;
-                (through(s, 0, k, l).collect(), through(s, 1, k, l).collect())
+            Role::Value(b, k) => {
+                let u = blocks[b].value;
+                (through(b, 0, k, u).collect(), through(b, 1, k, u).collect())
             }
-            Role::Rate(s, k) => {
-                let (l, w) = (spins[s].lambda, spins[s].rate);
-                let t = through(s, 0, k, w).chain(through(s, 1, k, l));
-                let td = through(s, 1, k, w).chain(through(s, 2, k, l));
+            Role::Rate(b, k) => {
+                let (u, w) = (blocks[b].value, blocks[b].rate);
+                let t = through(b, 0, k, w).chain(through(b, 1, k, u));
+                let td = through(b, 1, k, w).chain(through(b, 2, k, u));
                 (t.collect(), td.collect())
             }
         }
     };
-    // The rows r̃ that row r goes into through S = Pᵀ: r̃_j = Σ_k P[k][j] r_k.
+    // The rows r̃ that row r goes into through S = Qᵀ: r̃_j = Σ_k Q[k][j] r_k.
     let rows = |r: usize| -> Factors {
         match roles[r] {
             Role::Plain => vec![(r, ONE)],
-            Role::Lambda(s, k) => through(s, 0, k, spins[s].lambda).collect(),
-            Role::Rate(s, k) => through(s, 0, k, spins[s].rate).collect(),
+            Role::Value(b, k) => through(b, 0, k, blocks[b].value).collect(),
+            Role::Rate(b, k) => through(b, 0, k, blocks[b].rate).collect(),
         }
     };
     // (row, column, term, from J_y')
@@ -410,7 +869,7 @@ fn expand(
             let r = inner.row_idx()[from];
             for (rr, rc) in rows(r) {
                 for (list, rates) in [(&t, false), (&td, true)] {
-                    for &(cc, cf) in list {
+                    for &(cc, cf) in list.iter().filter(|&&(cc, _)| !on_own_rates(rr, cc)) {
                         let term = Term {
                             from: from as u32,
                             into: 0,
@@ -421,6 +880,17 @@ fn expand(
                     }
                 }
             }
+        }
+    }
+    for (b, diagonal) in blocks.iter().zip(&diagonals) {
+        for (k, &from) in diagonal.iter().flatten().enumerate() {
+            let term = Term {
+                from: from as u32,
+                into: 0,
+                row: ONE,
+                col: ONE,
+            };
+            raw.push((b.value + k, b.rate + k, term, false));
         }
     }
     let pattern = CscPattern::from_entries(inner.n_cols(), raw.iter().map(|e| (e.0, e.1)))?;
@@ -454,14 +924,17 @@ impl<M: Model> Model for CoRotating<M> {
         self.to_inner(t, y, yp, yi, ypi);
         self.inner.residual(t, yi, ypi, ri);
         r.copy_from_slice(ri);
-        for (spin, [p, ..]) in each_spin(&self.spins, t) {
-            for at in [spin.lambda, spin.rate] {
-                let x = group(ri, at);
-                for j in 0..4 {
-                    r[at + j] = (0..4).map(|k| p[k][j] * x[k]).sum();
+        self.with_matrices(t, |matrices| {
+            for block in &self.blocks {
+                let q = &matrices[block.turn].q[0];
+                for at in [block.value, block.rate] {
+                    match block.size {
+                        3 => turn_back::<3>(q, r, at),
+                        _ => turn_back::<4>(q, r, at),
+                    }
                 }
             }
-        }
+        });
     }
 
     fn pattern(&self) -> &CscPattern {
@@ -499,7 +972,7 @@ impl<M: Model> Model for CoRotating<M> {
                 *r = (a - *r) / cj;
             }
         }
-        self.spin_coefs(t, coefs);
+        self.with_matrices(t, |matrices| Self::turn_coefs(matrices, coefs));
         self.turn(coefs, a, Some(rates), values);
     }
 
@@ -526,7 +999,7 @@ impl<M: Model> Model for CoRotating<M> {
         if !self.inner.jacobian_parts(t, yi, ypi, a, rates) {
             return false;
         }
-        self.spin_coefs(t, coefs);
+        self.with_matrices(t, |matrices| Self::turn_coefs(matrices, coefs));
         self.turn(coefs, a, Some(rates), jy);
         self.turn(coefs, rates, None, jp);
         true
@@ -536,28 +1009,36 @@ impl<M: Model> Model for CoRotating<M> {
         self.inner.differential()
     }
 
-    /// The wrapped model's groups but those of the spinning bodies' λ̃ and w̃, which are
+    /// The wrapped model's groups but those of the turned bodies' ũ and w̃, which are
     /// weighed component by component (module docs).
     fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
-        let spinning = |r: &std::ops::Range<usize>| {
-            self.spins.iter().any(|s| {
-                [s.lambda, s.rate]
+        let turned = |r: &std::ops::Range<usize>| {
+            self.blocks.iter().any(|b| {
+                [b.value, b.rate]
                     .iter()
-                    .any(|&at| r.start < at.saturating_add(4) && at < r.end)
+                    .any(|&at| r.start < at.saturating_add(b.size) && at < r.end)
             })
         };
         self.inner
             .norm_groups()
             .into_iter()
-            .filter(|r| !spinning(r))
+            .filter(|r| !turned(r))
             .collect()
     }
 
-    /// The wrapped model's: a spinning body's kinematic rows keep their form,
-    /// `Pᵀ(λ' − w − Φ_λᵀη) = λ̃' − w̃ − PᵀΦ_λᵀη`, so their entries on w̃ are `Pᵀ(−I)P = −I`
-    /// (to round-off, in a 4 × 4 block of the pattern).
+    /// The wrapped model's: a turned group's kinematic rows keep their form,
+    /// `Qᵀ(u' − w − Φ_uᵀη) = ũ' − w̃ − QᵀΦ_uᵀη`, so their entries on w̃ are `Qᵀ(−I)Q = −I`,
+    /// which the pattern keeps as the model's diagonal ([`expand`]).
     fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
         self.inner.kinematic_pairs()
+    }
+
+    fn frame_names(&self) -> Vec<String> {
+        self.inner.frame_names()
+    }
+
+    fn frame_motion(&self, t: f64, motion: &mut [f64]) {
+        self.inner.frame_motion(t, motion)
     }
 
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
@@ -580,8 +1061,8 @@ impl<M: Model> Model for CoRotating<M> {
     fn unknown_names(&self) -> Vec<String> {
         let mut names = self.inner.unknown_names();
         for (name, role) in names.iter_mut().zip(&self.roles) {
-            if *role != Role::Plain {
-                name.push_str(" (co-rotating)");
+            if let Role::Value(b, _) | Role::Rate(b, _) = *role {
+                name.push_str(&self.suffix(self.turns[self.blocks[b].turn]));
             }
         }
         names
@@ -595,7 +1076,9 @@ impl<M: Model> Model for CoRotating<M> {
         self.inner.param_names()
     }
 
+    /// The wrapped model's; the carrier's motion may depend on it.
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        self.at.get_mut().t = f64::NAN;
         self.inner.set_param(name, value)
     }
 }
@@ -603,6 +1086,12 @@ impl<M: Model> Model for CoRotating<M> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A spin's P, Ṗ and P̈ at `t`.
+    fn spin_matrices(spin: &Spin, t: f64) -> [Mat4; 3] {
+        let (omega, axis) = (spin.omega, spin.axis);
+        Turn::Spin { omega, axis }.matrices(t, &[]).q
+    }
 
     /// λ̃ ⊗ σ = R(σ) λ̃, and Ṗ, P̈ are the time derivatives of P (central differences).
     #[test]
@@ -614,7 +1103,7 @@ mod tests {
         };
         let p = [0.3, -0.5, 0.7, 0.2];
         let (t, h) = (0.37, 1e-5);
-        let [m, md, mdd] = spin.matrices(t);
+        let [m, md, mdd] = spin_matrices(&spin, t);
         let (s, c) = (0.5 * 7.0 * t).sin_cos();
         let sigma = [c, 0.6 * s, 0.0, 0.8 * s];
         let expected = quat_mul(p, sigma);
@@ -622,8 +1111,8 @@ mod tests {
             let got: f64 = (0..4).map(|j| m[k][j] * p[j]).sum();
             assert!((got - expected[k]).abs() < 1e-15);
         }
-        let [before, before_d, _] = spin.matrices(t - h);
-        let [after, after_d, _] = spin.matrices(t + h);
+        let [before, before_d, _] = spin_matrices(&spin, t - h);
+        let [after, after_d, _] = spin_matrices(&spin, t + h);
         for k in 0..4 {
             for j in 0..4 {
                 let d = (after[k][j] - before[k][j]) / (2.0 * h);
@@ -670,7 +1159,7 @@ mod tests {
         let sigma = [c, 0.0, 0.6 * s, 0.8 * s];
         let n = (0.3f64 * 0.3 + 0.5 * 0.5 + 0.7 * 0.7 + 0.2 * 0.2).sqrt();
         let body = [0.3 / n, -0.5 / n, 0.7 / n, 0.2 / n];
-        let p = spin.matrices(t)[0];
+        let p = spin_matrices(&spin, t)[0];
         let product: [f64; 4] = std::array::from_fn(|k| (0..4).map(|j| p[k][j] * body[j]).sum());
         let (a, b, ab) = (rotation(body), rotation(sigma), rotation(product));
         for i in 0..3 {
@@ -810,6 +1299,158 @@ mod tests {
         assert_eq!(
             Spin::from_initial(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], 0, 4),
             None
+        );
+    }
+
+    /// A carrier's motion with exact derivatives: a turn by φ(t) = 0.5 sin 2t about the fixed
+    /// axis n (which has a component along x, so that it twists a spin about x), and the
+    /// origin p(t) = [sin t, t²/2, cos 3t]; 21 values as [`Model::frame_motion`] gives them.
+    fn deck(t: f64) -> [f64; 21] {
+        let n = [0.36, 0.48, 0.8];
+        let (s, c) = (2.0 * t).sin_cos();
+        let half = [0.25 * s, 0.5 * c, -s];
+        let d = about_axis(n, half);
+        let p = [
+            [t.sin(), 0.5 * t * t, (3.0 * t).cos()],
+            [t.cos(), t, -3.0 * (3.0 * t).sin()],
+            [-t.sin(), 1.0, -9.0 * (3.0 * t).cos()],
+        ];
+        let mut out = [0.0; 21];
+        for order in 0..3 {
+            out[7 * order..7 * order + 3].copy_from_slice(&p[order]);
+            out[7 * order + 3..7 * order + 7].copy_from_slice(&d[order]);
+        }
+        out
+    }
+
+    /// Every turn's Q̇, Q̈ and ȯ, ö are the time derivatives of its Q and o (central
+    /// differences), and Q is what each kind says: L(d) λ̃ = d ⊗ λ̃; L(d) R(ρ) λ̃ = d ⊗ λ̃ ⊗ ρ
+    /// with ρ the spin less the carrier's twist about the spin axis; A(d) r̃ the rotated r̃,
+    /// with o the carrier's origin.
+    #[test]
+    fn the_turns_matrices_are_their_rotations_and_derivatives() {
+        let (t, h) = (0.37, 1e-5);
+        let motion = deck(t);
+        let d: [f64; 4] = std::array::from_fn(|k| motion[3 + k]);
+        let x_axis = [1.0, 0.0, 0.0];
+        let turns = [
+            Turn::Spin {
+                omega: 7.0,
+                axis: [0.6, 0.0, 0.8],
+            },
+            Turn::Carried,
+            Turn::CarriedSpin {
+                omega: 7.0,
+                axis: x_axis,
+                twist: x_axis,
+            },
+            Turn::Position,
+        ];
+        let v = [0.3, -0.5, 0.7, 0.2];
+        for turn in turns {
+            let now = turn.matrices(t, &motion);
+            let (before, after) = (
+                turn.matrices(t - h, &deck(t - h)),
+                turn.matrices(t + h, &deck(t + h)),
+            );
+            for order in 1..3 {
+                for k in 0..4 {
+                    for j in 0..4 {
+                        let slope =
+                            (after.q[order - 1][k][j] - before.q[order - 1][k][j]) / (2.0 * h);
+                        assert!(
+                            (slope - now.q[order][k][j]).abs() < 1e-7,
+                            "{turn:?}: derivative {order} of Q[{k}][{j}]"
+                        );
+                    }
+                }
+                for k in 0..3 {
+                    let slope =
+                        (after.offset[order - 1][k] - before.offset[order - 1][k]) / (2.0 * h);
+                    assert!((slope - now.offset[order][k]).abs() < 1e-7, "{turn:?}: o");
+                }
+            }
+            let expected = match turn {
+                Turn::Spin { .. } => continue,
+                Turn::Carried => quat_mul(d, v),
+                Turn::CarriedSpin { omega, .. } => {
+                    let [h, ..] = twist(
+                        [0, 1, 2].map(|o| std::array::from_fn(|k| motion[7 * o + 3 + k])),
+                        x_axis,
+                    );
+                    let rho = about_axis(x_axis, [0.5 * omega * t - h, 0.0, 0.0])[0];
+                    quat_mul(quat_mul(d, v), rho)
+                }
+                Turn::Position => {
+                    let a = rotation(d);
+                    assert_eq!(now.offset[0], [t.sin(), 0.5 * t * t, (3.0 * t).cos()]);
+                    std::array::from_fn(|i| {
+                        if i < 3 {
+                            (0..3).map(|k| a[i][k] * v[k]).sum()
+                        } else {
+                            0.0
+                        }
+                    })
+                }
+            };
+            let got = times(
+                &now.q[0],
+                if turn == Turn::Position {
+                    [v[0], v[1], v[2], 0.0]
+                } else {
+                    v
+                },
+            );
+            for k in 0..4 {
+                assert!((got[k] - expected[k]).abs() < 1e-14, "{turn:?}: Q v [{k}]");
+            }
+        }
+    }
+
+    /// The twist of d about u: d = s ⊗ [cos h, sin h u] with s turning no vector about u
+    /// (s_v ⊥ u), and ḣ, ḧ its derivatives (central differences).
+    #[test]
+    fn the_twist_leaves_a_swing_that_does_not_turn_about_the_axis() {
+        let u = [0.0, 0.6, 0.8];
+        let quats = |t: f64| {
+            let m = deck(t);
+            [0, 1, 2].map(|o| std::array::from_fn(|k| m[7 * o + 3 + k]))
+        };
+        let (t, step) = (0.81, 1e-5);
+        let [h, hd, hdd] = twist(quats(t), u);
+        let d = quats(t)[0];
+        let back = about_axis(u, [-h, 0.0, 0.0])[0];
+        let s = quat_mul(d, back);
+        assert!(
+            (s[1] * u[0] + s[2] * u[1] + s[3] * u[2]).abs() < 1e-15,
+            "{s:?}"
+        );
+        let ([before, before_d, _], [after, after_d, _]) =
+            (twist(quats(t - step), u), twist(quats(t + step), u));
+        assert!(((after - before) / (2.0 * step) - hd).abs() < 1e-8);
+        assert!(((after_d - before_d) / (2.0 * step) - hdd).abs() < 1e-7);
+    }
+
+    /// A carrier that names no frame of the model is refused with the reason.
+    #[test]
+    fn a_carrier_must_be_a_frame_of_the_model() {
+        let carrier = Carrier {
+            frame: 0,
+            bodies: vec![BodyUnknowns {
+                position: 0,
+                velocity: 3,
+                lambda: 6,
+                rate: 10,
+            }],
+        };
+        let error =
+            CoRotating::with_carrier(Unknowns(14, CscPattern::dense(14)), vec![], Some(carrier))
+                .err()
+                .expect("refused")
+                .to_string();
+        assert!(
+            error.contains("the carrier is frame 0 but the model has 0 frames"),
+            "{error}"
         );
     }
 }

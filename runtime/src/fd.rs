@@ -200,6 +200,14 @@ impl<M: Model> Model for FiniteDifference<M> {
         self.inner.kinematic_pairs()
     }
 
+    fn frame_names(&self) -> Vec<String> {
+        self.inner.frame_names()
+    }
+
+    fn frame_motion(&self, t: f64, motion: &mut [f64]) {
+        self.inner.frame_motion(t, motion)
+    }
+
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
         self.inner.initial(t0)
     }

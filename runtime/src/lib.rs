@@ -69,7 +69,7 @@ mod options;
 mod output;
 mod radau;
 
-pub use corotating::{CoRotating, Spin};
+pub use corotating::{BodyUnknowns, Carrier, CoRotating, Spin};
 pub use error::{IntegrateError, Unknown};
 pub use fd::{FiniteDifference, JacobianCheck, Lcg, check_jacobian};
 pub use integrator::{Integrator, Statistics};

@@ -84,6 +84,15 @@ pub trait Model {
     fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
         Vec::new()
     }
+    /// The frames whose motion the model prescribes (a moving base), ground first, by name.
+    /// Default: none.
+    fn frame_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// The motion of the frames of [`Model::frame_names`] at `t`, 21 values each: the pose
+    /// q = [r, λ] (origin and unit quaternion, world frame), q̇ and q̈. `motion` has 21 values
+    /// per frame. Called in the step loop, so as [`Model::residual`]: no allocation, no panic.
+    fn frame_motion(&self, _t: f64, _motion: &mut [f64]) {}
     /// Consistent initial values `(y₀, y'₀)` at `t0`.
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError>;
     /// The number of outputs.
@@ -134,6 +143,12 @@ impl<M: Model + ?Sized> Model for Box<M> {
     }
     fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
         (**self).kinematic_pairs()
+    }
+    fn frame_names(&self) -> Vec<String> {
+        (**self).frame_names()
+    }
+    fn frame_motion(&self, t: f64, motion: &mut [f64]) {
+        (**self).frame_motion(t, motion)
     }
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
         (**self).initial(t0)

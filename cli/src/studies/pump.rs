@@ -93,6 +93,10 @@ pub struct Settings {
     pub method: Method,
     /// The unknowns the rotor's quaternions are integrated in.
     pub frame: Frame,
+    /// With co-rotating unknowns: the casing's and the rotor's positions and orientations
+    /// relative to the deck, so that the iteration matrix does not turn as the deck pitches
+    /// or rolls.
+    pub deck_relative: bool,
     /// How Radau IIA decides when to renew its step size and Jacobian, with co-rotating
     /// unknowns.
     pub renewal: Renewal,
@@ -119,6 +123,7 @@ impl Default for Settings {
             condense: true,
             method: Method::Radau5,
             frame: Frame::CoRotating,
+            deck_relative: true,
             renewal: Renewal::Costs,
             t_end: None,
             out: PathBuf::from("results"),
@@ -240,7 +245,7 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     set(&mut m, "deck_start", settings.settle)?;
     set(&mut m, "deck_ramp", settings.ramp)?;
     if settings.frame == Frame::CoRotating {
-        m = co_rotating(m)?;
+        m = co_rotating(m, settings.deck_relative.then_some("deck"))?;
     }
     let freq = mbd_models::maglev_pump::Params::default().deck_freq;
     let full = settings.settle + settings.ramp;
@@ -460,6 +465,11 @@ pub struct Args {
     /// that the iteration matrix does not turn with it) or inertial (as the model states them).
     #[arg(long, value_enum, default_value_t = Frame::CoRotating)]
     pub frame: Frame,
+    /// With co-rotating unknowns, integrate the casing's and the rotor's positions and
+    /// orientations in the world frame instead of relative to the deck (slower on a moving
+    /// deck, whose motion then turns the iteration matrix; for comparison).
+    #[arg(long)]
+    pub world_positions: bool,
     /// How Radau IIA decides when to renew its step size and Jacobian in co-rotating
     /// unknowns: by what keeping them has cost, or by RADAU5's rules alone (for comparison).
     #[arg(long, value_enum, default_value_t = Renewal::Costs)]
@@ -540,6 +550,7 @@ pub fn command(args: &Args) -> Result<(), String> {
         out: args.out.clone(),
         method: args.method.into(),
         frame: args.frame,
+        deck_relative: !args.world_positions,
         renewal: args.renewal,
         rtol: args.rtol,
         atol: args.atol,

@@ -105,7 +105,7 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
         params: dae.params.clone(),
         outputs: dae.outputs.clone(),
         data: dae.data.outputs.len(),
-        frames: dae.frames.len(),
+        frames: dae.frames.iter().map(|f| f.name.clone()).collect(),
         instances,
         pattern,
         bodies: dae.bodies.iter().map(|b| (b.q, b.initial)).collect(),
