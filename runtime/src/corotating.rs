@@ -362,12 +362,14 @@ struct Work {
     coefs: Vec<f64>,
 }
 
-/// The turns' matrices at the time of the last call, with the frames' motion they came from.
+/// The turns' matrices at the times of the last few calls (a Radau step evaluates its three
+/// stages' times in turn, then its end), with the frames' motion, and the slot to fill next.
 #[derive(Debug)]
 struct TurnsAt {
-    t: f64,
+    times: [f64; 4],
+    matrices: [Vec<Matrices>; 4],
     motion: Vec<f64>,
-    matrices: Vec<Matrices>,
+    next: usize,
 }
 
 /// Wraps a model and integrates the quaternions of its [`Spin`]s relative to their steady
@@ -507,9 +509,10 @@ impl<M: Model> CoRotating<M> {
             coefs: vec![1.0; 1 + 48 * turns.len()],
         });
         let at = RefCell::new(TurnsAt {
-            t: f64::NAN,
+            times: [f64::NAN; 4],
+            matrices: std::array::from_fn(|_| vec![Matrices::default(); turns.len()]),
             motion: vec![0.0; 21 * frames.len()],
-            matrices: vec![Matrices::default(); turns.len()],
+            next: 0,
         });
         Ok(CoRotating {
             inner,
@@ -533,24 +536,33 @@ impl<M: Model> CoRotating<M> {
     /// (the stages of a step evaluate the residual at a few times, many times each).
     fn with_matrices<R>(&self, t: f64, f: impl FnOnce(&[Matrices]) -> R) -> R {
         let mut at = self.at.borrow_mut();
-        if at.t.to_bits() != t.to_bits() {
-            let TurnsAt {
-                motion, matrices, ..
-            } = &mut *at;
-            if let Some((frame, _)) = self.carrier {
-                self.inner.frame_motion(t, motion);
-                let motion = &motion[21 * frame..21 * frame + 21];
-                for (m, turn) in matrices.iter_mut().zip(&self.turns) {
-                    *m = turn.matrices(t, motion);
+        let slot = match at.times.iter().position(|s| s.to_bits() == t.to_bits()) {
+            Some(slot) => slot,
+            None => {
+                let TurnsAt {
+                    times,
+                    matrices,
+                    motion,
+                    next,
+                } = &mut *at;
+                let slot = *next;
+                *next = (slot + 1) % times.len();
+                times[slot] = t;
+                if let Some((frame, _)) = self.carrier {
+                    self.inner.frame_motion(t, motion);
+                    let motion = &motion[21 * frame..21 * frame + 21];
+                    for (m, turn) in matrices[slot].iter_mut().zip(&self.turns) {
+                        *m = turn.matrices(t, motion);
+                    }
+                } else {
+                    for (m, turn) in matrices[slot].iter_mut().zip(&self.turns) {
+                        *m = turn.matrices(t, &[]);
+                    }
                 }
-            } else {
-                for (m, turn) in matrices.iter_mut().zip(&self.turns) {
-                    *m = turn.matrices(t, &[]);
-                }
+                slot
             }
-            at.t = t;
-        }
-        f(&at.matrices)
+        };
+        f(&at.matrices[slot])
     }
 
     /// The turns' Q, Q̇, Q̈ into their slots of `coefs` ([`coef_slot`]).
@@ -713,11 +725,22 @@ fn block_to_inner<const N: usize>(
     let (q_u, qd_u, qdd_u) = (times(q, u), times(qd, u), times(qdd, u));
     let (q_w, q_up, q_wp) = (times(q, w), times(q, up), times(q, wp));
     let qd_w_up = times(qd, plus(w, up));
+    // Slices of N, so that one bounds check serves each.
+    let u_out = &mut y_out[block.value..block.value + N];
     for k in 0..N {
-        y_out[block.value + k] = q_u[k] + o[k];
-        y_out[block.rate + k] = q_w[k] + qd_u[k] + od[k];
-        yp_out[block.value + k] = q_up[k] + qd_u[k] + od[k];
-        yp_out[block.rate + k] = q_wp[k] + qd_w_up[k] + qdd_u[k] + odd[k];
+        u_out[k] = q_u[k] + o[k];
+    }
+    let w_out = &mut y_out[block.rate..block.rate + N];
+    for k in 0..N {
+        w_out[k] = q_w[k] + qd_u[k] + od[k];
+    }
+    let up_out = &mut yp_out[block.value..block.value + N];
+    for k in 0..N {
+        up_out[k] = q_up[k] + qd_u[k] + od[k];
+    }
+    let wp_out = &mut yp_out[block.rate..block.rate + N];
+    for k in 0..N {
+        wp_out[k] = q_wp[k] + qd_w_up[k] + qdd_u[k] + odd[k];
     }
 }
 
@@ -750,7 +773,8 @@ fn turn_back<const N: usize>(q: &Mat4, r: &mut [f64], at: usize) {
 /// `N` values of `x` from `at`.
 #[inline(always)]
 fn group<const N: usize>(x: &[f64], at: usize) -> [f64; N] {
-    std::array::from_fn(|k| x[at + k])
+    let x = &x[at..at + N];
+    std::array::from_fn(|k| x[k])
 }
 
 /// The first `N` components of a 3-vector, zero past it.
@@ -1078,7 +1102,7 @@ impl<M: Model> Model for CoRotating<M> {
 
     /// The wrapped model's; the carrier's motion may depend on it.
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
-        self.at.get_mut().t = f64::NAN;
+        self.at.get_mut().times = [f64::NAN; 4];
         self.inner.set_param(name, value)
     }
 }
