@@ -171,11 +171,7 @@ pub fn spins(m: &dyn Model) -> Result<Vec<Spin>, String> {
         .initial(0.0)
         .map_err(|e| format!("the initial values: {e}"))?;
     let names = m.unknown_names();
-    let index: std::collections::HashMap<&str, usize> = names
-        .iter()
-        .enumerate()
-        .map(|(i, n)| (n.as_str(), i))
-        .collect();
+    let index = index_of(&names);
     let in_a_row = |body: &str, stem: &str, at: usize| {
         (0..4).all(|k| index.get(format!("{body}.{stem}{k}").as_str()) == Some(&(at + k)))
     };
@@ -193,15 +189,20 @@ pub fn spins(m: &dyn Model) -> Result<Vec<Spin>, String> {
         .collect())
 }
 
+/// Each name's index.
+fn index_of(names: &[String]) -> std::collections::HashMap<&str, usize> {
+    names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.as_str(), i))
+        .collect()
+}
+
 /// The bodies of `m`, found by the compiler's names of their unknowns: `<body>.x`, `.y`, `.z`,
 /// `.l0` … `.l3` and `.vx`, `.vy`, `.vz`, `.dl0` … `.dl3`, each run in a row.
 pub fn bodies(m: &dyn Model) -> Vec<BodyUnknowns> {
     let names = m.unknown_names();
-    let index: std::collections::HashMap<&str, usize> = names
-        .iter()
-        .enumerate()
-        .map(|(i, n)| (n.as_str(), i))
-        .collect();
+    let index = index_of(&names);
     let run = |body: &str, names: &[&str]| -> Option<usize> {
         let at = *index.get(format!("{body}.{}", names[0]).as_str())?;
         let in_a_row = names

@@ -388,25 +388,7 @@ fn the_deck_relative_iteration_matrix_does_not_turn_with_the_deck() {
     );
     let m = mbd_runtime::CoRotating::with_carrier(model, spins, Some(carrier))
         .unwrap_or_else(|e| panic!("{e}"));
-    let (mut y, yp) = m.initial(0.0).unwrap_or_else(|e| panic!("{e}"));
-    let tilt = [0.005f64.cos(), 0.0, 0.0, 0.005f64.sin()];
-    for (i, name) in m.inner().unknown_names().iter().enumerate() {
-        if name.starts_with("rotor[") && name.ends_with(".l0") {
-            y[i..i + 4].copy_from_slice(&tilt);
-        }
-    }
-    let cj = 1e3;
-    let matrices = |t: f64| {
-        let mut own = vec![0.0; m.pattern().nnz()];
-        m.jacobian(t, &y, &yp, cj, &mut own);
-        let (mut yi, mut ypi) = (vec![0.0; y.len()], vec![0.0; y.len()]);
-        m.to_inner(t, &y, &yp, &mut yi, &mut ypi);
-        let mut model = vec![0.0; m.inner().pattern().nnz()];
-        m.inner().jacobian(t, &yi, &ypi, cj, &mut model);
-        (own, model)
-    };
-    let ((own1, model1), (own2, model2)) = (matrices(0.75), matrices(2.25));
-    let (still, turned) = (relative(&own1, &own2), relative(&model1, &model2));
+    let (still, turned) = matrix_changes(&m, [0.75, 2.25]);
     println!(
         "half a deck period changes the deck's matrix by {still:e}, the model's by {turned:e}"
     );
@@ -417,6 +399,31 @@ fn the_deck_relative_iteration_matrix_does_not_turn_with_the_deck() {
     // with the pitch: its x-z entries, EA/L sin 2θ/2, go from +2.3e9 to −2.3e9.
     assert!(still < 1e-7, "{still:e}");
     assert!(turned > 1e-2, "{turned:e}");
+}
+
+/// How much the wrapper's iteration matrix (c_j = 1e3) changes between two times at one state
+/// ỹ, the initial one with every rotor node tilted by 0.01 rad (so that λ̃ is not the
+/// identity), and how much the model's own matrix changes at the same states y = T(t) ỹ + o(t):
+/// each the largest difference relative to the largest entry.
+fn matrix_changes(m: &mbd_runtime::CoRotating<Box<dyn Model>>, times: [f64; 2]) -> (f64, f64) {
+    let (mut y, yp) = m.initial(0.0).unwrap_or_else(|e| panic!("{e}"));
+    let tilt = [0.005f64.cos(), 0.0, 0.0, 0.005f64.sin()];
+    for (i, name) in m.inner().unknown_names().iter().enumerate() {
+        if name.starts_with("rotor[") && name.ends_with(".l0") {
+            y[i..i + 4].copy_from_slice(&tilt);
+        }
+    }
+    let cj = 1e3;
+    let [(own1, model1), (own2, model2)] = times.map(|t| {
+        let mut own = vec![0.0; m.pattern().nnz()];
+        m.jacobian(t, &y, &yp, cj, &mut own);
+        let (mut yi, mut ypi) = (vec![0.0; y.len()], vec![0.0; y.len()]);
+        m.to_inner(t, &y, &yp, &mut yi, &mut ypi);
+        let mut model = vec![0.0; m.inner().pattern().nnz()];
+        m.inner().jacobian(t, &yi, &ypi, cj, &mut model);
+        (own, model)
+    });
+    (relative(&own1, &own2), relative(&model1, &model2))
 }
 
 /// The largest difference of two matrices' values relative to the first's largest entry.
@@ -437,25 +444,7 @@ fn the_co_rotating_iteration_matrix_does_not_turn_with_the_rotor() {
     let spins = mbd_cli::simulate::spins(&*compiled_pump()).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(spins.len(), 18, "the shaft's 18 nodes spin");
     let m = mbd_runtime::CoRotating::new(compiled_pump(), spins).unwrap_or_else(|e| panic!("{e}"));
-    let (mut y, yp) = m.initial(0.0).unwrap_or_else(|e| panic!("{e}"));
-    let tilt = [0.005f64.cos(), 0.0, 0.0, 0.005f64.sin()];
-    for (i, name) in m.inner().unknown_names().iter().enumerate() {
-        if name.starts_with("rotor[") && name.ends_with(".l0") {
-            y[i..i + 4].copy_from_slice(&tilt);
-        }
-    }
-    let cj = 1e3;
-    let matrices = |t: f64| {
-        let mut own = vec![0.0; m.pattern().nnz()];
-        m.jacobian(t, &y, &yp, cj, &mut own);
-        let (mut yi, mut ypi) = (vec![0.0; y.len()], vec![0.0; y.len()]);
-        m.to_inner(t, &y, &yp, &mut yi, &mut ypi);
-        let mut model = vec![0.0; m.inner().pattern().nnz()];
-        m.inner().jacobian(t, &yi, &ypi, cj, &mut model);
-        (own, model)
-    };
-    let ((own1, model1), (own2, model2)) = (matrices(0.0123), matrices(0.0173));
-    let (still, turned) = (relative(&own1, &own2), relative(&model1, &model2));
+    let (still, turned) = matrix_changes(&m, [0.0123, 0.0173]);
     println!(
         "a quarter turn changes the co-rotating matrix by {still:e}, the model's by {turned:e}"
     );
