@@ -51,7 +51,8 @@ pub struct Args {
     pub frame: Frame,
     /// With `--frame co-rotating`: every body's position and orientation relative to this
     /// frame of the model (a moving base, such as `mbd pump`'s `deck`), so that the iteration
-    /// matrix does not turn with the base either. The same solution.
+    /// matrix does not turn with the base either. The same solution, while the frame turns a
+    /// spinning body's axis by less than half a turn.
     #[arg(long, value_name = "FRAME")]
     pub relative_to: Option<String>,
     /// Radau IIA keeps its Jacobian while Newton contracts at least this fast (RADAU5's THET;

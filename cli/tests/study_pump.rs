@@ -121,6 +121,15 @@ fn compare(a: &Settings, b: &Settings) -> Vec<(f64, f64)> {
 }
 
 fn compare_case(case: Case, a: &Settings, b: &Settings) -> Vec<(f64, f64)> {
+    compare_runs(case, a, b).0
+}
+
+/// As [`compare_case`], with each run's statistics.
+fn compare_runs(
+    case: Case,
+    a: &Settings,
+    b: &Settings,
+) -> (Vec<(f64, f64)>, [mbd_runtime::Statistics; 2]) {
     let run = |s: &Settings| {
         let r = run_case(case, s).unwrap_or_else(|e| panic!("{e}"));
         assert!(
@@ -130,10 +139,11 @@ fn compare_case(case: Case, a: &Settings, b: &Settings) -> Vec<(f64, f64)> {
             s.frame,
             r.error
         );
-        mbd_cli::plot::Table::read(&r.csv).unwrap_or_else(|e| panic!("{e}"))
+        let table = mbd_cli::plot::Table::read(&r.csv).unwrap_or_else(|e| panic!("{e}"));
+        (table, r.stats)
     };
-    let (a, b) = (run(a), run(b));
-    ["front_y", "front_z", "back_y", "back_z", "axial"]
+    let ((a, stats_a), (b, stats_b)) = (run(a), run(b));
+    let diffs = ["front_y", "front_z", "back_y", "back_z", "axial"]
         .iter()
         .map(|axis| {
             let (a, b) = (a.column(axis).unwrap(), b.column(axis).unwrap());
@@ -147,7 +157,8 @@ fn compare_case(case: Case, a: &Settings, b: &Settings) -> Vec<(f64, f64)> {
             println!("{axis}: max |difference| {diff:e} m, largest |gap| {size:e} m");
             (diff, size)
         })
-        .collect()
+        .collect();
+    (diffs, [stats_a, stats_b])
 }
 
 fn short(dir: &str) -> Settings {
@@ -211,11 +222,21 @@ fn deck_relative_and_world_positions_give_the_same_response() {
             deck_relative,
             ..settings(&format!("{dir}_{}", case.name))
         };
-        for (diff, _) in compare_case(
+        let (diffs, [deck, world]) = compare_runs(
             case,
             &moving("pump_deck", true),
             &moving("pump_world", false),
-        ) {
+        );
+        // The point of the deck's unknowns, and proof that the setting took effect (measured
+        // 9 against 31 on the pitching deck, 9 against 13 on the rolling deck).
+        assert!(
+            deck.jacobian_evaluations < world.jacobian_evaluations,
+            "{}: {} Jacobians on the deck, {} in the world",
+            case.name,
+            deck.jacobian_evaluations,
+            world.jacobian_evaluations
+        );
+        for (diff, _) in diffs {
             // Each within atol = 1e-8 m of the positions (measured 7.7e-9 m at most, in the
             // deck's first 0.4 s of motion: the sum of two errors of about 5e-9 m each, what
             // the whole deck-relative cases measure against the world frame's much tighter

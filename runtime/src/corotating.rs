@@ -11,13 +11,16 @@
 //!
 //! A body carried by a frame with prescribed motion (a [`Carrier`]: a ship's deck, origin
 //! p(t), orientation d(t)) is taken relative to it: r = p + A(d) r̃ for its position and
-//! λ = d ⊗ λ̃ (⊗ σ, if it spins) for its quaternion. As the deck pitches, the model's
-//! Jacobian turns with it (a beam's axial stiffness enters the rows of the directions it
-//! pitches into); in the deck's unknowns it does not.
+//! λ = d ⊗ λ̃ for its quaternion, or λ = d ⊗ λ̃ ⊗ ρ if it spins, with ρ the spin less the
+//! deck's twist about the spin axis (a free rotor keeps its axial rate in the world, so with
+//! σ alone its λ̃ would turn by the deck's roll about that axis). As the deck pitches, the
+//! model's Jacobian turns with it (a beam's axial stiffness enters the rows of the directions
+//! it pitches into); in the deck's unknowns it does not. This holds while the deck turns a
+//! spinning body's axis by less than half a turn (the twist is undefined there).
 //!
 //! Each change of unknowns is exact and linear in the unknowns: a group u of three or four
 //! unknowns with the velocities w that its kinematic rows define is u = Q ũ + o, with Q(t)
-//! orthogonal (R(σ), the right multiplication by σ: λ̃ ⊗ σ = R(σ) λ̃; L(d) R(σ), with L(d)
+//! orthogonal (R(σ), the right multiplication by σ: λ̃ ⊗ σ = R(σ) λ̃; L(d) or L(d) R(ρ), with L(d)
 //! the left multiplication by d; or A(d) for positions) and o(t) the frame's origin for
 //! positions, zero for quaternions:
 //!
@@ -29,7 +32,8 @@
 //! that is y = T ỹ + o and y' = T ỹ' + Ṫ ỹ + ȯ. The kinematic rows keep their form
 //! (Qᵀ(u' − w − Φ_uᵀη) = ũ' − w̃ − (Φ_u Q)ᵀη). The residual rows of u and w are turned back by
 //! Qᵀ (S below), so that F̃ = S F(t, T ỹ + o, T ỹ' + Ṫ ỹ + ȯ) is invariant under the spin and
-//! the deck's motion too (a force in the deck's axes, a moment in λ̃'s), and its Jacobian is
+//! the deck's turn (a force in the deck's axes, a moment in λ̃'s; what is left of the deck's
+//! motion is its rate and acceleration, Coriolis and Euler terms), and its Jacobian is
 //!
 //! ```text
 //! ∂F̃/∂ỹ + c ∂F̃/∂ỹ' = S ((J_y + c J_y') T + J_y' Ṫ)
@@ -47,7 +51,8 @@
 //! made of), and weighed by the group's ‖λ̃‖ = 1 they would be held only to rtol. So the same
 //! rtol and atol hold a rotor's tilt to atol, and its rates to atol where the model's groups
 //! held them to rtol·‖λ'‖ = rtol·Ω/2 (1.6e4 times looser at 3000 rpm, rtol 1e-6, atol 1e-8).
-//! On the maglev pump's pitching deck (10.5 s, Radau IIA with RADAU5's default step keeping)
+//! On the maglev pump's pitching deck (10.5 s, Radau IIA with RADAU5's default step keeping,
+//! the positions then in the world frame)
 //! this took 7102 steps instead of 6135 with the groups, but 34 error-test failures instead
 //! of 174 and 688 factorisations instead of 2589, and its gaps' error against a much tighter
 //! run fell from 2.7e-9 to 8.2e-10 m; the fixed deck was unchanged (7514 against 7495 steps).
@@ -127,7 +132,7 @@ pub struct Carrier {
     /// The frame, by index in [`Model::frame_names`].
     pub frame: usize,
     /// The bodies it carries. One that also spins ([`Spin`] at the same λ and w) has
-    /// λ = d ⊗ λ̃ ⊗ σ.
+    /// λ = d ⊗ λ̃ ⊗ ρ ([`CoRotating`]'s module docs).
     pub bodies: Vec<BodyUnknowns>,
 }
 
@@ -366,7 +371,8 @@ struct Work {
 /// stages' times in turn, then its end), with the frames' motion, and the slot to fill next.
 #[derive(Debug)]
 struct TurnsAt {
-    times: [f64; 4],
+    /// The times' bits; `None`: empty (and a time that is not finite is never kept).
+    times: [Option<u64>; 4],
     matrices: [Vec<Matrices>; 4],
     motion: Vec<f64>,
     next: usize,
@@ -509,7 +515,7 @@ impl<M: Model> CoRotating<M> {
             coefs: vec![1.0; 1 + 48 * turns.len()],
         });
         let at = RefCell::new(TurnsAt {
-            times: [f64::NAN; 4],
+            times: [None; 4],
             matrices: std::array::from_fn(|_| vec![Matrices::default(); turns.len()]),
             motion: vec![0.0; 21 * frames.len()],
             next: 0,
@@ -536,7 +542,8 @@ impl<M: Model> CoRotating<M> {
     /// (the stages of a step evaluate the residual at a few times, many times each).
     fn with_matrices<R>(&self, t: f64, f: impl FnOnce(&[Matrices]) -> R) -> R {
         let mut at = self.at.borrow_mut();
-        let slot = match at.times.iter().position(|s| s.to_bits() == t.to_bits()) {
+        let key = t.is_finite().then(|| t.to_bits());
+        let slot = match at.times.iter().position(|s| key.is_some() && *s == key) {
             Some(slot) => slot,
             None => {
                 let TurnsAt {
@@ -547,7 +554,7 @@ impl<M: Model> CoRotating<M> {
                 } = &mut *at;
                 let slot = *next;
                 *next = (slot + 1) % times.len();
-                times[slot] = t;
+                times[slot] = key;
                 if let Some((frame, _)) = self.carrier {
                     self.inner.frame_motion(t, motion);
                     let motion = &motion[21 * frame..21 * frame + 21];
@@ -837,6 +844,13 @@ fn expand(
     let diagonals: Vec<Option<Vec<usize>>> = blocks
         .iter()
         .map(|b| {
+            // Not if the model has entries off the diagonal there: its block is not −I.
+            let off_diagonal = (0..b.size).any(|k| {
+                (0..b.size).any(|m| m != k && inner.find(b.value + k, b.rate + m).is_some())
+            });
+            if off_diagonal {
+                return None;
+            }
             (0..b.size)
                 .map(|k| {
                     let (row, col) = (b.value + k, b.rate + k);
@@ -1052,7 +1066,7 @@ impl<M: Model> Model for CoRotating<M> {
 
     /// The wrapped model's: a turned group's kinematic rows keep their form,
     /// `Qᵀ(u' − w − Φ_uᵀη) = ũ' − w̃ − QᵀΦ_uᵀη`, so their entries on w̃ are `Qᵀ(−I)Q = −I`,
-    /// which the pattern keeps as the model's diagonal ([`expand`]).
+    /// which the pattern keeps as the model's diagonal (see `expand`).
     fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
         self.inner.kinematic_pairs()
     }
@@ -1102,7 +1116,7 @@ impl<M: Model> Model for CoRotating<M> {
 
     /// The wrapped model's; the carrier's motion may depend on it.
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
-        self.at.get_mut().times = [f64::NAN; 4];
+        self.at.get_mut().times = [None; 4];
         self.inner.set_param(name, value)
     }
 }
@@ -1476,5 +1490,120 @@ mod tests {
             error.contains("the carrier is frame 0 but the model has 0 frames"),
             "{error}"
         );
+    }
+
+    /// One body (r at 0, λ at 3, v at 7, w at 10) on a deck moving as [`deck`] scaled by the
+    /// param `scale` (in time: the motion at `scale · t`); the residual is y' (no physics).
+    struct OnDeck {
+        pattern: CscPattern,
+        scale: f64,
+    }
+
+    impl Model for OnDeck {
+        fn n_unknowns(&self) -> usize {
+            14
+        }
+        fn residual(&self, _t: f64, _y: &[f64], yp: &[f64], r: &mut [f64]) {
+            r.copy_from_slice(yp);
+        }
+        fn pattern(&self) -> &CscPattern {
+            &self.pattern
+        }
+        fn jacobian(&self, _t: f64, _y: &[f64], _yp: &[f64], cj: f64, values: &mut [f64]) {
+            values.fill(cj);
+        }
+        fn differential(&self) -> &[bool] {
+            &[]
+        }
+        fn frame_names(&self) -> Vec<String> {
+            vec!["ground".into(), "deck".into()]
+        }
+        fn frame_motion(&self, t: f64, motion: &mut [f64]) {
+            let mut ground = [0.0; 21];
+            ground[3] = 1.0;
+            motion[..21].copy_from_slice(&ground);
+            let m = deck(self.scale * t);
+            for order in 0..3 {
+                let factor = self.scale.powi(order as i32);
+                for k in 0..7 {
+                    motion[21 + 7 * order + k] = factor * m[7 * order + k];
+                }
+            }
+        }
+        fn initial(&self, _t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
+            let mut y = vec![0.0; 14];
+            y[3] = 1.0;
+            Ok((y, vec![0.0; 14]))
+        }
+        fn n_outputs(&self) -> usize {
+            0
+        }
+        fn outputs(&self, _t: f64, _y: &[f64], _yp: &[f64], _out: &mut [f64]) {}
+        fn unknown_names(&self) -> Vec<String> {
+            Vec::new()
+        }
+        fn output_names(&self) -> Vec<String> {
+            Vec::new()
+        }
+        fn param_names(&self) -> Vec<String> {
+            vec!["scale".into()]
+        }
+        fn set_param(&mut self, _name: &str, value: f64) -> Result<(), ParamError> {
+            self.scale = value;
+            Ok(())
+        }
+    }
+
+    fn on_deck(scale: f64) -> CoRotating<OnDeck> {
+        let model = OnDeck {
+            pattern: CscPattern::dense(14),
+            scale,
+        };
+        let spin = Spin {
+            lambda: 3,
+            rate: 10,
+            axis: [1.0, 0.0, 0.0],
+            omega: 30.0,
+        };
+        let body = BodyUnknowns {
+            position: 0,
+            velocity: 7,
+            lambda: 3,
+            rate: 10,
+        };
+        let carrier = Carrier {
+            frame: 1,
+            bodies: vec![body],
+        };
+        CoRotating::with_carrier(model, vec![spin], Some(carrier)).expect("a valid carrier")
+    }
+
+    /// `inner_to_own` undoes `to_inner` for a carried, spinning body (its position and its
+    /// quaternion blocks), and a changed param reaches the cached turns: after `set_param`
+    /// the wrapper turns as one made with the new value.
+    #[test]
+    fn the_carriers_change_of_unknowns_is_undone_and_follows_its_params() {
+        let mut rng = crate::Lcg(5);
+        let own: Vec<f64> = (0..14).map(|_| rng.next()).collect();
+        let own_rates: Vec<f64> = (0..14).map(|_| rng.next()).collect();
+        let inner_of = |m: &CoRotating<OnDeck>, t: f64| {
+            let (mut y, mut yp) = (vec![0.0; 14], vec![0.0; 14]);
+            m.to_inner(t, &own, &own_rates, &mut y, &mut yp);
+            (y, yp)
+        };
+        let mut m = on_deck(1.0);
+        for t in [0.0, 0.37, 1.9] {
+            let (mut y, mut yp) = inner_of(&m, t);
+            assert!(y.iter().zip(&own).any(|(a, b)| (a - b).abs() > 1e-3) || t == 0.0);
+            m.inner_to_own(t, &mut y, &mut yp);
+            for (got, want) in y.iter().chain(&yp).zip(own.iter().chain(&own_rates)) {
+                assert!((got - want).abs() < 1e-13, "t = {t}: {got} against {want}");
+            }
+        }
+        let before = inner_of(&m, 0.37);
+        m.set_param("scale", 2.0).expect("a param");
+        let (after, fresh) = (inner_of(&m, 0.37), inner_of(&on_deck(2.0), 0.37));
+        assert_eq!(after, fresh);
+        assert_ne!(after, before);
     }
 }

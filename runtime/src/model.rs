@@ -75,9 +75,10 @@ pub trait Model {
     }
     /// The kinematic rows and the velocity each one defines: pairs `(row, unknown)` such
     /// that row `row` of `F` is `q̇ − w − Φ_qᵀη = 0` for the velocity `w` = `unknown`: the
-    /// iteration matrix's block on the pairs, `E[rows, velocities]`, is `−I` (or, in rotated
-    /// unknowns, a few pairs coupled in a small block close to it), non-singular whatever
-    /// the state and `c_j`. The sparse LUs eliminate these velocities before they factorise
+    /// iteration matrix's block on the pairs, `E[rows, velocities]`, is `−I` exactly, with no
+    /// `∂F/∂y'` there (or, in rotated unknowns, a few pairs coupled in a small block close to
+    /// it), non-singular whatever the state and `c_j`; [`crate::CoRotating`] relies on the
+    /// `−I` to keep its turned blocks diagonal. The sparse LUs eliminate these velocities before they factorise
     /// ([`crate::SparseLu::condensed`], [`crate::Options::condense_kinematics`]): an exact
     /// change of the linear algebra that shrinks a mechanical system's factors several-fold.
     /// The block may couple at most [`crate::MAX_PIVOT_BLOCK`] pairs. Default: none.
