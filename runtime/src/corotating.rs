@@ -173,14 +173,23 @@ fn mat_mul(a: &Mat4, b: &Mat4) -> Mat4 {
     std::array::from_fn(|i| std::array::from_fn(|j| (0..4).map(|k| a[i][k] * b[k][j]).sum()))
 }
 
-/// `a bᵀ`.
-fn mat_mul_t(a: &Mat4, b: &Mat4) -> Mat4 {
-    std::array::from_fn(|i| std::array::from_fn(|j| (0..4).map(|k| a[i][k] * b[j][k]).sum()))
-}
-
-/// `Σ wᵢ mᵢ`.
-fn combine<const N: usize>(terms: [(f64, Mat4); N]) -> Mat4 {
-    std::array::from_fn(|i| std::array::from_fn(|j| terms.iter().map(|(w, m)| w * m[i][j]).sum()))
+/// The product `a b` of two matrix functions of time and its first two derivatives, from
+/// theirs: `[a b, ȧ b + a ḃ, ä b + 2 ȧ ḃ + a b̈]`.
+fn product([a0, a1, a2]: [Mat4; 3], [b0, b1, b2]: [Mat4; 3]) -> [Mat4; 3] {
+    let sum = |terms: &[(f64, Mat4)]| -> Mat4 {
+        std::array::from_fn(|i| {
+            std::array::from_fn(|j| terms.iter().map(|(w, m)| w * m[i][j]).sum())
+        })
+    };
+    [
+        mat_mul(&a0, &b0),
+        sum(&[(1.0, mat_mul(&a1, &b0)), (1.0, mat_mul(&a0, &b1))]),
+        sum(&[
+            (1.0, mat_mul(&a2, &b0)),
+            (2.0, mat_mul(&a1, &b1)),
+            (1.0, mat_mul(&a0, &b2)),
+        ]),
+    ]
 }
 
 /// How a group of unknowns is turned: the matrix Q(t) of u = Q ũ + o.
@@ -247,32 +256,14 @@ impl Turn {
                 // ρ = [cos(Ωt/2 − h), sin(Ωt/2 − h) a]: the spin less the carrier's twist.
                 let [h, hd, hdd] = twist([0, 1, 2].map(quat), *u);
                 let half = [0.5 * omega * t - h, 0.5 * omega - hd, -hdd];
-                let [r0, r1, r2] = about_axis(*axis, half).map(right_multiplication);
-                let [l0, l1, l2] = left();
-                [
-                    mat_mul(&l0, &r0),
-                    combine([(1.0, mat_mul(&l1, &r0)), (1.0, mat_mul(&l0, &r1))]),
-                    combine([
-                        (1.0, mat_mul(&l2, &r0)),
-                        (2.0, mat_mul(&l1, &r1)),
-                        (1.0, mat_mul(&l0, &r2)),
-                    ]),
-                ]
+                product(left(), about_axis(*axis, half).map(right_multiplication))
             }
             Turn::Position => {
-                // A(d) v = vec(d ⊗ v ⊗ d*): the lower 3 × 3 of L(d) R(d)ᵀ, and its
-                // derivatives by the product rule.
-                let [l0, l1, l2] = left();
-                let [r0, r1, r2] = [0, 1, 2].map(|order| right_multiplication(quat(order)));
-                let m = [
-                    mat_mul_t(&l0, &r0),
-                    combine([(1.0, mat_mul_t(&l1, &r0)), (1.0, mat_mul_t(&l0, &r1))]),
-                    combine([
-                        (1.0, mat_mul_t(&l2, &r0)),
-                        (2.0, mat_mul_t(&l1, &r1)),
-                        (1.0, mat_mul_t(&l0, &r2)),
-                    ]),
-                ];
+                // A(d) v = vec(d ⊗ v ⊗ d*): the lower 3 × 3 of L(d) R(d*), and its
+                // derivatives (the conjugate is linear, so R(ḋ*) and R(d̈*) are d*'s).
+                let conjugate = |[w, x, y, z]: [f64; 4]| [w, -x, -y, -z];
+                let right = [0, 1, 2].map(|order| right_multiplication(conjugate(quat(order))));
+                let m = product(left(), right);
                 offset = [0, 1, 2].map(origin);
                 m.map(|m| {
                     std::array::from_fn(|i| {
