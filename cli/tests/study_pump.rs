@@ -547,3 +547,30 @@ fn bad_pump_flags_are_refused_with_the_reason() {
         assert!(stderr.contains(message), "{args:?}: {stderr}");
     }
 }
+
+/// A deck that swings up within half a second pushes the rotor through the thrust bearing's
+/// touchdown clearance toward its air gap, where the magnet's force law is singular, and the
+/// run stops: the message says so and where, past the integrator's own words, and the rows up
+/// to the stop stay in the CSV file.
+#[test]
+fn a_run_that_stops_past_the_touchdown_clearance_says_so() {
+    let settings = Settings {
+        settle: 0.5,
+        ramp: 0.5,
+        periods: 0.5,
+        ..settings("pump_past_touchdown")
+    };
+    let pitching = CASES[1];
+    assert_eq!(pitching.name, "pitching");
+    let result = run_case(pitching, &settings).expect("the run starts");
+    let error = result.error.expect("the run stops");
+    assert!(
+        error.contains("the rotor had gone past its touchdown clearance (250 um) at axial"),
+        "{error}"
+    );
+    assert!(
+        result.t > settings.settle && result.table.rows() > 500,
+        "{}",
+        result.t
+    );
+}

@@ -300,6 +300,13 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
         .map(|e| e.to_string());
     let wall = start.elapsed().as_secs_f64();
     let table = Table::read(&csv)?;
+    let error = match error {
+        Some(e) => Some(match past_touchdown(&table, clearance()?)? {
+            Some(why) => format!("{e}; {why}"),
+            None => e,
+        }),
+        None => None,
+    };
     let t = table.column("t")?;
     let mut max_gap = [0.0; 5];
     let mut settled_gap = [0.0; 5];
@@ -329,6 +336,32 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
         t: integrator.t(),
         error,
     })
+}
+
+/// Where the rotor first went past the touchdown clearance of a bearing (the thrust bearing
+/// has the radial ones'), said for a run that stopped: beyond it the pump would ride on its
+/// touchdown bearings, which the model does not have, and the magnets' force grows without
+/// bound toward their air gap, which stops the integrator whatever its Jacobian.
+fn past_touchdown(table: &Table, clearance: f64) -> Result<Option<String>, String> {
+    let t = table.column("t")?;
+    let mut first: Option<(f64, &str, f64)> = None;
+    for axis in &AXES {
+        let gap = table.column(axis)?;
+        if let Some(k) = gap.iter().position(|g| g.abs() > clearance)
+            && first.is_none_or(|(t0, _, _)| t[k] < t0)
+        {
+            first = Some((t[k], axis, gap[k]));
+        }
+    }
+    Ok(first.map(|(t, axis, gap)| {
+        format!(
+            "the rotor had gone past its touchdown clearance ({:.0} um) at {axis} at t = {t} s \
+             ({:.1} um): the model has no touchdown bearings, and the magnets' force is singular \
+             at their air gap",
+            clearance * 1e6,
+            gap * 1e6
+        )
+    }))
 }
 
 /// Runs the cases in parallel, draws one figure per bearing axis comparing them (Fig. 12),
