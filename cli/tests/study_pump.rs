@@ -549,9 +549,10 @@ fn bad_pump_flags_are_refused_with_the_reason() {
 }
 
 /// A deck that swings up within half a second pushes the rotor through the thrust bearing's
-/// touchdown clearance toward its air gap, where the magnet's force law is singular, and the
-/// run stops: the message says so and where, past the integrator's own words, and the rows up
-/// to the stop stay in the CSV file.
+/// touchdown clearance (the model's `touchdown`, 250 µm) toward its air gap, where the
+/// magnet's force law is singular, and the run stops: the message keeps the integrator's
+/// words and adds where the rotor went past the clearance, and the rows up to the stop stay
+/// in the CSV file.
 #[test]
 fn a_run_that_stops_past_the_touchdown_clearance_says_so() {
     let settings = Settings {
@@ -564,13 +565,17 @@ fn a_run_that_stops_past_the_touchdown_clearance_says_so() {
     assert_eq!(pitching.name, "pitching");
     let result = run_case(pitching, &settings).expect("the run starts");
     let error = result.error.expect("the run stops");
+    let (integrator, note) = error.split_once("; the rotor").expect("a note");
+    assert!(integrator.contains(" at t = "), "{error}");
     assert!(
-        error.contains("the rotor had gone past its touchdown clearance (250 um) at axial"),
+        note.starts_with(" had gone past the 250 um touchdown clearance at axial by t = "),
         "{error}"
     );
+    let rows = result.table.rows();
+    let last = result.table.column("t").expect("t")[rows - 1];
     assert!(
-        result.t > settings.settle && result.table.rows() > 500,
-        "{}",
+        result.t > settings.settle && (result.t - last).abs() <= settings.dt_out,
+        "stopped at {}, last row at {last} of {rows}",
         result.t
     );
 }

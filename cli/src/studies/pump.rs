@@ -178,10 +178,19 @@ pub struct Report {
 
 /// The touchdown clearance of the pump's radial bearings (of `amb_front_y`).
 fn clearance() -> Result<f64, String> {
+    bearing_clearances().map(|c| c[0])
+}
+
+/// The touchdown clearance of each bearing of [`AXES`] (the bearing `amb_<axis>`), m.
+fn bearing_clearances() -> Result<[f64; 5], String> {
     let model = crate::simulate::check(&super::source("maglev_pump")?)?;
-    mbd_compiler::analysis::bearing_clearance(&model, "amb_front_y")
-        .map_err(|e| e.to_string())?
-        .ok_or_else(|| "the pump's bearings give no touchdown clearance".to_string())
+    let mut clearances = [0.0; 5];
+    for (c, axis) in clearances.iter_mut().zip(AXES) {
+        *c = mbd_compiler::analysis::bearing_clearance(&model, &format!("amb_{axis}"))
+            .map_err(|e| e.to_string())?
+            .ok_or_else(|| format!("the pump's bearing amb_{axis} gives no touchdown clearance"))?;
+    }
+    Ok(clearances)
 }
 
 fn model(interpreted: bool) -> Result<Box<dyn Model>, String> {
@@ -300,13 +309,13 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
         .map(|e| e.to_string());
     let wall = start.elapsed().as_secs_f64();
     let table = Table::read(&csv)?;
-    let error = match error {
-        Some(e) => Some(match past_touchdown(&table, clearance()?)? {
-            Some(why) => format!("{e}; {why}"),
-            None => e,
-        }),
-        None => None,
-    };
+    // The integrator's own words are kept whatever the note's lookups give.
+    let error = error.map(
+        |e| match bearing_clearances().and_then(|c| past_touchdown(&table, c)) {
+            Ok(Some(why)) => format!("{e}; {why}"),
+            _ => e,
+        },
+    );
     let t = table.column("t")?;
     let mut max_gap = [0.0; 5];
     let mut settled_gap = [0.0; 5];
@@ -338,26 +347,27 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     })
 }
 
-/// Where the rotor first went past the touchdown clearance of a bearing (the thrust bearing
-/// has the radial ones'), said for a run that stopped: beyond it the pump would ride on its
+/// Where the rotor first went past the touchdown clearance of a bearing (`clearances` per
+/// axis of [`AXES`]), said for a run that stopped: beyond it the pump would ride on its
 /// touchdown bearings, which the model does not have, and the magnets' force grows without
-/// bound toward their air gap, which stops the integrator whatever its Jacobian.
-fn past_touchdown(table: &Table, clearance: f64) -> Result<Option<String>, String> {
+/// bound toward their air gap, which stops the integrator whatever its Jacobian. "By" the
+/// output time: the gaps are sampled at the output rows.
+fn past_touchdown(table: &Table, clearances: [f64; 5]) -> Result<Option<String>, String> {
     let t = table.column("t")?;
-    let mut first: Option<(f64, &str, f64)> = None;
-    for axis in &AXES {
+    let mut first: Option<(f64, &str, f64, f64)> = None;
+    for (axis, clearance) in AXES.iter().zip(clearances) {
         let gap = table.column(axis)?;
         if let Some(k) = gap.iter().position(|g| g.abs() > clearance)
-            && first.is_none_or(|(t0, _, _)| t[k] < t0)
+            && first.is_none_or(|(t0, ..)| t[k] < t0)
         {
-            first = Some((t[k], axis, gap[k]));
+            first = Some((t[k], axis, gap[k], clearance));
         }
     }
-    Ok(first.map(|(t, axis, gap)| {
+    Ok(first.map(|(t, axis, gap, clearance)| {
         format!(
-            "the rotor had gone past its touchdown clearance ({:.0} um) at {axis} at t = {t} s \
-             ({:.1} um): the model has no touchdown bearings, and the magnets' force is singular \
-             at their air gap",
+            "the rotor had gone past the {:.0} um touchdown clearance at {axis} by t = {t:.3} s \
+             (gap {:.1} um), and the model has no touchdown bearings: the magnets' force is \
+             singular at their air gap",
             clearance * 1e6,
             gap * 1e6
         )
