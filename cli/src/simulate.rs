@@ -601,7 +601,15 @@ impl Summary<'_> {
         } else {
             "∞".into()
         };
-        println!("  wall time {wall:.3} s, real-time factor {factor} (simulated / wall time)");
+        let peak = crate::memory::peak_note();
+        let peak = if peak.is_empty() {
+            peak
+        } else {
+            format!(", {peak}")
+        };
+        println!(
+            "  wall time {wall:.3} s, real-time factor {factor} (simulated / wall time){peak}"
+        );
         match self.last_row {
             Some(t) => println!(
                 "  output: {} ({}, t = 0 … {})",

@@ -110,6 +110,9 @@ fn a_model_file_simulates_to_the_analytic_harmonic_motion() {
     ] {
         assert!(stdout.contains(word), "`{word}` missing from:\n{stdout}");
     }
+    if cfg!(target_os = "linux") {
+        assert!(stdout.contains(", peak memory "), "{stdout}");
+    }
     assert!(
         stderr.is_empty(),
         "no progress bar off a terminal: {stderr}"

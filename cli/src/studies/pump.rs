@@ -174,6 +174,8 @@ pub struct Report {
     pub clearance: f64,
     /// The figures written, one per axis.
     pub figures: Vec<PathBuf>,
+    /// Wall time of the whole study (the cases in parallel, then the figures), s.
+    pub wall: f64,
 }
 
 /// The touchdown clearance of the pump's radial bearings (of `amb_front_y`).
@@ -377,6 +379,7 @@ fn past_touchdown(table: &Table, clearances: [f64; 5]) -> Result<Option<String>,
 /// Runs the cases in parallel, draws one figure per bearing axis comparing them (Fig. 12),
 /// and returns the results.
 pub fn run(settings: &Settings) -> Result<Report, String> {
+    let start = Instant::now();
     let clearance = clearance()?;
     let results: Vec<Result<CaseResult, String>> = std::thread::scope(|scope| {
         let handles: Vec<_> = settings
@@ -432,6 +435,7 @@ pub fn run(settings: &Settings) -> Result<Report, String> {
         cases,
         clearance,
         figures,
+        wall: start.elapsed().as_secs_f64(),
     })
 }
 
@@ -473,6 +477,17 @@ pub fn table(report: &Report) -> String {
                 .unwrap_or_default()
         ));
     }
+    let simulated: f64 = report.cases.iter().map(|c| c.t).sum();
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    s.push_str(&format!(
+        "{:<12} {:>7.2} s  {:>7.2} s  {:>8.3}x  ({} cases in parallel on {cores} cores, the \
+         figures included)\n",
+        "study",
+        simulated,
+        report.wall,
+        simulated / report.wall,
+        report.cases.len(),
+    ));
     s
 }
 
@@ -614,8 +629,64 @@ pub fn command(args: &Args) -> Result<(), String> {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    println!("{}", crate::memory::peak_note());
     if report.cases.iter().any(|c| c.error.is_some()) {
         return Err("a case stopped early (its rows so far are in its CSV file)".into());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn case_result(case: Case, t: f64, wall: f64) -> CaseResult {
+        CaseResult {
+            case,
+            csv: PathBuf::from(format!("pump_{}.csv", case.name)),
+            max_gap: [1e-6; 5],
+            settled_gap: [1e-6; 5],
+            moving_gap: [1e-6; 5],
+            table: Table {
+                names: vec!["t".into()],
+                columns: vec![vec![t]],
+            },
+            stats: Statistics::default(),
+            wall,
+            t,
+            error: None,
+        }
+    }
+
+    /// Each case's line gives its own real-time factor; the study's line adds the simulated
+    /// seconds of the cases and divides by the whole study's wall time.
+    #[test]
+    fn the_table_gives_each_case_and_the_whole_study() {
+        let report = Report {
+            cases: vec![
+                case_result(CASES[0], 10.5, 0.5),
+                case_result(CASES[2], 10.5, 1.5),
+            ],
+            clearance: 250e-6,
+            figures: Vec::new(),
+            wall: 1.75,
+        };
+        let table = table(&report);
+        let line = |name: &str| {
+            table
+                .lines()
+                .find(|l| l.starts_with(name))
+                .unwrap_or_else(|| panic!("no `{name}` line in:\n{table}"))
+                .split_whitespace()
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(line("fixed")[1..6], ["10.50", "s", "0.50", "s", "21.000x"]);
+        assert_eq!(line("rolling")[1..6], ["10.50", "s", "1.50", "s", "7.000x"]);
+        // 21 simulated seconds in 1.75 s.
+        assert_eq!(
+            line("study")[1..7],
+            ["21.00", "s", "1.75", "s", "12.000x", "(2"]
+        );
+        assert!(table.contains("99.6% left"), "{table}");
+    }
 }
