@@ -601,12 +601,9 @@ impl Summary<'_> {
         } else {
             "∞".into()
         };
-        let peak = crate::memory::peak_note();
-        let peak = if peak.is_empty() {
-            peak
-        } else {
-            format!(", {peak}")
-        };
+        let peak = crate::memory::peak_note()
+            .map(|p| format!(", {p}"))
+            .unwrap_or_default();
         println!(
             "  wall time {wall:.3} s, real-time factor {factor} (simulated / wall time){peak}"
         );

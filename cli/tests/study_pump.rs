@@ -254,7 +254,7 @@ fn deck_relative_and_world_positions_give_the_same_response() {
 /// (rtol 1e-9, atol 1e-11; the velocities' atol 52 times each, `Settings::rate_atol`): the error of
 /// the default run's gaps, which the README's tables and figures are made of. Over the whole 10.5 s
 /// cases the same comparison gave 5.3e-9 m on each deck, in the rotor's lift-off in the first 0.1 s
-/// (after it 4.7e-9, 5.3e-9 and 4.8e-9 m), against a reference whose own error (rtol 1e-9, atol
+/// (after it 4.5e-9, 4.9e-9 and 4.9e-9 m), against a reference whose own error (rtol 1e-9, atol
 /// 1e-12 against it) was 1.1e-11 m on the pitching deck.
 #[test]
 fn the_default_tolerances_give_the_gaps_within_atol() {

@@ -174,8 +174,11 @@ pub struct Report {
     pub clearance: f64,
     /// The figures written, one per axis.
     pub figures: Vec<PathBuf>,
-    /// Wall time of the whole study (the cases in parallel, then the figures), s.
+    /// Wall time of the whole study, s: the models' builds (the interpreter's front end with
+    /// `interpreted`), the cases in parallel, their CSV files read back, and the figures.
     pub wall: f64,
+    /// The cores the cases shared (`std::thread::available_parallelism`).
+    pub cores: usize,
 }
 
 /// The touchdown clearance of the pump's radial bearings (of `amb_front_y`).
@@ -379,6 +382,9 @@ fn past_touchdown(table: &Table, clearances: [f64; 5]) -> Result<Option<String>,
 /// Runs the cases in parallel, draws one figure per bearing axis comparing them (Fig. 12),
 /// and returns the results.
 pub fn run(settings: &Settings) -> Result<Report, String> {
+    if settings.cases.is_empty() {
+        return Err("no case to run: give at least one of fixed, pitching, rolling".into());
+    }
     let start = Instant::now();
     let clearance = clearance()?;
     let results: Vec<Result<CaseResult, String>> = std::thread::scope(|scope| {
@@ -411,10 +417,8 @@ pub fn run(settings: &Settings) -> Result<Report, String> {
                     .collect(),
             );
         }
-        for (sign, label) in [(1.0, "+touchdown"), (-1.0, "-touchdown")] {
-            names.push(label.to_string());
-            columns.push(vec![sign * clearance * 1e6; rows]);
-        }
+        // The clearance goes into the title, not as lines at ±250 um: on that scale the
+        // cases' few micrometres would be one flat band.
         let table = Table { names, columns };
         let path = settings.out.join(format!("pump_{axis}.svg"));
         let ys: Vec<String> = table.names[1..].to_vec();
@@ -425,7 +429,9 @@ pub fn run(settings: &Settings) -> Result<Report, String> {
             Layout::Together,
             &path,
             &format!(
-                "relative rotor-stator displacement at {axis} (um), deck from t = {} s",
+                "rotor-stator displacement at {axis} (um; touchdown at +-{:.0}), deck moving \
+                 from t = {} s",
+                clearance * 1e6,
                 settings.settle
             ),
         )?;
@@ -436,6 +442,7 @@ pub fn run(settings: &Settings) -> Result<Report, String> {
         clearance,
         figures,
         wall: start.elapsed().as_secs_f64(),
+        cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
     })
 }
 
@@ -478,15 +485,18 @@ pub fn table(report: &Report) -> String {
         ));
     }
     let simulated: f64 = report.cases.iter().map(|c| c.t).sum();
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cases = match report.cases.len() {
+        1 => "1 case".to_string(),
+        n => format!("{n} cases in parallel"),
+    };
     s.push_str(&format!(
-        "{:<12} {:>7.2} s  {:>7.2} s  {:>8.3}x  ({} cases in parallel on {cores} cores, the \
-         figures included)\n",
+        "{:<12} {:>7.2} s  {:>7.2} s  {:>8.3}x  ({cases} on {} cores: the simulated seconds \
+         over the whole study's wall time, builds and figures included)\n",
         "study",
         simulated,
         report.wall,
         simulated / report.wall,
-        report.cases.len(),
+        report.cores,
     ));
     s
 }
@@ -629,7 +639,9 @@ pub fn command(args: &Args) -> Result<(), String> {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    println!("{}", crate::memory::peak_note());
+    if let Some(peak) = crate::memory::peak_note() {
+        println!("{peak}");
+    }
     if report.cases.iter().any(|c| c.error.is_some()) {
         return Err("a case stopped early (its rows so far are in its CSV file)".into());
     }
@@ -670,6 +682,7 @@ mod tests {
             clearance: 250e-6,
             figures: Vec::new(),
             wall: 1.75,
+            cores: 2,
         };
         let table = table(&report);
         let line = |name: &str| {
@@ -686,6 +699,10 @@ mod tests {
         assert_eq!(
             line("study")[1..7],
             ["21.00", "s", "1.75", "s", "12.000x", "(2"]
+        );
+        assert!(
+            table.contains("(2 cases in parallel on 2 cores: "),
+            "{table}"
         );
         assert!(table.contains("99.6% left"), "{table}");
     }
