@@ -295,6 +295,24 @@ pub fn run(args: &Args) -> Result<(), String> {
             c.factorisation, c.jacobian
         ));
     }
+    // Radau IIA's renewal flags would be ignored by BDF, which renews by its own rules.
+    if args.method == MethodArg::Bdf {
+        let defaults = Options::default();
+        let given = [
+            (
+                "--jacobian-reuse",
+                args.jacobian_reuse != defaults.radau_jacobian_reuse,
+            ),
+            ("--keep-step", args.keep_step != defaults.radau_keep_step),
+            ("--costs", costs.is_some()),
+        ];
+        if let Some((flag, _)) = given.iter().find(|(_, set)| *set) {
+            return Err(format!(
+                "{flag} applies to --method radau; BDF renews its step and Jacobian by its own \
+                 rules"
+            ));
+        }
+    }
     match (args.frame, &args.relative_to) {
         (Frame::CoRotating, carrier) => {
             model = co_rotating(model, carrier.as_deref()).map_err(|e| format!("{name}: {e}"))?;

@@ -513,6 +513,22 @@ fn co_rotating_unknowns_run_and_bad_reuse_options_are_refused() {
             "--costs must be F,J with F >= 0 and J >= 0",
         ),
         ("--costs", "5", "expected F,J, got `5`"),
+        // The default method is BDF, which has no use for Radau IIA's renewal flags.
+        (
+            "--costs",
+            "4.7,3",
+            "--costs applies to --method radau; BDF renews",
+        ),
+        (
+            "--keep-step",
+            "0.9,2",
+            "--keep-step applies to --method radau",
+        ),
+        (
+            "--jacobian-reuse",
+            "0.1",
+            "--jacobian-reuse applies to --method radau",
+        ),
     ] {
         let (code, _, stderr) = mbd(
             &dir.0,

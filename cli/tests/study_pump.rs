@@ -534,6 +534,18 @@ fn bad_pump_flags_are_refused_with_the_reason() {
             &["--cases", "fixed,sideways"][..],
             "no case `sideways`; the cases are fixed, pitching, rolling",
         ),
+        (
+            &["--world-positions", "--frame", "inertial"][..],
+            "--world-positions applies to --frame co-rotating",
+        ),
+        (
+            &["--renewal", "radau5", "--method", "bdf"][..],
+            "--renewal applies to Radau IIA (--method radau) with --frame co-rotating",
+        ),
+        (
+            &["--renewal", "radau5", "--frame", "inertial"][..],
+            "--renewal applies to Radau IIA",
+        ),
     ] {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_mbd"))
             .arg("pump")

@@ -588,6 +588,23 @@ pub fn command(args: &Args) -> Result<(), String> {
     if !(args.ramp > 0.0 && args.ramp.is_finite()) {
         return Err(format!("--ramp must be positive, got {}", args.ramp));
     }
+    // Flags that the other method or unknowns would ignore.
+    if args.world_positions && args.frame == Frame::Inertial {
+        return Err(
+            "--world-positions applies to --frame co-rotating; in inertial unknowns \
+                    every position is in the world frame already"
+                .into(),
+        );
+    }
+    if args.renewal != Renewal::Costs
+        && (args.frame == Frame::Inertial || args.method == MethodArg::Bdf)
+    {
+        return Err(
+            "--renewal applies to Radau IIA (--method radau) with --frame co-rotating, \
+                    where mbd pump tunes its renewals"
+                .into(),
+        );
+    }
     let rate_atol = args.rate_atol.map(|value| ("--rate-atol", value));
     let tolerances = [("--rtol", args.rtol), ("--atol", args.atol)];
     for (flag, value) in tolerances.into_iter().chain(rate_atol) {
