@@ -33,6 +33,7 @@ use refactoring::RefactoringLu;
 pub(crate) trait Scalar:
     ComplexField
     + Copy
+    + Default
     + Add<Output = Self>
     + Sub<Output = Self>
     + Mul<Output = Self>
@@ -242,8 +243,9 @@ impl LinearSolver for DenseLu {
 ///
 /// faer's simplicial variant refactorises without allocating (faer 0.24's supernodal numeric LU
 /// builds fresh vectors on every factorisation), so it is the default: it keeps the integrator's
-/// step loop allocation-free (`tests/no_alloc.rs`; the refactoring LU allocates when it pivots
-/// afresh, which that test does not cover). The supernodal variant is faster when the factors have
+/// step loop allocation-free (`tests/no_alloc.rs`). So does the refactoring LU, which pivots
+/// afresh into the storage of its last factors, allocating only where new factors outgrow it
+/// (the pump's study loop, `cli/tests/no_alloc.rs`). The supernodal variant is faster when the factors have
 /// large dense blocks; its allocations happen only in factorisations (BDF's Jacobian updates; with
 /// Radau IIA, every change of the step size too).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -257,8 +259,9 @@ pub enum SparseLuKind {
     Supernodal,
     /// Refactorises on the pivot order and patterns of its last pivoting factorisation
     /// (faer's simplicial) while those pivots pass threshold partial pivoting's test
-    /// ([`PIVOT_THRESHOLD`]), and pivots afresh when one does not; allocation-free but for
-    /// those. Its solves run by compressed rows.
+    /// ([`PIVOT_THRESHOLD`]), and pivots afresh when one does not, in the storage of its last
+    /// factors (allocation-free once that has held factors as large). Its solves run by
+    /// compressed rows.
     Refactoring,
 }
 

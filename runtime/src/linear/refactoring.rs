@@ -53,32 +53,39 @@ struct Rows<T> {
 }
 
 impl<T: Scalar> Rows<T> {
-    /// The rows of the `n × n` factor whose column `j` has its entries at rows
-    /// `row[col_ptr[j]..col_ptr[j + 1]]`.
-    fn transpose(n: usize, col_ptr: &[usize], row: &[usize]) -> Self {
-        let mut ptr = vec![0; n + 1];
+    /// Refills these as the rows of the `n × n` factor whose column `j` has its entries at
+    /// rows `row[col_ptr[j]..col_ptr[j + 1]]`, in the vectors' storage (no allocation once
+    /// they have held a factor as large).
+    fn fill(&mut self, n: usize, col_ptr: &[usize], row: &[usize]) {
+        let ptr = &mut self.ptr;
+        ptr.clear();
+        ptr.resize(n + 1, 0);
         for &i in row {
             ptr[i + 1] += 1;
         }
         for i in 0..n {
             ptr[i + 1] += ptr[i];
         }
-        let mut next = ptr.clone();
-        let (mut col, mut from) = (vec![0; row.len()], vec![0; row.len()]);
+        // ptr[i] is row i's next free slot while the entries go in, which leaves it at row
+        // i + 1's start; one shift puts each start back.
+        self.col.clear();
+        self.col.resize(row.len(), 0);
+        self.from.clear();
+        self.from.resize(row.len(), 0);
         for j in 0..n {
             for k in col_ptr[j]..col_ptr[j + 1] {
-                let at = &mut next[row[k]];
-                col[*at] = j;
-                from[*at] = k;
+                let at = &mut ptr[row[k]];
+                self.col[*at] = j;
+                self.from[*at] = k;
                 *at += 1;
             }
         }
-        Self {
-            ptr,
-            col,
-            from,
-            val: vec![T::ZERO; row.len()],
+        for i in (1..=n).rev() {
+            ptr[i] = ptr[i - 1];
         }
+        ptr[0] = 0;
+        self.val.clear();
+        self.val.resize(row.len(), T::ZERO);
     }
 
     fn gather(&mut self, values: &[T]) {
@@ -238,7 +245,10 @@ impl<T: Scalar> RefactoringLu<T> {
 
     /// A pivoting factorisation (faer's simplicial LU), whose orders and patterns are kept.
     fn pivot(&mut self, values: &[T]) -> Result<(), LinearError> {
-        self.kept = None;
+        // The last structure's vectors hold the new one, so that pivoting afresh allocates
+        // only where the new factors outgrow them. (Dropped if faer fails: the row order it
+        // leaves fits no structure.)
+        let mut kept = self.kept.take().unwrap_or_default();
         let n = self.n;
         let a = SparseColMatRef::new(self.symbolic_matrix.as_ref(), values);
         let col_perm = PermRef::new_checked(&self.col_perm, &self.col_perm_inv, n);
@@ -257,34 +267,36 @@ impl<T: Scalar> RefactoringLu<T> {
             self.simplicial.l_factor_unsorted(),
             self.simplicial.u_factor_unsorted(),
         );
-        let (mut l_ptr, mut l_row) = (vec![0], Vec::new());
-        let (mut u_ptr, mut u_row) = (vec![0], Vec::new());
-        for j in 0..n {
-            l_row.extend(l.row_idx_of_col(j).filter(|&i| i != j));
-            l_ptr.push(l_row.len());
-            let start = u_row.len();
-            u_row.extend(u.row_idx_of_col(j).filter(|&i| i != j));
-            u_row[start..].sort_unstable();
-            u_ptr.push(u_row.len());
+        let s = &mut kept;
+        for v in [&mut s.l_ptr, &mut s.l_row, &mut s.u_ptr, &mut s.u_row] {
+            v.clear();
         }
-        let entry_position = self
-            .symbolic_matrix
-            .row_idx()
-            .iter()
-            .map(|&row| self.row_perm_inv[row])
-            .collect();
-        self.kept = Some(Structure {
-            entry_position,
-            l_rows: Rows::transpose(n, &l_ptr, &l_row),
-            u_rows: Rows::transpose(n, &u_ptr, &u_row),
-            l_val: vec![T::ZERO; l_row.len()],
-            u_val: vec![T::ZERO; u_row.len()],
-            l_ptr,
-            l_row,
-            u_ptr,
-            u_row,
-            inv_diag: vec![T::ZERO; n],
-        });
+        s.l_ptr.push(0);
+        s.u_ptr.push(0);
+        for j in 0..n {
+            s.l_row.extend(l.row_idx_of_col(j).filter(|&i| i != j));
+            s.l_ptr.push(s.l_row.len());
+            let start = s.u_row.len();
+            s.u_row.extend(u.row_idx_of_col(j).filter(|&i| i != j));
+            s.u_row[start..].sort_unstable();
+            s.u_ptr.push(s.u_row.len());
+        }
+        s.entry_position.clear();
+        s.entry_position.extend(
+            self.symbolic_matrix
+                .row_idx()
+                .iter()
+                .map(|&row| self.row_perm_inv[row]),
+        );
+        s.l_rows.fill(n, &s.l_ptr, &s.l_row);
+        s.u_rows.fill(n, &s.u_ptr, &s.u_row);
+        for (values, len) in [(&mut s.l_val, s.l_row.len()), (&mut s.u_val, s.u_row.len())] {
+            values.clear();
+            values.resize(len, T::ZERO);
+        }
+        s.inv_diag.clear();
+        s.inv_diag.resize(n, T::ZERO);
+        self.kept = Some(kept);
         Ok(())
     }
 
