@@ -155,22 +155,16 @@ fn the_step_loop_does_not_allocate() {
     // Dense 6×6 coupling blocks, the LU condensed by the kinematic rows (the default for a
     // model that names them). (faer's supernodal variant, SparseLuKind::Supernodal,
     // allocates inside each numeric factorisation and is not checked here.)
-    check(
-        "block chain",
-        || common::blockchain::BlockChain::new(100),
-        SolverChoice::Sparse,
-        0.5,
-        false,
-        Some(SparseLuKind::Simplicial),
-    );
-    // The refactoring LU (the pump's) on the same condensed matrices: it keeps its pivot
+    // And the refactoring LU (the pump's) on the same condensed matrices: it keeps its pivot
     // order and refactorises into the patterns it sized at its first pivoting.
-    check(
-        "block chain",
-        || common::blockchain::BlockChain::new(100),
-        SolverChoice::Sparse,
-        0.5,
-        false,
-        Some(SparseLuKind::Refactoring),
-    );
+    for kind in [SparseLuKind::Simplicial, SparseLuKind::Refactoring] {
+        check(
+            "block chain",
+            || common::blockchain::BlockChain::new(100),
+            SolverChoice::Sparse,
+            0.5,
+            false,
+            Some(kind),
+        );
+    }
 }
