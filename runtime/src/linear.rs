@@ -242,12 +242,12 @@ impl LinearSolver for DenseLu {
 /// [`SparseLuKind::Refactoring`].
 ///
 /// faer's simplicial variant refactorises without allocating (faer 0.24's supernodal numeric LU
-/// builds fresh vectors on every factorisation), so it is the default: it keeps the integrator's
-/// step loop allocation-free (`tests/no_alloc.rs`). So does the refactoring LU, which pivots
-/// afresh into the storage of its last factors, allocating only where new factors outgrow it
-/// (the pump's study loop, `cli/tests/no_alloc.rs`). The supernodal variant is faster when the factors have
-/// large dense blocks; its allocations happen only in factorisations (BDF's Jacobian updates; with
-/// Radau IIA, every change of the step size too).
+/// builds fresh vectors on every factorisation), so it is the default: it keeps the
+/// integrator's step loop allocation-free (`tests/no_alloc.rs`). So does the refactoring LU,
+/// which pivots afresh into the storage of its last factors, allocating only where new factors
+/// outgrow it (the pump's study loop, `cli/tests/no_alloc.rs`). The supernodal variant is
+/// faster when the factors have large dense blocks; its allocations happen only in
+/// factorisations (BDF's Jacobian updates; with Radau IIA, every change of the step size too).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SparseLuKind {
     /// faer decides from the flop count of the symbolic analysis.
