@@ -13,7 +13,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use mbd_compiler::{Source, Style};
 use mbd_runtime::{
     BodyUnknowns, Carrier, CoRotating, CsvSink, Header, IntegrateError, Integrator, Method, Model,
-    Options, Progress, RadauCosts, Sink, Spin, Statistics,
+    Options, Progress, RadauCosts, Sink, SparseLuKind, Spin, Statistics, Tolerance,
 };
 
 use crate::plot;
@@ -38,9 +38,16 @@ pub struct Args {
     /// Relative tolerance of the integrator's local error test.
     #[arg(long, value_name = "R", default_value = "1e-6")]
     pub rtol: f64,
-    /// Absolute tolerance of the integrator's local error test (all unknowns).
+    /// Absolute tolerance of the integrator's local error test (all unknowns, but the
+    /// velocities with --rate-atol).
     #[arg(long, value_name = "A", default_value = "1e-8")]
     pub atol: f64,
+    /// Absolute tolerance of the velocities and quaternion rates, the unknowns the model's
+    /// kinematic rows define (m/s, 1/s; default: A). A velocity error δv in a motion at ω
+    /// moves its position by δv/ω, so A·ω asks of the motions at ω and above what A asks of
+    /// their positions (`mbd pump` uses A times the pump's slowest mode, 52 rad/s).
+    #[arg(long, value_name = "V")]
+    pub rate_atol: Option<f64>,
     /// The integration method.
     #[arg(long, value_enum, default_value_t = MethodArg::Bdf)]
     pub method: MethodArg,
@@ -71,6 +78,10 @@ pub struct Args {
     /// Without it, RADAU5's rules alone.
     #[arg(long, value_name = "F,J", value_parser = parse_costs)]
     pub costs: Option<[f64; 2]>,
+    /// The sparse LU of the iteration matrices (default: a dense LU for small models,
+    /// faer's simplicial LU otherwise; `mbd pump` uses the refactoring one).
+    #[arg(long, value_enum)]
+    pub lu: Option<Lu>,
     /// The most integration steps before the run stops with an error.
     #[arg(long, value_name = "N", default_value_t = Options::default().max_steps)]
     pub max_steps: usize,
@@ -83,6 +94,28 @@ pub struct Args {
     /// output (`mbd plot` draws chosen columns).
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
+}
+
+/// `--lu` (`mbd simulate`, `mbd pump`): the sparse LU variants (`mbd_runtime::SparseLuKind`).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lu {
+    /// Supernodal: dense kernels on the factors' blocks; allocates in each factorisation.
+    Supernodal,
+    /// Simplicial: column by column; refactorises without allocating.
+    Simplicial,
+    /// Refactoring: keeps the pivot order of its last pivoting factorisation while those
+    /// pivots pass the threshold test; solves by rows.
+    Refactoring,
+}
+
+impl From<Lu> for SparseLuKind {
+    fn from(lu: Lu) -> SparseLuKind {
+        match lu {
+            Lu::Supernodal => SparseLuKind::Supernodal,
+            Lu::Simplicial => SparseLuKind::Simplicial,
+            Lu::Refactoring => SparseLuKind::Refactoring,
+        }
+    }
 }
 
 /// `--method`: the integrator's method (`mbd_runtime::Method`).
@@ -295,6 +328,11 @@ pub fn run(args: &Args) -> Result<(), String> {
             c.factorisation, c.jacobian
         ));
     }
+    if let Some(v) = args.rate_atol
+        && !(v > 0.0 && v.is_finite())
+    {
+        return Err(format!("--rate-atol must be positive, got {v}"));
+    }
     // Radau IIA's renewal flags would be ignored by BDF, which renews by its own rules.
     if args.method == MethodArg::Bdf {
         let defaults = Options::default();
@@ -328,6 +366,11 @@ pub fn run(args: &Args) -> Result<(), String> {
         radau_jacobian_reuse: args.jacobian_reuse,
         radau_keep_step: args.keep_step,
         radau_costs: costs,
+        // The pairs of the model as integrated (a co-rotating wrapper's).
+        atol: match args.rate_atol {
+            Some(rate_atol) => Tolerance::with_rates(&*model, args.atol, rate_atol),
+            None => Tolerance::Scalar(args.atol),
+        },
         ..Options::with_tolerances(args.rtol, args.atol)
     };
     let out = args
@@ -337,6 +380,10 @@ pub fn run(args: &Args) -> Result<(), String> {
 
     let started = Instant::now();
     let mut integrator = Integrator::new(model, 0.0, options)
+        .and_then(|i| match args.lu {
+            Some(lu) => i.with_sparse_lu(lu.into()),
+            None => Ok(i),
+        })
         .map_err(|e| format!("{name}: cannot start the run: {e}"))?;
     let file = File::create(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let mut sink = Tracked::new(CsvSink::new(BufWriter::new(file)));

@@ -513,6 +513,7 @@ fn co_rotating_unknowns_run_and_bad_reuse_options_are_refused() {
             "--costs must be F,J with F >= 0 and J >= 0",
         ),
         ("--costs", "5", "expected F,J, got `5`"),
+        ("--rate-atol", "0", "--rate-atol must be positive, got 0"),
         // The default method is BDF, which has no use for Radau IIA's renewal flags.
         (
             "--costs",

@@ -591,3 +591,75 @@ fn a_run_that_stops_past_the_touchdown_clearance_says_so() {
         result.t
     );
 }
+
+/// `mbd simulate` with `mbd pump`'s flags runs the fixed deck as the study does, to the same
+/// step: the unknowns (co-rotating), the renewals (`--jacobian-reuse`, `--keep-step`,
+/// `--costs`), the LU (`--lu refactoring`) and the tolerances (`--rate-atol`, the velocities'
+/// atol) are the study's. Without
+/// `--rate-atol` every unknown is held to atol and the run takes more steps.
+#[test]
+fn mbd_simulate_with_the_pump_flags_takes_the_studys_steps() {
+    let t_end = 0.2;
+    let study = run_case(
+        CASES[0],
+        &Settings {
+            t_end: Some(t_end),
+            ..settings("pump_as_simulate")
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert!(study.error.is_none(), "{:?}", study.error);
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pump_as_simulate");
+    let simulate = |extra: &[String]| -> usize {
+        let out = dir.join("simulate.csv");
+        let mut args: Vec<String> = [
+            "simulate",
+            "maglev_pump",
+            "--t-end",
+            "0.2",
+            // The study's output rows: the first sets the first step size.
+            "--dt-out",
+            "0.001",
+            "--method",
+            "radau",
+            "--frame",
+            "co-rotating",
+            "--jacobian-reuse",
+            "0.1",
+            "--keep-step",
+            "0.9,2",
+            "--lu",
+            "refactoring",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        let costs = mbd_cli::studies::pump::PUMP_COSTS;
+        args.extend([
+            "--costs".into(),
+            format!("{},{}", costs.factorisation, costs.jacobian),
+            "--out".into(),
+            out.display().to_string(),
+        ]);
+        args.extend_from_slice(extra);
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_mbd"))
+            .args(&args)
+            .output()
+            .expect("mbd runs");
+        let stdout = String::from_utf8_lossy(&run.stdout);
+        assert!(run.status.success(), "{args:?}: {stdout}");
+        let steps = stdout
+            .split_once("steps ")
+            .and_then(|(_, rest)| rest.split_whitespace().next())
+            .and_then(|n| n.parse().ok());
+        steps.unwrap_or_else(|| panic!("no step count in:\n{stdout}"))
+    };
+    let rate_atol = format!("{}", Settings::default().rate_atol());
+    let as_the_study = simulate(&["--rate-atol".into(), rate_atol]);
+    assert_eq!(as_the_study, study.stats.steps);
+    let every_unknown_at_atol = simulate(&[]);
+    assert!(
+        every_unknown_at_atol > as_the_study,
+        "{every_unknown_at_atol} steps against {as_the_study}"
+    );
+}

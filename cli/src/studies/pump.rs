@@ -21,7 +21,7 @@ use mbd_runtime::{
 };
 
 use crate::plot::{self, Layout, Table};
-pub use crate::simulate::Frame;
+pub use crate::simulate::{Frame, Lu};
 use crate::simulate::{MethodArg, co_rotating};
 
 /// One deck motion.
@@ -562,18 +562,6 @@ pub struct Args {
     pub rate_atol: Option<f64>,
 }
 
-/// `mbd pump --lu`: the sparse LU variants.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Lu {
-    /// Supernodal: dense kernels on the factors' blocks; allocates in each factorisation.
-    Supernodal,
-    /// Simplicial: column by column; refactorises without allocating.
-    Simplicial,
-    /// Refactoring: keeps the pivot order of its last pivoting factorisation while those
-    /// pivots pass the threshold test; solves by rows.
-    Refactoring,
-}
-
 /// Runs `mbd pump`.
 pub fn command(args: &Args) -> Result<(), String> {
     if !(args.periods > 0.0 && args.periods.is_finite()) {
@@ -629,11 +617,7 @@ pub fn command(args: &Args) -> Result<(), String> {
         ramp: args.ramp,
         periods: args.periods,
         interpreted: args.interpreted,
-        lu: match args.lu {
-            Lu::Supernodal => SparseLuKind::Supernodal,
-            Lu::Simplicial => SparseLuKind::Simplicial,
-            Lu::Refactoring => SparseLuKind::Refactoring,
-        },
+        lu: args.lu.into(),
         condense: !args.no_condense,
         out: args.out.clone(),
         method: args.method.into(),
