@@ -612,27 +612,13 @@ fn mbd_simulate_with_the_pump_flags_takes_the_studys_steps() {
     let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pump_as_simulate");
     let simulate = |extra: &[String]| -> usize {
         let out = dir.join("simulate.csv");
-        let mut args: Vec<String> = [
-            "simulate",
-            "maglev_pump",
-            "--t-end",
-            "0.2",
-            // The study's output rows: the first sets the first step size.
-            "--dt-out",
-            "0.001",
-            "--method",
-            "radau",
-            "--frame",
-            "co-rotating",
-            "--jacobian-reuse",
-            "0.1",
-            "--keep-step",
-            "0.9,2",
-            "--lu",
-            "refactoring",
-        ]
-        .iter()
-        .map(|s| s.to_string())
+        // The study's output rows too (`--dt-out`): the first sets the first step size.
+        let mut args: Vec<String> = format!(
+            "simulate maglev_pump --t-end {t_end} --dt-out 0.001 --method radau \
+             --frame co-rotating --jacobian-reuse 0.1 --keep-step 0.9,2 --lu refactoring"
+        )
+        .split_whitespace()
+        .map(str::to_string)
         .collect();
         let costs = mbd_cli::studies::pump::PUMP_COSTS;
         args.extend([
