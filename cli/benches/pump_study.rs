@@ -11,7 +11,7 @@
 //! `cargo bench -p mbd-cli --bench pump_study` (about a minute). The peak memory is not
 //! measured here, where every run shares one process: `mbd pump` prints its own.
 
-use mbd_cli::studies::pump::{CASES, CaseResult, Report, Settings, run, run_case};
+use mbd_cli::studies::pump::{CASES, CaseResult, Settings, run, run_case};
 
 /// Pairs of runs (compiled, interpreted) of each kind.
 const ROUNDS: usize = 3;
@@ -38,11 +38,6 @@ fn label(interpreted: bool) -> &'static str {
 /// `  0.45 s  23.3x` (15 characters, as the headers): a run's wall time and real-time factor.
 fn timing(simulated: f64, wall: f64) -> String {
     format!("{wall:>6.2} s {:>5.1}x", simulated / wall)
-}
-
-/// The simulated seconds of all the study's cases.
-fn simulated(report: &Report) -> f64 {
-    report.cases.iter().map(|c| c.t).sum()
 }
 
 /// Panics on a case that stopped: a timing of a failed run means nothing.
@@ -80,7 +75,7 @@ fn main() {
             print!(
                 "{round:<7} {:<12} {}",
                 label(interpreted),
-                timing(simulated(&report), report.wall)
+                timing(report.simulated(), report.wall)
             );
             for c in &report.cases {
                 print!(" {}", timing(c.t, c.wall));

@@ -13,39 +13,27 @@
 #[path = "../../runtime/tests/common/counting.rs"]
 mod counting;
 
-use mbd_cli::simulate::co_rotating;
-use mbd_cli::studies::pump::{PUMP_COSTS, SLOWEST_MODE};
-use mbd_runtime::{Integrator, Method, Model, Options, SparseLuKind, Tolerance};
+use mbd_cli::studies::pump::{CASES, Settings, case_model, options};
+use mbd_runtime::{Integrator, Model};
 
 #[test]
 fn the_pump_study_step_loop_does_not_allocate() {
     let (v, allocations) = counting::count(|| vec![1u8; 10]);
     assert_eq!((v.len(), allocations), (10, 1), "the counter counts");
-    let mut pump = mbd_cli::simulate::compiled("maglev_pump")
-        .expect("a compiled model")
-        .expect("the compiled pump");
-    // The deck pitches from t = 0.05 s as the rotor lifts off, ramped up over 1 s (a quicker
+    // The pitching deck from t = 0.05 s as the rotor lifts off, ramped up over 1 s (a quicker
     // one drives the rotor past its touchdown clearance): the counted steps see its motion,
-    // and with it the carrier's transforms.
-    let deck = [
-        ("pitch", std::f64::consts::FRAC_PI_6),
-        ("deck_start", 0.05),
-        ("deck_ramp", 1.0),
-    ];
-    for (name, value) in deck {
-        pump.set_param(name, value).expect("a param of the pump");
-    }
-    let model = co_rotating(pump, Some("deck")).expect("the pump's spins and deck");
-    let options = Options {
-        method: Method::Radau5,
-        radau_jacobian_reuse: 0.1,
-        radau_keep_step: [0.9, 2.0],
-        radau_costs: Some(PUMP_COSTS),
-        atol: Tolerance::with_rates(&*model, 1e-8, 1e-8 * SLOWEST_MODE),
-        ..Options::with_tolerances(1e-6, 1e-8)
+    // and with it the carrier's transforms. Model, options and LU as the study builds them.
+    let settings = Settings {
+        settle: 0.05,
+        ramp: 1.0,
+        ..Settings::default()
     };
+    let pitching = CASES[1];
+    assert_eq!(pitching.name, "pitching");
+    let model = case_model(pitching, &settings).expect("the study's pump");
+    let options = options(&settings, &*model);
     let mut integrator = Integrator::new(model, 0.0, options)
-        .and_then(|i| i.with_sparse_lu(SparseLuKind::Refactoring))
+        .and_then(|i| i.with_sparse_lu(settings.lu))
         .expect("the integrator");
     let n = integrator.model().n_unknowns();
     let (mut y, mut yp) = (vec![0.0; n], vec![0.0; n]);

@@ -181,6 +181,13 @@ pub struct Report {
     pub cores: usize,
 }
 
+impl Report {
+    /// The simulated seconds of all its cases.
+    pub fn simulated(&self) -> f64 {
+        self.cases.iter().map(|c| c.t).sum()
+    }
+}
+
 /// The touchdown clearance of the pump's radial bearings (of `amb_front_y`).
 fn clearance() -> Result<f64, String> {
     bearing_clearances().map(|c| c[0])
@@ -248,8 +255,9 @@ impl Settings {
     }
 }
 
-/// Runs one case into `out/pump_<case>.csv`.
-pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
+/// The pump as a case integrates it: the deck's motion set, in the unknowns of
+/// `settings.frame` (and relative to a moving deck with `deck_relative`).
+pub fn case_model(case: Case, settings: &Settings) -> Result<Box<dyn Model>, String> {
     let mut m = model(settings.interpreted)?;
     let set = |m: &mut Box<dyn Model>, name: &str, value: f64| {
         m.set_param(name, value).map_err(|e| e.to_string())
@@ -264,20 +272,12 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
         let moving = case.roll != 0.0 || case.pitch != 0.0;
         m = co_rotating(m, (settings.deck_relative && moving).then_some("deck"))?;
     }
-    let freq = mbd_models::maglev_pump::Params::default().deck_freq;
-    let full = settings.settle + settings.ramp;
-    let t_end = settings.t_end.unwrap_or(full + settings.periods / freq);
-    let n_out = (t_end / settings.dt_out).round() as usize;
-    let times: Vec<f64> = (1..=n_out)
-        .map(|k| k as f64 * t_end / n_out as f64)
-        .collect();
-    std::fs::create_dir_all(&settings.out)
-        .map_err(|e| format!("cannot create {}: {e}", settings.out.display()))?;
-    let csv = settings.out.join(format!("pump_{}.csv", case.name));
-    let file =
-        std::fs::File::create(&csv).map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
-    let mut sink = CsvSink::new(std::io::BufWriter::new(file)).flush_every(200);
-    let options = Options {
+    Ok(m)
+}
+
+/// The integrator's options of the study for `model` (as [`case_model`] gives it).
+pub fn options(settings: &Settings, model: &dyn Model) -> Options {
+    Options {
         method: settings.method,
         // In co-rotating unknowns a Jacobian stays good over many steps, so Radau keeps it
         // while Newton contracts by 0.1 (RADAU5's advice for costly Jacobians): 29 Jacobians
@@ -301,9 +301,28 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
             _ => None,
         },
         condense_kinematics: settings.condense,
-        atol: Tolerance::with_rates(&*m, settings.atol, settings.rate_atol()),
+        atol: Tolerance::with_rates(model, settings.atol, settings.rate_atol()),
         ..Options::with_tolerances(settings.rtol, settings.atol)
-    };
+    }
+}
+
+/// Runs one case into `out/pump_<case>.csv`.
+pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
+    let m = case_model(case, settings)?;
+    let freq = mbd_models::maglev_pump::Params::default().deck_freq;
+    let full = settings.settle + settings.ramp;
+    let t_end = settings.t_end.unwrap_or(full + settings.periods / freq);
+    let n_out = (t_end / settings.dt_out).round() as usize;
+    let times: Vec<f64> = (1..=n_out)
+        .map(|k| k as f64 * t_end / n_out as f64)
+        .collect();
+    std::fs::create_dir_all(&settings.out)
+        .map_err(|e| format!("cannot create {}: {e}", settings.out.display()))?;
+    let csv = settings.out.join(format!("pump_{}.csv", case.name));
+    let file =
+        std::fs::File::create(&csv).map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
+    let mut sink = CsvSink::new(std::io::BufWriter::new(file)).flush_every(200);
+    let options = options(settings, &*m);
     let start = Instant::now();
     let mut integrator = Integrator::new(m, 0.0, options)
         .and_then(|i| i.with_sparse_lu(settings.lu))
@@ -484,7 +503,7 @@ pub fn table(report: &Report) -> String {
                 .unwrap_or_default()
         ));
     }
-    let simulated: f64 = report.cases.iter().map(|c| c.t).sum();
+    let simulated = report.simulated();
     let cases = match report.cases.len() {
         1 => "1 case".to_string(),
         n => format!("{n} cases in parallel"),

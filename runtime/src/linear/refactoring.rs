@@ -80,9 +80,7 @@ impl<T: Scalar> Rows<T> {
                 *at += 1;
             }
         }
-        for i in (1..=n).rev() {
-            ptr[i] = ptr[i - 1];
-        }
+        ptr.copy_within(..n, 1);
         ptr[0] = 0;
         self.val.clear();
         self.val.resize(row.len(), T::ZERO);
