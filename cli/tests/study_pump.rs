@@ -595,8 +595,8 @@ fn a_run_that_stops_past_the_touchdown_clearance_says_so() {
 /// `mbd simulate` with `mbd pump`'s flags runs the fixed deck as the study does, to the same
 /// step: the unknowns (co-rotating), the renewals (`--jacobian-reuse`, `--keep-step`,
 /// `--costs`), the LU (`--lu refactoring`) and the tolerances (`--rate-atol`, the velocities'
-/// atol) are the study's. Without
-/// `--rate-atol` every unknown is held to atol and the run takes more steps.
+/// atol) are the study's. Without `--rate-atol` every unknown is held to atol and the run takes
+/// more steps.
 #[test]
 fn mbd_simulate_with_the_pump_flags_takes_the_studys_steps() {
     let t_end = 0.2;
