@@ -98,15 +98,26 @@ fn usize_lit(v: usize) -> Literal {
     Literal::usize_unsuffixed(v)
 }
 
-/// Straight-line code for a tape: instruction `k` writes `v[k]` of one local array (a `let`
-/// per instruction would nest thousands of lexical scopes, which debuggers' scope trees, and
-/// LLVM's, do not survive), then the outputs are stored.
+/// How many of a tape's locals one `let` declares (see [`tape_body`]).
+const LOCALS_PER_LET: usize = 64;
+
+/// Straight-line code for a tape: instruction `k` assigns the local `vk` once, then the
+/// outputs are stored.
+///
+/// The locals are declared uninitialised, [`LOCALS_PER_LET`] to a `let [v0, v1, ..]: [f64; N]`,
+/// and assigned in order: plain SSA values that rustc and LLVM handle in near-linear time.
+/// Both other shapes cost more. One local array indexed by constants (`v[k] = ...`) made rustc
+/// type-check and bounds-check every access and LLVM split the array into scalars: the pump's
+/// model took 37 s of release rustc instead of 11. A `let` per instruction nests a lexical
+/// scope per instruction, and rustc overflows its stack on the thousands of nested debug-info
+/// scopes.
 fn tape_body(tape: &Tape, input: &TokenStream, out: &TokenStream) -> TokenStream {
-    let v = |k: u32| {
-        let k = usize_lit(k as usize);
-        quote!(v[#k])
-    };
-    let n = usize_lit(tape.ops.len().max(1));
+    let v = |k: u32| format_ident!("v{}", k);
+    let declarations = (0..tape.ops.len()).step_by(LOCALS_PER_LET).map(|start| {
+        let locals = (start..tape.ops.len().min(start + LOCALS_PER_LET)).map(|k| v(k as u32));
+        let n = usize_lit(locals.len());
+        quote!(let [#(#locals),*]: [f64; #n];)
+    });
     let lets = tape.ops.iter().enumerate().map(|(k, op)| {
         let name = v(k as u32);
         let expr = match *op {
@@ -168,7 +179,7 @@ fn tape_body(tape: &Tape, input: &TokenStream, out: &TokenStream) -> TokenStream
         let (k, s) = (usize_lit(k), v(slot as u32));
         quote!(#out[#k] = #s;)
     });
-    quote!(let mut v = [0.0_f64; #n]; #(#lets)* #(#stores)*)
+    quote!(#(#declarations)* #(#lets)* #(#stores)*)
 }
 
 /// `fn name(x: &[f64; NI], out: &mut [f64; NO])` computing `tape`.
@@ -178,7 +189,7 @@ fn kernel_fn(name: &syn::Ident, doc: &str, tape: &Tape, n_in: usize) -> TokenStr
     let unused = tape.ops.is_empty().then(|| quote!(let _ = x;));
     quote! {
         #[doc = #doc]
-        #[allow(clippy::all, unused_variables, unused_mut, reason = "generated straight-line code")]
+        #[allow(clippy::all, unused_variables, reason = "generated straight-line code")]
         fn #name(x: &[f64; #ni], out: &mut [f64; #no]) {
             #unused
             #body
@@ -213,7 +224,7 @@ fn program_fn(name: &syn::Ident, doc: &str, p: &Program) -> TokenStream {
     let body = tape_body(&tape, &quote!(x), &quote!(out));
     quote! {
         #[doc = #doc]
-        #[allow(clippy::all, unused_variables, unused_mut, reason = "generated straight-line code")]
+        #[allow(clippy::all, unused_variables, reason = "generated straight-line code")]
         fn #name(t: f64, params: &[f64], out: &mut [f64]) {
             let x: [f64; #n_in] = [#(#inputs),*];
             let Ok(out) = <&mut [f64; #n_out]>::try_from(out) else { return };
@@ -542,5 +553,67 @@ fn module(
         #data_fn
         #(#frame_fns)*
         #(#fns)*
+    }
+}
+
+/// The size of one kernel's generated code: what the emitter's snapshot pins and
+/// `examples/kernel_sizes` prints.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct KernelSize {
+    /// The kernel's name.
+    pub name: String,
+    /// Its inputs.
+    pub inputs: usize,
+    /// Its residual outputs.
+    pub rows: usize,
+    /// Instructions of its residual code.
+    pub residual_ops: usize,
+    /// Its Jacobian entries.
+    pub jacobian_entries: usize,
+    /// Instructions of its Jacobian code.
+    pub jacobian_ops: usize,
+    /// Instructions of its acceleration-level code.
+    pub accel_ops: usize,
+}
+
+/// The size of every kernel of `dae`, in the order of its kernels.
+pub fn kernel_sizes(dae: &Dae) -> Vec<KernelSize> {
+    dae.kernels
+        .iter()
+        .map(|k| {
+            let ops = |e: Vec<crate::dag::ExprId>| Tape::new(&k.dag, &e).ops.len();
+            KernelSize {
+                name: k.name.clone(),
+                inputs: k.inputs.len(),
+                rows: k.residual.len(),
+                residual_ops: ops(k.residual.iter().map(|r| r.1).collect()),
+                jacobian_entries: k.jacobian.len(),
+                jacobian_ops: ops(k.jacobian.iter().map(|j| j.2).collect()),
+                accel_ops: ops(k.accel.iter().map(|a| a.1).collect()),
+            }
+        })
+        .collect()
+}
+
+impl KernelSize {
+    /// The header of [`KernelSize`]'s table rows.
+    pub const HEADER: &'static str =
+        "kernel                              inputs   rows  res ops  jac nnz  jac ops  acc ops";
+}
+
+impl std::fmt::Display for KernelSize {
+    /// One row of a table under [`KernelSize::HEADER`].
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{:<35} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8}",
+            self.name,
+            self.inputs,
+            self.rows,
+            self.residual_ops,
+            self.jacobian_entries,
+            self.jacobian_ops,
+            self.accel_ops
+        )
     }
 }

@@ -1,6 +1,6 @@
 //! The models of mbd compiled to Rust simulators by this crate's `build.rs` (through
-//! `mbd_compiler::Builder`). Readable copies of the generated code are checked in under
-//! `emitted/`; a test fails when they are stale.
+//! `mbd_compiler::Builder`). `emitted/` holds the generated code of `double_pendulum` whole and
+//! every model's code size, hash and kernel sizes; a test fails when they are stale.
 
 /// The paper's SDOF magnetic bearing, Table 1 and Eq. 21 (`models/sdof_amb.mbd`).
 #[allow(clippy::all, reason = "generated")]

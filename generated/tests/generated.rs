@@ -1,6 +1,6 @@
 //! The compiled models against the interpreter (the same kernels from tapes), their Jacobians
-//! against finite differences, and the checked-in copies of the generated code against a fresh
-//! emission.
+//! against finite differences, and the emitter's output against its golden file and its
+//! statistics under `emitted/`.
 
 use std::path::Path;
 
@@ -103,28 +103,67 @@ fn compiled_jacobians_equal_central_differences() {
     }
 }
 
+/// The model whose generated code is checked in whole, as a readable golden file; the
+/// others are pinned by [`STATISTICS`].
+const GOLDEN: &str = "double_pendulum";
+
+/// Per model: the generated code's lines, bytes and hash, and each kernel's size.
+const STATISTICS: &str = "emitted/statistics.txt";
+
+/// FNV-1a, 64 bits: a content hash that is the same on every machine and Rust version.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// A change to the emitter shows here as a readable diff: the golden file's lines, and for
+/// every model its code's size and hash and each kernel's instructions and entries.
 #[test]
-fn checked_in_copies_of_the_generated_code_are_current_and_emission_is_deterministic() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("emitted");
-    let mut stale = Vec::new();
+fn emission_is_deterministic_and_matches_the_golden_file_and_the_statistics() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut statistics = String::new();
+    let mut golden = None;
     for name in MODELS {
-        let code = mbd_compiler::compile_source(&source(name), mbd_compiler::Style::Plain)
-            .unwrap_or_else(|e| panic!("{e}"));
-        let again = mbd_compiler::compile_source(&source(name), mbd_compiler::Style::Plain)
-            .unwrap_or_else(|e| panic!("{e}"));
-        assert!(code == again, "{name}: two emissions differ");
-        let path = dir.join(format!("{name}.rs"));
-        if std::env::var_os("MBD_BLESS").is_some() {
-            std::fs::write(&path, &code).unwrap_or_else(|e| panic!("{e}"));
-            continue;
+        let emit = || {
+            mbd_compiler::compile_source(&source(name), mbd_compiler::Style::Plain)
+                .unwrap_or_else(|e| panic!("{e}"))
+        };
+        let code = emit();
+        assert!(code == emit(), "{name}: two emissions differ");
+        let model = mbd_compiler::check_source(&source(name))
+            .unwrap_or_else(|f| panic!("{}", f.render(mbd_compiler::Style::Plain)));
+        let dae = mbd_compiler::lower::lower(&model).unwrap_or_else(|e| panic!("{e}"));
+        statistics += &format!(
+            "{name}: {} lines, {} bytes, fnv1a {:016x}\n    {}\n",
+            code.lines().count(),
+            code.len(),
+            fnv1a(code.as_bytes()),
+            mbd_compiler::emit::KernelSize::HEADER
+        );
+        for size in mbd_compiler::emit::kernel_sizes(&dae) {
+            statistics += &format!("    {size}\n");
         }
-        if std::fs::read_to_string(&path).ok().as_deref() != Some(code.as_str()) {
-            stale.push(format!("generated/emitted/{name}.rs"));
+        if *name == GOLDEN {
+            golden = Some(code);
+        }
+    }
+    let golden = golden.expect("the golden model is compiled");
+    let files = [
+        (format!("emitted/{GOLDEN}.rs"), golden),
+        (STATISTICS.to_string(), statistics),
+    ];
+    let mut stale = Vec::new();
+    for (path, text) in files {
+        if std::env::var_os("MBD_BLESS").is_some() {
+            std::fs::write(dir.join(&path), &text).unwrap_or_else(|e| panic!("{path}: {e}"));
+        } else if std::fs::read_to_string(dir.join(&path)).ok().as_deref() != Some(text.as_str()) {
+            stale.push(format!("generated/{path}"));
         }
     }
     assert!(
         stale.is_empty(),
-        "stale generated code: {}. Refresh with `MBD_BLESS=1 cargo test -p mbd-models`.",
+        "stale: {}. Review the change, then refresh with `MBD_BLESS=1 cargo test -p mbd-models`.",
         stale.join(", ")
     );
 }
