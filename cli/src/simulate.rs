@@ -12,8 +12,8 @@ use std::time::{Duration, Instant};
 use indicatif::{ProgressBar, ProgressStyle};
 use mbd_compiler::{Source, Style};
 use mbd_runtime::{
-    BodyUnknowns, Carrier, CoRotating, CsvSink, Header, IntegrateError, Integrator, Method, Model,
-    Options, Progress, RadauCosts, Sink, SparseLuKind, Spin, Statistics, Tolerance,
+    CoRotating, CsvSink, Header, IntegrateError, Integrator, Method, Model, Options, Progress,
+    RadauCosts, Sink, SparseLuKind, Statistics, Tolerance,
 };
 
 use crate::plot;
@@ -198,90 +198,13 @@ fn parse_pair(text: &str, form: &str) -> Result<[f64; 2], String> {
 /// The most output rows a run may ask for (a typo in `--dt-out` should not fill the disk).
 const MAX_ROWS: f64 = 1e8;
 
-/// The bodies of `m` that spin at t = 0, found by the compiler's names of their unknowns:
-/// `<body>.l0` … `<body>.l3` (λ) and `<body>.dl0` … `<body>.dl3` (its rate), in a row.
-pub fn spins(m: &dyn Model) -> Result<Vec<Spin>, String> {
-    let (y0, _) = m
-        .initial(0.0)
-        .map_err(|e| format!("the initial values: {e}"))?;
-    let names = m.unknown_names();
-    let index = index_of(&names);
-    let in_a_row = |body: &str, stem: &str, at: usize| {
-        (0..4).all(|k| index.get(format!("{body}.{stem}{k}").as_str()) == Some(&(at + k)))
-    };
-    Ok(names
-        .iter()
-        .enumerate()
-        .filter_map(|(lambda, name)| {
-            let body = name.strip_suffix(".l0")?;
-            let rate = *index.get(format!("{body}.dl0").as_str())?;
-            if !(in_a_row(body, "l", lambda) && in_a_row(body, "dl", rate)) {
-                return None;
-            }
-            Spin::from_initial(&y0, lambda, rate)
-        })
-        .collect())
-}
-
-/// Each name's index.
-fn index_of(names: &[String]) -> std::collections::HashMap<&str, usize> {
-    names
-        .iter()
-        .enumerate()
-        .map(|(i, n)| (n.as_str(), i))
-        .collect()
-}
-
-/// The bodies of `m`, found by the compiler's names of their unknowns: `<body>.x`, `.y`, `.z`,
-/// `.l0` … `.l3` and `.vx`, `.vy`, `.vz`, `.dl0` … `.dl3`, each run in a row.
-pub fn bodies(m: &dyn Model) -> Vec<BodyUnknowns> {
-    let names = m.unknown_names();
-    let index = index_of(&names);
-    let run = |body: &str, names: &[&str]| -> Option<usize> {
-        let at = *index.get(format!("{body}.{}", names[0]).as_str())?;
-        let in_a_row = names
-            .iter()
-            .enumerate()
-            .all(|(k, n)| index.get(format!("{body}.{n}").as_str()) == Some(&(at + k)));
-        in_a_row.then_some(at)
-    };
-    names
-        .iter()
-        .filter_map(|name| {
-            let body = name.strip_suffix(".x")?;
-            Some(BodyUnknowns {
-                position: run(body, &["x", "y", "z"])?,
-                velocity: run(body, &["vx", "vy", "vz"])?,
-                lambda: run(body, &["l0", "l1", "l2", "l3"])?,
-                rate: run(body, &["dl0", "dl1", "dl2", "dl3"])?,
-            })
-        })
-        .collect()
-}
-
-/// `m` with every body that spins at t = 0 ([`spins`]) integrated relative to its spin, and,
-/// with `carrier`, every body ([`bodies`]) relative to that frame of the model (a moving
-/// base: the iteration matrix then turns with neither).
+/// `m` with every body that spins at t = 0 integrated relative to its spin, and, with
+/// `carrier`, every body relative to that frame of the model (a moving base: the iteration
+/// matrix then turns with neither); the model's description says which unknowns are whose
+/// ([`CoRotating::described`]).
 pub fn co_rotating(m: Box<dyn Model>, carrier: Option<&str>) -> Result<Box<dyn Model>, String> {
-    let spins = spins(&*m)?;
-    let carrier = match carrier {
-        None => None,
-        Some(name) => {
-            let frames = m.frame_names();
-            let frame = frames.iter().position(|f| f == name).ok_or_else(|| {
-                format!(
-                    "the model has no frame `{name}` to integrate its bodies relative to (its frames: {})",
-                    frames.join(", ")
-                )
-            })?;
-            Some(Carrier {
-                frame,
-                bodies: bodies(&*m),
-            })
-        }
-    };
     Ok(Box::new(
-        CoRotating::with_carrier(m, spins, carrier).map_err(|e| e.to_string())?,
+        CoRotating::described(m, carrier).map_err(|e| e.to_string())?,
     ))
 }
 
@@ -539,8 +462,9 @@ fn interpreted(path: &Path) -> Result<Box<dyn Model>, String> {
 pub fn interpret(source: &Source) -> Result<Box<dyn Model>, String> {
     let checked = check(source)?;
     let dae = mbd_compiler::lower::lower(&checked).map_err(|e| format!("{}: {e}", source.name))?;
-    let model =
-        mbd_compiler::interp::interpret(&dae).map_err(|e| format!("{}: {e}", source.name))?;
+    let layout = mbd_compiler::lower::layout(&dae).map_err(|e| format!("{}: {e}", source.name))?;
+    let model = mbd_runtime::Assembled::new(layout, mbd_compiler::interp::Tapes::new(&dae))
+        .map_err(|e| format!("{}: {e}", source.name))?;
     Ok(Box::new(model))
 }
 

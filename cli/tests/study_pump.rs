@@ -393,22 +393,14 @@ fn the_co_rotating_jacobian_equals_central_differences() {
 #[test]
 fn the_deck_relative_iteration_matrix_does_not_turn_with_the_deck() {
     let model = pump_on_a_moving_deck();
-    let spins = mbd_cli::simulate::spins(&*model).unwrap_or_else(|e| panic!("{e}"));
-    let carrier = mbd_runtime::Carrier {
-        frame: model
-            .frame_names()
-            .iter()
-            .position(|f| f == "deck")
-            .expect("a deck"),
-        bodies: mbd_cli::simulate::bodies(&*model),
-    };
+    let description = model.description().expect("described");
     assert_eq!(
-        carrier.bodies.len(),
+        description.bodies.len(),
         19,
         "the casing and the shaft's 18 nodes"
     );
-    let m = mbd_runtime::CoRotating::with_carrier(model, spins, Some(carrier))
-        .unwrap_or_else(|e| panic!("{e}"));
+    let m =
+        mbd_runtime::CoRotating::described(model, Some("deck")).unwrap_or_else(|e| panic!("{e}"));
     let (still, turned) = matrix_changes(&m, [0.75, 2.25]);
     println!(
         "half a deck period changes the deck's matrix by {still:e}, the model's by {turned:e}"
@@ -429,10 +421,9 @@ fn the_deck_relative_iteration_matrix_does_not_turn_with_the_deck() {
 fn matrix_changes(m: &mbd_runtime::CoRotating<Box<dyn Model>>, times: [f64; 2]) -> (f64, f64) {
     let (mut y, yp) = m.initial(0.0).unwrap_or_else(|e| panic!("{e}"));
     let tilt = [0.005f64.cos(), 0.0, 0.0, 0.005f64.sin()];
-    for (i, name) in m.inner().unknown_names().iter().enumerate() {
-        if name.starts_with("rotor[") && name.ends_with(".l0") {
-            y[i..i + 4].copy_from_slice(&tilt);
-        }
+    let description = m.description().expect("described");
+    for node in description.shafts[0].nodes.iter() {
+        y[description[node.body].unknowns.orientation()].copy_from_slice(&tilt);
     }
     let cj = 1e3;
     let [(own1, model1), (own2, model2)] = times.map(|t| {
@@ -462,9 +453,10 @@ fn relative(a: &[f64], b: &[f64]) -> f64 {
 /// own matrix at the same states, y = T(t) ỹ, has turned with the rotor.
 #[test]
 fn the_co_rotating_iteration_matrix_does_not_turn_with_the_rotor() {
-    let spins = mbd_cli::simulate::spins(&*compiled_pump()).unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(spins.len(), 18, "the shaft's 18 nodes spin");
-    let m = mbd_runtime::CoRotating::new(compiled_pump(), spins).unwrap_or_else(|e| panic!("{e}"));
+    let pump = compiled_pump();
+    let spinning = pump.description().map(|d| d.spinning_bodies().count());
+    assert_eq!(spinning, Some(18), "the shaft's 18 nodes spin");
+    let m = mbd_runtime::CoRotating::described(pump, None).unwrap_or_else(|e| panic!("{e}"));
     let (still, turned) = matrix_changes(&m, [0.0123, 0.0173]);
     println!(
         "a quarter turn changes the co-rotating matrix by {still:e}, the model's by {turned:e}"
@@ -482,14 +474,11 @@ fn the_co_rotating_iteration_matrix_does_not_turn_with_the_rotor() {
 /// motion relative to its steady spin is microns and microradians).
 #[test]
 fn co_rotating_quaternions_stay_put_while_the_rotor_turns() {
-    let index = |m: &dyn Model, name: &str| {
-        m.unknown_names()
-            .iter()
-            .position(|n| n.starts_with(name))
-            .unwrap_or_else(|| panic!("no unknown {name}"))
-    };
     let run = |m: Box<dyn Model>| -> Vec<f64> {
-        let l0 = index(&*m, "rotor[8].l0"); // the node of the motor disk, 0.40 m
+        // The node of the motor disk, 0.40 m.
+        let description = m.description().expect("described");
+        let motor = description.shafts[0].nodes[8].body;
+        let l0 = description[motor].unknowns.orientation().start;
         let options = Options::with_tolerances(1e-6, 1e-8);
         let mut integrator = Integrator::new(m, 0.0, options).unwrap_or_else(|e| panic!("{e}"));
         let mut solution = Solution::new();

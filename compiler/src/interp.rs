@@ -1,20 +1,14 @@
 //! The interpreter: the lowered kernels evaluated from tapes, so that a `.mbd` file runs
-//! without rustc. It is an [`Assembled`] model whose [`Kernels`] are [`Tapes`]; generated
+//! without rustc. With the model's [`crate::lower::layout`], its [`Tapes`] are what the
+//! runtime assembles into a model (`mbd_runtime::Assembled::new(layout, tapes)`); generated
 //! simulators are the same assembly with compiled kernels.
 
 use std::cell::RefCell;
 
+use mbd_contract::Kernels;
+
 use crate::dag::{ExprId, Func, Func2, Op, Tape};
-use crate::lower::{Dae, Input, LowerError, Program, layout};
-use mbd_runtime::assembly::{Assembled, Kernels};
-
-/// A lowered model run from tapes.
-pub type Interpreter = Assembled<Tapes>;
-
-/// Builds the interpreter of a lowered model.
-pub fn interpret(dae: &Dae) -> Result<Interpreter, LowerError> {
-    Ok(Assembled::new(layout(dae)?, Tapes::new(dae)))
-}
+use crate::lower::{Dae, Input, Program};
 
 /// A compiled tape and its own scratch (the constants stay in it from call to call).
 #[derive(Debug)]
@@ -66,7 +60,7 @@ pub struct Tapes {
     data: ProgramTape,
     frames: Vec<ProgramTape>,
     inputs: RefCell<Vec<f64>>,
-    sizes: (usize, usize),
+    max_outputs: usize,
 }
 
 impl Tapes {
@@ -96,11 +90,8 @@ impl Tapes {
             .chain(std::iter::once(&data.tape))
             .chain(frames.iter().map(|f| &f.tape));
         let outs = all.map(|t| t.code.outputs.len()).max().unwrap_or(0);
-        let inputs = dae
-            .kernels
-            .iter()
-            .map(|k| k.inputs.len())
-            .chain(std::iter::once(dae.params.len() + 1))
+        let inputs = (std::iter::once(&data).chain(&frames))
+            .map(|p| p.inputs.len())
             .max()
             .unwrap_or(0);
         Tapes {
@@ -108,7 +99,7 @@ impl Tapes {
             data,
             frames,
             inputs: RefCell::new(vec![0.0; inputs]),
-            sizes: (inputs, outs),
+            max_outputs: outs,
         }
     }
 
@@ -147,8 +138,8 @@ impl Kernels for Tapes {
         self.kernels[kernel].accel.eval(inputs, out);
     }
 
-    fn sizes(&self) -> (usize, usize) {
-        self.sizes
+    fn max_outputs(&self) -> usize {
+        self.max_outputs
     }
 }
 

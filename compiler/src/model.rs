@@ -12,6 +12,8 @@ use mbd_dsl::ast::{self, File};
 
 use crate::resolve::Symbols;
 
+pub use mbd_contract::description::{BearingLaw as Law, JointKind};
+
 /// A body: one declared with `body`, or node `node` of a shaft.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum BodyRef {
@@ -53,30 +55,10 @@ pub struct Param {
     pub name: String,
     /// Its default value.
     pub default: f64,
-}
-
-/// The kinds of joint.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum JointKind {
-    /// All six relative motions locked (6 equations).
-    Fixed,
-    /// Rotation about one axis free (5 equations).
-    Revolute,
-    /// Translation along one axis free (5 equations).
-    Prismatic,
-    /// Rotation free, the points coincide (3 equations).
-    Spherical,
-}
-
-impl JointKind {
-    /// Scalar constraint equations of the joint.
-    pub fn equations(self) -> usize {
-        match self {
-            JointKind::Fixed => 6,
-            JointKind::Revolute | JointKind::Prismatic => 5,
-            JointKind::Spherical => 3,
-        }
-    }
+    /// Its unit as the model states it, or empty.
+    pub unit: String,
+    /// Its doc comment, or empty.
+    pub doc: String,
 }
 
 /// A joint between two markers.
@@ -101,15 +83,6 @@ pub struct Shaft {
     pub nodes: Vec<f64>,
     /// For each disk: its name and the node it sits on.
     pub disks: Vec<(String, usize)>,
-}
-
-/// The force law of a magnetic bearing.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Law {
-    /// Eq. 11: F = k_x x − k_i i_c.
-    Linear,
-    /// Eq. 10, the differential electromagnet.
-    Nonlinear,
 }
 
 /// A magnetic bearing axis.

@@ -7,14 +7,18 @@
     reason = "matrix formulas read best with explicit indices"
 )]
 
-use mbd_compiler::interp::Interpreter;
 use mbd_runtime::{Integrator, Model, Options, Solution, check_jacobian};
+
+/// A model interpreted from its tapes.
+type Interpreter = mbd_runtime::Assembled<mbd_compiler::interp::Tapes>;
 
 fn interpreter(text: &str) -> Interpreter {
     let model = mbd_compiler::check_source(&mbd_compiler::Source::new("test.mbd", text))
         .unwrap_or_else(|f| panic!("{}", f.render(mbd_compiler::Style::Plain)));
     let dae = mbd_compiler::lower::lower(&model).unwrap_or_else(|e| panic!("{e}"));
-    mbd_compiler::interp::interpret(&dae).unwrap_or_else(|e| panic!("{e}"))
+    let layout = mbd_compiler::lower::layout(&dae).unwrap_or_else(|e| panic!("{e}"));
+    mbd_runtime::Assembled::new(layout, mbd_compiler::interp::Tapes::new(&dae))
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// A compound pendulum: its centre of mass L from a pivot on the global y axis.
@@ -235,15 +239,15 @@ fn free_top_flips_with_the_analytic_period_and_conserves_energy_and_momentum_ove
     // Energy and angular momentum over 1000 revolutions (|ω| = 2 rad/s), from the state.
     let revolutions = 1000.0 * 2.0 * std::f64::consts::PI / 2.0;
     let times: Vec<f64> = (0..=revolutions as usize).map(|k| k as f64).collect();
-    let solution = simulate(interpreter(TOP), &times, 1e-9);
-    let names = solution.unknown_names.clone();
-    let idx = |s: &str| {
-        names
-            .iter()
-            .position(|n| n == s)
-            .unwrap_or_else(|| panic!("{s}"))
-    };
-    let (l0, dl0) = (idx("b.l0"), idx("b.dl0"));
+    let top = interpreter(TOP);
+    let description = top.description().expect("described");
+    let b = description
+        .bodies
+        .iter()
+        .find(|b| b.name == "b")
+        .expect("body `b`");
+    let (l0, dl0) = (b.unknowns.orientation().start, b.unknowns.rates().start);
+    let solution = simulate(top, &times, 1e-9);
     let mut worst_e = 0.0_f64;
     let mut worst_l = 0.0_f64;
     let l_global0 = [inertia[0] * w0[0], inertia[1] * w0[1], inertia[2] * w0[2]];

@@ -10,10 +10,13 @@
     reason = "matrix formulas read best with explicit indices"
 )]
 
+use mbd_runtime::contract::description::{BodyPart, BodyUnknowns, UnknownOf};
 use std::f64::consts::PI;
 
-use mbd_compiler::interp::Interpreter;
 use mbd_runtime::{Integrator, Model, Options, Solution, check_jacobian};
+
+/// A model interpreted from its tapes.
+type Interpreter = mbd_runtime::Assembled<mbd_compiler::interp::Tapes>;
 
 fn checked(name: &str, text: &str) -> mbd_compiler::CheckedModel {
     mbd_compiler::check_source(&mbd_compiler::Source::new(name, text))
@@ -23,7 +26,9 @@ fn checked(name: &str, text: &str) -> mbd_compiler::CheckedModel {
 fn interpreter(text: &str) -> Interpreter {
     let dae =
         mbd_compiler::lower::lower(&checked("test.mbd", text)).unwrap_or_else(|e| panic!("{e}"));
-    mbd_compiler::interp::interpret(&dae).unwrap_or_else(|e| panic!("{e}"))
+    let layout = mbd_compiler::lower::layout(&dae).unwrap_or_else(|e| panic!("{e}"));
+    mbd_runtime::Assembled::new(layout, mbd_compiler::interp::Tapes::new(&dae))
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn reference_model(name: &str) -> String {
@@ -60,31 +65,40 @@ fn reference_value(file: &str, section: &str, index: usize, key: &str) -> f64 {
     panic!("{file}: no `{key}` in [{section}] #{index}")
 }
 
-/// A typical magnitude of each unknown, from its name: positions 5e-5 m, quaternion parts
-/// 5e-5 (so a bearing's gap stays well inside the pump's 0.5 mm air gap), loop states 1e-5, velocities and multipliers 1 (the residual is at most quadratic
-/// in them, so central differences are exact in them for any step, and a large step keeps
-/// their round-off small).
+/// A typical magnitude of each unknown, from what it belongs to: positions 5e-5 m, quaternion
+/// parts 5e-5 (so a bearing's gap stays well inside the pump's 0.5 mm air gap), loop states
+/// 1e-5, velocities and multipliers 1 (the residual is at most quadratic in them, so central
+/// differences are exact in them for any step, and a large step keeps their round-off small).
 fn scales(m: &dyn Model) -> Vec<f64> {
-    m.unknown_names()
-        .iter()
-        .map(|n| {
-            let last = n.rsplit('.').next().unwrap_or("");
-            if n.starts_with("mu.") || n.starts_with("eta.") {
-                1.0
-            } else if ["x", "y", "z"].contains(&last) || is_quaternion(n) {
-                5e-5
-            } else if last.starts_with('v') || last.starts_with("dl") {
-                1.0
-            } else {
-                1e-5
-            }
+    let description = m.description().expect("an interpreted model is described");
+    let unknowns = description.unknowns.iter();
+    unknowns
+        .map(|u| match u.of {
+            UnknownOf::Multiplier { .. } => 1.0,
+            UnknownOf::Body { part, .. } => match part {
+                BodyPart::Position | BodyPart::Orientation => 5e-5,
+                BodyPart::Velocity | BodyPart::Rate => 1.0,
+            },
+            UnknownOf::BearingState { .. } => 1e-5,
         })
         .collect()
 }
 
-/// Whether an unknown is a component of a body's quaternion (`<body>.l0` … `.l3`).
-fn is_quaternion(name: &str) -> bool {
-    matches!(name.rsplit('.').next(), Some("l0" | "l1" | "l2" | "l3"))
+/// Whether each unknown is a component of a body's quaternion.
+fn quaternions(m: &dyn Model) -> Vec<bool> {
+    let description = m.description().expect("an interpreted model is described");
+    let unknowns = description.unknowns.iter();
+    unknowns
+        .map(|u| {
+            matches!(
+                u.of,
+                UnknownOf::Body {
+                    part: BodyPart::Orientation,
+                    ..
+                }
+            )
+        })
+        .collect()
 }
 
 /// Every rotor-bearing element at once, between tilted, moving bodies and a moving frame: an
@@ -148,8 +162,8 @@ fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_state
             let names = m.unknown_names();
             let h: Vec<f64> = scale
                 .iter()
-                .zip(&names)
-                .map(|(s, name)| if is_quaternion(name) { 1e-5 } else { 3e-3 * s })
+                .zip(quaternions(&m))
+                .map(|(s, quaternion)| if quaternion { 1e-5 } else { 3e-3 * s })
                 .collect();
             let t = 0.3 + trial as f64;
             let check = check_jacobian(&m, t, &y, &yp, 40.0, &h, 1e-9);
@@ -172,7 +186,12 @@ fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_state
             if trial == 0 {
                 let mut values = vec![0.0; m.pattern().nnz()];
                 m.jacobian(t, &y, &yp, 40.0, &mut values);
-                for col in (0..n).filter(|&c| names[c].ends_with(".l0")).take(3) {
+                let description = m.description().expect("described");
+                let l0 = description
+                    .bodies
+                    .iter()
+                    .map(|b| b.unknowns.orientation().start);
+                for col in l0.take(3) {
                     let entry = m
                         .pattern()
                         .col_range(col)
@@ -238,6 +257,9 @@ impl Model for Skewed<'_> {
     fn param_names(&self) -> Vec<String> {
         self.inner.param_names()
     }
+    fn description(&self) -> Option<&mbd_runtime::Description> {
+        self.inner.description()
+    }
     fn set_param(&mut self, name: &str, _: f64) -> Result<(), mbd_runtime::ParamError> {
         Err(mbd_runtime::ParamError::Unknown {
             name: name.to_string(),
@@ -295,13 +317,11 @@ fn static_solution(m: &Interpreter) -> Vec<f64> {
     panic!("Newton did not converge");
 }
 
-fn unknown(m: &Interpreter, y: &[f64], name: &str) -> f64 {
-    let names = m.unknown_names();
-    let i = names
-        .iter()
-        .position(|n| n == name)
-        .unwrap_or_else(|| panic!("no unknown {name}"));
-    y[i]
+/// The unknowns of node `k` of the model's first shaft.
+fn node(m: &Interpreter, k: usize) -> BodyUnknowns {
+    let description = m.description().expect("an interpreted model is described");
+    let body = description.shafts[0].nodes[k].body;
+    description[body].unknowns
 }
 
 /// A clamped steel bar (tests/reference/cantilever.toml [statics]) of `elements` Timoshenko
@@ -341,12 +361,12 @@ fn timoshenko_cantilever_statics_are_exact_for_any_number_of_elements() {
     let extension = axial * l / (e * area);
     let twist = torque * l / (g * 2.0 * i);
     for elements in [1, 2, 5, 12] {
-        let tip = format!("bar[{elements}]");
         let m = interpreter(&cantilever(elements, "force tip on bar @ 0.8 = [0, 0, 1]"));
         let y = static_solution(&m);
-        let w = unknown(&m, &y, &format!("{tip}.z"));
+        let tip = node(&m, elements);
+        let w = y[tip.position().start + 2];
         // λ ≈ [1, θ/2]: the small rotation about y.
-        let theta = 2.0 * unknown(&m, &y, &format!("{tip}.l2"));
+        let theta = 2.0 * y[tip.orientation().start + 2];
         assert!(
             (w / deflection - 1.0).abs() < 1e-7,
             "{elements} elements: tip deflection {w:e}, exact {deflection:e}"
@@ -360,7 +380,7 @@ fn timoshenko_cantilever_statics_are_exact_for_any_number_of_elements() {
             "force pull on bar @ 0.8 = [100, 0, 0]",
         ));
         let y = static_solution(&m);
-        let dx = unknown(&m, &y, &format!("{tip}.x")) - l;
+        let dx = y[node(&m, elements).position().start] - l;
         assert!(
             (dx / extension - 1.0).abs() < 1e-7,
             "{elements} elements: extension {dx:e}, exact {extension:e}"
@@ -370,7 +390,7 @@ fn timoshenko_cantilever_statics_are_exact_for_any_number_of_elements() {
             "torque turn on bar @ 0.8 = [1, 0, 0]",
         ));
         let y = static_solution(&m);
-        let phi = 2.0 * unknown(&m, &y, &format!("{tip}.l1"));
+        let phi = 2.0 * y[node(&m, elements).orientation().start + 1];
         assert!(
             (phi / twist - 1.0).abs() < 1e-6,
             "{elements} elements: twist {phi:e}, exact {twist:e}"
@@ -483,7 +503,7 @@ shaft rotor {
 fn lumped_shaft_masses_and_inertias_add_up_to_the_shafts() {
     let model = checked("overhung.mbd", OVERHUNG);
     let dae = mbd_compiler::lower::lower(&model).unwrap_or_else(|e| panic!("{e}"));
-    let params: Vec<f64> = dae.params.iter().map(|p| p.1).collect();
+    let params = dae.defaults();
     let data = dae.data.eval(&params, 0.0);
     let body_kernel = dae
         .kernels

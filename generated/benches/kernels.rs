@@ -8,7 +8,10 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use mbd_runtime::{FiniteDifference, Model};
 
-fn interpreted(name: &str) -> mbd_compiler::interp::Interpreter {
+/// A model interpreted from its tapes.
+type Interpreter = mbd_runtime::Assembled<mbd_compiler::interp::Tapes>;
+
+fn interpreted(name: &str) -> Interpreter {
     let text = std::fs::read_to_string(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("models/{name}.mbd")),
     )
@@ -16,7 +19,9 @@ fn interpreted(name: &str) -> mbd_compiler::interp::Interpreter {
     let model = mbd_compiler::check_source(&mbd_compiler::Source::new(name, text))
         .unwrap_or_else(|f| panic!("{}", f.render(mbd_compiler::Style::Plain)));
     let dae = mbd_compiler::lower::lower(&model).unwrap_or_else(|e| panic!("{e}"));
-    mbd_compiler::interp::interpret(&dae).unwrap_or_else(|e| panic!("{e}"))
+    let layout = mbd_compiler::lower::layout(&dae).unwrap_or_else(|e| panic!("{e}"));
+    mbd_runtime::Assembled::new(layout, mbd_compiler::interp::Tapes::new(&dae))
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn bench(c: &mut Criterion) {

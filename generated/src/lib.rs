@@ -53,14 +53,14 @@ macro_rules! registry {
         /// use mbd_runtime::Model;
         ///
         /// for name in mbd_models::COMPILED {
-        ///     let model = mbd_models::compiled(name).expect("listed").expect("pattern");
+        ///     let model = mbd_models::compiled(name).expect("listed").expect("a valid layout");
         ///     assert!(model.n_unknowns() > 0);
         /// }
         /// assert!(mbd_models::compiled("no_such_model").is_none());
         /// ```
         pub fn compiled(
             name: &str,
-        ) -> Option<Result<Box<dyn mbd_runtime::Model>, mbd_runtime::PatternError>> {
+        ) -> Option<Result<Box<dyn mbd_runtime::Model>, mbd_runtime::LayoutError>> {
             match name {
                 $(stringify!($name) => Some(
                     $name::model(&$name::Params::default())

@@ -6,6 +6,9 @@ use std::path::Path;
 
 use mbd_runtime::Model;
 
+/// A model interpreted from its tapes.
+type Interpreter = mbd_runtime::Assembled<mbd_compiler::interp::Tapes>;
+
 fn source(name: &str) -> mbd_compiler::Source {
     let path = format!("models/{name}.mbd");
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(&path))
@@ -13,11 +16,13 @@ fn source(name: &str) -> mbd_compiler::Source {
     mbd_compiler::Source::new(path, text)
 }
 
-fn interpreted(name: &str) -> mbd_compiler::interp::Interpreter {
+fn interpreted(name: &str) -> Interpreter {
     let model = mbd_compiler::check_source(&source(name))
         .unwrap_or_else(|f| panic!("{}", f.render(mbd_compiler::Style::Plain)));
     let dae = mbd_compiler::lower::lower(&model).unwrap_or_else(|e| panic!("{e}"));
-    mbd_compiler::interp::interpret(&dae).unwrap_or_else(|e| panic!("{e}"))
+    let layout = mbd_compiler::lower::layout(&dae).unwrap_or_else(|e| panic!("{e}"));
+    mbd_runtime::Assembled::new(layout, mbd_compiler::interp::Tapes::new(&dae))
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn compiled(name: &str) -> Box<dyn Model> {

@@ -1,124 +1,14 @@
-//! Assembly of element kernels into a [`Model`]: the index tables that say where each kernel
-//! input comes from and where each output goes, the residual and Jacobian assembly, and
+//! Assembly of element kernels into a [`Model`] by a [`Layout`]'s index tables (see
+//! [`mbd_contract::Layout`] for the sum it computes): the residual and Jacobian assembly, and
 //! consistent initial values. Shared by the interpreter and by generated simulators, which
 //! differ only in how they evaluate a kernel ([`Kernels`]).
-//!
-//! The model is `F(t, y, y') = Σ_instances scatter(kernel(gather(t, y, y', data, params,
-//! frames)))`: each instance gathers its inputs, its kernel computes its residual
-//! contributions, which are added into global rows; the Jacobian
-//! `∂F/∂y + c_j ∂F/∂y'` is assembled the same way from the kernels' derivative outputs, each
-//! entry scaled by `c_j` when it is a derivative with respect to a rate.
 
 use std::cell::RefCell;
 
+use mbd_contract::{Description, InstanceLayout, Kernels, Layout, LayoutError, Src};
+
 use crate::linear::{DenseLu, LinearSolver};
 use crate::{CscPattern, Model, ModelError, ParamError};
-
-/// Where a kernel input's value comes from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Src {
-    /// Unknown `i`.
-    Y(usize),
-    /// The rate of unknown `i`.
-    Yp(usize),
-    /// Per-instance data slot `i`.
-    Data(usize),
-    /// Param `i`.
-    Param(usize),
-    /// Time.
-    Time,
-    /// Frame value `i` (21 per frame: q, q̇, q̈).
-    Frame(usize),
-}
-
-impl Src {
-    /// Whether the value stays the same between evaluations (data and params change only
-    /// by [`Model::set_param`]).
-    fn is_constant(self) -> bool {
-        matches!(self, Src::Data(_) | Src::Param(_))
-    }
-}
-
-/// One element instance: its kernel and index tables.
-#[derive(Clone, Debug, PartialEq)]
-pub struct InstanceLayout {
-    /// Which kernel.
-    pub kernel: usize,
-    /// Where each input comes from.
-    pub inputs: Vec<Src>,
-    /// The global row of each residual output (`None`: not a residual row — a frame's row,
-    /// or an output column).
-    pub rows: Vec<Option<usize>>,
-    /// For output kernels: the output column of each residual output.
-    pub output_cols: Vec<usize>,
-    /// For each Jacobian output: its value slot in the pattern and whether it is a
-    /// derivative with respect to a rate (scaled by `c_j`).
-    pub jac: Vec<Option<(usize, bool)>>,
-    /// The global constraint index of each acceleration-level output.
-    pub accel: Vec<usize>,
-}
-
-/// Everything about a model except its kernels' formulas.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Layout {
-    /// Names of the unknowns.
-    pub unknowns: Vec<String>,
-    /// Which unknowns are differential.
-    pub differential: Vec<bool>,
-    /// Params: names and defaults.
-    pub params: Vec<(String, f64)>,
-    /// Output column names.
-    pub outputs: Vec<String>,
-    /// Number of per-instance data slots.
-    pub data: usize,
-    /// The frames' names, ground first (frame `i`'s motion is [`Src::Frame`] `21 i..21 i + 21`).
-    pub frames: Vec<String>,
-    /// The instances.
-    pub instances: Vec<InstanceLayout>,
-    /// The Jacobian's pattern.
-    pub pattern: CscPattern,
-    /// For each body: index of its q block and data slot of its initial q, w (14 values).
-    pub bodies: Vec<(usize, usize)>,
-    /// Number of scalar constraints.
-    pub constraints: usize,
-    /// Index of μ_0 (η_0 is `mu + constraints`).
-    pub mu: usize,
-    /// The transfer-function states (differential, initially zero; each one's residual row
-    /// is ẋ − (A x + B u), linear in ẋ with coefficient one).
-    pub states: std::ops::Range<usize>,
-    /// Data slots that must not be zero, each with what a zero would break (the leading
-    /// denominator coefficient of a transfer function whose coefficients use params).
-    pub guards: Vec<(usize, String)>,
-}
-
-impl Layout {
-    /// Why `data` is not a valid model, if it is not: a data slot that is not finite, or a
-    /// guarded slot that is zero.
-    pub fn invalid(&self, data: &[f64]) -> Option<String> {
-        if let Some((slot, why)) = self.guards.iter().find(|(slot, _)| data[*slot] == 0.0) {
-            return Some(format!("{why} (data slot {slot} is zero)"));
-        }
-        data.iter()
-            .position(|x| !x.is_finite())
-            .map(|slot| format!("a value derived from the params is not finite (data slot {slot})"))
-    }
-}
-
-/// How a model evaluates its kernels.
-pub trait Kernels {
-    /// The per-instance data from the params.
-    fn data(&self, params: &[f64], data: &mut [f64]);
-    /// The motion of every frame at `t` (21 values each: q, q̇, q̈).
-    fn frames(&self, t: f64, params: &[f64], frames: &mut [f64]);
-    /// Kernel `kernel`'s residual outputs.
-    fn residual(&self, kernel: usize, inputs: &[f64], out: &mut [f64]);
-    /// Kernel `kernel`'s Jacobian outputs.
-    fn jacobian(&self, kernel: usize, inputs: &[f64], out: &mut [f64]);
-    /// Kernel `kernel`'s acceleration-level constraint outputs.
-    fn accel(&self, kernel: usize, inputs: &[f64], out: &mut [f64]);
-    /// The largest number of inputs and of outputs of any kernel (scratch sizes).
-    fn sizes(&self) -> (usize, usize);
-}
 
 struct Scratch {
     /// Every instance's inputs, instance `k`'s at `input_at[k]..input_at[k + 1]`: the data
@@ -145,10 +35,10 @@ struct Sources {
 
 impl Sources {
     fn new(layout: &Layout) -> Self {
-        let n = layout.unknowns.len();
+        let n = layout.n_unknowns();
         let data = 2 * n;
         let params = data + layout.data;
-        let time = params + layout.params.len();
+        let time = params + layout.description.params.len();
         let frames = time + 1;
         Sources {
             n,
@@ -156,7 +46,7 @@ impl Sources {
             params,
             time,
             frames,
-            len: frames + 21 * layout.frames.len(),
+            len: frames + 21 * layout.description.frames.len(),
         }
     }
 
@@ -233,12 +123,34 @@ impl Which {
 }
 
 impl<K: Kernels> Assembled<K> {
-    /// A model from its layout and kernels, with the params at their defaults.
-    pub fn new(layout: Layout, kernels: K) -> Self {
-        let (_, out) = kernels.sizes();
+    /// A model from its layout and kernels, with the params at their defaults; an error if
+    /// the layout's tables do not fit together.
+    pub fn new(layout: Layout, kernels: K) -> Result<Self, LayoutError> {
+        let defaults: Vec<f64> = layout
+            .description
+            .params
+            .iter()
+            .map(|p| p.default)
+            .collect();
+        Self::with_params(layout, kernels, &defaults)
+    }
+
+    /// A model from its layout and kernels with these param values, in the order of the
+    /// description's params; an error if the layout's tables do not fit together or the
+    /// number of values is not the number of params.
+    pub fn with_params(layout: Layout, kernels: K, values: &[f64]) -> Result<Self, LayoutError> {
+        layout.validate()?;
+        if values.len() != layout.description.params.len() {
+            return Err(LayoutError::Length {
+                table: "param values",
+                expected: layout.description.params.len(),
+                found: values.len(),
+            });
+        }
+        let out = kernels.max_outputs();
         let sources = Sources::new(&layout);
         let mut input_at = vec![0];
-        for inst in &layout.instances {
+        for inst in layout.instances.iter() {
             input_at.push(input_at.last().copied().unwrap_or(0) + inst.inputs.len());
         }
         let scratch = Scratch {
@@ -270,7 +182,7 @@ impl<K: Kernels> Assembled<K> {
                     .collect()
             })
             .collect();
-        let params = layout.params.iter().map(|p| p.1).collect();
+        let params = values.to_vec();
         let active = Which::ALL.map(|which| {
             let instances = layout.instances.iter().enumerate();
             instances
@@ -292,7 +204,7 @@ impl<K: Kernels> Assembled<K> {
         };
         model.kernels.data(&model.params, &mut model.data);
         model.store_constants();
-        model
+        Ok(model)
     }
 
     /// Copies the data and the params into their places in the sources block, and into
@@ -314,6 +226,14 @@ impl<K: Kernels> Assembled<K> {
     /// The layout.
     pub fn layout(&self) -> &Layout {
         &self.layout
+    }
+
+    /// Each body's q block (from the description) with the data slot of its initial values.
+    fn bodies(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let bodies = self.layout.description.bodies.iter();
+        bodies
+            .zip(self.layout.initial.iter())
+            .map(|(b, &initial)| (b.unknowns.q, initial))
     }
 
     /// The kernels.
@@ -385,7 +305,7 @@ impl<K: Kernels> Assembled<K> {
 
 impl<K: Kernels> Model for Assembled<K> {
     fn n_unknowns(&self) -> usize {
-        self.layout.unknowns.len()
+        self.layout.n_unknowns()
     }
 
     fn residual(&self, t: f64, y: &[f64], yp: &[f64], r: &mut [f64]) {
@@ -449,25 +369,22 @@ impl<K: Kernels> Model for Assembled<K> {
 
     /// Each body's quaternion λ and its rate λ̇ (‖λ‖ = 1, ‖λ̇‖ = |ω|/2).
     fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
-        self.layout
-            .bodies
-            .iter()
-            .flat_map(|&(q, _)| [q + 3..q + 7, q + 10..q + 14])
+        self.bodies()
+            .flat_map(|(q, _)| [q + 3..q + 7, q + 10..q + 14])
             .collect()
     }
 
     /// Each body's kinematic rows `q̇ − w − Φ_qᵀη` (at its seven q unknowns) with the
     /// velocities w they define (the seven unknowns after q).
     fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
-        self.layout
-            .bodies
-            .iter()
-            .flat_map(|&(q, _)| (q..q + 7).map(|i| (i, i + 7)))
+        self.bodies()
+            .flat_map(|(q, _)| (q..q + 7).map(|i| (i, i + 7)))
             .collect()
     }
 
     fn frame_names(&self) -> Vec<String> {
-        self.layout.frames.clone()
+        let frames = self.layout.description.frames.iter();
+        frames.map(|f| f.name.to_string()).collect()
     }
 
     fn frame_motion(&self, t: f64, motion: &mut [f64]) {
@@ -484,7 +401,7 @@ impl<K: Kernels> Model for Assembled<K> {
     }
 
     fn n_outputs(&self) -> usize {
-        self.layout.outputs.len()
+        self.layout.description.outputs.len()
     }
 
     fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
@@ -496,19 +413,26 @@ impl<K: Kernels> Model for Assembled<K> {
     }
 
     fn unknown_names(&self) -> Vec<String> {
-        self.layout.unknowns.clone()
+        let unknowns = self.layout.description.unknowns.iter();
+        unknowns.map(|u| u.name.to_string()).collect()
     }
 
     fn output_names(&self) -> Vec<String> {
-        self.layout.outputs.clone()
+        let outputs = self.layout.description.outputs.iter();
+        outputs.map(|o| o.name.to_string()).collect()
     }
 
     fn param_names(&self) -> Vec<String> {
-        self.layout.params.iter().map(|p| p.0.clone()).collect()
+        let params = self.layout.description.params.iter();
+        params.map(|p| p.name.to_string()).collect()
+    }
+
+    fn description(&self) -> Option<&Description> {
+        Some(&self.layout.description)
     }
 
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
-        let Some(i) = self.layout.params.iter().position(|p| p.0 == name) else {
+        let Some(i) = self.layout.description.param(name).map(|p| p.index()) else {
             return Err(ParamError::Unknown {
                 name: name.into(),
                 known: self.param_names(),
@@ -549,20 +473,16 @@ fn consistent_initial<K: Kernels>(
     t0: f64,
 ) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
     let layout = &m.layout;
-    let n = layout.unknowns.len();
+    let n = layout.n_unknowns();
     let c = layout.constraints;
     let eta = layout.mu + c;
     let mut y = vec![0.0; n];
     let mut yp = vec![0.0; n];
-    for &(q, initial) in &layout.bodies {
+    for (q, initial) in m.bodies() {
         y[q..q + 14].copy_from_slice(&m.data[initial..initial + 14]);
     }
-    let q_cols: Vec<usize> = layout.bodies.iter().flat_map(|&(q, _)| q..q + 7).collect();
-    let w_cols: Vec<usize> = layout
-        .bodies
-        .iter()
-        .flat_map(|&(q, _)| q + 7..q + 14)
-        .collect();
+    let q_cols: Vec<usize> = m.bodies().flat_map(|(q, _)| q..q + 7).collect();
+    let w_cols: Vec<usize> = m.bodies().flat_map(|(q, _)| q + 7..q + 14).collect();
     let mut r = vec![0.0; n];
     let mut values = vec![0.0; layout.pattern.nnz()];
     // Rows `rows0..rows0 + c` of the Jacobian restricted to `cols`, dense, row-major.
@@ -687,7 +607,10 @@ fn consistent_initial<K: Kernels>(
 mod tests {
     use std::cell::Cell;
 
-    use super::{Assembled, InstanceLayout, Kernels, Layout, Src};
+    use mbd_contract::description::{self, Unknown, UnknownOf};
+    use mbd_contract::{Description, InstanceLayout, Kernels, Layout, Src};
+
+    use super::Assembled;
     use crate::{CscPattern, Model};
 
     /// An instance without acceleration-level outputs.
@@ -700,35 +623,62 @@ mod tests {
     ) -> InstanceLayout {
         InstanceLayout {
             kernel,
-            inputs,
-            rows,
-            output_cols,
-            jac,
-            accel: vec![],
+            inputs: inputs.into(),
+            rows: rows.into(),
+            output_cols: output_cols.into(),
+            jac: jac.into(),
+            accel: vec![].into(),
         }
     }
 
     /// A model of one differential unknown `x` and one data slot, with these params,
     /// outputs and instances.
     fn layout_of_x(
-        params: Vec<(String, f64)>,
-        outputs: Vec<String>,
+        params: Vec<(&'static str, f64)>,
+        outputs: Vec<&'static str>,
         instances: Vec<InstanceLayout>,
     ) -> Layout {
+        let param = |(name, default): (&'static str, f64)| description::Param {
+            name: name.into(),
+            default,
+            unit: "".into(),
+            doc: "".into(),
+        };
+        let output = |name: &'static str| description::Output {
+            name: name.into(),
+            unit: "".into(),
+        };
+        // Only the unknown's name matters here: the model has no bodies.
+        let x = Unknown {
+            name: "x".into(),
+            of: UnknownOf::BearingState {
+                bearing: description::BearingId(0),
+                stage: 1,
+                k: 0,
+            },
+        };
+        let description = Description {
+            params: params.into_iter().map(param).collect(),
+            outputs: outputs.into_iter().map(output).collect(),
+            frames: vec![description::Frame {
+                name: "ground".into(),
+                moving: false,
+            }]
+            .into(),
+            unknowns: vec![x].into(),
+            ..Description::default()
+        };
         Layout {
-            unknowns: vec!["x".into()],
-            differential: vec![true],
-            params,
-            outputs,
+            description,
+            differential: vec![true].into(),
             data: 1,
-            frames: vec!["ground".into()],
-            instances,
+            instances: instances.into(),
             pattern: CscPattern::dense(1),
-            bodies: vec![],
+            initial: vec![].into(),
             constraints: 0,
             mu: 1,
             states: 1..1,
-            guards: vec![],
+            guards: vec![].into(),
         }
     }
 
@@ -754,8 +704,8 @@ mod tests {
             out[..2].copy_from_slice(&[inputs[2], 1.0]);
         }
         fn accel(&self, _kernel: usize, _inputs: &[f64], _out: &mut [f64]) {}
-        fn sizes(&self) -> (usize, usize) {
-            (3, 2)
+        fn max_outputs(&self) -> usize {
+            2
         }
     }
 
@@ -766,7 +716,7 @@ mod tests {
     fn evaluations_run_only_the_instances_they_use() {
         let layout = layout_of_x(
             vec![],
-            vec!["twice_x".into()],
+            vec!["twice_x"],
             vec![
                 instance(
                     0,
@@ -781,7 +731,7 @@ mod tests {
         let kernels = Counting {
             calls: [Cell::new(0), Cell::new(0)],
         };
-        let model = Assembled::new(layout, kernels);
+        let model = Assembled::new(layout, kernels).expect("a valid layout");
         let calls = || model.kernels().calls.each_ref().map(Cell::get);
         let (y, yp) = ([0.5], [0.25]);
         let mut r = [0.0];
@@ -811,8 +761,8 @@ mod tests {
         }
         fn jacobian(&self, _kernel: usize, _inputs: &[f64], _out: &mut [f64]) {}
         fn accel(&self, _kernel: usize, _inputs: &[f64], _out: &mut [f64]) {}
-        fn sizes(&self) -> (usize, usize) {
-            (4, 1)
+        fn max_outputs(&self) -> usize {
+            1
         }
     }
 
@@ -822,11 +772,11 @@ mod tests {
     fn constant_inputs_follow_set_param() {
         let inputs = vec![Src::Y(0), Src::Yp(0), Src::Data(0), Src::Param(0)];
         let layout = layout_of_x(
-            vec![("k".into(), 1.0)],
+            vec![("k", 1.0)],
             vec![],
             vec![instance(0, inputs, vec![Some(0)], vec![], vec![])],
         );
-        let mut model = Assembled::new(layout, Shifted);
+        let mut model = Assembled::new(layout, Shifted).expect("a valid layout");
         let residual = |model: &Assembled<Shifted>| {
             let mut r = [0.0];
             model.residual(0.0, &[0.5], &[0.25], &mut r);

@@ -62,7 +62,9 @@
 
 use std::cell::RefCell;
 
-use crate::model::{CscPattern, Model, ModelError, ParamError, PatternError};
+use mbd_contract::description;
+
+use crate::{CscPattern, Description, Model, ModelError, ParamError, PatternError};
 
 /// A body spinning steadily about an axis of its own frame, as [`CoRotating`] needs it.
 #[derive(Clone, Debug, PartialEq)]
@@ -123,6 +125,18 @@ pub struct BodyUnknowns {
     pub lambda: usize,
     /// Index of w₀.
     pub rate: usize,
+}
+
+impl From<description::BodyUnknowns> for BodyUnknowns {
+    /// A described body's unknowns: r, λ, then v and λ̇, in a row.
+    fn from(b: description::BodyUnknowns) -> Self {
+        BodyUnknowns {
+            position: b.position().start,
+            velocity: b.velocity().start,
+            lambda: b.orientation().start,
+            rate: b.rates().start,
+        }
+    }
 }
 
 /// Bodies taken relative to a frame whose motion the model prescribes ([`Model::frame_names`],
@@ -392,6 +406,45 @@ impl<M: Model> CoRotating<M> {
     /// The wrapper of `inner` with `spins` (groups of four unknowns that do not overlap).
     pub fn new(inner: M, spins: Vec<Spin>) -> Result<Self, ModelError> {
         Self::with_carrier(inner, spins, None)
+    }
+
+    /// The wrapper of a model with a [`Description`]: every body that spins at the model's
+    /// initial values is integrated relative to its spin ([`Spin::from_initial`]), and, with
+    /// `carrier` (a frame of the model, by name), every body relative to that frame. The
+    /// description says which unknowns are whose.
+    pub fn described(inner: M, carrier: Option<&str>) -> Result<Self, ModelError> {
+        let Some(description) = inner.description() else {
+            return Err(ModelError::new(
+                "the model has no description to find its bodies in",
+            ));
+        };
+        let bodies: Vec<BodyUnknowns> = description
+            .bodies
+            .iter()
+            .map(|b| BodyUnknowns::from(b.unknowns))
+            .collect();
+        let carrier = match carrier {
+            None => None,
+            Some(name) => match description.frame(name) {
+                Some(frame) => Some(Carrier {
+                    frame: frame.index(),
+                    bodies: bodies.clone(),
+                }),
+                None => {
+                    let frames: Vec<&str> = description.frames.iter().map(|f| &*f.name).collect();
+                    return Err(ModelError::new(format!(
+                        "the model has no frame `{name}` to integrate its bodies relative to (its frames: {})",
+                        frames.join(", ")
+                    )));
+                }
+            },
+        };
+        let (y0, _) = inner.initial(0.0)?;
+        let spins = bodies
+            .iter()
+            .filter_map(|b| Spin::from_initial(&y0, b.lambda, b.rate))
+            .collect();
+        Self::with_carrier(inner, spins, carrier)
     }
 
     /// The wrapper of `inner` with `spins` and the bodies of `carrier` taken relative to its
@@ -1103,6 +1156,12 @@ impl<M: Model> Model for CoRotating<M> {
 
     fn param_names(&self) -> Vec<String> {
         self.inner.param_names()
+    }
+
+    /// The wrapped model's: the unknowns keep their meaning, their values are relative to
+    /// the spins and the carrier.
+    fn description(&self) -> Option<&Description> {
+        self.inner.description()
     }
 
     /// The wrapped model's; the carrier's motion may depend on it.

@@ -3,7 +3,7 @@
 
 use std::cell::RefCell;
 
-use crate::model::{CscPattern, Model, ModelError, ParamError};
+use crate::{CscPattern, Description, Model, ModelError, ParamError};
 
 /// A repeatable pseudo-random sequence in [-1, 1) (a 64-bit linear congruential generator,
 /// Knuth's MMIX constants): the non-trivial test states at which [`check_jacobian`] and the
@@ -230,6 +230,11 @@ impl<M: Model> Model for FiniteDifference<M> {
 
     fn param_names(&self) -> Vec<String> {
         self.inner.param_names()
+    }
+
+    /// The wrapped model's: the unknowns are the same.
+    fn description(&self) -> Option<&Description> {
+        self.inner.description()
     }
 
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {

@@ -69,6 +69,7 @@ mod options;
 mod output;
 mod radau;
 
+pub use assembly::Assembled;
 pub use corotating::{BodyUnknowns, Carrier, CoRotating, Spin};
 pub use error::{IntegrateError, Unknown};
 pub use fd::{FiniteDifference, JacobianCheck, Lcg, check_jacobian};
@@ -77,6 +78,8 @@ pub use linear::{
     ComplexSparseLu, DenseLu, LinearError, LinearSolver, MAX_PIVOT_BLOCK, PIVOT_THRESHOLD,
     SolverChoice, SparseLu, SparseLuKind,
 };
-pub use model::{CscPattern, Model, ModelError, ParamError, PatternError};
+pub use mbd_contract as contract;
+pub use mbd_contract::{CscPattern, Description, LayoutError, ParamError, PatternError};
+pub use model::{Model, ModelError};
 pub use options::{Method, Options, RadauCosts, Tolerance};
 pub use output::{CsvSink, Header, NullSink, Progress, Sink, Solution};

@@ -25,7 +25,7 @@ use faer::traits::ComplexField;
 use faer::{Conj, MatMut, Par, c64};
 use nalgebra::{DMatrix, DVectorViewMut};
 
-use crate::model::CscPattern;
+use crate::CscPattern;
 use condensed::CondensedLu;
 use refactoring::RefactoringLu;
 

@@ -1,7 +1,9 @@
 //! The [`Model`] trait: the contract between a DAE (compiled, interpreted or written by hand)
-//! and the integrator, with the sparsity pattern type [`CscPattern`] and the model-side errors.
+//! and the integrator, and the error a model reports from its initial values.
 
 use std::fmt;
+
+use mbd_contract::{CscPattern, Description, ParamError};
 
 /// A fully implicit DAE system `F(t, y, y') = 0` of `n` equations in `n` unknowns.
 ///
@@ -109,6 +111,14 @@ pub trait Model {
     fn param_names(&self) -> Vec<String>;
     /// Sets a run-time parameter. Errors for an unknown name or a non-finite value.
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError>;
+    /// What the model is in its own terms: its bodies, shafts, bearings and what each
+    /// unknown belongs to ([`Description`]). Every compiled and interpreted model has one
+    /// (the same value for both); a wrapper that changes the unknowns' values but not their
+    /// meaning ([`crate::CoRotating`], [`crate::FiniteDifference`]) gives its model's.
+    /// Default: none, for models written by hand.
+    fn description(&self) -> Option<&Description> {
+        None
+    }
 }
 
 /// A boxed model is a model, so the CLI can run compiled and interpreted models through one
@@ -172,6 +182,9 @@ impl<M: Model + ?Sized> Model for Box<M> {
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         (**self).set_param(name, value)
     }
+    fn description(&self) -> Option<&Description> {
+        (**self).description()
+    }
 }
 
 /// An error a model reports from [`Model::initial`] (for instance: the constraint projection
@@ -198,307 +211,3 @@ impl fmt::Display for ModelError {
 }
 
 impl std::error::Error for ModelError {}
-
-/// An error from [`Model::set_param`].
-#[derive(Debug, Clone, PartialEq)]
-pub enum ParamError {
-    /// No parameter of this name.
-    Unknown {
-        /// The name asked for.
-        name: String,
-        /// The names that exist.
-        known: Vec<String>,
-    },
-    /// The value is NaN or infinite.
-    NonFinite {
-        /// The parameter.
-        name: String,
-        /// The rejected value.
-        value: f64,
-    },
-    /// The value makes the model invalid (a transfer function's leading coefficient becomes
-    /// zero, a derived quantity is not finite); the model keeps its previous value.
-    Invalid {
-        /// The parameter.
-        name: String,
-        /// The rejected value.
-        value: f64,
-        /// What it breaks.
-        reason: String,
-    },
-}
-
-impl fmt::Display for ParamError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            ParamError::Unknown { name, known } => {
-                write!(f, "unknown parameter `{name}`")?;
-                if known.is_empty() {
-                    write!(f, " (the model has no parameters)")
-                } else {
-                    write!(f, " (known: {})", known.join(", "))
-                }
-            }
-            ParamError::NonFinite { name, value } => {
-                write!(f, "parameter `{name}` must be finite, got {value}")
-            }
-            ParamError::Invalid {
-                name,
-                value,
-                reason,
-            } => write!(f, "parameter `{name}` = {value} is not allowed: {reason}"),
-        }
-    }
-}
-
-impl std::error::Error for ParamError {}
-
-/// An invalid [`CscPattern`].
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum PatternError {
-    /// `col_ptr` does not have `n_cols + 1` entries.
-    ColPtrLength {
-        /// Expected length.
-        expected: usize,
-        /// Actual length.
-        found: usize,
-    },
-    /// `col_ptr` does not start at 0, decreases, or does not end at `row_idx.len()`.
-    ColPtrNotMonotone {
-        /// The column where the problem is.
-        col: usize,
-    },
-    /// A row index is `>= n_rows`.
-    RowOutOfRange {
-        /// The column.
-        col: usize,
-        /// The offending row.
-        row: usize,
-    },
-    /// Row indices within a column are not strictly increasing (unsorted or duplicated).
-    RowsNotSorted {
-        /// The column.
-        col: usize,
-    },
-}
-
-impl fmt::Display for PatternError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            PatternError::ColPtrLength { expected, found } => {
-                write!(f, "col_ptr has {found} entries, expected {expected}")
-            }
-            PatternError::ColPtrNotMonotone { col } => write!(
-                f,
-                "col_ptr must start at 0, never decrease and end at nnz (column {col})"
-            ),
-            PatternError::RowOutOfRange { col, row } => {
-                write!(f, "row index {row} out of range in column {col}")
-            }
-            PatternError::RowsNotSorted { col } => {
-                write!(f, "row indices of column {col} are not strictly increasing")
-            }
-        }
-    }
-}
-
-impl std::error::Error for PatternError {}
-
-/// The sparsity pattern of a matrix in compressed sparse column (CSC) form.
-///
-/// Column `j` holds the entries `k in col_ptr[j]..col_ptr[j + 1]`, at rows `row_idx[k]`.
-/// Invariants (checked by [`CscPattern::new`]): `col_ptr` has `n_cols + 1` entries, starts at
-/// 0, never decreases and ends at `row_idx.len()`; rows within a column are strictly
-/// increasing (sorted, no duplicates) and `< n_rows`.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct CscPattern {
-    n_rows: usize,
-    n_cols: usize,
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
-}
-
-impl CscPattern {
-    /// A pattern from its CSC arrays, validated.
-    pub fn new(
-        n_rows: usize,
-        n_cols: usize,
-        col_ptr: Vec<usize>,
-        row_idx: Vec<usize>,
-    ) -> Result<Self, PatternError> {
-        if col_ptr.len() != n_cols + 1 {
-            return Err(PatternError::ColPtrLength {
-                expected: n_cols + 1,
-                found: col_ptr.len(),
-            });
-        }
-        if col_ptr[0] != 0 {
-            return Err(PatternError::ColPtrNotMonotone { col: 0 });
-        }
-        for j in 0..n_cols {
-            let (a, b) = (col_ptr[j], col_ptr[j + 1]);
-            if b < a || b > row_idx.len() {
-                return Err(PatternError::ColPtrNotMonotone { col: j });
-            }
-            let rows = &row_idx[a..b];
-            for (i, &r) in rows.iter().enumerate() {
-                if r >= n_rows {
-                    return Err(PatternError::RowOutOfRange { col: j, row: r });
-                }
-                if i > 0 && rows[i - 1] >= r {
-                    return Err(PatternError::RowsNotSorted { col: j });
-                }
-            }
-        }
-        if col_ptr[n_cols] != row_idx.len() {
-            return Err(PatternError::ColPtrNotMonotone { col: n_cols });
-        }
-        Ok(Self {
-            n_rows,
-            n_cols,
-            col_ptr,
-            row_idx,
-        })
-    }
-
-    /// The full pattern of a dense `n × n` matrix.
-    pub fn dense(n: usize) -> Self {
-        let col_ptr = (0..=n).map(|j| j * n).collect();
-        let row_idx = (0..n).flat_map(|_| 0..n).collect();
-        Self {
-            n_rows: n,
-            n_cols: n,
-            col_ptr,
-            row_idx,
-        }
-    }
-
-    /// An `n × n` pattern from `(row, col)` entries in any order; duplicates are merged.
-    pub fn from_entries(
-        n: usize,
-        entries: impl IntoIterator<Item = (usize, usize)>,
-    ) -> Result<Self, PatternError> {
-        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
-        for (r, c) in entries {
-            if c >= n {
-                return Err(PatternError::ColPtrLength {
-                    expected: n + 1,
-                    found: c + 2,
-                });
-            }
-            if r >= n {
-                return Err(PatternError::RowOutOfRange { col: c, row: r });
-            }
-            cols[c].push(r);
-        }
-        let mut col_ptr = Vec::with_capacity(n + 1);
-        let mut row_idx = Vec::new();
-        col_ptr.push(0);
-        for mut rows in cols {
-            rows.sort_unstable();
-            rows.dedup();
-            row_idx.extend(rows);
-            col_ptr.push(row_idx.len());
-        }
-        Self::new(n, n, col_ptr, row_idx)
-    }
-
-    /// Number of rows.
-    pub fn n_rows(&self) -> usize {
-        self.n_rows
-    }
-
-    /// Number of columns.
-    pub fn n_cols(&self) -> usize {
-        self.n_cols
-    }
-
-    /// Number of stored entries.
-    pub fn nnz(&self) -> usize {
-        self.row_idx.len()
-    }
-
-    /// The column pointers (`n_cols + 1` entries).
-    pub fn col_ptr(&self) -> &[usize] {
-        &self.col_ptr
-    }
-
-    /// The row index of every entry.
-    pub fn row_idx(&self) -> &[usize] {
-        &self.row_idx
-    }
-
-    /// The entry range of column `col`.
-    pub fn col_range(&self, col: usize) -> std::ops::Range<usize> {
-        self.col_ptr[col]..self.col_ptr[col + 1]
-    }
-
-    /// The position `k` of entry `(row, col)`, if it is in the pattern (binary search).
-    pub fn find(&self, row: usize, col: usize) -> Option<usize> {
-        if col >= self.n_cols {
-            return None;
-        }
-        let range = self.col_range(col);
-        let start = range.start;
-        self.row_idx[range]
-            .binary_search(&row)
-            .ok()
-            .map(|i| start + i)
-    }
-
-    /// The fraction of the `n_rows × n_cols` entries that are stored.
-    pub fn density(&self) -> f64 {
-        let total = (self.n_rows * self.n_cols).max(1);
-        self.nnz() as f64 / total as f64
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn validates_patterns() {
-        assert!(CscPattern::new(2, 2, vec![0, 1, 2], vec![0, 1]).is_ok());
-        assert_eq!(
-            CscPattern::new(2, 2, vec![0, 1], vec![0]),
-            Err(PatternError::ColPtrLength {
-                expected: 3,
-                found: 2
-            })
-        );
-        assert_eq!(
-            CscPattern::new(2, 2, vec![0, 2, 2], vec![1, 0]),
-            Err(PatternError::RowsNotSorted { col: 0 })
-        );
-        assert_eq!(
-            CscPattern::new(2, 2, vec![0, 2, 2], vec![0, 0]),
-            Err(PatternError::RowsNotSorted { col: 0 })
-        );
-        assert_eq!(
-            CscPattern::new(2, 2, vec![0, 1, 2], vec![0, 2]),
-            Err(PatternError::RowOutOfRange { col: 1, row: 2 })
-        );
-        assert_eq!(
-            CscPattern::new(2, 2, vec![0, 1, 3], vec![0, 1]),
-            Err(PatternError::ColPtrNotMonotone { col: 1 })
-        );
-        assert_eq!(
-            CscPattern::new(2, 2, vec![1, 1, 2], vec![0, 1]),
-            Err(PatternError::ColPtrNotMonotone { col: 0 })
-        );
-    }
-
-    #[test]
-    fn from_entries_sorts_and_merges() {
-        let p = CscPattern::from_entries(3, [(2, 0), (0, 0), (2, 0), (1, 2)]).unwrap();
-        assert_eq!(p.col_ptr(), &[0, 2, 2, 3]);
-        assert_eq!(p.row_idx(), &[0, 2, 1]);
-        assert_eq!(p.find(2, 0), Some(1));
-        assert_eq!(p.find(1, 0), None);
-        assert_eq!(p.find(1, 2), Some(2));
-        let d = CscPattern::dense(3);
-        assert_eq!(d.nnz(), 9);
-        assert_eq!(d.find(2, 1), Some(5));
-    }
-}

@@ -65,9 +65,9 @@ fn every_item_field_function_and_code_is_documented() {
             missing.push(format!("section/disk field `{}`", field.name));
         }
     }
-    for (name, _, _) in mbd_compiler::check::FUNCTIONS {
-        if !doc.contains(&format!("`{name}(")) {
-            missing.push(format!("function `{name}`"));
+    for f in mbd_compiler::check::FUNCTIONS {
+        if !doc.contains(&format!("`{}(", f.name)) {
+            missing.push(format!("function `{}`", f.name));
         }
     }
     for (_, kind) in mbd_compiler::check::ELEMENT_KINDS {

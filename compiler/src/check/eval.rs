@@ -8,6 +8,7 @@ use mbd_dsl::Diagnostic;
 use mbd_dsl::ast::{Arg, BinOp, Expr, ExprKind, Ident, ItemKind};
 
 use super::Checker;
+use super::functions::{FUNCTIONS, Function};
 use super::value::{
     Num, Rational, Target, Ty, Val, Variability, axis_angle, mat_mul, mat_vec, norm,
 };
@@ -16,73 +17,6 @@ use crate::model::{BodyRef, Marker, Owner};
 use crate::resolve::{BUILTIN_NAMES, Symbol};
 
 use Variability::{Constant, Param, State, Time};
-
-/// The functions of the language: name, signature for messages, what it returns.
-pub const FUNCTIONS: &[(&str, &str, &str)] = &[
-    ("sin", "sin(x)", "scalar"),
-    ("cos", "cos(x)", "scalar"),
-    ("tan", "tan(x)", "scalar"),
-    ("exp", "exp(x)", "scalar"),
-    ("log", "log(x)", "scalar, natural logarithm, x > 0"),
-    ("sqrt", "sqrt(x)", "scalar, x >= 0"),
-    ("abs", "abs(x)", "scalar"),
-    (
-        "step",
-        "step(x)",
-        "scalar: 1 where x >= 0, else 0 (switches loads on and off in time)",
-    ),
-    ("atan2", "atan2(y, x)", "scalar, the angle of (x, y)"),
-    ("min", "min(a, b)", "scalar"),
-    ("max", "max(a, b)", "scalar"),
-    ("norm", "norm(v)", "scalar, Euclidean length of a vector"),
-    ("dot", "dot(u, v)", "scalar"),
-    ("cross", "cross(u, v)", "vector"),
-    ("diag", "diag(a, b, c)", "3x3 matrix"),
-    ("rot_x", "rot_x(angle)", "rotation about x"),
-    ("rot_y", "rot_y(angle)", "rotation about y"),
-    ("rot_z", "rot_z(angle)", "rotation about z"),
-    (
-        "axis_angle",
-        "axis_angle(axis, angle)",
-        "rotation about a vector",
-    ),
-    (
-        "position",
-        "position(marker)",
-        "vector, global position of a marker",
-    ),
-    (
-        "velocity",
-        "velocity(marker)",
-        "vector, global velocity of a marker",
-    ),
-    (
-        "angular_velocity",
-        "angular_velocity(body)",
-        "vector, global angular velocity",
-    ),
-    (
-        "rel_position",
-        "rel_position(m1, m2, in = frame)",
-        "vector, m1 relative to m2 in a frame's axes",
-    ),
-    (
-        "gap",
-        "gap(bearing)",
-        "scalar, rotor displacement the bearing's sensor sees, m",
-    ),
-    ("current", "current(bearing)", "scalar, control current, A"),
-    (
-        "force",
-        "force(bearing)",
-        "scalar, bearing force on the rotor along its axis, N",
-    ),
-    (
-        "spin",
-        "spin(body)",
-        "scalar, angular velocity about the body's x axis, rad/s",
-    ),
-];
 
 impl Checker<'_> {
     /// Evaluates an expression, or reports why it cannot be and returns `None`.
@@ -483,14 +417,17 @@ impl Checker<'_> {
     }
 
     fn call(&mut self, e: &Expr, func: &Ident, args: &[Arg]) -> Option<Val> {
-        let Some(&(name, signature, _)) = FUNCTIONS.iter().find(|f| f.0 == func.text) else {
+        let Some(&Function {
+            name, signature, ..
+        }) = FUNCTIONS.iter().find(|f| f.name == func.text)
+        else {
             let mut d = Diagnostic::error(
                 codes::UNKNOWN_FUNCTION,
                 format!("unknown function `{}`", func.text),
                 func.span,
                 "no such function",
             );
-            let names = FUNCTIONS.iter().map(|f| f.0);
+            let names = FUNCTIONS.iter().map(|f| f.name);
             if let Some(n) = mbd_dsl::nearest(&func.text, names) {
                 d = d.with_hint(format!("did you mean `{n}`?"));
             } else if [

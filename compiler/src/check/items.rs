@@ -493,7 +493,12 @@ impl<'a> Checker<'a> {
                     self.used.remove(&i);
                 }
                 if let (ItemKind::Param, Some(default)) = (item.kind, value) {
-                    out.params.push(Param { name, default });
+                    out.params.push(Param {
+                        name,
+                        default,
+                        unit: String::new(),
+                        doc: String::new(),
+                    });
                 }
             }
             ItemKind::Gravity => {

@@ -5,6 +5,7 @@
 //! impossible is reported here rather than as a failed run. All errors of a file are reported.
 
 mod eval;
+mod functions;
 mod items;
 mod physics;
 pub mod value;
@@ -17,7 +18,7 @@ use mbd_dsl::{Diagnostic, Span};
 use crate::diagnostics::codes;
 use crate::model::{Bearing, CheckedModel, Joint, Link, Load, Param, Shaft, Summary};
 use crate::resolve::{Symbol, Symbols};
-pub use eval::FUNCTIONS;
+pub use functions::{FUNCTIONS, Function};
 pub use items::{DISK, ELEMENT_KINDS, FieldSpec, SECTION, fields_of};
 use value::{Ty, Val, Variability};
 

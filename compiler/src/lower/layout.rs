@@ -2,13 +2,24 @@
 //! kernel's inputs come from, where its outputs go) and the Jacobian's pattern, the union of
 //! every instance's blocks.
 
+use mbd_contract::{CscPattern, Guard, InstanceLayout, Layout, Src};
+
 use super::{Dae, Input, LowerError, Part, Row, SideRef};
-use mbd_runtime::CscPattern;
-use mbd_runtime::assembly::{InstanceLayout, Layout, Src};
+
+/// One instance's tables before the pattern is known: its kernel, inputs, rows, output
+/// columns, Jacobian cells (row, column, whether by a rate) and acceleration rows.
+type Draft = (
+    usize,
+    Vec<Src>,
+    Vec<Option<usize>>,
+    Vec<usize>,
+    Vec<Option<(usize, usize, bool)>>,
+    Vec<usize>,
+);
 
 /// The layout of a lowered model.
 pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
-    let n = dae.unknowns.len();
+    let n = dae.n_unknowns();
     let eta = dae.eta();
     let mut entries = Vec::new();
     let mut draft = Vec::new();
@@ -84,34 +95,35 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
     let instances = draft
         .into_iter()
         .map(
-            |(kernel, inputs, rows, output_cols, cells, accel)| InstanceLayout {
+            |(kernel, inputs, rows, output_cols, cells, accel): Draft| InstanceLayout {
                 kernel,
-                inputs,
-                rows,
-                output_cols,
+                inputs: inputs.into(),
+                rows: rows.into(),
+                output_cols: output_cols.into(),
                 jac: cells
                     .into_iter()
                     .map(|c| {
                         c.and_then(|(r, col, rate)| pattern.find(r, col).map(|slot| (slot, rate)))
                     })
                     .collect(),
-                accel,
+                accel: accel.into(),
             },
         )
         .collect();
+    let guards = dae.guards.iter().map(|(slot, why)| Guard {
+        slot: *slot,
+        why: why.clone().into(),
+    });
     Ok(Layout {
-        unknowns: dae.unknowns.clone(),
-        differential: dae.differential.clone(),
-        params: dae.params.clone(),
-        outputs: dae.outputs.clone(),
+        description: dae.description.clone(),
+        differential: dae.differential.clone().into(),
         data: dae.data.outputs.len(),
-        frames: dae.frames.iter().map(|f| f.name.clone()).collect(),
         instances,
         pattern,
-        bodies: dae.bodies.iter().map(|b| (b.q, b.initial)).collect(),
+        initial: dae.bodies.iter().map(|b| b.initial).collect(),
         constraints: dae.constraints,
         mu: dae.mu,
         states: dae.states.clone(),
-        guards: dae.guards.clone(),
+        guards: guards.collect(),
     })
 }

@@ -21,6 +21,7 @@
 //! prescribed frames. Loads and outputs, whose expressions differ per instance, get a kernel
 //! each.
 
+mod describe;
 pub mod expr;
 mod layout;
 pub(crate) mod rotor;
@@ -37,6 +38,8 @@ use mbd_dsl::ast::{Expr, Item, ItemKind};
 use crate::dag::{Dag, ExprId, VarId};
 use crate::model::{BodyRef, CheckedModel, JointKind, Marker, Owner};
 use expr::{Env, Kinematics, Lowerer, SymVal};
+use mbd_contract::Description;
+use mbd_contract::description::{BodyId, ConstraintKind};
 use sym::{M3, Quat, Sym, V3};
 
 /// Why a checked model could not be lowered.
@@ -159,8 +162,6 @@ pub struct Kernel {
     pub own: usize,
     /// Number of own transfer-function states (the last of the own unknowns).
     pub states: usize,
-    /// Their names (`controller.x0`), prefixed with the instance's name in the unknowns.
-    pub state_names: Vec<String>,
     /// Number of data slots.
     pub data: usize,
 }
@@ -262,14 +263,10 @@ pub struct FrameLayout {
 /// The lowered model: unknowns, kernels and their instances.
 #[derive(Clone, Debug)]
 pub struct Dae {
-    /// The model's name.
-    pub name: String,
-    /// Names of the unknowns.
-    pub unknowns: Vec<String>,
+    /// What the model is: its params, bodies, shafts, bearings, outputs and unknowns.
+    pub description: Description,
     /// Which unknowns are differential (not multipliers).
     pub differential: Vec<bool>,
-    /// Params: name and default.
-    pub params: Vec<(String, f64)>,
     /// The per-instance data, from the params.
     pub data: Program,
     /// The frames; frame 0 is ground.
@@ -288,14 +285,22 @@ pub struct Dae {
     pub states: std::ops::Range<usize>,
     /// Data slots that must not be zero at run time, and why.
     pub guards: Vec<(usize, String)>,
-    /// Output column names.
-    pub outputs: Vec<String>,
 }
 
 impl Dae {
     /// Index of η_0.
     pub fn eta(&self) -> usize {
         self.mu + self.constraints
+    }
+
+    /// Number of unknowns.
+    pub fn n_unknowns(&self) -> usize {
+        self.description.unknowns.len()
+    }
+
+    /// The params' defaults, in order.
+    pub fn defaults(&self) -> Vec<f64> {
+        self.description.params.iter().map(|p| p.default).collect()
     }
 }
 
@@ -322,7 +327,8 @@ struct Builder<'m> {
     guards: Vec<(usize, String)>,
     /// The instance of each bearing, by bearing index.
     bearing_instances: Vec<usize>,
-    outputs: Vec<String>,
+    /// What the description needs beyond the bodies, frames and instances.
+    notes: describe::Notes,
     /// Initial orientation (data slots of λ) of each body, and of each frame at t = 0.
     initial_rotation: HashMap<Owner, Quat>,
     /// Initial position of each body's origin, and of each frame's at t = 0.
@@ -406,7 +412,7 @@ impl<'m> Builder<'m> {
             states: 0,
             guards: Vec::new(),
             bearing_instances: Vec::new(),
-            outputs: Vec::new(),
+            notes: describe::Notes::default(),
             initial_rotation: HashMap::new(),
             initial_position: HashMap::new(),
         };
@@ -494,7 +500,6 @@ impl<'m> Builder<'m> {
         let states = 14 * n_bodies..14 * n_bodies + self.states;
         let mu = states.end;
         let n = mu + 2 * self.constraints;
-        let mut state_names = Vec::with_capacity(self.states);
         for inst in &mut self.instances {
             let kernel = &self.kernels[inst.kernel];
             let m = kernel.constraints();
@@ -507,41 +512,27 @@ impl<'m> Builder<'m> {
                 .chain(eta..eta + m)
                 .chain(x..x + kernel.states)
                 .collect();
-            state_names.extend(
-                kernel
-                    .state_names
-                    .iter()
-                    .map(|s| format!("{}.{s}", inst.name)),
-            );
         }
-        let mut unknowns = Vec::with_capacity(n);
-        for b in &self.bodies {
-            for part in ["x", "y", "z", "l0", "l1", "l2", "l3"] {
-                unknowns.push(format!("{}.{part}", b.name));
-            }
-            for part in ["vx", "vy", "vz", "dl0", "dl1", "dl2", "dl3"] {
-                unknowns.push(format!("{}.{part}", b.name));
-            }
+        let described: usize = self
+            .notes
+            .constraints
+            .iter()
+            .map(|&(i, _)| self.kernels[self.instances[i].kernel].constraints())
+            .sum();
+        if described != self.constraints {
+            return Err(LowerError::Internal(format!(
+                "{described} of {} constraint equations described",
+                self.constraints
+            )));
         }
-        let mut constraint_names = vec![String::new(); self.constraints];
-        for inst in &self.instances {
-            let k = &self.kernels[inst.kernel];
-            for (row, _) in &k.residual {
-                if let crate::lower::Row::Position(c) = row {
-                    constraint_names[inst.constraint + c] = format!("{}[{c}]", inst.name);
-                }
-            }
-        }
-        unknowns.extend(state_names);
-        unknowns.extend(constraint_names.iter().map(|c| format!("mu.{c}")));
-        unknowns.extend(constraint_names.iter().map(|c| format!("eta.{c}")));
+        let defaults: Vec<f64> = self.params.iter().map(|p| p.1).collect();
+        let data = self.data.eval(&defaults, 0.0);
+        let description = self.describe(&data, mu, states.start);
         let mut differential = vec![true; mu];
         differential.resize(n, false);
         Ok(Dae {
-            name: self.model.name.clone(),
-            unknowns,
+            description,
             differential,
-            params: self.params,
             data: self.data,
             frames: self.frames,
             bodies: self.bodies,
@@ -551,7 +542,6 @@ impl<'m> Builder<'m> {
             mu,
             states,
             guards: self.guards,
-            outputs: self.outputs,
         })
     }
 
@@ -700,6 +690,10 @@ impl<'m> Builder<'m> {
         let kernel = self.kernel("body", body_kernel);
         let constraint = self.constraints;
         self.constraints += 1;
+        let quaternion = ConstraintKind::UnitQuaternion(BodyId(body as u32));
+        self.notes
+            .constraints
+            .push((self.instances.len(), quaternion));
         self.instances.push(Instance {
             kernel,
             name,
@@ -821,6 +815,8 @@ impl<'m> Builder<'m> {
         let sides = vec![self.side_of(a.owner)?, self.side_of(b.owner)?];
         let constraint = self.constraints;
         self.constraints += kind.equations();
+        let joint = ConstraintKind::Joint(kind);
+        self.notes.constraints.push((self.instances.len(), joint));
         self.instances.push(Instance {
             kernel,
             name: name.to_string(),
@@ -898,15 +894,20 @@ impl<'m> Builder<'m> {
             Some(v) => v,
             None => return Err(LowerError::Internal("an output without a value".into())),
         };
-        let first = self.outputs.len();
+        let first = self.notes.outputs.len();
+        let unit = item.value.as_ref().map_or("", describe::unit_of);
+        let column = |name: String| mbd_contract::description::Output {
+            name: name.into(),
+            unit: unit.into(),
+        };
         let values: Vec<ExprId> = match value {
             SymVal::Scalar(x) => {
-                self.outputs.push(name.clone());
+                self.notes.outputs.push(column(name.clone()));
                 vec![x]
             }
             SymVal::Vec3(v) => {
-                self.outputs
-                    .extend(["x", "y", "z"].map(|c| format!("{name}.{c}")));
+                let components = ["x", "y", "z"].map(|c| column(format!("{name}.{c}")));
+                self.notes.outputs.extend(components);
                 v.to_vec()
             }
             _ => {
@@ -961,7 +962,6 @@ impl<'m> Builder<'m> {
             sides: sides.len(),
             own: 0,
             states: 0,
-            state_names: Vec::new(),
             data: 0,
         };
         differentiate(&mut kernel);
@@ -1291,7 +1291,6 @@ impl KernelDraft {
             sides,
             own,
             states: 0,
-            state_names: Vec::new(),
             data,
         };
         differentiate(&mut k);

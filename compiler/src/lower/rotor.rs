@@ -37,6 +37,7 @@ use std::collections::HashMap;
 use mbd_dsl::Span;
 use mbd_dsl::ast::{Entry, Expr, ExprKind, Field, Item, ItemKind};
 
+use super::describe::{BearingNotes, DiskNotes, SectionNotes, ShaftNotes};
 use super::expr::{Env, Lowerer, SymVal};
 use super::sym::{M3, Quat, Sym, V3, transpose};
 use super::transfer::lower_transfer;
@@ -649,11 +650,6 @@ fn bearing_kernel(law: Law, orders: &[usize]) -> Kernel {
     );
     let mut kernel = d.finish(&name, &doc, residual, Vec::new(), n_states, n_data);
     kernel.states = n_states;
-    kernel.state_names = ["sensor", "controller", "amplifier"]
-        .iter()
-        .zip(orders)
-        .flat_map(|(part, &n)| (0..n).map(move |k| format!("{part}.x{k}")))
-        .collect();
     kernel
 }
 
@@ -730,7 +726,7 @@ fn cowper(dag: &mut Dag, nu: ExprId, d: ExprId, di: ExprId) -> ExprId {
 }
 
 impl Builder<'_> {
-    fn value_at_defaults(&self, e: ExprId) -> f64 {
+    pub(super) fn value_at_defaults(&self, e: ExprId) -> f64 {
         let defaults: Vec<f64> = self.params.iter().map(|p| p.1).collect();
         let values: Vec<f64> = Program::input_values(&self.data.inputs, &defaults, 0.0).collect();
         self.data.dag.eval(e, &values)
@@ -1145,6 +1141,13 @@ impl Builder<'_> {
             .block
             .as_ref()
             .ok_or_else(|| internal("a shaft without a block"))?;
+        let mut notes = ShaftNotes {
+            start,
+            axis,
+            spin,
+            sections: Vec::new(),
+            disks: Vec::new(),
+        };
         for entry in &block.entries {
             let Entry::Section { block, .. } = entry else {
                 continue;
@@ -1159,6 +1162,12 @@ impl Builder<'_> {
                 Some(n) => self.value_at_defaults(n).round() as usize,
                 None => return Err(internal("a section without `elements`")),
             };
+            notes.sections.push(SectionNotes {
+                first_node: node,
+                elements: elements_here,
+                diameter: d,
+                inner_diameter: di,
+            });
             for _ in 0..elements_here {
                 if node + 1 >= n_nodes {
                     return Err(internal("more shaft elements than nodes"));
@@ -1211,11 +1220,18 @@ impl Builder<'_> {
             let dm = self.scalar_of(&df, "mass")?.unwrap_or(zero);
             let dp = self.scalar_of(&df, "ip")?.unwrap_or(zero);
             let dd = self.scalar_of(&df, "id")?.unwrap_or(zero);
+            notes.disks.push(DiskNotes {
+                node: at,
+                mass: dm,
+                ip: dp,
+                id: dd,
+            });
             let dag = &mut self.data.dag;
             mass[at] = dag.add(mass[at], dm);
             ip[at] = dag.add(ip[at], dp);
             id[at] = dag.add(id[at], dd);
         }
+        self.notes.shafts.push(notes);
         let name = item.name.as_ref().map_or(String::new(), |n| n.text.clone());
         let mut s = Sym {
             dag: &mut self.data.dag,
@@ -1340,6 +1356,15 @@ impl Builder<'_> {
             }
         }
         let orders = coefs.orders();
+        let fields: Vec<&Field> = item.fields().collect();
+        let air_gap = self.scalar_of(&fields, "air_gap")?;
+        let clearance = self.scalar_of(&fields, "clearance")?;
+        self.notes.bearings.push(BearingNotes {
+            axis: coefs.axis,
+            air_gap,
+            clearance,
+            orders: [0, 1, 2].map(|k| orders.get(k).copied().unwrap_or(0)),
+        });
         let law = bearing.law;
         let kernel = self.kernel(&bearing_kernel_name(law, &orders), || {
             bearing_kernel(law, &orders)

@@ -34,7 +34,7 @@
 use std::fmt;
 
 use super::{Factor, LinearError, Scalar, SparseLuKind, check_length};
-use crate::model::CscPattern;
+use crate::CscPattern;
 
 /// The largest block of `D` that is factorised densely: the co-rotating wrapper's are 4 × 4.
 pub const MAX_PIVOT_BLOCK: usize = 8;

@@ -35,7 +35,7 @@ use faer::sparse::linalg::lu::simplicial::{
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 
 use super::{LinearError, Scalar, check_length, scratch, symbolic_lu};
-use crate::model::CscPattern;
+use crate::CscPattern;
 
 /// A kept pivot must be at least this fraction of the largest entry it eliminates
 /// (UMFPACK's default pivot tolerance).

@@ -3,16 +3,19 @@
 //! Each kernel becomes straight-line functions (residual, Jacobian, acceleration level) over
 //! fixed-size arrays, so indexing is checked when the generated code compiles and cannot
 //! panic; every instance of the kernel calls the same functions through the index tables of
-//! its [`Layout`]. The code is built with `quote`, parsed with `syn` and formatted with
+//! its [`Layout`], which the module holds as static data with the model's description
+//! (`statics`). The code is built with `quote`, parsed with `syn` and formatted with
 //! `prettyplease`; it allocates only when the model is built, uses no `unsafe`, and refers
 //! only to `::mbd_runtime` items. The same model always gives byte-identical text.
+
+mod statics;
 
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
 use crate::dag::{Func, Func2, Op, Tape};
 use crate::lower::{Dae, Input, LowerError, Program, layout};
-use mbd_runtime::assembly::{Layout, Src};
+use mbd_contract::Layout;
 
 /// Where the model came from, for the header and the kernels' doc comments.
 pub struct Origin<'a> {
@@ -63,7 +66,7 @@ pub fn emit_in(
         .map_err(|e| LowerError::Internal(format!("the runtime path `{runtime}`: {e}")))?;
     let mut layout = layout(dae)?;
     if granularity == Granularity::PerInstance {
-        for (i, inst) in layout.instances.iter_mut().enumerate() {
+        for (i, inst) in layout.instances.to_mut().iter_mut().enumerate() {
             inst.kernel = i;
         }
     }
@@ -233,42 +236,6 @@ fn program_fn(name: &syn::Ident, doc: &str, p: &Program) -> TokenStream {
     }
 }
 
-fn src_tokens(s: &Src) -> TokenStream {
-    match *s {
-        Src::Y(i) => {
-            let i = usize_lit(i);
-            quote!(Src::Y(#i))
-        }
-        Src::Yp(i) => {
-            let i = usize_lit(i);
-            quote!(Src::Yp(#i))
-        }
-        Src::Data(i) => {
-            let i = usize_lit(i);
-            quote!(Src::Data(#i))
-        }
-        Src::Param(i) => {
-            let i = usize_lit(i);
-            quote!(Src::Param(#i))
-        }
-        Src::Time => quote!(Src::Time),
-        Src::Frame(i) => {
-            let i = usize_lit(i);
-            quote!(Src::Frame(#i))
-        }
-    }
-}
-
-fn opt(v: Option<usize>) -> TokenStream {
-    match v {
-        Some(i) => {
-            let i = usize_lit(i);
-            quote!(Some(#i))
-        }
-        None => quote!(None),
-    }
-}
-
 /// A Rust identifier for a model name (keywords get a trailing `_`).
 fn ident(name: &str) -> syn::Ident {
     let clean: String = name
@@ -286,7 +253,7 @@ fn ident(name: &str) -> syn::Ident {
 
 /// The tapes of one generated function set: per kernel, or per instance with its data folded.
 fn units(dae: &Dae, granularity: Granularity) -> Vec<(usize, String, [Tape; 3])> {
-    let defaults: Vec<f64> = dae.params.iter().map(|p| p.1).collect();
+    let defaults = dae.defaults();
     let data_values = dae.data.eval(&defaults, 0.0);
     let exprs = |k: &crate::lower::Kernel| -> [Vec<crate::dag::ExprId>; 3] {
         [
@@ -327,17 +294,12 @@ fn units(dae: &Dae, granularity: Granularity) -> Vec<(usize, String, [Tape; 3])>
     }
 }
 
-fn module(
-    dae: &Dae,
-    layout: &Layout,
-    origin: &Origin<'_>,
-    granularity: Granularity,
-    runtime: &syn::Path,
-) -> TokenStream {
+/// The kernel functions and their dispatch (`impl Kernels for CompiledKernels`).
+fn kernels(dae: &Dae, origin: &Origin<'_>, granularity: Granularity) -> TokenStream {
     let line = |span: mbd_dsl::Span| mbd_dsl::line_col(origin.text, span.start).0;
     let mut fns = Vec::new();
     let (mut res_arms, mut jac_arms, mut acc_arms) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut max_in, mut max_out) = (dae.params.len() + 1, 21);
+    let mut max_out = 21;
     for (unit, (k, unit_name, unit_tapes)) in units(dae, granularity).into_iter().enumerate() {
         let kernel = &dae.kernels[k];
         let users: Vec<String> = dae
@@ -359,7 +321,6 @@ fn module(
         {
             let name = format_ident!("{}_{}", ident(&unit_name), what);
             let n_out = tape.outputs.len();
-            max_in = max_in.max(n_in);
             max_out = max_out.max(n_out);
             let arm = dispatch_arm(unit, &name, n_in, n_out);
             match what {
@@ -393,75 +354,59 @@ fn module(
         let (a, b) = (usize_lit(21 * i), usize_lit(21 * i + 21));
         quote!(if let Some(f) = frames.get_mut(#a..#b) { #name(t, params, f); })
     });
-    let (max_in, max_out) = (usize_lit(max_in), usize_lit(max_out));
+    let max_out = usize_lit(max_out);
+    quote! {
+        /// The compiled kernels.
+        #[derive(Clone, Copy, Debug, Default)]
+        pub struct CompiledKernels;
 
-    // Params struct.
-    let fields: Vec<syn::Ident> = dae.params.iter().map(|p| ident(&p.0)).collect();
-    let names: Vec<&str> = dae.params.iter().map(|p| p.0.as_str()).collect();
-    let defaults: Vec<TokenStream> = dae.params.iter().map(|p| lit(p.1)).collect();
-    let field_docs: Vec<String> = dae
-        .params
-        .iter()
-        .map(|p| format!(" `{}`, default {}.", p.0, p.1))
-        .collect();
-
-    // Layout tables.
-    let unknowns = &layout.unknowns;
-    let differential = &layout.differential;
-    let outputs = &layout.outputs;
-    let n = usize_lit(unknowns.len());
-    let col_ptr = layout.pattern.col_ptr().iter().map(|&c| usize_lit(c));
-    let row_idx = layout.pattern.row_idx().iter().map(|&c| usize_lit(c));
-    let instances = layout.instances.iter().map(|inst| {
-        let kernel = usize_lit(inst.kernel);
-        let inputs = inst.inputs.iter().map(src_tokens);
-        let rows = inst.rows.iter().map(|r| opt(*r));
-        let cols = inst.output_cols.iter().map(|&c| usize_lit(c));
-        let jac = inst.jac.iter().map(|j| match j {
-            Some((slot, rate)) => {
-                let slot = usize_lit(*slot);
-                quote!(Some((#slot, #rate)))
+        impl c::Kernels for CompiledKernels {
+            fn data(&self, params: &[f64], data: &mut [f64]) {
+                data_program(0.0, params, data);
             }
-            None => quote!(None),
-        });
-        let accel = inst.accel.iter().map(|&c| usize_lit(c));
-        quote! {
-            InstanceLayout {
-                kernel: #kernel,
-                inputs: vec![#(#inputs),*],
-                rows: vec![#(#rows),*],
-                output_cols: vec![#(#cols),*],
-                jac: vec![#(#jac),*],
-                accel: vec![#(#accel),*],
+            fn frames(&self, t: f64, params: &[f64], frames: &mut [f64]) {
+                #(#frame_calls)*
+            }
+            fn residual(&self, kernel: usize, inputs: &[f64], out: &mut [f64]) {
+                match kernel { #(#res_arms)* _ => {} }
+            }
+            fn jacobian(&self, kernel: usize, inputs: &[f64], out: &mut [f64]) {
+                match kernel { #(#jac_arms)* _ => {} }
+            }
+            fn accel(&self, kernel: usize, inputs: &[f64], out: &mut [f64]) {
+                match kernel { #(#acc_arms)* _ => {} }
+            }
+            fn max_outputs(&self) -> usize {
+                #max_out
             }
         }
-    });
-    let bodies = layout.bodies.iter().map(|&(q, i)| {
-        let (q, i) = (usize_lit(q), usize_lit(i));
-        quote!((#q, #i))
-    });
-    let frame_names = layout.frames.iter().map(String::as_str);
-    let (n_data, constraints, mu) = (
-        usize_lit(layout.data),
-        usize_lit(layout.constraints),
-        usize_lit(layout.mu),
-    );
-    let (states_start, states_end) = (usize_lit(layout.states.start), usize_lit(layout.states.end));
-    let guard_slots = layout.guards.iter().map(|g| usize_lit(g.0));
-    let guard_why = layout.guards.iter().map(|g| g.1.as_str());
-    let model_doc = format!(
-        " The `{}` model ({}): {} unknowns, {} kernels, {} element instances.",
-        dae.name,
-        origin.path,
-        unknowns.len(),
-        dae.kernels.len(),
-        dae.instances.len()
-    );
 
+        #data_fn
+        #(#frame_fns)*
+        #(#fns)*
+    }
+}
+
+/// The `Params` struct: a field per param, its defaults, `set` by name and `values`.
+fn params(dae: &Dae) -> TokenStream {
+    let params = &dae.description.params;
+    let fields: Vec<syn::Ident> = params.iter().map(|p| ident(&p.name)).collect();
+    let names: Vec<&str> = params.iter().map(|p| &*p.name).collect();
+    let defaults: Vec<TokenStream> = params.iter().map(|p| lit(p.default)).collect();
+    let field_docs = params.iter().map(|p| {
+        let unit = if p.unit.is_empty() {
+            String::new()
+        } else {
+            format!(", {}", p.unit)
+        };
+        let doc = if p.doc.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", p.doc)
+        };
+        format!(" `{}`, default {}{unit}.{doc}", p.name, p.default)
+    });
     quote! {
-        use #runtime::assembly::{Assembled, InstanceLayout, Kernels, Layout, Src};
-        use #runtime::{CscPattern, ParamError, PatternError};
-
         /// The model's run-time parameters.
         #[derive(Clone, Debug, PartialEq)]
         #[allow(non_snake_case, reason = "param names as written in the model")]
@@ -480,13 +425,13 @@ fn module(
             pub const NAMES: &'static [&'static str] = &[#(#names),*];
 
             /// Sets a param by name; an unknown name or a non-finite value is an error.
-            pub fn set(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+            pub fn set(&mut self, name: &str, value: f64) -> Result<(), c::ParamError> {
                 if !value.is_finite() && Self::NAMES.contains(&name) {
-                    return Err(ParamError::NonFinite { name: name.to_string(), value });
+                    return Err(c::ParamError::NonFinite { name: name.to_string(), value });
                 }
                 match name {
                     #(#names => { self.#fields = value; Ok(()) })*
-                    _ => Err(ParamError::Unknown { name: name.to_string(), known: Self::NAMES.iter().map(|s| s.to_string()).collect() }),
+                    _ => Err(c::ParamError::Unknown { name: name.to_string(), known: Self::NAMES.iter().map(|s| s.to_string()).collect() }),
                 }
             }
 
@@ -495,64 +440,49 @@ fn module(
                 vec![#(self.#fields),*]
             }
         }
+    }
+}
+
+fn module(
+    dae: &Dae,
+    layout: &Layout,
+    origin: &Origin<'_>,
+    granularity: Granularity,
+    runtime: &syn::Path,
+) -> TokenStream {
+    let model_doc = format!(
+        " The `{}` model ({}): {} unknowns, {} kernels, {} element instances.",
+        dae.description.model,
+        origin.path,
+        layout.n_unknowns(),
+        dae.kernels.len(),
+        dae.instances.len()
+    );
+    let params = params(dae);
+    let layout = statics::Static::tokens(layout);
+    let kernels = kernels(dae, origin, granularity);
+    quote! {
+        use ::std::borrow::Cow;
+        use #runtime::Assembled;
+        use #runtime::contract::{self as c, description as d};
+
+        #params
 
         #[doc = #model_doc]
         ///
-        /// Its kernels assembled by `mbd_runtime`.
+        /// Its kernels assembled by the runtime.
         pub type Model = Assembled<CompiledKernels>;
 
         /// Builds the model with `params`.
-        pub fn model(params: &Params) -> Result<Model, PatternError> {
-            Ok(Assembled::new(layout(params)?, CompiledKernels))
+        pub fn model(params: &Params) -> Result<Model, c::LayoutError> {
+            Assembled::with_params(LAYOUT.clone(), CompiledKernels, &params.values())
         }
 
-        /// The index tables and the Jacobian pattern, with `params` as the initial values.
-        pub fn layout(params: &Params) -> Result<Layout, PatternError> {
-            Ok(Layout {
-                unknowns: [#(#unknowns),*].iter().map(|s| s.to_string()).collect(),
-                differential: vec![#(#differential),*],
-                params: Params::NAMES.iter().map(|s| s.to_string()).zip(params.values()).collect(),
-                outputs: [#(#outputs),*].iter().map(|s: &&str| s.to_string()).collect(),
-                data: #n_data,
-                frames: [#(#frame_names),*].iter().map(|s| s.to_string()).collect(),
-                instances: vec![#(#instances),*],
-                pattern: CscPattern::new(#n, #n, vec![#(#col_ptr),*], vec![#(#row_idx),*])?,
-                bodies: vec![#(#bodies),*],
-                constraints: #constraints,
-                mu: #mu,
-                states: #states_start..#states_end,
-                guards: vec![#((#guard_slots, #guard_why.to_string())),*],
-            })
-        }
+        /// The index tables, the Jacobian pattern and the model's description, with the
+        /// params' defaults.
+        pub static LAYOUT: c::Layout = #layout;
 
-        /// The compiled kernels.
-        #[derive(Clone, Copy, Debug, Default)]
-        pub struct CompiledKernels;
-
-        impl Kernels for CompiledKernels {
-            fn data(&self, params: &[f64], data: &mut [f64]) {
-                data_program(0.0, params, data);
-            }
-            fn frames(&self, t: f64, params: &[f64], frames: &mut [f64]) {
-                #(#frame_calls)*
-            }
-            fn residual(&self, kernel: usize, inputs: &[f64], out: &mut [f64]) {
-                match kernel { #(#res_arms)* _ => {} }
-            }
-            fn jacobian(&self, kernel: usize, inputs: &[f64], out: &mut [f64]) {
-                match kernel { #(#jac_arms)* _ => {} }
-            }
-            fn accel(&self, kernel: usize, inputs: &[f64], out: &mut [f64]) {
-                match kernel { #(#acc_arms)* _ => {} }
-            }
-            fn sizes(&self) -> (usize, usize) {
-                (#max_in, #max_out)
-            }
-        }
-
-        #data_fn
-        #(#frame_fns)*
-        #(#fns)*
+        #kernels
     }
 }
 

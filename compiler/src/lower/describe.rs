@@ -1,0 +1,375 @@
+//! The model's [`Description`] from what lowering laid out: its params, frames, bodies,
+//! shafts, bearings, constraints, outputs, and what each unknown belongs to. Geometry and
+//! spins are evaluated at the params' defaults.
+
+use std::collections::HashMap;
+
+use mbd_contract::description::{
+    self as d, Attachment, BearingId, BodyId, BodyKind, BodyPart, BodyUnknowns, ConstraintId,
+    ConstraintKind, Description, FrameId, Level, ParamId, ShaftId, Unknown, UnknownOf,
+};
+use mbd_dsl::ast::{Expr, ExprKind};
+
+use super::sym::V3;
+use super::{Builder, Input, SideRef};
+use crate::check::FUNCTIONS;
+use crate::dag::{ExprId, VarId};
+use crate::model::{BodyRef, Law, Marker};
+
+/// What lowering notes for the description as it goes, beyond its bodies, frames and
+/// instances.
+#[derive(Default)]
+pub(super) struct Notes {
+    /// The shafts, in source order.
+    pub shafts: Vec<ShaftNotes>,
+    /// The bearings, in source order.
+    pub bearings: Vec<BearingNotes>,
+    /// Each instance that holds constraints, with what they constrain.
+    pub constraints: Vec<(usize, ConstraintKind)>,
+    /// The output columns.
+    pub outputs: Vec<d::Output>,
+}
+
+/// A shaft's geometry and spin, as data expressions.
+pub(super) struct ShaftNotes {
+    pub start: V3,
+    pub axis: V3,
+    pub spin: ExprId,
+    pub sections: Vec<SectionNotes>,
+    pub disks: Vec<DiskNotes>,
+}
+
+/// A shaft section.
+pub(super) struct SectionNotes {
+    pub first_node: usize,
+    pub elements: usize,
+    pub diameter: ExprId,
+    pub inner_diameter: ExprId,
+}
+
+/// A disk on a shaft node.
+pub(super) struct DiskNotes {
+    pub node: usize,
+    pub mass: ExprId,
+    pub ip: ExprId,
+    pub id: ExprId,
+}
+
+/// A bearing's axis and gaps, as data expressions, and the orders of its loop's stages.
+pub(super) struct BearingNotes {
+    pub axis: V3,
+    pub air_gap: Option<ExprId>,
+    pub clearance: Option<ExprId>,
+    pub orders: [usize; 3],
+}
+
+/// The unit an output's expression has when its outermost call fixes it (`gap(b)`: m,
+/// `position(m).z`: m), or empty.
+pub(super) fn unit_of(e: &Expr) -> &'static str {
+    match &e.kind {
+        ExprKind::Call { func, .. } => FUNCTIONS
+            .iter()
+            .find(|f| f.name == func.text)
+            .map_or("", |f| f.unit),
+        ExprKind::Member { base, .. } | ExprKind::Index { base, .. } => unit_of(base),
+        ExprKind::Neg(inner) => unit_of(inner),
+        _ => "",
+    }
+}
+
+/// The names of a body's unknowns, in order: q = [r, λ], then w = [v, λ̇].
+const BODY_UNKNOWNS: [(&str, BodyPart, u8); 14] = [
+    ("x", BodyPart::Position, 0),
+    ("y", BodyPart::Position, 1),
+    ("z", BodyPart::Position, 2),
+    ("l0", BodyPart::Orientation, 0),
+    ("l1", BodyPart::Orientation, 1),
+    ("l2", BodyPart::Orientation, 2),
+    ("l3", BodyPart::Orientation, 3),
+    ("vx", BodyPart::Velocity, 0),
+    ("vy", BodyPart::Velocity, 1),
+    ("vz", BodyPart::Velocity, 2),
+    ("dl0", BodyPart::Rate, 0),
+    ("dl1", BodyPart::Rate, 1),
+    ("dl2", BodyPart::Rate, 2),
+    ("dl3", BodyPart::Rate, 3),
+];
+
+/// The body-frame angular velocity ω' = 2 vec(λ* ⊗ λ̇) of a quaternion λ and its rate.
+fn body_rate(l: &[f64], ld: &[f64]) -> [f64; 3] {
+    let (w, v) = (l[0], [-l[1], -l[2], -l[3]]);
+    let (pw, pv) = (ld[0], [ld[1], ld[2], ld[3]]);
+    let cross = [
+        v[1] * pv[2] - v[2] * pv[1],
+        v[2] * pv[0] - v[0] * pv[2],
+        v[0] * pv[1] - v[1] * pv[0],
+    ];
+    std::array::from_fn(|k| 2.0 * (w * pv[k] + pw * v[k] + cross[k]))
+}
+
+fn id(i: usize) -> u32 {
+    u32::try_from(i).unwrap_or(u32::MAX)
+}
+
+impl Builder<'_> {
+    fn vector(&self, v: V3) -> [f64; 3] {
+        v.map(|x| self.value_at_defaults(x))
+    }
+
+    /// How one param sets `e`: `Some` when `e` is `slope · param + offset` in exactly one
+    /// param (its derivative by that param a constant, by every other zero).
+    fn linear_in_one_param(&self, e: ExprId) -> Option<d::SpinParam> {
+        let mut dag = self.data.dag.clone();
+        let one = dag.constant(1.0);
+        let mut found = None;
+        for (v, input) in self.data.inputs.iter().enumerate() {
+            let Input::Param(p) = *input else { continue };
+            let seeds = HashMap::from([(VarId::from_index(v), one)]);
+            let slope = dag.tangent(&[e], &seeds)[0];
+            match dag.as_const(slope) {
+                Some(0.0) => {}
+                Some(slope) if found.is_none() && slope.is_finite() => found = Some((p, slope)),
+                _ => return None,
+            }
+        }
+        let (p, slope) = found?;
+        Some(d::SpinParam {
+            param: ParamId(id(p)),
+            slope,
+            offset: self.value_at_defaults(e) - slope * self.params[p].1,
+        })
+    }
+
+    fn attachment(&self, marker: &Marker) -> Option<d::Port> {
+        let on = match self.side_of(marker.owner).ok()? {
+            SideRef::Body(b) => Attachment::Body(BodyId(id(b))),
+            SideRef::Frame(f) => Attachment::Frame(FrameId(id(f))),
+        };
+        Some(d::Port {
+            on,
+            point: marker.offset_value,
+        })
+    }
+
+    /// The description, once every item is lowered and each instance's own unknowns are
+    /// placed (`mu`: the first multiplier; `states`: the first transfer-function state).
+    pub(super) fn describe(&self, data: &[f64], mu: usize, states: usize) -> Description {
+        let model = self.model;
+        let params = model.params.iter().map(|p| d::Param {
+            name: p.name.clone().into(),
+            default: p.default,
+            unit: p.unit.clone().into(),
+            doc: p.doc.clone().into(),
+        });
+        let frames = self.frames.iter().map(|f| d::Frame {
+            name: f.name.clone().into(),
+            moving: f.motion.outputs[7..]
+                .iter()
+                .any(|&e| f.motion.dag.as_const(e) != Some(0.0)),
+        });
+        let kinds: HashMap<usize, BodyRef> =
+            self.body_index.iter().map(|(&r, &i)| (i, r)).collect();
+        let bodies = self.bodies.iter().enumerate().map(|(i, b)| {
+            let initial = &data[b.initial..b.initial + 14];
+            d::Body {
+                name: b.name.clone().into(),
+                kind: match kinds.get(&i) {
+                    Some(&BodyRef::ShaftNode { shaft, node }) => BodyKind::ShaftNode {
+                        shaft: ShaftId(id(shaft)),
+                        node: id(node),
+                    },
+                    _ => BodyKind::Rigid,
+                },
+                unknowns: BodyUnknowns { q: b.q },
+                initial_spin: body_rate(&initial[3..7], &initial[10..14]),
+            }
+        });
+        let shafts = model.shafts.iter().zip(&self.notes.shafts).enumerate();
+        let shafts = shafts.map(|(k, (shaft, notes))| {
+            let node_body = |node: usize| {
+                let at = self.body_index.get(&BodyRef::ShaftNode { shaft: k, node });
+                BodyId(id(at.copied().unwrap_or(usize::MAX)))
+            };
+            let nodes = shaft.nodes.iter().enumerate().map(|(n, &x)| d::ShaftNode {
+                body: node_body(n),
+                x,
+            });
+            let sections = notes.sections.iter().map(|s| {
+                let end = (s.first_node + s.elements).min(shaft.nodes.len() - 1);
+                let [diameter, inner_diameter] =
+                    [s.diameter, s.inner_diameter].map(|e| self.value_at_defaults(e));
+                d::Section {
+                    length: shaft.nodes[end] - shaft.nodes[s.first_node],
+                    diameter,
+                    inner_diameter,
+                    elements: id(s.elements),
+                }
+            });
+            let disks = shaft
+                .disks
+                .iter()
+                .zip(&notes.disks)
+                .map(|((name, _), disk)| {
+                    let [mass, ip, diametral] =
+                        [disk.mass, disk.ip, disk.id].map(|e| self.value_at_defaults(e));
+                    d::Disk {
+                        name: name.clone().into(),
+                        node: id(disk.node),
+                        mass,
+                        ip,
+                        id: diametral,
+                    }
+                });
+            d::Shaft {
+                name: shaft.name.clone().into(),
+                start: self.vector(notes.start),
+                axis: self.vector(notes.axis),
+                nodes: nodes.collect(),
+                sections: sections.collect(),
+                disks: disks.collect(),
+                spin: d::Spin {
+                    rate: self.value_at_defaults(notes.spin),
+                    param: self.linear_in_one_param(notes.spin),
+                },
+            }
+        });
+        let bearing_states = |k: usize, notes: &BearingNotes| {
+            let inst = &self.instances[self.bearing_instances[k]];
+            let first = states + inst.state;
+            let [a, b, c] = notes.orders;
+            [
+                first..first + a,
+                first + a..first + a + b,
+                first + a + b..first + a + b + c,
+            ]
+        };
+        let bearings = model.bearings.iter().zip(&self.notes.bearings).enumerate();
+        let bearings = bearings.filter_map(|(k, (b, notes))| {
+            let gap = |e: Option<ExprId>| e.map(|e| self.value_at_defaults(e));
+            Some(d::Bearing {
+                name: b.name.clone().into(),
+                law: match b.law {
+                    Law::Linear => d::BearingLaw::Linear,
+                    Law::Nonlinear => d::BearingLaw::Nonlinear,
+                },
+                rotor: self.attachment(&b.rotor)?,
+                stator: self.attachment(&b.stator)?,
+                axis: self.vector(notes.axis),
+                air_gap: gap(notes.air_gap),
+                clearance: gap(notes.clearance),
+                states: bearing_states(k, notes),
+            })
+        });
+        let constraints: Vec<d::Constraint> = self
+            .notes
+            .constraints
+            .iter()
+            .map(|&(i, kind)| {
+                let inst = &self.instances[i];
+                let m = self.kernels[inst.kernel].constraints();
+                let (c, eta) = (
+                    mu + inst.constraint,
+                    mu + self.constraints + inst.constraint,
+                );
+                d::Constraint {
+                    name: inst.name.clone().into(),
+                    kind,
+                    mu: c..c + m,
+                    eta: eta..eta + m,
+                }
+            })
+            .collect();
+        let description = Description {
+            model: model.name.clone().into(),
+            params: params.collect(),
+            frames: frames.collect(),
+            bodies: bodies.collect(),
+            shafts: shafts.collect(),
+            bearings: bearings.collect(),
+            constraints: constraints.into(),
+            outputs: self.notes.outputs.clone().into(),
+            unknowns: Vec::new().into(),
+        };
+        let unknowns = unknowns(&description);
+        Description {
+            unknowns: unknowns.into(),
+            ..description
+        }
+    }
+}
+
+/// Every unknown in order, named as tables and messages show them: the bodies'
+/// (`casing.x`, `rotor[3].dl2`), the bearings' states (`amb.controller.x0`), then μ and η of
+/// every constraint (`mu.pivot[2]`, `eta.pivot[2]`).
+fn unknowns(description: &Description) -> Vec<Unknown> {
+    let bodies = description.bodies.iter().enumerate();
+    let bodies = bodies.flat_map(|(b, body)| {
+        BODY_UNKNOWNS.iter().map(move |&(suffix, part, k)| Unknown {
+            name: format!("{}.{suffix}", body.name).into(),
+            of: UnknownOf::Body {
+                body: BodyId(id(b)),
+                part,
+                k,
+            },
+        })
+    });
+    let bearings = description.bearings.iter().enumerate();
+    let mut states: Vec<(usize, Unknown)> = bearings
+        .flat_map(|(b, bearing)| {
+            let stages = bearing.states.iter().enumerate();
+            stages.flat_map(move |(stage, range)| {
+                range.clone().enumerate().map(move |(k, at)| {
+                    let name = format!("{}.{}.x{k}", bearing.name, d::STAGES[stage]);
+                    let of = UnknownOf::BearingState {
+                        bearing: BearingId(id(b)),
+                        stage: stage as u8,
+                        k: id(k),
+                    };
+                    (
+                        at,
+                        Unknown {
+                            name: name.into(),
+                            of,
+                        },
+                    )
+                })
+            })
+        })
+        .collect();
+    states.sort_by_key(|(at, _)| *at);
+    let multipliers = |level: Level, prefix: &'static str| {
+        let mut all: Vec<(usize, Unknown)> = description
+            .constraints
+            .iter()
+            .enumerate()
+            .flat_map(|(c, constraint)| {
+                let range = match level {
+                    Level::Position => constraint.mu.clone(),
+                    Level::Velocity => constraint.eta.clone(),
+                };
+                range.enumerate().map(move |(k, at)| {
+                    let name = format!("{prefix}.{}[{k}]", constraint.name);
+                    let of = UnknownOf::Multiplier {
+                        constraint: ConstraintId(id(c)),
+                        level,
+                        k: id(k),
+                    };
+                    (
+                        at,
+                        Unknown {
+                            name: name.into(),
+                            of,
+                        },
+                    )
+                })
+            })
+            .collect();
+        all.sort_by_key(|(at, _)| *at);
+        all.into_iter().map(|(_, u)| u)
+    };
+    bodies
+        .chain(states.into_iter().map(|(_, u)| u))
+        .chain(multipliers(Level::Position, "mu"))
+        .chain(multipliers(Level::Velocity, "eta"))
+        .collect()
+}

@@ -1,0 +1,456 @@
+//! What a model is, in its own terms: its params, frames, bodies, shafts, bearings,
+//! constraints and outputs, and what each unknown of its DAE belongs to.
+//!
+//! The compiler writes one [`Description`] per model; a compiled model carries it as static
+//! data and an interpreted one builds the same value, so every tool reads a model the same way
+//! whichever it is: the command line (which bodies spin, which frame carries them), the
+//! co-rotating change of unknowns, linear analysis, the Python package and FMU export. This is
+//! the stable API for them: no tool recovers structure by parsing a name the compiler wrote.
+//!
+//! Geometry and spins are the values at the params' defaults, in SI units; indices of
+//! unknowns are positions in the DAE's vector y (and y').
+
+use std::ops::Range;
+
+use crate::{List, Text};
+
+/// Declares a typed index into one of [`Description`]'s lists, and `description[id]`.
+macro_rules! id {
+    ($name:ident, $item:ident, $list:ident, $what:literal) => {
+        #[doc = concat!("A ", $what, ", by its index in [`Description::", stringify!($list), "`].")]
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub struct $name(pub u32);
+
+        impl $name {
+            /// The index.
+            pub const fn index(self) -> usize {
+                self.0 as usize
+            }
+        }
+
+        impl std::ops::Index<$name> for Description {
+            type Output = $item;
+            fn index(&self, id: $name) -> &$item {
+                &self.$list[id.index()]
+            }
+        }
+    };
+}
+
+id!(ParamId, Param, params, "param");
+id!(FrameId, Frame, frames, "frame");
+id!(BodyId, Body, bodies, "body");
+id!(ShaftId, Shaft, shafts, "shaft");
+id!(BearingId, Bearing, bearings, "magnetic bearing axis");
+id!(ConstraintId, Constraint, constraints, "constraint");
+
+/// A model's description (module docs). The default describes nothing, for models written
+/// by hand and tests.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Description {
+    /// The name after `model`.
+    pub model: Text,
+    /// The run-time params, in declaration order (the order of `Model::param_names`).
+    pub params: List<Param>,
+    /// The frames: `ground` first, then the declared ones in order.
+    pub frames: List<Frame>,
+    /// The free bodies, in the order of their unknowns: declared bodies and shaft nodes.
+    pub bodies: List<Body>,
+    /// The shafts.
+    pub shafts: List<Shaft>,
+    /// The magnetic bearing axes.
+    pub bearings: List<Bearing>,
+    /// The constraints, each with its multipliers.
+    pub constraints: List<Constraint>,
+    /// The output columns, in order (a vector output gives three).
+    pub outputs: List<Output>,
+    /// Every unknown: its name and what it belongs to.
+    pub unknowns: List<Unknown>,
+}
+
+/// A run-time param.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Param {
+    /// Its name.
+    pub name: Text,
+    /// Its default.
+    pub default: f64,
+    /// Its unit as the model states it (`unit = "rpm"`), or empty.
+    pub unit: Text,
+    /// Its doc comment (`///` lines above it), or empty.
+    pub doc: Text,
+}
+
+/// A frame: `ground`, or one whose motion the model prescribes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    /// Its name.
+    pub name: Text,
+    /// Whether its motion depends on time (a deck that pitches, a driven hub).
+    pub moving: bool,
+}
+
+/// A free rigid body: seven position unknowns q = [r, λ] and seven velocity unknowns
+/// w = [v, λ̇], in the global frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Body {
+    /// Its name (`casing`; `rotor[3]` for node 3 of shaft `rotor`).
+    pub name: Text,
+    /// A declared body or a shaft node.
+    pub kind: BodyKind,
+    /// Where its unknowns are.
+    pub unknowns: BodyUnknowns,
+    /// Its angular velocity at t = 0 in its own frame, rad/s (a shaft node's is the shaft's
+    /// spin about its x axis).
+    pub initial_spin: [f64; 3],
+}
+
+/// What a body is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BodyKind {
+    /// A `body` item.
+    Rigid,
+    /// Node `node` of a shaft (its frame has x along the shaft).
+    ShaftNode {
+        /// The shaft.
+        shaft: ShaftId,
+        /// The node, from 0 at the shaft's start.
+        node: u32,
+    },
+}
+
+/// Where a body's unknowns are: r (3), λ (4), then v (3) and λ̇ (4), in a row from `q`. The
+/// kinematic rows of the DAE have the indices of r and λ, the dynamic rows those of v and λ̇.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BodyUnknowns {
+    /// Index of r_x, the first of the body's fourteen unknowns.
+    pub q: usize,
+}
+
+impl BodyUnknowns {
+    /// The position r, global frame, m.
+    pub const fn position(self) -> Range<usize> {
+        self.q..self.q + 3
+    }
+
+    /// The quaternion λ of its orientation.
+    pub const fn orientation(self) -> Range<usize> {
+        self.q + 3..self.q + 7
+    }
+
+    /// The velocity v = ṙ, m/s.
+    pub const fn velocity(self) -> Range<usize> {
+        self.q + 7..self.q + 10
+    }
+
+    /// The quaternion's rate λ̇.
+    pub const fn rates(self) -> Range<usize> {
+        self.q + 10..self.q + 14
+    }
+
+    /// All fourteen.
+    pub const fn all(self) -> Range<usize> {
+        self.q..self.q + 14
+    }
+}
+
+/// A flexible shaft, elaborated into node bodies joined by beams.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Shaft {
+    /// Its name.
+    pub name: Text,
+    /// Node 0's position, global frame, m.
+    pub start: [f64; 3],
+    /// The shaft's axis, a unit vector in the global frame.
+    pub axis: [f64; 3],
+    /// The nodes, from the start.
+    pub nodes: List<ShaftNode>,
+    /// The sections, from the start.
+    pub sections: List<Section>,
+    /// The disks.
+    pub disks: List<Disk>,
+    /// The spin every node starts with.
+    pub spin: Spin,
+}
+
+/// A node of a shaft.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShaftNode {
+    /// Its body.
+    pub body: BodyId,
+    /// Its axial position from the shaft's start, m.
+    pub x: f64,
+}
+
+/// A stretch of a shaft of one cross-section.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Section {
+    /// Its length, m.
+    pub length: f64,
+    /// Outer diameter, m.
+    pub diameter: f64,
+    /// Inner diameter, m (0: solid).
+    pub inner_diameter: f64,
+    /// Its number of elements.
+    pub elements: u32,
+}
+
+/// A rigid disk on a shaft node.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Disk {
+    /// Its name (a marker of the node).
+    pub name: Text,
+    /// The node, by index in [`Shaft::nodes`].
+    pub node: u32,
+    /// Mass, kg.
+    pub mass: f64,
+    /// Polar moment of inertia, kg m².
+    pub ip: f64,
+    /// Diametral moment of inertia, kg m².
+    pub id: f64,
+}
+
+/// A shaft's spin: its nodes' initial angular velocity about the axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Spin {
+    /// The spin at the params' defaults, rad/s.
+    pub rate: f64,
+    /// The param that sets it, when the spin is `slope · param + offset` in one param alone
+    /// (`spin = speed_rpm * 2*pi/60`).
+    pub param: Option<SpinParam>,
+}
+
+/// How a param sets a shaft's spin: rate = `slope` · value + `offset`, rad/s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpinParam {
+    /// The param.
+    pub param: ParamId,
+    /// rad/s per unit of the param (2π/60 for rpm).
+    pub slope: f64,
+    /// rad/s at a zero value.
+    pub offset: f64,
+}
+
+impl SpinParam {
+    /// The param's value that gives `rate` rad/s.
+    pub fn value_for(&self, rate: f64) -> f64 {
+        (rate - self.offset) / self.slope
+    }
+}
+
+/// Where a bearing or other element attaches: a point of a body or frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Port {
+    /// The body or frame.
+    pub on: Attachment,
+    /// The point in its frame, m.
+    pub point: [f64; 3],
+}
+
+/// A body or a frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Attachment {
+    /// A free body.
+    Body(BodyId),
+    /// A frame (`ground` is frame 0).
+    Frame(FrameId),
+}
+
+/// The force law of a magnetic bearing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BearingLaw {
+    /// F = k_x x − k_i i_c − k_i i₀ (Eq. 11).
+    Linear,
+    /// The differential electromagnet (Eq. 10).
+    Nonlinear,
+}
+
+/// One axis of an active magnetic bearing with its control loop.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bearing {
+    /// Its name.
+    pub name: Text,
+    /// Its force law.
+    pub law: BearingLaw,
+    /// The marker on the rotor.
+    pub rotor: Port,
+    /// The marker on the stator.
+    pub stator: Port,
+    /// The axis, a unit vector in the stator's frame: the gap is the rotor marker's
+    /// displacement from the stator marker along it.
+    pub axis: [f64; 3],
+    /// The nominal air gap δ₀, m (nonlinear law only).
+    pub air_gap: Option<f64>,
+    /// The touchdown clearance, m, when the model gives one.
+    pub clearance: Option<f64>,
+    /// The states of its loop's realisation, stage by stage: sensor, controller, amplifier.
+    pub states: [Range<usize>; 3],
+}
+
+/// The stages of a bearing's loop, in the order of [`Bearing::states`].
+pub const STAGES: [&str; 3] = ["sensor", "controller", "amplifier"];
+
+/// A set of scalar constraint equations with their multipliers: μ for the positions, η
+/// for the velocities (the GGL index-2 form).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Constraint {
+    /// Its name (the joint's, or the body's for its quaternion's unit norm).
+    pub name: Text,
+    /// What it constrains.
+    pub kind: ConstraintKind,
+    /// The μ unknowns, one per scalar equation.
+    pub mu: Range<usize>,
+    /// The η unknowns, one per scalar equation.
+    pub eta: Range<usize>,
+}
+
+/// What a constraint is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConstraintKind {
+    /// A body's quaternion has unit norm (one equation).
+    UnitQuaternion(BodyId),
+    /// A joint.
+    Joint(JointKind),
+}
+
+/// The kinds of joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// Six equations: the points and orientations locked.
+    Fixed,
+    /// Five: rotation about the axis free.
+    Revolute,
+    /// Five: translation along the axis free.
+    Prismatic,
+    /// Three: the points coincide.
+    Spherical,
+}
+
+impl JointKind {
+    /// Its scalar constraint equations.
+    pub const fn equations(self) -> usize {
+        match self {
+            JointKind::Fixed => 6,
+            JointKind::Revolute | JointKind::Prismatic => 5,
+            JointKind::Spherical => 3,
+        }
+    }
+}
+
+/// An output column.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Output {
+    /// Its name (`front_y`; `tip.x` for a component of a vector output).
+    pub name: Text,
+    /// Its unit when the expression's outermost call fixes it (`gap`: m, `current`: A), or
+    /// empty.
+    pub unit: Text,
+}
+
+/// An unknown of the DAE.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unknown {
+    /// Its name, for tables and messages (`casing.x`, `amb_axial.controller.x0`).
+    pub name: Text,
+    /// What it belongs to.
+    pub of: UnknownOf,
+}
+
+/// What an unknown belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UnknownOf {
+    /// Component `k` of a part of a body's motion.
+    Body {
+        /// The body.
+        body: BodyId,
+        /// Which part.
+        part: BodyPart,
+        /// Which component (0..3 for r and v, 0..4 for λ and λ̇).
+        k: u8,
+    },
+    /// State `k` of a stage of a bearing's loop.
+    BearingState {
+        /// The bearing.
+        bearing: BearingId,
+        /// The stage, by index in [`STAGES`].
+        stage: u8,
+        /// Which state of the stage.
+        k: u32,
+    },
+    /// The multiplier of equation `k` of a constraint.
+    Multiplier {
+        /// The constraint.
+        constraint: ConstraintId,
+        /// μ (positions) or η (velocities).
+        level: Level,
+        /// Which equation.
+        k: u32,
+    },
+}
+
+/// A part of a body's motion.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BodyPart {
+    /// The position r.
+    Position,
+    /// The quaternion λ.
+    Orientation,
+    /// The velocity v.
+    Velocity,
+    /// The quaternion's rate λ̇.
+    Rate,
+}
+
+/// The level of a constraint's multiplier.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Level {
+    /// μ, of the position constraint Φ = 0.
+    Position,
+    /// η, of the velocity constraint Φ_q w + Φ_t = 0.
+    Velocity,
+}
+
+impl Description {
+    /// The body that spins at t = 0, with its spin rate, rad/s: those whose initial angular
+    /// velocity is not zero.
+    pub fn spinning_bodies(&self) -> impl Iterator<Item = (BodyId, f64)> + '_ {
+        self.bodies.iter().enumerate().filter_map(|(i, b)| {
+            let rate = b.initial_spin.iter().map(|w| w * w).sum::<f64>().sqrt();
+            (rate > 0.0).then_some((BodyId(i as u32), rate))
+        })
+    }
+
+    /// The params that set a shaft's spin, each once, in the order of the shafts.
+    pub fn spin_params(&self) -> Vec<ParamId> {
+        let mut params: Vec<ParamId> = Vec::new();
+        for p in self.shafts.iter().filter_map(|s| s.spin.param) {
+            if !params.contains(&p.param) {
+                params.push(p.param);
+            }
+        }
+        params
+    }
+
+    /// The param named `name`.
+    pub fn param(&self, name: &str) -> Option<ParamId> {
+        let i = self.params.iter().position(|p| p.name == name)?;
+        Some(ParamId(i as u32))
+    }
+
+    /// The frame named `name`.
+    pub fn frame(&self, name: &str) -> Option<FrameId> {
+        let i = self.frames.iter().position(|f| f.name == name)?;
+        Some(FrameId(i as u32))
+    }
+
+    /// The bearing named `name`.
+    pub fn bearing(&self, name: &str) -> Option<BearingId> {
+        let i = self.bearings.iter().position(|b| b.name == name)?;
+        Some(BearingId(i as u32))
+    }
+
+    /// Whether any frame moves.
+    pub fn has_moving_frame(&self) -> bool {
+        self.frames.iter().any(|f| f.moving)
+    }
+}

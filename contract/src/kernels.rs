@@ -1,0 +1,18 @@
+//! How a model evaluates its element kernels: compiled functions in generated code, tapes in
+//! the interpreter.
+
+/// A model's kernels, called per instance through a [`crate::Layout`]'s tables.
+pub trait Kernels {
+    /// The per-instance data from the params.
+    fn data(&self, params: &[f64], data: &mut [f64]);
+    /// The motion of every frame at `t` (21 values each: q, q̇, q̈).
+    fn frames(&self, t: f64, params: &[f64], frames: &mut [f64]);
+    /// Kernel `kernel`'s residual outputs.
+    fn residual(&self, kernel: usize, inputs: &[f64], out: &mut [f64]);
+    /// Kernel `kernel`'s Jacobian outputs.
+    fn jacobian(&self, kernel: usize, inputs: &[f64], out: &mut [f64]);
+    /// Kernel `kernel`'s acceleration-level constraint outputs.
+    fn accel(&self, kernel: usize, inputs: &[f64], out: &mut [f64]);
+    /// The largest number of outputs of any kernel (the scratch size).
+    fn max_outputs(&self) -> usize;
+}

@@ -1,0 +1,241 @@
+//! The index tables that assemble a model from its element kernels: where each kernel input
+//! comes from, where each output goes, and the Jacobian's pattern.
+//!
+//! The model is `F(t, y, y') = Σ_instances scatter(kernel(gather(t, y, y', data, params,
+//! frames)))`: each instance gathers its inputs ([`Src`]), its kernel computes its residual
+//! contributions, which are added into global rows; the Jacobian `∂F/∂y + c_j ∂F/∂y'` is
+//! assembled the same way from the kernels' derivative outputs, each entry scaled by `c_j`
+//! when it is a derivative with respect to a rate.
+
+use std::fmt;
+use std::ops::Range;
+
+use crate::{CscPattern, Description, List, PatternError, Text};
+
+/// Where a kernel input's value comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Src {
+    /// Unknown `i`.
+    Y(usize),
+    /// The rate of unknown `i`.
+    Yp(usize),
+    /// Per-instance data slot `i`.
+    Data(usize),
+    /// Param `i`.
+    Param(usize),
+    /// Time.
+    Time,
+    /// Frame value `i` (21 per frame: q, q̇, q̈).
+    Frame(usize),
+}
+
+impl Src {
+    /// Whether the value stays the same between evaluations (data and params change only
+    /// when a param is set).
+    pub fn is_constant(self) -> bool {
+        matches!(self, Src::Data(_) | Src::Param(_))
+    }
+}
+
+/// One element instance: its kernel and index tables.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InstanceLayout {
+    /// Which kernel.
+    pub kernel: usize,
+    /// Where each input comes from.
+    pub inputs: List<Src>,
+    /// The global row of each residual output (`None`: not a residual row — a frame's row,
+    /// or an output column).
+    pub rows: List<Option<usize>>,
+    /// For output kernels: the output column of each residual output.
+    pub output_cols: List<usize>,
+    /// For each Jacobian output: its value slot in the pattern and whether it is a
+    /// derivative with respect to a rate (scaled by `c_j`).
+    pub jac: List<Option<(usize, bool)>>,
+    /// The global constraint index of each acceleration-level output.
+    pub accel: List<usize>,
+}
+
+/// A data slot that must not be zero, with what a zero would break (the leading denominator
+/// coefficient of a transfer function whose coefficients use params).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Guard {
+    /// The data slot.
+    pub slot: usize,
+    /// What a zero there would break.
+    pub why: Text,
+}
+
+/// Everything about a model except its kernels' formulas. A compiled model holds one as
+/// static data; the interpreter builds the same value.
+///
+/// Unknowns, in order: 14 per body ([`crate::description::BodyUnknowns`]), the
+/// transfer-function states, then μ and η of every scalar constraint.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    /// What the model is: names, params with their defaults, bodies, outputs.
+    pub description: Description,
+    /// Which unknowns are differential.
+    pub differential: List<bool>,
+    /// Number of per-instance data slots.
+    pub data: usize,
+    /// The instances.
+    pub instances: List<InstanceLayout>,
+    /// The Jacobian's pattern.
+    pub pattern: CscPattern,
+    /// For each body of the description: the data slot of its initial q and w (14 values).
+    pub initial: List<usize>,
+    /// Number of scalar constraints.
+    pub constraints: usize,
+    /// Index of μ_0 (η_0 is `mu + constraints`).
+    pub mu: usize,
+    /// The transfer-function states (differential, initially zero; each one's residual row
+    /// is ẋ − (A x + B u), linear in ẋ with coefficient one).
+    pub states: Range<usize>,
+    /// Data slots that must not be zero.
+    pub guards: List<Guard>,
+}
+
+/// A [`Layout`] whose tables do not fit together (a bug of whatever made it).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum LayoutError {
+    /// The Jacobian's pattern is not a valid CSC pattern.
+    Pattern(PatternError),
+    /// A table's length is not what the model's size asks.
+    Length {
+        /// The table.
+        table: &'static str,
+        /// The length it must have.
+        expected: usize,
+        /// Its length.
+        found: usize,
+    },
+    /// An index in a table is out of its range.
+    OutOfRange {
+        /// The table.
+        table: &'static str,
+        /// The index.
+        index: usize,
+        /// The number of things it indexes.
+        bound: usize,
+    },
+}
+
+impl fmt::Display for LayoutError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LayoutError::Pattern(e) => write!(f, "the Jacobian's pattern: {e}"),
+            LayoutError::Length {
+                table,
+                expected,
+                found,
+            } => write!(
+                f,
+                "the layout's {table} has {found} entries, not {expected}"
+            ),
+            LayoutError::OutOfRange {
+                table,
+                index,
+                bound,
+            } => write!(f, "the layout's {table} has index {index}, beyond {bound}"),
+        }
+    }
+}
+
+impl std::error::Error for LayoutError {}
+
+impl From<PatternError> for LayoutError {
+    fn from(e: PatternError) -> Self {
+        LayoutError::Pattern(e)
+    }
+}
+
+/// `Ok` when `index < bound`.
+fn within(table: &'static str, index: usize, bound: usize) -> Result<(), LayoutError> {
+    if index < bound {
+        Ok(())
+    } else {
+        Err(LayoutError::OutOfRange {
+            table,
+            index,
+            bound,
+        })
+    }
+}
+
+/// `Ok` when `found == expected`.
+fn length(table: &'static str, found: usize, expected: usize) -> Result<(), LayoutError> {
+    if found == expected {
+        Ok(())
+    } else {
+        Err(LayoutError::Length {
+            table,
+            expected,
+            found,
+        })
+    }
+}
+
+impl Layout {
+    /// Number of unknowns.
+    pub fn n_unknowns(&self) -> usize {
+        self.description.unknowns.len()
+    }
+
+    /// Checks that every index of every table is in range, so that assembling the model
+    /// cannot index out of bounds.
+    pub fn validate(&self) -> Result<(), LayoutError> {
+        let d = &self.description;
+        let n = self.n_unknowns();
+        self.pattern.validate()?;
+        length("pattern's rows", self.pattern.n_rows(), n)?;
+        length("pattern's columns", self.pattern.n_cols(), n)?;
+        length("differential flags", self.differential.len(), n)?;
+        length("initial values", self.initial.len(), d.bodies.len())?;
+        for (body, &slot) in d.bodies.iter().zip(self.initial.iter()) {
+            within("body unknowns", body.unknowns.q + 13, n)?;
+            within("initial values", slot + 13, self.data)?;
+        }
+        within("multipliers", self.mu + 2 * self.constraints, n + 1)?;
+        within("states", self.states.end, n + 1)?;
+        for guard in self.guards.iter() {
+            within("guards", guard.slot, self.data)?;
+        }
+        let frames = 21 * d.frames.len();
+        for inst in self.instances.iter() {
+            for &src in inst.inputs.iter() {
+                match src {
+                    Src::Y(i) | Src::Yp(i) => within("inputs", i, n)?,
+                    Src::Data(i) => within("inputs", i, self.data)?,
+                    Src::Param(i) => within("inputs", i, d.params.len())?,
+                    Src::Frame(i) => within("inputs", i, frames)?,
+                    Src::Time => {}
+                }
+            }
+            for &row in inst.rows.iter().flatten() {
+                within("rows", row, n)?;
+            }
+            for &col in inst.output_cols.iter() {
+                within("output columns", col, d.outputs.len())?;
+            }
+            for &(slot, _) in inst.jac.iter().flatten() {
+                within("Jacobian slots", slot, self.pattern.nnz())?;
+            }
+            for &c in inst.accel.iter() {
+                within("acceleration rows", c, self.constraints)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Why `data` is not a valid model, if it is not: a guarded slot that is zero, or a data
+    /// slot that is not finite.
+    pub fn invalid(&self, data: &[f64]) -> Option<String> {
+        if let Some(guard) = self.guards.iter().find(|g| data[g.slot] == 0.0) {
+            return Some(format!("{} (data slot {} is zero)", guard.why, guard.slot));
+        }
+        data.iter()
+            .position(|x| !x.is_finite())
+            .map(|slot| format!("a value derived from the params is not finite (data slot {slot})"))
+    }
+}
