@@ -11,6 +11,7 @@
 )]
 
 use mbd_runtime::contract::description::{BodyPart, BodyUnknowns, UnknownOf};
+use mbd_runtime::{DenseLu, LinearSolver};
 use std::f64::consts::PI;
 
 use mbd_runtime::{Integrator, Model, Options, Solution, check_jacobian};
@@ -292,16 +293,10 @@ fn static_solution(m: &Interpreter) -> Vec<f64> {
     for _ in 0..20 {
         m.residual(0.0, &y, &yp, &mut r);
         m.jacobian(0.0, &y, &yp, 0.0, &mut values);
-        let mut a = nalgebra::DMatrix::<f64>::zeros(n, n);
-        for col in 0..n {
-            for k in m.pattern().col_range(col) {
-                a[(m.pattern().row_idx()[k], col)] = values[k];
-            }
-        }
-        let dy = a
-            .lu()
-            .solve(&nalgebra::DVector::from_vec(r.clone()))
-            .expect("a regular static Jacobian");
+        let mut lu = DenseLu::new(m.pattern());
+        lu.factor(&values).expect("a regular static Jacobian");
+        let mut dy = r.clone();
+        lu.solve(&mut dy).expect("a regular static Jacobian");
         for i in 0..n {
             y[i] -= dy[i];
         }

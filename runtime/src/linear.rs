@@ -1,5 +1,5 @@
 //! Linear solvers for the Newton iteration matrix `J = ∂F/∂y + c_j ∂F/∂y'`: one [`LinearSolver`]
-//! trait, a dense LU ([`DenseLu`], nalgebra) and a sparse LU ([`SparseLu`]: faer's, or the module
+//! trait, a dense LU ([`DenseLu`]) and a sparse LU ([`SparseLu`]: faer's, or the module
 //! `refactoring`'s, which keeps its pivots) with the symbolic analysis done once per pattern and a
 //! numeric refactorisation per Jacobian update. [`SolverChoice::Auto`] picks sparse above
 //! [`SPARSE_THRESHOLD`] unknowns. The sparse LUs can first eliminate the velocities by the
@@ -23,7 +23,6 @@ use faer::sparse::linalg::lu::{
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::traits::ComplexField;
 use faer::{Conj, MatMut, Par, c64};
-use nalgebra::{DMatrix, DVectorViewMut};
 
 use crate::CscPattern;
 use condensed::CondensedLu;
@@ -154,13 +153,14 @@ pub trait LinearSolver: Send {
     fn name(&self) -> &'static str;
 }
 
-/// Dense LU with partial pivoting, in place in an nalgebra matrix (nalgebra's
-/// `gauss_step`/`gauss_step_swap` elimination and triangular solves), so refactorising does
-/// not allocate.
+/// Dense LU with partial pivoting (P J = L U, L unit lower triangular), in place in a
+/// column-major matrix, so refactorising does not allocate.
 #[derive(Debug, Clone)]
 pub struct DenseLu {
     pattern: CscPattern,
-    lu: DMatrix<f64>,
+    /// The factors: U on and above the diagonal, L's multipliers below it, column-major.
+    lu: Vec<f64>,
+    /// Row `i` was swapped with row `piv[i]` at step `i`.
     piv: Vec<usize>,
     factored: bool,
 }
@@ -171,7 +171,7 @@ impl DenseLu {
         let n = pattern.n_cols();
         Self {
             pattern: pattern.clone(),
-            lu: DMatrix::zeros(n, n),
+            lu: vec![0.0; n * n],
             piv: vec![0; n],
             factored: false,
         }
@@ -189,24 +189,44 @@ impl LinearSolver for DenseLu {
                 self.pattern.nnz()
             )));
         }
-        self.lu.fill(0.0);
+        let a = &mut self.lu;
+        a.fill(0.0);
         for j in 0..n {
             for k in self.pattern.col_range(j) {
-                self.lu[(self.pattern.row_idx()[k], j)] = values[k];
+                a[j * n + self.pattern.row_idx()[k]] = values[k];
             }
         }
         for i in 0..n {
-            let p = self.lu.view_range(i.., i).icamax() + i;
-            let diag = self.lu[(p, i)];
+            // The pivot: the first largest entry of column i on or below the diagonal.
+            let mut p = i;
+            for r in i + 1..n {
+                if a[i * n + r].abs() > a[i * n + p].abs() {
+                    p = r;
+                }
+            }
+            let diag = a[i * n + p];
             if diag == 0.0 || !diag.is_finite() {
                 return Err(LinearError::Singular);
             }
             self.piv[i] = p;
             if p != i {
-                self.lu.columns_range_mut(..i).swap_rows(i, p);
-                nalgebra::linalg::gauss_step_swap(&mut self.lu, diag, i, p);
-            } else {
-                nalgebra::linalg::gauss_step(&mut self.lu, diag, i);
+                for j in 0..n {
+                    a.swap(j * n + i, j * n + p);
+                }
+            }
+            let inverse = 1.0 / diag;
+            for r in i + 1..n {
+                a[i * n + r] *= inverse;
+            }
+            for j in i + 1..n {
+                let u = a[j * n + i];
+                if u != 0.0 {
+                    let (left, right) = a.split_at_mut(j * n);
+                    let multipliers = &left[i * n + i + 1..i * n + n];
+                    for (x, l) in right[i + 1..n].iter_mut().zip(multipliers) {
+                        *x -= l * u;
+                    }
+                }
             }
         }
         self.factored = true;
@@ -219,15 +239,28 @@ impl LinearSolver for DenseLu {
         }
         let n = rhs.len();
         check_length(rhs, self.piv.len())?;
-        if n == 0 {
-            return Ok(());
-        }
+        let a = &self.lu;
         for i in 0..n {
             rhs.swap(i, self.piv[i]);
         }
-        let mut b = DVectorViewMut::from_slice(rhs, n);
-        self.lu.solve_lower_triangular_with_diag_mut(&mut b, 1.0);
-        if !self.lu.solve_upper_triangular_mut(&mut b) || b.iter().any(|x| !x.is_finite()) {
+        // L z = P b, column by column.
+        for j in 0..n {
+            let z = rhs[j];
+            if z != 0.0 {
+                for r in j + 1..n {
+                    rhs[r] -= a[j * n + r] * z;
+                }
+            }
+        }
+        // U x = z, from the last column.
+        for j in (0..n).rev() {
+            rhs[j] /= a[j * n + j];
+            let x = rhs[j];
+            for r in 0..j {
+                rhs[r] -= a[j * n + r] * x;
+            }
+        }
+        if rhs.iter().any(|x| !x.is_finite()) {
             return Err(LinearError::Singular);
         }
         Ok(())

@@ -10,7 +10,10 @@
 //! modulus ~1e5 to 1e10 times the model's scale; hence the caller's bound on |λ|, below which
 //! the eigenvalues are reliable.
 
-use nalgebra::{Complex, DMatrix};
+use faer::Mat;
+use faer::linalg::solvers::Solve;
+
+pub use faer::c64 as Complex;
 
 use crate::{Model, ModelError};
 
@@ -24,12 +27,12 @@ pub fn eigenvalues<M: Model + ?Sized>(
     yp: &[f64],
     shift: f64,
     bound: f64,
-) -> Result<Vec<Complex<f64>>, ModelError> {
+) -> Result<Vec<Complex>, ModelError> {
     let n = m.n_unknowns();
     let dense = |cj: f64| {
         let mut values = vec![0.0; m.pattern().nnz()];
         m.jacobian(t, y, yp, cj, &mut values);
-        let mut a = DMatrix::<f64>::zeros(n, n);
+        let mut a = Mat::<f64>::zeros(n, n);
         for col in 0..n {
             for k in m.pattern().col_range(col) {
                 a[(m.pattern().row_idx()[k], col)] = values[k];
@@ -39,14 +42,24 @@ pub fn eigenvalues<M: Model + ?Sized>(
     };
     let fy = dense(0.0);
     let e = dense(1.0) - &fy;
-    let shifted = &fy + &e * shift;
-    let t_matrix = shifted.lu().solve(&e).ok_or_else(|| {
+    let shifted = &fy + &e * faer::Scale(shift);
+    let singular = || {
         ModelError::new(format!(
             "the linearised model is singular at the shift {shift} (choose another)"
         ))
-    })?;
-    let mu = t_matrix.complex_eigenvalues();
-    let mut lambda: Vec<Complex<f64>> = mu
+    };
+    let t_matrix = shifted.partial_piv_lu().solve(&e);
+    if t_matrix
+        .col_iter()
+        .flat_map(|c| c.iter())
+        .any(|x| !x.is_finite())
+    {
+        return Err(singular());
+    }
+    let mu = t_matrix
+        .eigenvalues()
+        .map_err(|e| ModelError::new(format!("the eigenvalues did not converge: {e:?}")))?;
+    let mut lambda: Vec<Complex> = mu
         .iter()
         .filter(|z| z.norm() > 0.0)
         .map(|z| Complex::new(shift, 0.0) - z.inv())

@@ -5,7 +5,7 @@
 //!
 //! The method is described on [`crate::Method::Radau5`].
 
-use nalgebra::{Complex, Matrix3};
+use faer::c64 as Complex;
 
 use crate::Statistics;
 use crate::drive::{self, Rows, Stepping, Weights};
@@ -41,16 +41,33 @@ struct Tableau {
     d: [f64; 3],
 }
 
+/// The inverse of a regular 3 × 3 matrix, by its cofactors.
+fn inverse3(m: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let cofactor = |i: usize, j: usize| {
+        let (r0, r1) = ((i + 1) % 3, (i + 2) % 3);
+        let (c0, c1) = ((j + 1) % 3, (j + 2) % 3);
+        m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0]
+    };
+    let det: f64 = (0..3).map(|j| m[0][j] * cofactor(0, j)).sum();
+    std::array::from_fn(|i| std::array::from_fn(|j| cofactor(j, i) / det))
+}
+
+/// `a b` of 3 × 3 matrices.
+#[cfg(test)]
+fn mul3(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
+}
+
 impl Tableau {
     fn new() -> Self {
         let s6 = 6f64.sqrt();
         #[rustfmt::skip]
-        let a = Matrix3::new(
-            (88.0 - 7.0 * s6) / 360.0, (296.0 - 169.0 * s6) / 1800.0, (-2.0 + 3.0 * s6) / 225.0,
-            (296.0 + 169.0 * s6) / 1800.0, (88.0 + 7.0 * s6) / 360.0, (-2.0 - 3.0 * s6) / 225.0,
-            (16.0 - s6) / 36.0, (16.0 + s6) / 36.0, 1.0 / 9.0,
-        );
-        let w = a.try_inverse().unwrap_or_else(Matrix3::zeros);
+        let a = [
+            [(88.0 - 7.0 * s6) / 360.0, (296.0 - 169.0 * s6) / 1800.0, (-2.0 + 3.0 * s6) / 225.0],
+            [(296.0 + 169.0 * s6) / 1800.0, (88.0 + 7.0 * s6) / 360.0, (-2.0 - 3.0 * s6) / 225.0],
+            [(16.0 - s6) / 36.0, (16.0 + s6) / 36.0, 1.0 / 9.0],
+        ];
+        let w = inverse3(&a);
         // The eigenvalues of A are u and a ± ib (closed form, Hairer & Wanner IV.8); W's are
         // their inverses.
         let (c81, c9) = (81f64.cbrt(), 9f64.cbrt());
@@ -59,10 +76,18 @@ impl Tableau {
         let gamma = 1.0 / u;
         let (alpha, beta) = (ar / (ar * ar + ai * ai), ai / (ar * ar + ai * ai));
         // Eigenvectors: the cross product of two rows of W − λI is in its null space.
-        let row = |m: &Matrix3<Complex<f64>>, i: usize| [m[(i, 0)], m[(i, 1)], m[(i, 2)]];
-        let null = |lambda: Complex<f64>| {
-            let m = w.map(|x| Complex::new(x, 0.0)) - Matrix3::identity() * lambda;
-            let (p, q) = (row(&m, 0), row(&m, 1));
+        let null = |lambda: Complex| {
+            let row = |i: usize| -> [Complex; 3] {
+                std::array::from_fn(|j| {
+                    let diagonal = if i == j {
+                        lambda
+                    } else {
+                        Complex::new(0.0, 0.0)
+                    };
+                    Complex::new(w[i][j], 0.0) - diagonal
+                })
+            };
+            let (p, q) = (row(0), row(1));
             [
                 p[1] * q[2] - p[2] * q[1],
                 p[2] * q[0] - p[0] * q[2],
@@ -72,19 +97,13 @@ impl Tableau {
         let real = null(Complex::new(gamma, 0.0));
         let pair = null(Complex::new(alpha, beta));
         // W (a + ib) = (α + iβ)(a + ib): W a = α a − β b, W b = β a + α b.
-        let t = Matrix3::from_fn(|i, j| match j {
-            0 => real[i].re,
-            1 => pair[i].re,
-            _ => pair[i].im,
-        });
-        let ti = t.try_inverse().unwrap_or_else(Matrix3::zeros);
-        let to_array =
-            |m: Matrix3<f64>| std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]));
+        let t: [[f64; 3]; 3] = std::array::from_fn(|i| [real[i].re, pair[i].re, pair[i].im]);
+        let ti = inverse3(&t);
         Self {
             c: [(4.0 - s6) / 10.0, (4.0 + s6) / 10.0, 1.0],
-            w: to_array(w),
-            t: to_array(t),
-            ti: to_array(ti),
+            w,
+            t,
+            ti,
             gamma,
             alpha,
             beta,
@@ -979,15 +998,16 @@ mod tests {
     #[test]
     fn tableau_diagonalises_the_inverse_of_a() {
         let tab = Tableau::new();
-        #[rustfmt::skip]
-        let lambda = Matrix3::new(
-            tab.gamma, 0.0, 0.0,
-            0.0, tab.alpha, tab.beta,
-            0.0, -tab.beta, tab.alpha,
-        );
-        let m = |a: [[f64; 3]; 3]| Matrix3::from_fn(|i, j| a[i][j]);
-        let back = m(tab.t) * lambda * m(tab.ti);
-        assert!((back - m(tab.w)).amax() < 1e-12, "T Λ T⁻¹ = {back} ≠ W");
+        let lambda = [
+            [tab.gamma, 0.0, 0.0],
+            [0.0, tab.alpha, tab.beta],
+            [0.0, -tab.beta, tab.alpha],
+        ];
+        let back = mul3(&mul3(&tab.t, &lambda), &tab.ti);
+        let off = (0..9).fold(0.0f64, |m, k| {
+            m.max((back[k / 3][k % 3] - tab.w[k / 3][k % 3]).abs())
+        });
+        assert!(off < 1e-12, "T Λ T⁻¹ = {back:?} ≠ W");
         // RADAU5's published eigenvalues of W.
         assert!((tab.gamma - 3.637_834_252_744_496).abs() < 1e-12);
         assert!((tab.alpha - 2.681_082_873_627_752).abs() < 1e-12);

@@ -182,7 +182,7 @@ fn integrators_are_send() {
     assert!(handle.join().unwrap().unwrap() > 0);
 }
 
-/// Regression: a model with no unknowns (only outputs of t) made nalgebra's triangular
+/// Regression: a model with no unknowns (only outputs of t) made the dense LU's triangular
 /// solve underflow its index; it now runs, with rows at every output time.
 #[test]
 fn empty_models_run() {
