@@ -14,7 +14,9 @@ pub const MODELS: &[&str] = &[
 fn main() {
     let builder = MODELS
         .iter()
-        .fold(mbd_compiler::Builder::new(), |b, m| b.model(m));
+        .fold(mbd_compiler::Builder::new().contract_only(), |b, m| {
+            b.model(m)
+        });
     if let Err(e) = builder.compile() {
         eprintln!("{e}");
         std::process::exit(1);

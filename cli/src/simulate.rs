@@ -445,11 +445,25 @@ fn load(model: &str) -> Result<(String, Box<dyn Model>), String> {
 /// The model compiled into mbd under `name` with its default params; `None` when no compiled
 /// model has that name.
 pub fn compiled(name: &str) -> Option<Result<Box<dyn Model>, String>> {
-    mbd_models::compiled(name).map(|m| {
+    mbd_models::compiled(name, &Boxed).map(|m| {
         m.map_err(|e| {
             format!("the compiled model {name} has an invalid layout (a compiler bug): {e}")
         })
     })
+}
+
+/// Assembles a compiled model ([`mbd_models::Assemble`]) behind a `Box<dyn Model>`.
+struct Boxed;
+
+impl mbd_models::Assemble for Boxed {
+    type Model = Result<Box<dyn Model>, mbd_runtime::LayoutError>;
+    fn assemble<K: mbd_runtime::contract::Kernels + 'static>(
+        &self,
+        layout: mbd_runtime::contract::Layout,
+        kernels: K,
+    ) -> Self::Model {
+        Ok(Box::new(mbd_runtime::Assembled::new(layout, kernels)?))
+    }
 }
 
 /// A `.mbd` file checked, lowered and made into an interpreter.

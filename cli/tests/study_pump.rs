@@ -295,7 +295,9 @@ fn the_default_tolerances_give_the_gaps_within_atol() {
 }
 
 fn compiled_pump() -> Box<dyn Model> {
-    Box::new(mbd_models::maglev_pump::model(&Default::default()).expect("pattern"))
+    mbd_cli::simulate::compiled("maglev_pump")
+        .expect("a compiled pump")
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The velocities' tolerance assumes the pump's slowest oscillation ([`SLOWEST_MODE`]): the

@@ -16,7 +16,7 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use crate::emit::{Granularity, Origin, emit_in};
+use crate::emit::{Granularity, Origin, Target, emit_in};
 use crate::lower::{LowerError, lower};
 use crate::{Failed, Source, Style, check_source};
 
@@ -59,17 +59,18 @@ impl fmt::Display for CompileError {
 
 impl std::error::Error for CompileError {}
 
-/// A model's source → the Rust module that simulates it (parse, resolve, check, lower, emit).
+/// A model's source → the Rust module that simulates it (parse, resolve, check, lower, emit),
+/// for a crate that depends on `mbd-runtime`.
 pub fn compile_source(source: &Source, style: Style) -> Result<String, CompileError> {
-    compile_source_in(source, style, crate::emit::RUNTIME_PATH)
+    compile_source_in(source, style, &Target::runtime())
 }
 
-/// [`compile_source`] for code that reaches the runtime at `runtime` (`::mbd::runtime` through
-/// the facade crate).
+/// [`compile_source`] for code that refers to `target` (`::mbd::runtime` through the facade
+/// crate, or the contract alone).
 pub fn compile_source_in(
     source: &Source,
     style: Style,
-    runtime: &str,
+    target: &Target,
 ) -> Result<String, CompileError> {
     let model = check_source(source)
         .map_err(|f: Box<Failed>| CompileError::Diagnostics(f.render(style)))?;
@@ -85,23 +86,42 @@ pub fn compile_source_in(
             text: &source.text,
         },
         Granularity::PerKind,
-        runtime,
+        target,
     )
     .map_err(lowered)
 }
 
 /// Compiles models from a build script into `OUT_DIR/<file stem>.rs`, for
 /// `mbd_runtime::include_model!("<file stem>")`.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct Builder {
     models: Vec<PathBuf>,
     out_dir: Option<PathBuf>,
+    target: Target,
+}
+
+impl Default for Builder {
+    fn default() -> Self {
+        Builder {
+            models: Vec::new(),
+            out_dir: None,
+            target: Target::runtime(),
+        }
+    }
 }
 
 impl Builder {
     /// A builder with no models.
     pub fn new() -> Self {
         Builder::default()
+    }
+
+    /// Generates code for a crate that depends on `mbd-contract` alone
+    /// ([`Target::Contract`]): each module has the model's `LAYOUT`, `CompiledKernels` and
+    /// `Params`, and the crate's users assemble them (`mbd_runtime::Assembled`).
+    pub fn contract_only(mut self) -> Self {
+        self.target = Target::Contract("::mbd_contract".to_string());
+        self
     }
 
     /// Adds a model, by its path relative to the crate (the build script's directory).
@@ -131,7 +151,7 @@ impl Builder {
                 error,
             })?;
             let name = display(path);
-            let code = compile_source(&Source::new(name, text), Style::Plain)?;
+            let code = compile_source_in(&Source::new(name, text), Style::Plain, &self.target)?;
             let stem = path
                 .file_stem()
                 .map_or_else(|| "model".into(), |s| s.to_string_lossy().into_owned());

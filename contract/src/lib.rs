@@ -26,3 +26,15 @@ pub type List<T> = std::borrow::Cow<'static, [T]>;
 
 /// A text: static in generated code, owned when built at run time.
 pub type Text = std::borrow::Cow<'static, str>;
+
+/// Includes a model generated into `OUT_DIR` by the compiler's `build.rs` API: expands to
+/// `include!(concat!(env!("OUT_DIR"), "/", NAME, ".rs"))`, so `include_model!("pump")`
+/// brings in `$OUT_DIR/pump.rs`. (Also `mbd_runtime::include_model!`.) Generated code refers
+/// only to the crate it was generated for: `::mbd_runtime`, or `::mbd_contract` with
+/// `Builder::contract_only`.
+#[macro_export]
+macro_rules! include_model {
+    ($name:literal) => {
+        include!(concat!(env!("OUT_DIR"), "/", $name, ".rs"));
+    };
+}

@@ -24,18 +24,28 @@ fn interpreted(name: &str) -> Interpreter {
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The compiled 20-link chain with its default params.
+fn chain20() -> mbd_runtime::Assembled<mbd_models::chain20::CompiledKernels> {
+    use mbd_models::chain20::{CompiledKernels, LAYOUT};
+    mbd_runtime::Assembled::new(LAYOUT.clone(), CompiledKernels).expect("a valid layout")
+}
+
+/// The compiled pump with its default params.
+fn compiled_pump() -> mbd_runtime::Assembled<mbd_models::maglev_pump::CompiledKernels> {
+    use mbd_models::maglev_pump::{CompiledKernels, LAYOUT};
+    mbd_runtime::Assembled::new(LAYOUT.clone(), CompiledKernels).expect("a valid layout")
+}
+
 fn bench(c: &mut Criterion) {
-    let compiled = mbd_models::chain20::model(&Default::default()).expect("pattern");
+    let compiled = chain20();
     let interp = interpreted("chain20");
     let n = compiled.n_unknowns();
     let (y, yp) = compiled.initial(0.0).expect("initial values");
     let mut r = vec![0.0; n];
     let mut values = vec![0.0; compiled.pattern().nnz()];
-    let fd =
-        FiniteDifference::new(mbd_models::chain20::model(&Default::default()).expect("pattern"));
+    let fd = FiniteDifference::new(chain20());
     let mut fd_values = vec![0.0; fd.pattern().nnz()];
-    let fd_dense =
-        FiniteDifference::dense(mbd_models::chain20::model(&Default::default()).expect("pattern"));
+    let fd_dense = FiniteDifference::dense(chain20());
     let mut dense_values = vec![0.0; fd_dense.pattern().nnz()];
     let mut g = c.benchmark_group("chain20");
     g.bench_function("residual/compiled", |b| {
@@ -60,7 +70,7 @@ fn bench(c: &mut Criterion) {
 }
 
 fn pump(c: &mut Criterion) {
-    let compiled = mbd_models::maglev_pump::model(&Default::default()).expect("pattern");
+    let compiled = compiled_pump();
     let interp = interpreted("maglev_pump");
     let n = compiled.n_unknowns();
     let (y, yp) = compiled.initial(0.0).expect("initial values");
@@ -91,7 +101,7 @@ fn pump(c: &mut Criterion) {
 fn iteration_matrices(c: &mut Criterion) {
     use mbd_runtime::SparseLuKind::{Simplicial, Supernodal};
     use mbd_runtime::{ComplexSparseLu, Integrator, LinearSolver, Method, Options, SparseLu};
-    let model = mbd_models::maglev_pump::model(&Default::default()).expect("pattern");
+    let model = compiled_pump();
     let n = model.n_unknowns();
     let options = Options {
         method: Method::Radau5,

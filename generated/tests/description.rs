@@ -2,6 +2,9 @@
 //! the compiled and the interpreted model, and its unknowns' table consistent with its bodies,
 //! bearings and constraints.
 
+mod common;
+
+use common::compiled;
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -21,12 +24,6 @@ fn interpreted(name: &str) -> Box<dyn Model> {
     let layout = mbd_compiler::lower::layout(&dae).unwrap_or_else(|e| panic!("{e}"));
     let tapes = mbd_compiler::interp::Tapes::new(&dae);
     Box::new(mbd_runtime::Assembled::new(layout, tapes).unwrap_or_else(|e| panic!("{e}")))
-}
-
-fn compiled(name: &str) -> Box<dyn Model> {
-    mbd_models::compiled(name)
-        .unwrap_or_else(|| panic!("no compiled model {name}"))
-        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The compiled model's description, checked equal to the interpreted model's.

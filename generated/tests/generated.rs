@@ -2,6 +2,9 @@
 //! against finite differences, and the emitter's output against its golden file and its
 //! statistics under `emitted/`.
 
+mod common;
+
+use common::compiled;
 use std::path::Path;
 
 use mbd_runtime::Model;
@@ -23,12 +26,6 @@ fn interpreted(name: &str) -> Interpreter {
     let layout = mbd_compiler::lower::layout(&dae).unwrap_or_else(|e| panic!("{e}"));
     mbd_runtime::Assembled::new(layout, mbd_compiler::interp::Tapes::new(&dae))
         .unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn compiled(name: &str) -> Box<dyn Model> {
-    mbd_models::compiled(name)
-        .unwrap_or_else(|| panic!("no compiled model {name}"))
-        .expect("pattern")
 }
 
 const MODELS: &[&str] = mbd_models::COMPILED;

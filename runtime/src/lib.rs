@@ -45,16 +45,6 @@
 //! # Ok::<(), mbd_runtime::IntegrateError>(())
 //! ```
 
-/// Includes a model generated into `OUT_DIR` by the compiler's `build.rs` API: expands to
-/// `include!(concat!(env!("OUT_DIR"), "/", NAME, ".rs"))`, so `include_model!("pump")`
-/// brings in `$OUT_DIR/pump.rs`. Generated code refers only to `::mbd_runtime` items.
-#[macro_export]
-macro_rules! include_model {
-    ($name:literal) => {
-        include!(concat!(env!("OUT_DIR"), "/", $name, ".rs"));
-    };
-}
-
 pub mod assembly;
 mod bdf;
 mod corotating;
@@ -79,6 +69,7 @@ pub use linear::{
     SolverChoice, SparseLu, SparseLuKind,
 };
 pub use mbd_contract as contract;
+pub use mbd_contract::include_model;
 pub use mbd_contract::{CscPattern, Description, LayoutError, ParamError, PatternError};
 pub use model::{Model, ModelError};
 pub use options::{Method, Options, RadauCosts, Tolerance};

@@ -47,7 +47,7 @@ fn expand(lit: &syn::LitStr, runtime: &str) -> Result<proc_macro2::TokenStream, 
     let code = mbd_compiler::compile_source_in(
         &mbd_compiler::Source::new(relative.clone(), text),
         mbd_compiler::Style::Plain,
-        runtime,
+        &mbd_compiler::emit::Target::Runtime(runtime.to_string()),
     )
     .map_err(|e| e.to_string())?;
     let tokens: proc_macro2::TokenStream = code

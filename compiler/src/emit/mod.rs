@@ -36,7 +36,7 @@ pub enum Granularity {
     PerInstance,
 }
 
-/// The generated module's source text.
+/// The generated module's source text, for a crate that depends on `mbd-runtime`.
 pub fn emit(dae: &Dae, origin: &Origin<'_>) -> Result<String, LowerError> {
     emit_with(dae, origin, Granularity::PerKind)
 }
@@ -45,32 +45,57 @@ pub fn emit(dae: &Dae, origin: &Origin<'_>) -> Result<String, LowerError> {
 /// (the `mbd` facade crate's `model!` emits `::mbd::runtime`).
 pub const RUNTIME_PATH: &str = "::mbd_runtime";
 
-/// The generated module's source text at a given granularity.
+/// What generated code refers to outside itself.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Target {
+    /// The runtime, at this path (`::mbd_runtime`, `::mbd::runtime`): the module has
+    /// `LAYOUT`, `CompiledKernels` and `Params` from the contract (`<path>::contract`), and
+    /// the model itself, `Model` and `model(&Params)`.
+    Runtime(String),
+    /// The contract alone, at this path (`::mbd_contract`): `LAYOUT`, `CompiledKernels` and
+    /// `Params`, for a crate that leaves assembling them to its users (`mbd-models`, which
+    /// therefore builds without waiting for the runtime's numerics).
+    Contract(String),
+}
+
+impl Target {
+    /// [`Target::Runtime`] at [`RUNTIME_PATH`].
+    pub fn runtime() -> Target {
+        Target::Runtime(RUNTIME_PATH.to_string())
+    }
+}
+
+/// The generated module's source text at a given granularity, for a crate that depends on
+/// `mbd-runtime`.
 pub fn emit_with(
     dae: &Dae,
     origin: &Origin<'_>,
     granularity: Granularity,
 ) -> Result<String, LowerError> {
-    emit_in(dae, origin, granularity, RUNTIME_PATH)
+    emit_in(dae, origin, granularity, &Target::runtime())
 }
 
-/// The generated module's source text, reaching the runtime at `runtime` (a path such as
-/// [`RUNTIME_PATH`]: the module's only references outside itself are two `use` items there).
+/// The generated module's source text, referring to `target` (its only references outside
+/// itself are `use` items there).
 pub fn emit_in(
     dae: &Dae,
     origin: &Origin<'_>,
     granularity: Granularity,
-    runtime: &str,
+    target: &Target,
 ) -> Result<String, LowerError> {
-    let runtime: syn::Path = syn::parse_str(runtime)
-        .map_err(|e| LowerError::Internal(format!("the runtime path `{runtime}`: {e}")))?;
+    let path = match target {
+        Target::Runtime(path) | Target::Contract(path) => path,
+    };
+    let path: syn::Path = syn::parse_str(path)
+        .map_err(|e| LowerError::Internal(format!("the path `{path}`: {e}")))?;
     let mut layout = layout(dae)?;
     if granularity == Granularity::PerInstance {
         for (i, inst) in layout.instances.to_mut().iter_mut().enumerate() {
             inst.kernel = i;
         }
     }
-    let tokens = module(dae, &layout, origin, granularity, &runtime);
+    let runtime = matches!(target, Target::Runtime(_));
+    let tokens = module(dae, &layout, origin, granularity, &path, runtime);
     let file: syn::File = syn::parse2(tokens)
         .map_err(|e| LowerError::Internal(format!("generated code does not parse: {e}")))?;
     let body = prettyplease::unparse(&file);
@@ -361,18 +386,23 @@ fn kernels(dae: &Dae, origin: &Origin<'_>, granularity: Granularity) -> TokenStr
         pub struct CompiledKernels;
 
         impl c::Kernels for CompiledKernels {
+            #[inline]
             fn data(&self, params: &[f64], data: &mut [f64]) {
                 data_program(0.0, params, data);
             }
+            #[inline]
             fn frames(&self, t: f64, params: &[f64], frames: &mut [f64]) {
                 #(#frame_calls)*
             }
+            #[inline]
             fn residual(&self, kernel: usize, inputs: &[f64], out: &mut [f64]) {
                 match kernel { #(#res_arms)* _ => {} }
             }
+            #[inline]
             fn jacobian(&self, kernel: usize, inputs: &[f64], out: &mut [f64]) {
                 match kernel { #(#jac_arms)* _ => {} }
             }
+            #[inline]
             fn accel(&self, kernel: usize, inputs: &[f64], out: &mut [f64]) {
                 match kernel { #(#acc_arms)* _ => {} }
             }
@@ -443,12 +473,15 @@ fn params(dae: &Dae) -> TokenStream {
     }
 }
 
+/// The generated module: the params, the layout as static data, the kernels, and with the
+/// runtime at `path` (`runtime`) the model; otherwise `path` is the contract's.
 fn module(
     dae: &Dae,
     layout: &Layout,
     origin: &Origin<'_>,
     granularity: Granularity,
-    runtime: &syn::Path,
+    path: &syn::Path,
+    runtime: bool,
 ) -> TokenStream {
     let model_doc = format!(
         " The `{}` model ({}): {} unknowns, {} kernels, {} element instances.",
@@ -461,22 +494,29 @@ fn module(
     let params = params(dae);
     let layout = statics::Static::tokens(layout);
     let kernels = kernels(dae, origin, granularity);
+    let (contract, model) = if runtime {
+        let model = quote! {
+            #[doc = #model_doc]
+            ///
+            /// Its kernels assembled by the runtime.
+            pub type Model = #path::Assembled<CompiledKernels>;
+
+            /// Builds the model with `params`.
+            pub fn model(params: &Params) -> Result<Model, c::LayoutError> {
+                #path::Assembled::with_params(LAYOUT.clone(), CompiledKernels, &params.values())
+            }
+        };
+        (quote!(#path::contract), model)
+    } else {
+        (quote!(#path), TokenStream::new())
+    };
     quote! {
         use ::std::borrow::Cow;
-        use #runtime::Assembled;
-        use #runtime::contract::{self as c, description as d};
+        use #contract::{self as c, description as d};
 
         #params
 
-        #[doc = #model_doc]
-        ///
-        /// Its kernels assembled by the runtime.
-        pub type Model = Assembled<CompiledKernels>;
-
-        /// Builds the model with `params`.
-        pub fn model(params: &Params) -> Result<Model, c::LayoutError> {
-            Assembled::with_params(LAYOUT.clone(), CompiledKernels, &params.values())
-        }
+        #model
 
         /// The index tables, the Jacobian pattern and the model's description, with the
         /// params' defaults.
