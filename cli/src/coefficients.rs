@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use clap::Args as ClapArgs;
 use mbd_compiler::Source;
 
-use crate::simulate::{check, parse_assignment};
+use crate::flags::parse_assignment;
+use crate::models::check;
 
 /// The command's arguments.
 #[derive(ClapArgs, Debug)]

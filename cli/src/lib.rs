@@ -1,9 +1,14 @@
 //! The commands of `mbd` as a library, so that tests and benches call them directly: model
 //! simulation (`simulate`), plots (`plot`), bearing coefficients (`coefficients`) and the
-//! paper's studies (`studies`); `memory` gives the summaries' peak memory.
+//! paper's studies (`studies`). What they share: the models they run (`models`), how a model
+//! is integrated and the choice from its description (`integration`), the flags' parsers
+//! (`flags`), the summaries' peak memory (`memory`).
 
 pub mod coefficients;
+pub mod flags;
+pub mod integration;
 pub mod memory;
+pub mod models;
 pub mod plot;
 pub mod simulate;
 pub mod studies;

@@ -10,12 +10,14 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressStyle};
-use mbd_compiler::{Source, Style};
 use mbd_runtime::{
-    CoRotating, CsvSink, Header, IntegrateError, Integrator, Method, Model, Options, Progress,
-    RadauCosts, Sink, SparseLuKind, Statistics, Tolerance,
+    CsvSink, Header, IntegrateError, Integrator, Model, Options, Progress, RadauCosts, Sink,
+    Statistics, Tolerance,
 };
 
+use crate::flags::{parse_assignment, parse_costs, parse_range};
+use crate::integration::{Choices, Frame, Lu, MethodArg, Plan, Traits, co_rotating};
+use crate::models::load;
 use crate::plot;
 
 /// The options of `mbd simulate`.
@@ -48,38 +50,43 @@ pub struct Args {
     /// their positions (`mbd pump` uses A times the pump's slowest mode, 52 rad/s).
     #[arg(long, value_name = "V")]
     pub rate_atol: Option<f64>,
-    /// The integration method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Bdf)]
-    pub method: MethodArg,
+    /// The integration method (default: Radau IIA for a model whose bodies spin at t = 0,
+    /// BDF otherwise; the run's first line says what it chose and why).
+    #[arg(long, value_enum)]
+    pub method: Option<MethodArg>,
     /// The unknowns of bodies that spin at t = 0: inertial (the model's quaternions) or
     /// co-rotating (relative to each one's initial spin: the same solution, with an iteration
-    /// matrix that does not turn with a rotor; see `mbd pump`).
-    #[arg(long, value_enum, default_value_t = Frame::Inertial)]
-    pub frame: Frame,
-    /// With `--frame co-rotating`: every body's position and orientation relative to this
+    /// matrix that does not turn with a rotor; see `mbd pump`). Default: co-rotating when a
+    /// body spins.
+    #[arg(long, value_enum)]
+    pub frame: Option<Frame>,
+    /// With co-rotating unknowns: every body's position and orientation relative to this
     /// frame of the model (a moving base, such as `mbd pump`'s `deck`), so that the iteration
-    /// matrix does not turn with the base either. The same solution, while the frame turns a
-    /// spinning body's axis by less than half a turn.
+    /// matrix does not turn with the base either; `ground` keeps them in the world. The same
+    /// solution, while the frame turns a spinning body's axis by less than half a turn.
+    /// Default: the model's one frame that moves during the run, if it has exactly one.
     #[arg(long, value_name = "FRAME")]
     pub relative_to: Option<String>,
     /// Radau IIA keeps its Jacobian while Newton contracts at least this fast (RADAU5's THET;
-    /// `mbd pump` uses 0.1 with co-rotating unknowns, where Jacobians stay valid for long).
-    #[arg(long, value_name = "RATE", default_value_t = Options::default().radau_jacobian_reuse)]
-    pub jacobian_reuse: f64,
+    /// default 0.1 in co-rotating unknowns, where Jacobians stay valid for long, RADAU5's
+    /// 0.001 otherwise).
+    #[arg(long, value_name = "RATE")]
+    pub jacobian_reuse: Option<f64>,
     /// Radau IIA keeps its step size (and its factorisations) while the proposed one is
-    /// within LO..HI times it (RADAU5's WORK(5), WORK(6); RADAU5 suggests 0.99,2 for large
-    /// systems). Given as `LO,HI` with 0 < LO <= 1 <= HI.
-    #[arg(long, value_name = "LO,HI", value_parser = parse_range, default_value = "1,1.2")]
-    pub keep_step: [f64; 2],
+    /// within LO..HI times it (RADAU5's WORK(5), WORK(6); default 0.9,2 in co-rotating
+    /// unknowns, RADAU5's 1,1.2 otherwise). Given as `LO,HI` with 0 < LO <= 1 <= HI.
+    #[arg(long, value_name = "LO,HI", value_parser = parse_range)]
+    pub keep_step: Option<[f64; 2]>,
     /// Radau IIA's renewal costs in Newton iterations, `FACTORISATION,JACOBIAN` (a real and a
     /// complex factorisation; a Jacobian evaluation): within --keep-step and
     /// --jacobian-reuse it also renews a step kept shorter than proposed, or a Jacobian that
-    /// costs extra iterations, once keeping it has cost that much (`mbd pump` uses 4.7,3).
-    /// Without it, RADAU5's rules alone.
+    /// costs extra iterations, once keeping it has cost that much (default 4.7,3 in
+    /// co-rotating unknowns, measured on the pump; RADAU5's rules alone otherwise).
     #[arg(long, value_name = "F,J", value_parser = parse_costs)]
     pub costs: Option<[f64; 2]>,
-    /// The sparse LU of the iteration matrices (default: a dense LU for small models,
-    /// faer's simplicial LU otherwise; `mbd pump` uses the refactoring one).
+    /// The sparse LU of the iteration matrices (default: the refactoring one for a spinning
+    /// model under Radau IIA; otherwise a dense LU for small models, faer's simplicial LU for
+    /// large ones).
     #[arg(long, value_enum)]
     pub lu: Option<Lu>,
     /// The most integration steps before the run stops with an error.
@@ -94,46 +101,6 @@ pub struct Args {
     /// output (`mbd plot` draws chosen columns).
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
-}
-
-/// `--lu` (`mbd simulate`, `mbd pump`): the sparse LU variants (`mbd_runtime::SparseLuKind`).
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Lu {
-    /// Supernodal: dense kernels on the factors' blocks; allocates in each factorisation.
-    Supernodal,
-    /// Simplicial: column by column; refactorises without allocating.
-    Simplicial,
-    /// Refactoring: keeps the pivot order of its last pivoting factorisation while those
-    /// pivots pass the threshold test; solves by rows.
-    Refactoring,
-}
-
-impl From<Lu> for SparseLuKind {
-    fn from(lu: Lu) -> SparseLuKind {
-        match lu {
-            Lu::Supernodal => SparseLuKind::Supernodal,
-            Lu::Simplicial => SparseLuKind::Simplicial,
-            Lu::Refactoring => SparseLuKind::Refactoring,
-        }
-    }
-}
-
-/// `--method`: the integrator's method (`mbd_runtime::Method`).
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum MethodArg {
-    /// Variable-order BDF (orders 1-5) after SUNDIALS IDA.
-    Bdf,
-    /// Radau IIA of order 5 after RADAU5: L-stable, fewer but costlier steps.
-    Radau,
-}
-
-impl From<MethodArg> for Method {
-    fn from(m: MethodArg) -> Method {
-        match m {
-            MethodArg::Bdf => Method::Bdf,
-            MethodArg::Radau => Method::Radau5,
-        }
-    }
 }
 
 /// The `after_help` of `mbd simulate`: examples and the compiled models.
@@ -155,68 +122,8 @@ Compiled models: {}",
     )
 }
 
-/// `--set NAME=VALUE` → `(NAME, VALUE)`.
-pub fn parse_assignment(text: &str) -> Result<(String, f64), String> {
-    let Some((name, value)) = text.split_once('=') else {
-        return Err(format!("expected NAME=VALUE, got `{text}`"));
-    };
-    let name = name.trim();
-    if name.is_empty() {
-        return Err(format!("expected NAME=VALUE, got `{text}` (no name)"));
-    }
-    let value: f64 = value
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{}` is not a number (in `{text}`)", value.trim()))?;
-    Ok((name.to_owned(), value))
-}
-
-/// `LO,HI` into `[LO, HI]`, for `--keep-step` (the bounds are checked with the run's other
-/// options).
-pub fn parse_range(text: &str) -> Result<[f64; 2], String> {
-    parse_pair(text, "LO,HI")
-}
-
-/// `F,J` into `[F, J]`, for `--costs` (checked with the run's other options).
-pub fn parse_costs(text: &str) -> Result<[f64; 2], String> {
-    parse_pair(text, "F,J")
-}
-
-/// Two numbers separated by a comma, in the `form` the error message names.
-fn parse_pair(text: &str, form: &str) -> Result<[f64; 2], String> {
-    let number = |s: &str| {
-        s.trim()
-            .parse::<f64>()
-            .map_err(|_| format!("`{}` is not a number (in `{text}`)", s.trim()))
-    };
-    match text.split_once(',') {
-        Some((a, b)) => Ok([number(a)?, number(b)?]),
-        None => Err(format!("expected {form}, got `{text}`")),
-    }
-}
-
 /// The most output rows a run may ask for (a typo in `--dt-out` should not fill the disk).
 const MAX_ROWS: f64 = 1e8;
-
-/// `m` with every body that spins at t = 0 integrated relative to its spin, and, with
-/// `carrier`, every body relative to that frame of the model (a moving base: the iteration
-/// matrix then turns with neither); the model's description says which unknowns are whose
-/// ([`CoRotating::described`]).
-pub fn co_rotating(m: Box<dyn Model>, carrier: Option<&str>) -> Result<Box<dyn Model>, String> {
-    Ok(Box::new(
-        CoRotating::described(m, carrier).map_err(|e| e.to_string())?,
-    ))
-}
-
-/// The unknowns a spinning rotor's quaternions are integrated in.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Frame {
-    /// Relative to the rotor's steady spin (`mbd_runtime::CoRotating`): the iteration matrix
-    /// stays valid over many steps. The same solution: an exact change of unknowns.
-    CoRotating,
-    /// As the model states them, turning with the rotor.
-    Inertial,
-}
 
 /// `mbd simulate`.
 pub fn run(args: &Args) -> Result<(), String> {
@@ -227,70 +134,36 @@ pub fn run(args: &Args) -> Result<(), String> {
             .set_param(param, *value)
             .map_err(|e| format!("--set {param}={value}: {e}"))?;
     }
-    if !(0.0..1.0).contains(&args.jacobian_reuse) {
-        return Err(format!(
-            "--jacobian-reuse must be in [0, 1), got {}",
-            args.jacobian_reuse
-        ));
-    }
-    if !Options::is_keep_step_range(args.keep_step) {
-        let [lo, hi] = args.keep_step;
-        return Err(format!(
-            "--keep-step must be LO,HI with 0 < LO <= 1 <= HI (finite), got {lo},{hi}"
-        ));
-    }
-    let costs = args.costs.map(|[factorisation, jacobian]| RadauCosts {
-        factorisation,
-        jacobian,
-    });
-    if let Some(c) = costs
-        && !c.is_valid()
-    {
-        return Err(format!(
-            "--costs must be F,J with F >= 0 and J >= 0 (Newton iterations), got {},{}",
-            c.factorisation, c.jacobian
-        ));
-    }
     if let Some(v) = args.rate_atol
         && !(v > 0.0 && v.is_finite())
     {
         return Err(format!("--rate-atol must be positive, got {v}"));
     }
-    // Radau IIA's renewal flags would be ignored by BDF, which renews by its own rules.
-    if args.method == MethodArg::Bdf {
-        let defaults = Options::default();
-        let given = [
-            (
-                "--jacobian-reuse",
-                args.jacobian_reuse != defaults.radau_jacobian_reuse,
-            ),
-            ("--keep-step", args.keep_step != defaults.radau_keep_step),
-            ("--costs", costs.is_some()),
-        ];
-        if let Some((flag, _)) = given.iter().find(|(_, set)| *set) {
-            return Err(format!(
-                "{flag} applies to --method radau; BDF renews its step and Jacobian by its own \
-                 rules"
-            ));
-        }
-    }
-    match (args.frame, &args.relative_to) {
-        (Frame::CoRotating, carrier) => {
-            model = co_rotating(model, carrier.as_deref()).map_err(|e| format!("{name}: {e}"))?;
-        }
-        (Frame::Inertial, Some(_)) => {
-            return Err("--relative-to needs --frame co-rotating".to_string());
-        }
-        (Frame::Inertial, None) => {}
+    let traits = Traits::of(&*model, args.t_end).map_err(|e| format!("{name}: {e}"))?;
+    let choices = Choices {
+        method: args.method,
+        frame: args.frame,
+        relative_to: args.relative_to.clone(),
+        jacobian_reuse: args.jacobian_reuse,
+        keep_step: args.keep_step,
+        costs: args.costs.map(|[factorisation, jacobian]| RadauCosts {
+            factorisation,
+            jacobian,
+        }),
+        lu: args.lu,
+        atol: args.atol,
+        rate_atol: args.rate_atol,
+    };
+    let plan = Plan::choose(&traits, &choices)?;
+    println!("{name}: {}", plan.describe());
+    if plan.frame == Frame::CoRotating {
+        model = co_rotating(model, plan.carrier.as_deref()).map_err(|e| format!("{name}: {e}"))?;
     }
     let options = Options {
         max_steps: args.max_steps,
-        method: args.method.into(),
-        radau_jacobian_reuse: args.jacobian_reuse,
-        radau_keep_step: args.keep_step,
-        radau_costs: costs,
+        method: plan.method,
         // The pairs of the model as integrated (a co-rotating wrapper's).
-        atol: match args.rate_atol {
+        atol: match plan.rate_atol {
             Some(rate_atol) => Tolerance::with_rates(&*model, args.atol, rate_atol),
             None => Tolerance::Scalar(args.atol),
         },
@@ -303,7 +176,7 @@ pub fn run(args: &Args) -> Result<(), String> {
 
     let started = Instant::now();
     let mut integrator = Integrator::new(model, 0.0, options)
-        .and_then(|i| match args.lu {
+        .and_then(|i| match plan.lu {
             Some(lu) => i.with_sparse_lu(lu.into()),
             None => Ok(i),
         })
@@ -417,95 +290,6 @@ fn output_times(t_end: f64, dt_out: Option<f64>) -> Result<Vec<f64>, String> {
     let mut times: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
     times.push(t_end);
     Ok(times)
-}
-
-/// The model behind MODEL: a file if one exists at that path, otherwise a compiled model of
-/// that name. Returns the name for the default output file too.
-fn load(model: &str) -> Result<(String, Box<dyn Model>), String> {
-    let path = Path::new(model);
-    if path.is_file() {
-        let name = path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "model".into());
-        return Ok((name, interpreted(path)?));
-    }
-    match compiled(model) {
-        Some(m) => Ok((model.to_owned(), m?)),
-        None if model.ends_with(".mbd") || model.contains(std::path::MAIN_SEPARATOR) => {
-            Err(format!("cannot read {model}: no such file"))
-        }
-        None => Err(format!(
-            "`{model}` is neither a file nor a compiled model; the compiled models are: {}",
-            mbd_models::COMPILED.join(", ")
-        )),
-    }
-}
-
-/// The model compiled into mbd under `name` with its default params; `None` when no compiled
-/// model has that name.
-pub fn compiled(name: &str) -> Option<Result<Box<dyn Model>, String>> {
-    mbd_models::compiled(name, &Boxed).map(|m| {
-        m.map_err(|e| {
-            format!("the compiled model {name} has an invalid layout (a compiler bug): {e}")
-        })
-    })
-}
-
-/// Assembles a compiled model ([`mbd_models::Assemble`]) behind a `Box<dyn Model>`.
-struct Boxed;
-
-impl mbd_models::Assemble for Boxed {
-    type Model = Result<Box<dyn Model>, mbd_runtime::LayoutError>;
-    fn assemble<K: mbd_runtime::contract::Kernels + 'static>(
-        &self,
-        layout: mbd_runtime::contract::Layout,
-        kernels: K,
-    ) -> Self::Model {
-        Ok(Box::new(mbd_runtime::Assembled::new(layout, kernels)?))
-    }
-}
-
-/// A `.mbd` file checked, lowered and made into an interpreter.
-fn interpreted(path: &Path) -> Result<Box<dyn Model>, String> {
-    let source = Source::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    interpret(&source)
-}
-
-/// A source checked ([`check`]), lowered and made into an interpreter.
-pub fn interpret(source: &Source) -> Result<Box<dyn Model>, String> {
-    let checked = check(source)?;
-    let dae = mbd_compiler::lower::lower(&checked).map_err(|e| format!("{}: {e}", source.name))?;
-    let layout = mbd_compiler::lower::layout(&dae).map_err(|e| format!("{}: {e}", source.name))?;
-    let model = mbd_runtime::Assembled::new(layout, mbd_compiler::interp::Tapes::new(&dae))
-        .map_err(|e| format!("{}: {e}", source.name))?;
-    Ok(Box::new(model))
-}
-
-/// A source checked, its errors rendered into the message and its warnings printed.
-pub fn check(source: &Source) -> Result<mbd_compiler::CheckedModel, String> {
-    let style = if std::io::stderr().is_terminal() {
-        Style::Fancy
-    } else {
-        Style::Plain
-    };
-    let checked = mbd_compiler::check_source(source).map_err(|failed| {
-        let rendered = failed.render(style);
-        let errors = failed.diagnostics.iter().filter(|d| d.is_error()).count();
-        format!(
-            "{}: {errors} error{} (run `mbd check` for the same report):\n{}",
-            source.name,
-            if errors == 1 { "" } else { "s" },
-            rendered.trim_end()
-        )
-    })?;
-    if !checked.warnings.is_empty() {
-        eprint!(
-            "{}",
-            mbd_compiler::render(&source.name, &source.text, &checked.warnings, style)
-        );
-    }
-    Ok(checked)
 }
 
 /// Positions of the progress bar (per mille of the run).
@@ -671,14 +455,5 @@ mod tests {
         assert_eq!(short(123456.7), "123457");
         assert_eq!(short(2.625981), "2.62598");
         assert_eq!(short(6.446922130165178e-5), "6.44692e-5");
-    }
-
-    #[test]
-    fn assignments_parse_or_say_why_not() {
-        assert_eq!(parse_assignment("k=2e5"), Ok(("k".into(), 2e5)));
-        assert_eq!(parse_assignment(" m = -1 "), Ok(("m".into(), -1.0)));
-        assert!(parse_assignment("k").is_err_and(|e| e.contains("NAME=VALUE")));
-        assert!(parse_assignment("=1").is_err());
-        assert!(parse_assignment("k=abc").is_err_and(|e| e.contains("not a number")));
     }
 }

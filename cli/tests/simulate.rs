@@ -465,6 +465,9 @@ fn co_rotating_unknowns_run_and_bad_reuse_options_are_refused() {
             "0.01",
             "--method",
             "radau",
+            // Every unknown at atol, so that the runs differ by their unknowns alone.
+            "--rate-atol",
+            "1e-8",
             "--out",
             out,
         ];
@@ -473,7 +476,7 @@ fn co_rotating_unknowns_run_and_bad_reuse_options_are_refused() {
         assert_eq!(code, 0, "{extra:?}: {stderr}");
         read_csv(&dir.0.join(out)).1
     };
-    let inertial = run("inertial.csv", &[]);
+    let inertial = run("inertial.csv", &["--frame", "inertial"]);
     let co_rotating = run(
         "co_rotating.csv",
         &[
@@ -494,38 +497,50 @@ fn co_rotating_unknowns_run_and_bad_reuse_options_are_refused() {
             assert!((x - y).abs() < 1e-7, "{a:?} against {b:?}");
         }
     }
-    for (flag, value, message) in [
+    // The spinning cantilever integrates with Radau IIA unless told otherwise; BDF has no use
+    // for Radau IIA's renewal flags.
+    for (method, flag, value, message) in [
         (
+            "radau",
             "--jacobian-reuse",
             "1",
             "--jacobian-reuse must be in [0, 1), got 1",
         ),
         (
+            "radau",
             "--keep-step",
             "1.1,2",
             "--keep-step must be LO,HI with 0 < LO <= 1 <= HI",
         ),
-        ("--keep-step", "0.9", "expected LO,HI, got `0.9`"),
-        ("--keep-step", "0.9,x", "`x` is not a number"),
+        ("radau", "--keep-step", "0.9", "expected LO,HI, got `0.9`"),
+        ("radau", "--keep-step", "0.9,x", "`x` is not a number"),
         (
+            "radau",
             "--costs",
             "5,-1",
             "--costs must be F,J with F >= 0 and J >= 0",
         ),
-        ("--costs", "5", "expected F,J, got `5`"),
-        ("--rate-atol", "0", "--rate-atol must be positive, got 0"),
-        // The default method is BDF, which has no use for Radau IIA's renewal flags.
+        ("radau", "--costs", "5", "expected F,J, got `5`"),
         (
+            "radau",
+            "--rate-atol",
+            "0",
+            "--rate-atol must be positive, got 0",
+        ),
+        (
+            "bdf",
             "--costs",
             "4.7,3",
             "--costs applies to --method radau; BDF renews",
         ),
         (
+            "bdf",
             "--keep-step",
             "0.9,2",
             "--keep-step applies to --method radau",
         ),
         (
+            "bdf",
             "--jacobian-reuse",
             "0.1",
             "--jacobian-reuse applies to --method radau",
@@ -538,6 +553,8 @@ fn co_rotating_unknowns_run_and_bad_reuse_options_are_refused() {
                 "rotating_cantilever",
                 "--t-end",
                 "0.01",
+                "--method",
+                method,
                 flag,
                 value,
             ],
@@ -549,10 +566,10 @@ fn co_rotating_unknowns_run_and_bad_reuse_options_are_refused() {
 
 /// `--relative-to FRAME`: the pump on a deck that pitches and rolls (from 0.05 s, as the rotor
 /// lifts off, ramped up over 1 s: a quicker deck drives the rotor past its touchdown
-/// clearance here) runs with its bodies relative to the deck to the same gaps as without (an
-/// exact change of unknowns; measured 5.2e-10 m apart); the flag
-/// without `--frame co-rotating`, or with a frame the model does not have, is refused with
-/// the reason.
+/// clearance here) runs with its bodies relative to the deck (the default, the deck being its
+/// one moving base) to the same gaps as in the world's positions (`--relative-to ground`: an
+/// exact change of unknowns; measured 5.2e-10 m apart); the flag with `--frame inertial`, or
+/// with a frame the model does not have, is refused with the reason.
 #[test]
 fn bodies_relative_to_a_moving_frame_run_and_unknown_frames_are_refused() {
     let dir = Scratch::new("relative_to");
@@ -582,7 +599,7 @@ fn bodies_relative_to_a_moving_frame_run_and_unknown_frames_are_refused() {
         assert_eq!(code, 0, "{extra:?}: {stderr}");
         read_csv(&dir.0.join(out))
     };
-    let (header, world) = run("world.csv", &[]);
+    let (header, world) = run("world.csv", &["--relative-to", "ground"]);
     let (_, deck) = run("deck.csv", &["--relative-to", "deck"]);
     let gaps: Vec<usize> = header
         .split(',')
@@ -601,7 +618,7 @@ fn bodies_relative_to_a_moving_frame_run_and_unknown_frames_are_refused() {
     }
     for (extra, message) in [
         (
-            &["--relative-to", "deck"][..],
+            &["--frame", "inertial", "--relative-to", "deck"][..],
             "--relative-to needs --frame co-rotating",
         ),
         (
@@ -615,20 +632,4 @@ fn bodies_relative_to_a_moving_frame_run_and_unknown_frames_are_refused() {
         assert_ne!(code, 0);
         assert!(stderr.contains(message), "{extra:?}: {stderr}");
     }
-}
-
-/// `--keep-step`'s default is the runtime's.
-#[test]
-fn the_keep_step_default_is_the_runtimes() {
-    use clap::Args as _;
-    let command = mbd_cli::simulate::Args::augment_args(clap::Command::new("simulate"));
-    let default = command
-        .get_arguments()
-        .find(|a| a.get_id() == "keep_step")
-        .and_then(|a| a.get_default_values().first().cloned())
-        .expect("a default");
-    assert_eq!(
-        mbd_cli::simulate::parse_range(default.to_str().expect("text")),
-        Ok(mbd_runtime::Options::default().radau_keep_step)
-    );
 }

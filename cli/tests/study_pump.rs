@@ -4,7 +4,7 @@
 //! and Radau IIA give the same response, and so do the co-rotating and the inertial unknowns;
 //! the default tolerances give the gaps within atol of a much tighter run.
 
-use mbd_cli::simulate::co_rotating;
+use mbd_cli::integration::co_rotating;
 use mbd_cli::studies::pump::{CASES, Case, Frame, SLOWEST_MODE, Settings, run_case};
 use mbd_runtime::{Integrator, Model, Options, Solution};
 
@@ -174,11 +174,11 @@ fn short(dir: &str) -> Settings {
 #[test]
 fn bdf_and_radau_give_the_same_response() {
     let bdf = Settings {
-        method: mbd_runtime::Method::Bdf,
+        method: mbd_cli::integration::MethodArg::Bdf,
         ..short("pump_bdf")
     };
     let radau = Settings {
-        method: mbd_runtime::Method::Radau5,
+        method: mbd_cli::integration::MethodArg::Radau,
         ..short("pump_radau")
     };
     for (diff, _) in compare(&bdf, &radau) {
@@ -295,26 +295,26 @@ fn the_default_tolerances_give_the_gaps_within_atol() {
 }
 
 fn compiled_pump() -> Box<dyn Model> {
-    mbd_cli::simulate::compiled("maglev_pump")
+    mbd_cli::models::compiled("maglev_pump")
         .expect("a compiled pump")
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// The velocities' tolerance assumes the pump's slowest oscillation ([`SLOWEST_MODE`]): the
-/// smallest |λ| of the oscillating eigenvalues (damping ratio −Re λ/|λ| below 0.995: the
-/// controllers' double real poles at −17.9 rad/s come out of the eigensolver with imaginary parts
-/// up to 0.014) of the linearised pump at rest (shift and bound as the cantilever study's: the
-/// index-2 part's spurious eigenvalues lie far beyond 1e4).
+/// The velocities' tolerance assumes the pump's slowest oscillation ([`SLOWEST_MODE`]), and
+/// `mbd simulate` finds the same from the linearised model
+/// ([`mbd_cli::integration::slowest_mode`]): the smallest |λ| of the oscillating eigenvalues
+/// (damping ratio −Re λ/|λ| below 0.995: the controllers' double real poles at −17.9 rad/s
+/// come out of the eigensolver with imaginary parts up to 0.016) of the pump at rest,
+/// linearised in co-rotating unknowns (the rotor spins), above 0.01 rad/s (the spin angle is
+/// free: a zero pair, computed as 1e-4 i). The casing's pitch on its mounts: −2.69 ± 51.94 i.
 #[test]
 fn the_slowest_mode_is_the_one_the_rate_tolerance_assumes() {
     let m = compiled_pump();
+    let slowest = mbd_cli::integration::slowest_mode(&*m)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .expect("an oscillating mode");
     let (y, yp) = m.initial(0.0).expect("initial state");
     let lambda = mbd_runtime::linearise::eigenvalues(&*m, 0.0, &y, &yp, 0.37, 1e4).unwrap();
-    let slowest = lambda
-        .iter()
-        .filter(|l| l.im > 0.1 * l.norm())
-        .map(|l| l.norm())
-        .fold(f64::INFINITY, f64::min);
     let near: Vec<_> = lambda.iter().filter(|l| l.norm() < 60.0).collect();
     assert!(
         (slowest - SLOWEST_MODE).abs() < 0.05,
@@ -586,8 +586,10 @@ fn a_run_that_stops_past_the_touchdown_clearance_says_so() {
 /// `mbd simulate` with `mbd pump`'s flags runs the fixed deck as the study does, to the same
 /// step: the unknowns (co-rotating), the renewals (`--jacobian-reuse`, `--keep-step`,
 /// `--costs`), the LU (`--lu refactoring`) and the tolerances (`--rate-atol`, the velocities'
-/// atol) are the study's. Without `--rate-atol` every unknown is held to atol and the run takes
-/// more steps.
+/// atol) are the study's. With `--rate-atol` at atol every unknown is held to atol and the run
+/// takes more steps. With no flags at all `mbd simulate` chooses the same from the pump's
+/// description (its rotor spins; the deck does not move) and the velocities' atol from its
+/// slowest mode, so it takes no more than twice the study's steps (the same steps here).
 #[test]
 fn mbd_simulate_with_the_pump_flags_takes_the_studys_steps() {
     let t_end = 0.2;
@@ -601,42 +603,51 @@ fn mbd_simulate_with_the_pump_flags_takes_the_studys_steps() {
     .unwrap_or_else(|e| panic!("{e}"));
     assert!(study.error.is_none(), "{:?}", study.error);
     let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pump_as_simulate");
-    let simulate = |extra: &[String]| -> usize {
+    let simulate = |flags: &str| -> (usize, String) {
         let out = dir.join("simulate.csv");
         // The study's output rows too (`--dt-out`): the first sets the first step size.
-        let mut args: Vec<String> = format!(
-            "simulate maglev_pump --t-end {t_end} --dt-out 0.001 --method radau \
-             --frame co-rotating --jacobian-reuse 0.1 --keep-step 0.9,2 --lu refactoring"
-        )
-        .split_whitespace()
-        .map(str::to_string)
-        .collect();
-        let costs = mbd_cli::studies::pump::PUMP_COSTS;
-        args.extend([
-            "--costs".into(),
-            format!("{},{}", costs.factorisation, costs.jacobian),
-            "--out".into(),
-            out.display().to_string(),
-        ]);
-        args.extend_from_slice(extra);
+        let mut args: Vec<String> =
+            format!("simulate maglev_pump --t-end {t_end} --dt-out 0.001 {flags}")
+                .split_whitespace()
+                .map(str::to_string)
+                .collect();
+        args.extend(["--out".into(), out.display().to_string()]);
         let run = std::process::Command::new(env!("CARGO_BIN_EXE_mbd"))
             .args(&args)
             .output()
             .expect("mbd runs");
-        let stdout = String::from_utf8_lossy(&run.stdout);
+        let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
         assert!(run.status.success(), "{args:?}: {stdout}");
         let steps = stdout
             .split_once("steps ")
             .and_then(|(_, rest)| rest.split_whitespace().next())
             .and_then(|n| n.parse().ok());
-        steps.unwrap_or_else(|| panic!("no step count in:\n{stdout}"))
+        (
+            steps.unwrap_or_else(|| panic!("no step count in:\n{stdout}")),
+            stdout,
+        )
     };
-    let rate_atol = format!("{}", Settings::default().rate_atol());
-    let as_the_study = simulate(&["--rate-atol".into(), rate_atol]);
+    let costs = mbd_cli::integration::ROTOR_COSTS;
+    let pump_flags = format!(
+        "--method radau --frame co-rotating --jacobian-reuse 0.1 --keep-step 0.9,2 \
+         --lu refactoring --costs {},{}",
+        costs.factorisation, costs.jacobian
+    );
+    let rate_atol = Settings::default().rate_atol();
+    let (as_the_study, _) = simulate(&format!("{pump_flags} --rate-atol {rate_atol}"));
     assert_eq!(as_the_study, study.stats.steps);
-    let every_unknown_at_atol = simulate(&[]);
+    let (every_unknown_at_atol, _) = simulate(&format!("{pump_flags} --rate-atol 1e-8"));
     assert!(
         every_unknown_at_atol > as_the_study,
         "{every_unknown_at_atol} steps against {as_the_study}"
+    );
+    let (chosen, stdout) = simulate("");
+    assert!(
+        stdout.contains("integrating with Radau IIA") && stdout.contains("co-rotating unknowns"),
+        "{stdout}"
+    );
+    assert!(
+        chosen <= 2 * as_the_study,
+        "with no flags {chosen} steps, with the study's {as_the_study}:\n{stdout}"
     );
 }

@@ -104,7 +104,7 @@ fn iteration_matrices(c: &mut Criterion) {
     let model = compiled_pump();
     let n = model.n_unknowns();
     let options = Options {
-        method: Method::Radau5,
+        method: Method::radau5(),
         ..Options::default()
     };
     let mut run = Integrator::new(model, 0.0, options).expect("initial values");

@@ -99,7 +99,7 @@ fn main() {
         let mut last = Vec::new();
         for _ in 0..7 {
             last.clear();
-            for (k, method) in [Method::Bdf, Method::Radau5].into_iter().enumerate() {
+            for (k, method) in [Method::bdf(), Method::radau5()].into_iter().enumerate() {
                 let (stats, error, wall) = run(case, method);
                 best[k] = best[k].min(wall);
                 last.push((method, stats, error));

@@ -1,4 +1,4 @@
-//! Cost of polishing the corrector (`Options::polish_algebraic`), side by side with it off:
+//! Cost of polishing the corrector (`BdfOptions::polish_algebraic`), side by side with it off:
 //! the GGL pendulum to t = 5, Robertson to t = 4e10 and a nearly linear sparse chain to
 //! t = 1, whole runs. First a table on stderr: counters, largest constraint residual at the
 //! accepted steps, and the fastest of 15 interleaved timings of each case (off and on
@@ -110,7 +110,10 @@ fn options(on: bool, rtol: f64, atol: Tolerance) -> Options {
     Options {
         rtol,
         atol,
-        polish_algebraic: on,
+        method: mbd_runtime::Method::Bdf(mbd_runtime::BdfOptions {
+            polish_algebraic: on,
+            ..Default::default()
+        }),
         ..Options::default()
     }
 }

@@ -10,7 +10,7 @@ use crate::drive::{self, Rows, Stepping, Weights};
 use crate::error::{IntegrateError, Unknown};
 use crate::linear::{LinearError, LinearSolver};
 use crate::model::Model;
-use crate::options::Options;
+use crate::options::{BdfOptions, Options};
 
 /// Why one nonlinear solve or error test did not succeed (recoverable).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,7 +25,7 @@ enum Failure {
 
 const MAX_ORDER: usize = 5;
 const UROUND: f64 = f64::EPSILON;
-/// Most polishing iterations after an accepted step ([`crate::Options::polish_algebraic`]).
+/// Most polishing iterations after an accepted step ([`crate::BdfOptions::polish_algebraic`]).
 const POLISH_ITERATIONS: usize = 3;
 /// A reused iteration matrix is kept for polishing if the first polishing correction is at
 /// most this fraction of the last corrector correction; otherwise it is re-evaluated.
@@ -37,6 +37,8 @@ const POLISH_REUSE_RATE: f64 = 1e-3;
 pub(crate) struct Bdf<M: Model> {
     model: M,
     options: Options,
+    /// The method's own options.
+    bdf: BdfOptions,
     n: usize,
     differential: Vec<bool>,
     rows: Rows,
@@ -112,6 +114,7 @@ impl<M: Model> Bdf<M> {
         y0: &[f64],
         yp0: &[f64],
         options: Options,
+        bdf: BdfOptions,
     ) -> Result<Self, IntegrateError> {
         drive::check_inputs(&model, t0, y0, yp0, &options)?;
         let n = model.n_unknowns();
@@ -123,10 +126,10 @@ impl<M: Model> Bdf<M> {
             LinearError::Structure(s) => IntegrateError::InvalidInput(s),
         })?;
         let nnz = pattern.nnz();
-        let polish = options.polish_algebraic && differential.iter().any(|d| !d);
+        let polish = bdf.polish_algebraic && differential.iter().any(|d| !d);
         let rows = Rows::new(&model);
         let weights = Weights::new(n, model.norm_groups());
-        let mut phi = vec![vec![0.0; n]; options.max_order + 2];
+        let mut phi = vec![vec![0.0; n]; bdf.max_order + 2];
         phi[0].copy_from_slice(y0);
         phi[1].copy_from_slice(yp0);
         let mut this = Self {
@@ -174,6 +177,7 @@ impl<M: Model> Bdf<M> {
             started: false,
             run_steps: 0,
             options,
+            bdf,
             stats: Statistics::default(),
         };
         this.set_weights();
@@ -349,7 +353,7 @@ impl<M: Model> Bdf<M> {
                 return Err(IntegrateError::SingularJacobian { t: self.tn });
             }
             // The correction must be well inside the Newton tolerance of the first step.
-            if self.wrms(&self.delta) > self.options.newton_tolerance {
+            if self.wrms(&self.delta) > self.bdf.newton_tolerance {
                 return Err(IntegrateError::InconsistentInitialValues {
                     residual_norm,
                     worst_equation,
@@ -598,7 +602,7 @@ impl<M: Model> Bdf<M> {
 
     /// The Newton loop (IDANewtonIter / idaNlsConvTest). `delta` holds F at entry.
     fn newton_iterations(&mut self) -> Result<Result<(), Failure>, IntegrateError> {
-        let eps_newt = self.options.newton_tolerance;
+        let eps_newt = self.bdf.newton_tolerance;
         let toldel = 1e-4 * eps_newt;
         let scale = if self.cjratio != 1.0 {
             2.0 / (1.0 + self.cjratio)
@@ -648,7 +652,7 @@ impl<M: Model> Bdf<M> {
                 return Ok(Ok(()));
             }
             m += 1;
-            if m >= self.options.max_newton_iterations {
+            if m >= self.bdf.max_newton_iterations {
                 return Ok(Err(Failure::Newton {
                     worst: self.worst_correction(),
                 }));
@@ -778,7 +782,7 @@ impl<M: Model> Bdf<M> {
         self.kused = self.kk;
         self.hused = self.hh;
         self.stats.last_order = self.kused;
-        let maxord = self.options.max_order;
+        let maxord = self.bdf.max_order;
         let hmax_inv = 1.0 / self.options.h_max;
         if self.knew + 1 == self.kk || self.kk == maxord {
             self.phase = 1;

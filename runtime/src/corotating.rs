@@ -413,6 +413,13 @@ impl<M: Model> CoRotating<M> {
     /// `carrier` (a frame of the model, by name), every body relative to that frame. The
     /// description says which unknowns are whose.
     pub fn described(inner: M, carrier: Option<&str>) -> Result<Self, ModelError> {
+        let (y0, _) = inner.initial(0.0)?;
+        Self::described_at(inner, carrier, &y0)
+    }
+
+    /// [`CoRotating::described`] with the bodies that spin at the state `y` of the wrapped
+    /// model (their spin rates and axes are `y`'s; the spins' reference time is 0).
+    pub fn described_at(inner: M, carrier: Option<&str>, y: &[f64]) -> Result<Self, ModelError> {
         let Some(description) = inner.description() else {
             return Err(ModelError::new(
                 "the model has no description to find its bodies in",
@@ -439,10 +446,9 @@ impl<M: Model> CoRotating<M> {
                 }
             },
         };
-        let (y0, _) = inner.initial(0.0)?;
         let spins = bodies
             .iter()
-            .filter_map(|b| Spin::from_initial(&y0, b.lambda, b.rate))
+            .filter_map(|b| Spin::from_initial(y, b.lambda, b.rate))
             .collect();
         Self::with_carrier(inner, spins, carrier)
     }
@@ -658,8 +664,9 @@ impl<M: Model> CoRotating<M> {
         });
     }
 
-    /// The inverse of [`CoRotating::to_inner`]: `(ỹ, ỹ')` from the wrapped model's `(y, y')`.
-    fn inner_to_own(&self, t: f64, y: &mut [f64], yp: &mut [f64]) {
+    /// The inverse of [`CoRotating::to_inner`]: `(ỹ, ỹ')` from the wrapped model's `(y, y')`,
+    /// in place.
+    pub fn inner_to_own(&self, t: f64, y: &mut [f64], yp: &mut [f64]) {
         self.with_matrices(t, |matrices| {
             for block in &self.blocks {
                 let m = &matrices[block.turn];

@@ -34,7 +34,7 @@ pub struct Statistics {
     /// Polishing iterations after accepted steps (one residual evaluation and one linear
     /// solve each, also counted in `residual_evaluations`; the Jacobian evaluations and
     /// factorisations they need are counted in `jacobian_evaluations` and
-    /// `factorizations`). See [`crate::Options::polish_algebraic`].
+    /// `factorizations`). See [`crate::BdfOptions::polish_algebraic`].
     pub polish_iterations: usize,
     /// The order used in the last step (5 for Radau IIA).
     pub last_order: usize,
@@ -83,11 +83,11 @@ impl<M: Model> Integrator<M> {
         options: Options,
     ) -> Result<Self, IntegrateError> {
         let engine = match options.method {
-            Method::Bdf => Engine::Bdf(Box::new(Bdf::with_initial_values(
-                model, t0, y0, yp0, options,
+            Method::Bdf(bdf) => Engine::Bdf(Box::new(Bdf::with_initial_values(
+                model, t0, y0, yp0, options, bdf,
             )?)),
-            Method::Radau5 => Engine::Radau(Box::new(Radau::with_initial_values(
-                model, t0, y0, yp0, options,
+            Method::Radau5(radau) => Engine::Radau(Box::new(Radau::with_initial_values(
+                model, t0, y0, yp0, options, radau,
             )?)),
         };
         Ok(Self { engine })

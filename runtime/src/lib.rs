@@ -72,5 +72,5 @@ pub use mbd_contract as contract;
 pub use mbd_contract::include_model;
 pub use mbd_contract::{CscPattern, Description, LayoutError, ParamError, PatternError};
 pub use model::{Model, ModelError};
-pub use options::{Method, Options, RadauCosts, Tolerance};
+pub use options::{BdfOptions, Method, Options, RadauCosts, RadauOptions, Tolerance};
 pub use output::{CsvSink, Header, NullSink, Progress, Sink, Solution};

@@ -121,71 +121,95 @@ pub trait Model {
     }
 }
 
-/// A boxed model is a model, so the CLI can run compiled and interpreted models through one
-/// `Integrator<Box<dyn Model>>`.
-impl<M: Model + ?Sized> Model for Box<M> {
-    fn n_unknowns(&self) -> usize {
-        (**self).n_unknowns()
-    }
-    fn residual(&self, t: f64, y: &[f64], yp: &[f64], r: &mut [f64]) {
-        (**self).residual(t, y, yp, r)
-    }
-    fn pattern(&self) -> &CscPattern {
-        (**self).pattern()
-    }
-    fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], cj: f64, values: &mut [f64]) {
-        (**self).jacobian(t, y, yp, cj, values)
-    }
-    fn jacobian_parts(
-        &self,
-        t: f64,
-        y: &[f64],
-        yp: &[f64],
-        jy: &mut [f64],
-        jp: &mut [f64],
-    ) -> bool {
-        (**self).jacobian_parts(t, y, yp, jy, jp)
-    }
-    fn differential(&self) -> &[bool] {
-        (**self).differential()
-    }
-    fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
-        (**self).norm_groups()
-    }
-    fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
-        (**self).kinematic_pairs()
-    }
-    fn frame_names(&self) -> Vec<String> {
-        (**self).frame_names()
-    }
-    fn frame_motion(&self, t: f64, motion: &mut [f64]) {
-        (**self).frame_motion(t, motion)
-    }
-    fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
-        (**self).initial(t0)
-    }
-    fn n_outputs(&self) -> usize {
-        (**self).n_outputs()
-    }
-    fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
-        (**self).outputs(t, y, yp, out)
-    }
-    fn unknown_names(&self) -> Vec<String> {
-        (**self).unknown_names()
-    }
-    fn output_names(&self) -> Vec<String> {
-        (**self).output_names()
-    }
-    fn param_names(&self) -> Vec<String> {
-        (**self).param_names()
-    }
-    fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
-        (**self).set_param(name, value)
-    }
-    fn description(&self) -> Option<&Description> {
-        (**self).description()
-    }
+/// `impl Model for $ty` by `(**self)`, but for `set_param`, whose body is given.
+macro_rules! forward {
+    ($(#[$doc:meta])* $ty:ty, |$this:ident, $name:ident, $value:ident| $set:expr) => {
+        $(#[$doc])*
+        impl<M: Model + ?Sized> Model for $ty {
+            fn n_unknowns(&self) -> usize {
+                (**self).n_unknowns()
+            }
+            fn residual(&self, t: f64, y: &[f64], yp: &[f64], r: &mut [f64]) {
+                (**self).residual(t, y, yp, r)
+            }
+            fn pattern(&self) -> &CscPattern {
+                (**self).pattern()
+            }
+            fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], cj: f64, values: &mut [f64]) {
+                (**self).jacobian(t, y, yp, cj, values)
+            }
+            fn jacobian_parts(
+                &self,
+                t: f64,
+                y: &[f64],
+                yp: &[f64],
+                jy: &mut [f64],
+                jp: &mut [f64],
+            ) -> bool {
+                (**self).jacobian_parts(t, y, yp, jy, jp)
+            }
+            fn differential(&self) -> &[bool] {
+                (**self).differential()
+            }
+            fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
+                (**self).norm_groups()
+            }
+            fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
+                (**self).kinematic_pairs()
+            }
+            fn frame_names(&self) -> Vec<String> {
+                (**self).frame_names()
+            }
+            fn frame_motion(&self, t: f64, motion: &mut [f64]) {
+                (**self).frame_motion(t, motion)
+            }
+            fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
+                (**self).initial(t0)
+            }
+            fn n_outputs(&self) -> usize {
+                (**self).n_outputs()
+            }
+            fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+                (**self).outputs(t, y, yp, out)
+            }
+            fn unknown_names(&self) -> Vec<String> {
+                (**self).unknown_names()
+            }
+            fn output_names(&self) -> Vec<String> {
+                (**self).output_names()
+            }
+            fn param_names(&self) -> Vec<String> {
+                (**self).param_names()
+            }
+            fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+                let ($this, $name, $value) = (self, name, value);
+                $set
+            }
+            fn description(&self) -> Option<&Description> {
+                (**self).description()
+            }
+        }
+    };
 }
+
+forward!(
+    /// A boxed model is a model, so the CLI can run compiled and interpreted models through
+    /// one `Integrator<Box<dyn Model>>`.
+    Box<M>,
+    |this, name, value| (**this).set_param(name, value)
+);
+
+forward!(
+    /// A borrowed model is a model whose params cannot be set, so that a wrapper
+    /// ([`crate::CoRotating`], [`crate::FiniteDifference`]) can take one for evaluations (a
+    /// linearisation's).
+    &M,
+    |_this, name, value| Err(ParamError::Invalid {
+        name: name.into(),
+        value,
+        reason: "the model is borrowed here; set its params on the model itself".into(),
+    })
+);
 
 /// An error a model reports from [`Model::initial`] (for instance: the constraint projection
 /// did not converge).

@@ -46,10 +46,9 @@ impl Tolerance {
     }
 }
 
-/// The integration method of an [`crate::Integrator`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// The integration method of an [`crate::Integrator`], with the options that only it reads.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Method {
-    #[default]
     /// Variable-order (1–5), variable-step BDF after SUNDIALS IDA (the default).
     ///
     /// # The method
@@ -77,7 +76,7 @@ pub enum Method {
     ///    `1 < r < 2`, reduced to `max(0.5, min(0.9, r))` if `r ≤ 1`. During the initial phase
     ///    the order is raised and the step doubled after every step until the first failure or
     ///    order reduction.
-    /// 6. Polishing (when [`crate::Options::polish_algebraic`] is set and the model has
+    /// 6. Polishing (when [`crate::BdfOptions::polish_algebraic`] is set and the model has
     ///    algebraic unknowns): after the error test has passed, up to 3 more full Newton
     ///    iterations `y ← y − J⁻¹ G(y)` (no `2/(1+ratio)` scaling), until the correction
     ///    reaches round-off (`‖δ‖ ≤ 10 ε ‖y‖`) or stops shrinking (`‖δ‖ > ‖δ_prev‖/4`; a
@@ -121,7 +120,7 @@ pub enum Method {
     /// All work arrays are allocated by [`crate::Integrator::new`]; [`crate::Integrator::step`],
     /// [`crate::Integrator::interpolate`] and [`crate::Integrator::run`] with a non-allocating sink do not
     /// allocate.
-    Bdf,
+    Bdf(BdfOptions),
     /// The 3-stage Radau IIA collocation method, order 5 and L-stable, after RADAU5.
     ///
     /// # The method
@@ -159,9 +158,9 @@ pub enum Method {
     /// * **Step size**: `h_new = h·min(8, max(1/5, fac/‖e‖^(1/4)))`, `fac = 0.9(1 + 2·7)/(k + 2·7)`
     ///   after `k` Newton iterations, with Gustafsson's predictive controller after accepted
     ///   steps. `h` and the factorisations are kept when `h_new/h` is within
-    ///   `radau_keep_step` (default `[1, 1.2]`) and Newton contracted by
-    ///   `θ ≤ radau_jacobian_reuse` (default 0.001); the Jacobian is kept when `θ` is that
-    ///   small. With `radau_costs`, each is renewed within those limits once keeping it has
+    ///   `keep_step` (default `[1, 1.2]`) and Newton contracted by
+    ///   `θ ≤ jacobian_reuse` (default 0.001); the Jacobian is kept when `θ` is that
+    ///   small. With `costs`, each is renewed within those limits once keeping it has
     ///   cost more Newton iterations than renewing it would.
     /// * **Starting values** for Newton: the collocation polynomial of the last step, extrapolated;
     ///   on the first step `Zᵢ = cᵢ h y'₀`. The same polynomial (through `yₙ₋₁` and the three
@@ -179,55 +178,41 @@ pub enum Method {
     /// The options used: `rtol` (which must exceed 10 ε, as RADAU5 requires), `atol`,
     /// `max_steps`, `h_init`, `h_max`, `h_min`, `t_stop`, `solver` (for `E₁`; `E₂` always
     /// uses the complex sparse LU), `check_initial`,
-    /// `max_convergence_failures`, `max_error_test_failures` and its own
-    /// `radau_jacobian_reuse`, `radau_keep_step` and `radau_costs`. `max_order`, `max_newton_iterations`,
-    /// `newton_tolerance` and `polish_algebraic` belong to BDF.
-    Radau5,
+    /// `max_convergence_failures`, `max_error_test_failures` and its own [`RadauOptions`].
+    Radau5(RadauOptions),
 }
 
-/// Integrator settings. `Options::default()` gives IDA's defaults where IDA has them.
-///
-/// The local error of every accepted step satisfies `‖e‖_WRMS ≤ 1` with weights
-/// `wᵢ = 1 / (rtol·|yᵢ| + atolᵢ)`, over the unknowns flagged differential.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Options {
-    /// The integration method (default [`Method::Bdf`]).
-    pub method: Method,
-    /// Relative tolerance (default 1e-6).
-    pub rtol: f64,
-    /// Absolute tolerance (default 1e-8 for all unknowns). Must be positive.
-    pub atol: Tolerance,
+impl Default for Method {
+    /// BDF with its defaults.
+    fn default() -> Self {
+        Method::Bdf(BdfOptions::default())
+    }
+}
+
+impl Method {
+    /// BDF with its defaults.
+    pub fn bdf() -> Self {
+        Method::Bdf(BdfOptions::default())
+    }
+
+    /// Radau IIA with RADAU5's defaults.
+    pub fn radau5() -> Self {
+        Method::Radau5(RadauOptions::default())
+    }
+
+    /// Whether it is Radau IIA.
+    pub fn is_radau(&self) -> bool {
+        matches!(self, Method::Radau5(_))
+    }
+}
+
+/// The options of [`Method::Bdf`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BdfOptions {
     /// Maximum BDF order, 1 to 5 (default 5).
     pub max_order: usize,
-    /// Maximum number of steps in one [`crate::Integrator::run`] (default 500 000).
-    pub max_steps: usize,
-    /// First step size; `None` lets the integrator choose (IDA's rule: `0.001·|t_out − t₀|`,
-    /// reduced so that `‖h·y'₀‖_WRMS ≤ 0.5`).
-    pub h_init: Option<f64>,
-    /// Largest step size (default ∞).
-    pub h_max: f64,
-    /// Smallest step size before [`crate::IntegrateError::StepSizeTooSmall`] (default 0:
-    /// only round-off relative to `t` limits it).
-    pub h_min: f64,
-    /// A time the integrator must not step past (the model may be undefined beyond it).
-    /// Without it the last step may overshoot the last output time, which is then
-    /// interpolated.
-    pub t_stop: Option<f64>,
-    /// Dense, sparse or automatic linear solver (default automatic).
-    pub solver: SolverChoice,
-    /// Sparse LUs eliminate the velocities by the model's kinematic rows first
-    /// ([`crate::Model::kinematic_pairs`], [`crate::SparseLu::condensed`]; default true): the
-    /// same solutions of the same iteration matrices, from smaller factors. The dense LU
-    /// ignores it.
-    pub condense_kinematics: bool,
-    /// Check `F(t₀, y₀, y'₀) ≈ 0` before the first step (default true).
-    pub check_initial: bool,
     /// Newton iterations per attempt (IDA's `maxcor`, default 4).
     pub max_newton_iterations: usize,
-    /// Newton convergence failures allowed in one step (IDA's `maxncf`, default 10).
-    pub max_convergence_failures: usize,
-    /// Error test failures allowed in one step (IDA's `maxnef`, default 10).
-    pub max_error_test_failures: usize,
     /// Newton convergence constant: iterate until the estimated remaining correction is
     /// below this in the WRMS norm (IDA's `epcon`, default 0.33).
     pub newton_tolerance: f64,
@@ -260,6 +245,22 @@ pub struct Options {
     /// it (0.05 s: 1.38 s against 0.148 s wall, 1593 against 64 Jacobians). Hence off by
     /// default: turn it on when the constraints must hold below the tolerance.
     pub polish_algebraic: bool,
+}
+
+impl Default for BdfOptions {
+    fn default() -> Self {
+        BdfOptions {
+            max_order: 5,
+            max_newton_iterations: 4,
+            newton_tolerance: 0.33,
+            polish_algebraic: false,
+        }
+    }
+}
+
+/// The options of [`Method::Radau5`]: when it renews its step size and its Jacobian.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RadauOptions {
     /// Radau IIA keeps its Jacobian for the next step when the Newton iteration of the step
     /// just accepted contracted at least this fast (RADAU5's `THET`, default 0.001; RADAU5
     /// advises about 0.1 when a Jacobian costs much against a step). Must be in [0, 1).
@@ -269,10 +270,10 @@ pub struct Options {
     /// factorisations; 0.01 gives 933, 120 and 485; 0.1 gives 970, 29 and 241. In the
     /// inertial unknowns the iteration matrix turns with the rotor, and 0.1 took 1.7× the
     /// steps from Newton failures.
-    pub radau_jacobian_reuse: f64,
+    pub jacobian_reuse: f64,
     /// Radau IIA keeps its step size, and so its factorisations, when the size proposed
     /// after an accepted step is within this range of it, `[lo, hi]` with `lo ≤ 1 ≤ hi`, and
-    /// Newton contracted fast enough to keep the Jacobian (`radau_jacobian_reuse`); RADAU5's
+    /// Newton contracted fast enough to keep the Jacobian (`jacobian_reuse`); RADAU5's
     /// `WORK(5)`, `WORK(6)`, default `[1, 1.2]`. RADAU5 suggests `[0.99, 2]` for large
     /// systems, where a factorisation costs much against a Newton iteration: a step a little
     /// longer than proposed stays under the error test's control, and one shorter than
@@ -296,11 +297,11 @@ pub struct Options {
     /// `[0.99, 2]` ran each deck 10–29 % faster than the default, cases interleaved. But a
     /// window alone can hold the step under what the error test allows for a whole run (the
     /// rolling deck's 8763 steps against 7079); `mbd pump` now uses `[0.9, 2]` with
-    /// [`Options::radau_costs`], which end that: 6978, 7016 and 6954 steps.
-    pub radau_keep_step: [f64; 2],
+    /// [`RadauOptions::costs`], which end that: 6978, 7016 and 6954 steps.
+    pub keep_step: [f64; 2],
     /// What Radau IIA's renewals cost, for rules that weigh them against the work they save
-    /// (default `None`: RADAU5's rules, [`Options::radau_jacobian_reuse`] and
-    /// [`Options::radau_keep_step`] alone). With costs, those two stay limits, and within
+    /// (default `None`: RADAU5's rules, [`RadauOptions::jacobian_reuse`] and
+    /// [`RadauOptions::keep_step`] alone). With costs, those two stay limits, and within
     /// them Radau also renews when keeping has cost more than renewing would:
     ///
     /// * **The step size.** A step `h` kept under the proposed `h_new` loses the part
@@ -316,11 +317,62 @@ pub struct Options {
     /// rule of rent-or-buy problems), where RADAU5's window and rate
     /// can keep a step at half what the error test allows, or a Jacobian that costs an
     /// extra iteration at every step, for a whole run.
-    pub radau_costs: Option<RadauCosts>,
+    pub costs: Option<RadauCosts>,
+}
+
+impl Default for RadauOptions {
+    fn default() -> Self {
+        RadauOptions {
+            jacobian_reuse: 0.001,
+            keep_step: [1.0, 1.2],
+            costs: None,
+        }
+    }
+}
+
+/// Integrator settings. `Options::default()` gives IDA's defaults where IDA has them.
+///
+/// The local error of every accepted step satisfies `‖e‖_WRMS ≤ 1` with weights
+/// `wᵢ = 1 / (rtol·|yᵢ| + atolᵢ)`, over the unknowns flagged differential.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Options {
+    /// The integration method and its own options (default [`Method::Bdf`]).
+    pub method: Method,
+    /// Relative tolerance (default 1e-6).
+    pub rtol: f64,
+    /// Absolute tolerance (default 1e-8 for all unknowns). Must be positive.
+    pub atol: Tolerance,
+    /// Maximum number of steps in one [`crate::Integrator::run`] (default 500 000).
+    pub max_steps: usize,
+    /// First step size; `None` lets the integrator choose (IDA's rule: `0.001·|t_out − t₀|`,
+    /// reduced so that `‖h·y'₀‖_WRMS ≤ 0.5`).
+    pub h_init: Option<f64>,
+    /// Largest step size (default ∞).
+    pub h_max: f64,
+    /// Smallest step size before [`crate::IntegrateError::StepSizeTooSmall`] (default 0:
+    /// only round-off relative to `t` limits it).
+    pub h_min: f64,
+    /// A time the integrator must not step past (the model may be undefined beyond it).
+    /// Without it the last step may overshoot the last output time, which is then
+    /// interpolated.
+    pub t_stop: Option<f64>,
+    /// Dense, sparse or automatic linear solver (default automatic).
+    pub solver: SolverChoice,
+    /// Sparse LUs eliminate the velocities by the model's kinematic rows first
+    /// ([`crate::Model::kinematic_pairs`], [`crate::SparseLu::condensed`]; default true): the
+    /// same solutions of the same iteration matrices, from smaller factors. The dense LU
+    /// ignores it.
+    pub condense_kinematics: bool,
+    /// Check `F(t₀, y₀, y'₀) ≈ 0` before the first step (default true).
+    pub check_initial: bool,
+    /// Newton convergence failures allowed in one step (IDA's `maxncf`, default 10).
+    pub max_convergence_failures: usize,
+    /// Error test failures allowed in one step (IDA's `maxnef`, default 10).
+    pub max_error_test_failures: usize,
 }
 
 /// What renewing Radau IIA's iteration matrices costs, in Newton iterations of the model
-/// (each three residuals, a real and a complex solve): [`Options::radau_costs`]. An infinite
+/// (each three residuals, a real and a complex solve): [`RadauOptions::costs`]. An infinite
 /// cost never renews for cost: RADAU5's rule for that renewal.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RadauCosts {
@@ -340,10 +392,9 @@ impl RadauCosts {
 impl Default for Options {
     fn default() -> Self {
         Self {
-            method: Method::Bdf,
+            method: Method::default(),
             rtol: 1e-6,
             atol: Tolerance::Scalar(1e-8),
-            max_order: 5,
             max_steps: 500_000,
             h_init: None,
             h_max: f64::INFINITY,
@@ -352,14 +403,8 @@ impl Default for Options {
             solver: SolverChoice::Auto,
             condense_kinematics: true,
             check_initial: true,
-            max_newton_iterations: 4,
             max_convergence_failures: 10,
             max_error_test_failures: 10,
-            newton_tolerance: 0.33,
-            polish_algebraic: false,
-            radau_jacobian_reuse: 0.001,
-            radau_keep_step: [1.0, 1.2],
-            radau_costs: None,
         }
     }
 }
@@ -374,7 +419,7 @@ impl Options {
         }
     }
 
-    /// Whether `[lo, hi]` can be [`Options::radau_keep_step`]: `0 < lo ≤ 1 ≤ hi < ∞`.
+    /// Whether `[lo, hi]` can be [`RadauOptions::keep_step`]: `0 < lo ≤ 1 ≤ hi < ∞`.
     pub fn is_keep_step_range([lo, hi]: [f64; 2]) -> bool {
         lo > 0.0 && lo <= 1.0 && hi >= 1.0 && hi.is_finite()
     }
@@ -405,12 +450,6 @@ impl Options {
             }
             _ => {}
         }
-        if !(1..=5).contains(&self.max_order) {
-            return Err(format!("max_order must be 1..=5, got {}", self.max_order));
-        }
-        if self.max_newton_iterations == 0 {
-            return Err("max_newton_iterations must be at least 1".into());
-        }
         if self.h_max.is_nan() || self.h_max <= 0.0 || !self.h_min.is_finite() || self.h_min < 0.0 {
             return Err(format!(
                 "need h_max > 0 and finite h_min >= 0, got h_max = {}, h_min = {}",
@@ -427,26 +466,48 @@ impl Options {
         {
             return Err(format!("t_stop must be finite, got {t}"));
         }
+        match self.method {
+            Method::Bdf(bdf) => bdf.validate()?,
+            Method::Radau5(radau) => radau.validate()?,
+        }
+        Ok(())
+    }
+}
+
+impl BdfOptions {
+    fn validate(&self) -> Result<(), String> {
+        if !(1..=5).contains(&self.max_order) {
+            return Err(format!("max_order must be 1..=5, got {}", self.max_order));
+        }
+        if self.max_newton_iterations == 0 {
+            return Err("max_newton_iterations must be at least 1".into());
+        }
         if self.newton_tolerance.is_nan() || self.newton_tolerance <= 0.0 {
             return Err("newton_tolerance must be > 0".into());
         }
-        if !(0.0..1.0).contains(&self.radau_jacobian_reuse) {
+        Ok(())
+    }
+}
+
+impl RadauOptions {
+    fn validate(&self) -> Result<(), String> {
+        if !(0.0..1.0).contains(&self.jacobian_reuse) {
             return Err(format!(
-                "radau_jacobian_reuse must be in [0, 1), got {}",
-                self.radau_jacobian_reuse
+                "jacobian_reuse must be in [0, 1), got {}",
+                self.jacobian_reuse
             ));
         }
-        if !Self::is_keep_step_range(self.radau_keep_step) {
-            let [lo, hi] = self.radau_keep_step;
+        if !Options::is_keep_step_range(self.keep_step) {
+            let [lo, hi] = self.keep_step;
             return Err(format!(
-                "radau_keep_step must be [lo, hi] with 0 < lo <= 1 <= hi < inf, got [{lo}, {hi}]"
+                "keep_step must be [lo, hi] with 0 < lo <= 1 <= hi < inf, got [{lo}, {hi}]"
             ));
         }
-        if let Some(costs) = self.radau_costs
+        if let Some(costs) = self.costs
             && !costs.is_valid()
         {
             return Err(format!(
-                "radau_costs must be >= 0 (Newton iterations), got factorisation {}, jacobian {}",
+                "costs must be >= 0 (Newton iterations), got factorisation {}, jacobian {}",
                 costs.factorisation, costs.jacobian
             ));
         }

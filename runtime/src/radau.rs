@@ -12,7 +12,7 @@ use crate::drive::{self, Rows, Stepping, Weights};
 use crate::error::{IntegrateError, Unknown};
 use crate::linear::{ComplexSparseLu, LinearError, LinearSolver, SparseLu, SparseLuKind};
 use crate::model::Model;
-use crate::options::Options;
+use crate::options::{Options, RadauOptions};
 
 const UROUND: f64 = f64::EPSILON;
 /// Newton iterations per attempt (RADAU5's `NIT`).
@@ -172,6 +172,8 @@ enum Failure {
 pub(crate) struct Radau<M: Model> {
     model: M,
     options: Options,
+    /// The method's own options.
+    radau: RadauOptions,
     tab: Tableau,
     n: usize,
     differential: Vec<bool>,
@@ -223,7 +225,7 @@ pub(crate) struct Radau<M: Model> {
     err_accepted: f64,
     /// Newton iterations lost by keeping `h` under the proposed size since the last
     /// factorisation, and by keeping the Jacobian since it was evaluated, with the fewest
-    /// iterations of a step since then ([`Options::radau_costs`]).
+    /// iterations of a step since then ([`RadauOptions::costs`](crate::RadauOptions::costs)).
     step_loss: f64,
     jacobian_loss: f64,
     fewest_iterations: usize,
@@ -253,6 +255,7 @@ impl<M: Model> Radau<M> {
         y0: &[f64],
         yp0: &[f64],
         options: Options,
+        radau: RadauOptions,
     ) -> Result<Self, IntegrateError> {
         drive::check_inputs(&model, t0, y0, yp0, &options)?;
         if options.rtol <= 10.0 * UROUND {
@@ -325,6 +328,7 @@ impl<M: Model> Radau<M> {
             stats: Statistics::default(),
             model,
             options,
+            radau,
         };
         this.update_weights();
         Ok(this)
@@ -689,12 +693,12 @@ impl<M: Model> Radau<M> {
 
     /// Whether to keep the Jacobian, and the step size with its factorisations, after an
     /// accepted step that took `iterations` Newton iterations and proposed `ratio · h`:
-    /// RADAU5's rate and window, and within them [`Options::radau_costs`]'s losses.
+    /// RADAU5's rate and window, and within them [`RadauOptions::costs`](crate::RadauOptions::costs)'s losses.
     fn keep_after_accept(&mut self, iterations: usize, ratio: f64) -> (bool, bool) {
-        let mut keep_jacobian = self.theta <= self.options.radau_jacobian_reuse;
-        let [lo, hi] = self.options.radau_keep_step;
+        let mut keep_jacobian = self.theta <= self.radau.jacobian_reuse;
+        let [lo, hi] = self.radau.keep_step;
         let mut keep_h = (lo..=hi).contains(&ratio);
-        if let Some(costs) = self.options.radau_costs {
+        if let Some(costs) = self.radau.costs {
             let k = iterations as f64;
             self.fewest_iterations = self.fewest_iterations.min(iterations);
             self.jacobian_loss += (iterations - self.fewest_iterations) as f64;
@@ -759,7 +763,7 @@ impl<M: Model> Radau<M> {
         self.faccon = self.faccon.max(UROUND).powf(0.8);
         // RADAU5's THETA = |THET|: a solve that converges in one iteration measures no rate,
         // and counts as contracting enough to keep the Jacobian.
-        self.theta = self.options.radau_jacobian_reuse;
+        self.theta = self.radau.jacobian_reuse;
         let mut dyno_old = 0.0;
         let mut thq_old = 0.0;
         for newt in 1..=NEWTON_ITERATIONS {

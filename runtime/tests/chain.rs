@@ -105,7 +105,7 @@ fn sparse_variants_agree_on_block_coupled_models() {
 fn condensing_by_the_kinematic_rows_changes_only_the_factors() {
     use mbd_runtime::Method;
     let t_end = 0.2;
-    for method in [Method::Bdf, Method::Radau5] {
+    for method in [Method::bdf(), Method::radau5()] {
         let start = |condense_kinematics: bool| {
             let options = Options {
                 method,

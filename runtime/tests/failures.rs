@@ -233,7 +233,10 @@ fn a_singular_iteration_matrix_is_reported_by_both_solvers() {
         // before it; the next re-evaluation, past 0.5, is singular every time.
         let options = Options {
             solver,
-            polish_algebraic: false,
+            method: mbd_runtime::Method::Bdf(mbd_runtime::BdfOptions {
+                polish_algebraic: false,
+                ..Default::default()
+            }),
             ..Options::default()
         };
         let mut sol = Solution::new();
@@ -256,7 +259,10 @@ fn a_singular_iteration_matrix_stops_a_polished_run_at_the_singularity() {
     for solver in [SolverChoice::Dense, SolverChoice::Sparse] {
         let options = Options {
             solver,
-            polish_algebraic: true,
+            method: mbd_runtime::Method::Bdf(mbd_runtime::BdfOptions {
+                polish_algebraic: true,
+                ..Default::default()
+            }),
             ..Options::default()
         };
         let mut sol = Solution::new();
@@ -344,7 +350,10 @@ fn bad_inputs_are_refused_not_panicked_on() {
             ..Options::default()
         },
         Options {
-            max_order: 6,
+            method: mbd_runtime::Method::Bdf(mbd_runtime::BdfOptions {
+                max_order: 6,
+                ..Default::default()
+            }),
             ..Options::default()
         },
         Options {
@@ -352,36 +361,57 @@ fn bad_inputs_are_refused_not_panicked_on() {
             ..Options::default()
         },
         Options {
-            radau_jacobian_reuse: 1.0,
-            ..Options::default()
-        },
-        Options {
-            radau_jacobian_reuse: f64::NAN,
-            ..Options::default()
-        },
-        Options {
-            radau_keep_step: [1.1, 2.0],
-            ..Options::default()
-        },
-        Options {
-            radau_keep_step: [0.9, 0.95],
-            ..Options::default()
-        },
-        Options {
-            radau_keep_step: [f64::NAN, 2.0],
-            ..Options::default()
-        },
-        Options {
-            radau_costs: Some(mbd_runtime::RadauCosts {
-                factorisation: -1.0,
-                jacobian: 2.0,
+            method: mbd_runtime::Method::Radau5(mbd_runtime::RadauOptions {
+                jacobian_reuse: 1.0,
+                ..Default::default()
             }),
             ..Options::default()
         },
         Options {
-            radau_costs: Some(mbd_runtime::RadauCosts {
-                factorisation: 5.0,
-                jacobian: f64::NAN,
+            method: mbd_runtime::Method::Radau5(mbd_runtime::RadauOptions {
+                jacobian_reuse: f64::NAN,
+                ..Default::default()
+            }),
+            ..Options::default()
+        },
+        Options {
+            method: mbd_runtime::Method::Radau5(mbd_runtime::RadauOptions {
+                keep_step: [1.1, 2.0],
+                ..Default::default()
+            }),
+            ..Options::default()
+        },
+        Options {
+            method: mbd_runtime::Method::Radau5(mbd_runtime::RadauOptions {
+                keep_step: [0.9, 0.95],
+                ..Default::default()
+            }),
+            ..Options::default()
+        },
+        Options {
+            method: mbd_runtime::Method::Radau5(mbd_runtime::RadauOptions {
+                keep_step: [f64::NAN, 2.0],
+                ..Default::default()
+            }),
+            ..Options::default()
+        },
+        Options {
+            method: mbd_runtime::Method::Radau5(mbd_runtime::RadauOptions {
+                costs: Some(mbd_runtime::RadauCosts {
+                    factorisation: -1.0,
+                    jacobian: 2.0,
+                }),
+                ..Default::default()
+            }),
+            ..Options::default()
+        },
+        Options {
+            method: mbd_runtime::Method::Radau5(mbd_runtime::RadauOptions {
+                costs: Some(mbd_runtime::RadauCosts {
+                    factorisation: 5.0,
+                    jacobian: f64::NAN,
+                }),
+                ..Default::default()
             }),
             ..Options::default()
         },
@@ -409,7 +439,7 @@ fn bad_inputs_are_refused_not_panicked_on() {
 #[test]
 fn radau_reports_the_failures_too() {
     let radau = |options: Options| Options {
-        method: mbd_runtime::Method::Radau5,
+        method: mbd_runtime::Method::radau5(),
         ..options
     };
     let check = |model: Simple, options: Options, expect: fn(&IntegrateError) -> bool| {

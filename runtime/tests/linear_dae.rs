@@ -3,12 +3,15 @@
 
 mod common;
 
-use mbd_runtime::{Integrator, Options, Solution};
+use mbd_runtime::{BdfOptions, Integrator, Method, Options, Solution};
 
 /// Max-norm global error over 50 output times in (0, 10] against the closed form.
 fn global_error(rtol: f64, max_order: usize) -> (f64, usize) {
     let mut options = Options::with_tolerances(rtol, rtol);
-    options.max_order = max_order;
+    options.method = Method::Bdf(BdfOptions {
+        max_order,
+        ..BdfOptions::default()
+    });
     let mut integrator = Integrator::new(common::oscillator(), 0.0, options).unwrap();
     let mut sol = Solution::new();
     let times = common::linspace(0.0, 10.0, 50);
@@ -87,9 +90,12 @@ fn index_two_linear_dae_converges_in_both_unknowns() {
         let rtols = [1e-3, 1e-5, 1e-7, 1e-9];
         for rtol in rtols {
             let mut options = Options::with_tolerances(rtol, rtol);
-            options.max_order = order;
             // The tables in the crate README are with polishing.
-            options.polish_algebraic = true;
+            options.method = Method::Bdf(BdfOptions {
+                max_order: order,
+                polish_algebraic: true,
+                ..BdfOptions::default()
+            });
             let mut integrator = Integrator::new(index2(), 0.0, options).unwrap();
             let mut sol = Solution::new();
             integrator

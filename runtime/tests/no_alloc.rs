@@ -27,7 +27,7 @@ fn check<M: Model>(
     refactors: bool,
     kind: Option<SparseLuKind>,
 ) {
-    for method in [Method::Bdf, Method::Radau5] {
+    for method in [Method::bdf(), Method::radau5()] {
         let options = Options {
             solver,
             method,
@@ -75,7 +75,7 @@ fn check_method<M: Model>(
         steps
     });
     // Radau takes fewer, longer steps than BDF: 31 on the block chain.
-    let enough = if method == Method::Bdf { 50 } else { 25 };
+    let enough = if method.is_radau() { 25 } else { 50 };
     assert!(steps > enough, "{name}: only {steps} steps");
     // The window covers Jacobian updates and refactorisations, not only reuse (the linear
     // chain keeps its step nearly constant and rarely refactorises).

@@ -1,6 +1,6 @@
 //! The planar pendulum in GGL index-2 form against a high-accuracy reference of the same
 //! pendulum integrated in its angle coordinate; constraints and energy along the way, and
-//! the constraints at round-off at the step points (`Options::polish_algebraic`).
+//! the constraints at round-off at the step points (`BdfOptions::polish_algebraic`).
 
 mod common;
 
@@ -23,7 +23,10 @@ fn matches_the_angle_reference_with_constraints_and_energy_kept() {
 
     let rtol = 1e-8;
     let options = Options {
-        polish_algebraic: true,
+        method: mbd_runtime::Method::Bdf(mbd_runtime::BdfOptions {
+            polish_algebraic: true,
+            ..Default::default()
+        }),
         ..Options::with_tolerances(rtol, 1e-10)
     };
     let mut integrator = Integrator::new(common::pendulum(), 0.0, options).unwrap();
@@ -91,7 +94,10 @@ fn constraints_are_at_round_off_at_every_step_point() {
     // (rtol 1e-6) and 2.6e-11 / 1.4e-10 (rtol 1e-10): see the next test.
     for rtol in [1e-6, 1e-10] {
         let options = Options {
-            polish_algebraic: true,
+            method: mbd_runtime::Method::Bdf(mbd_runtime::BdfOptions {
+                polish_algebraic: true,
+                ..Default::default()
+            }),
             ..Options::with_tolerances(rtol, 1e-2 * rtol)
         };
         let (pos, vel) = step_point_constraints(options, 5.0);
@@ -112,7 +118,10 @@ fn constraints_are_at_round_off_at_every_step_point() {
 fn without_polishing_constraints_are_at_the_newton_tolerance() {
     let rtol = 1e-10;
     let options = Options {
-        polish_algebraic: false,
+        method: mbd_runtime::Method::Bdf(mbd_runtime::BdfOptions {
+            polish_algebraic: false,
+            ..Default::default()
+        }),
         ..Options::with_tolerances(rtol, 1e-12)
     };
     let (worst_pos, worst_vel) = step_point_constraints(options, 2.0);

@@ -6,11 +6,13 @@
 mod common;
 
 use common::{G, L, THETA0};
-use mbd_runtime::{Integrator, Method, Options, RadauCosts, Solution, Statistics, Tolerance};
+use mbd_runtime::{
+    Integrator, Method, Options, RadauCosts, RadauOptions, Solution, Statistics, Tolerance,
+};
 
 fn radau(rtol: f64, atol: Tolerance) -> Options {
     Options {
-        method: Method::Radau5,
+        method: Method::radau5(),
         rtol,
         atol,
         ..Options::default()
@@ -135,7 +137,7 @@ fn a_relative_tolerance_at_round_off_is_refused() {
     }
 }
 
-/// The costs the two tests below give [`Options::radau_costs`], in Newton iterations: of the
+/// The costs the two tests below give [`RadauOptions::costs`], in Newton iterations: of the
 /// order the maglev pump measures (on these three-unknown models a factorisation costs
 /// less). Both tests compare runs by the same costs, so they check that the rules spend
 /// less by the costs they are given.
@@ -157,9 +159,12 @@ fn costs_end_a_kept_step_that_stays_short() {
     // than the most it may (8×), so the first step (2e-8 s) is never grown; with costs the
     // iterations lost end that after a few steps.
     let times = common::linspace(0.0, 10.0, 200);
-    let options = |radau_costs| Options {
-        radau_keep_step: [0.99, 8.0],
-        radau_costs,
+    let options = |costs| Options {
+        method: Method::Radau5(RadauOptions {
+            keep_step: [0.99, 8.0],
+            costs,
+            ..RadauOptions::default()
+        }),
         max_steps: 20_000,
         ..radau(1e-6, Tolerance::Scalar(1e-8))
     };
@@ -201,10 +206,13 @@ fn costs_renew_a_jacobian_that_costs_iterations() {
     // Robertson to t = 4e5 with a Jacobian kept while Newton contracts at all (rate 0.9):
     // the Jacobian found at the start of a stiff phase is kept while it costs one or two
     // extra iterations per step. With costs, the run renews it once those add up to a renewal.
-    let run = |radau_costs| {
+    let run = |costs| {
         let options = Options {
-            radau_jacobian_reuse: 0.9,
-            radau_costs,
+            method: Method::Radau5(RadauOptions {
+                jacobian_reuse: 0.9,
+                costs,
+                ..RadauOptions::default()
+            }),
             ..radau(1e-6, Tolerance::Vector(vec![1e-10, 1e-14, 1e-10]))
         };
         let mut integrator = Integrator::new(common::robertson(), 0.0, options).unwrap();
@@ -214,7 +222,7 @@ fn costs_renew_a_jacobian_that_costs_iterations() {
             .unwrap();
         let s = integrator.stats();
         let work = work(&s);
-        println!("costs {radau_costs:?}: work {work}, {s:?}");
+        println!("costs {costs:?}: work {work}, {s:?}");
         let at_40 = &sol.y[2];
         for (y, reference) in at_40.iter().zip(common::ROBERTSON_40) {
             assert!(

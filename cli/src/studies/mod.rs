@@ -40,7 +40,7 @@ pub struct Output {
 
 /// The compiled model a study runs.
 fn compiled(name: &str) -> Result<Box<dyn mbd_runtime::Model>, String> {
-    crate::simulate::compiled(name)
+    crate::models::compiled(name)
         .unwrap_or_else(|| Err(format!("{name} is not among the compiled models")))
 }
 

@@ -17,12 +17,12 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use mbd_runtime::{
-    CsvSink, Integrator, Method, Model, Options, RadauCosts, SparseLuKind, Statistics, Tolerance,
+    CsvSink, Integrator, Method, Model, Options, RadauOptions, SparseLuKind, Statistics, Tolerance,
 };
 
+pub use crate::integration::{Frame, Lu, MethodArg};
+use crate::integration::{ROTOR_RADAU, co_rotating};
 use crate::plot::{self, Layout, Table};
-pub use crate::simulate::{Frame, Lu};
-use crate::simulate::{MethodArg, co_rotating};
 
 /// One deck motion.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -90,7 +90,7 @@ pub struct Settings {
     pub condense: bool,
     /// The integration method (Radau IIA by default: the faster of the two on the pump; the
     /// README compares them).
-    pub method: Method,
+    pub method: MethodArg,
     /// The unknowns the rotor's quaternions are integrated in.
     pub frame: Frame,
     /// With co-rotating unknowns: the casing's and the rotor's positions and orientations
@@ -121,7 +121,7 @@ impl Default for Settings {
             interpreted: false,
             lu: SparseLuKind::Refactoring,
             condense: true,
-            method: Method::Radau5,
+            method: MethodArg::Radau,
             frame: Frame::CoRotating,
             deck_relative: true,
             renewal: Renewal::Costs,
@@ -195,7 +195,7 @@ fn clearance() -> Result<f64, String> {
 
 /// The touchdown clearance of each bearing of [`AXES`] (the bearing `amb_<axis>`), m.
 fn bearing_clearances() -> Result<[f64; 5], String> {
-    let model = crate::simulate::check(&super::source("maglev_pump")?)?;
+    let model = crate::models::check(&super::source("maglev_pump")?)?;
     let mut clearances = [0.0; 5];
     for (c, axis) in clearances.iter_mut().zip(AXES) {
         *c = mbd_compiler::analysis::bearing_clearance(&model, &format!("amb_{axis}"))
@@ -207,7 +207,7 @@ fn bearing_clearances() -> Result<[f64; 5], String> {
 
 fn model(interpreted: bool) -> Result<Box<dyn Model>, String> {
     if interpreted {
-        crate::simulate::interpret(&super::source("maglev_pump")?)
+        crate::models::interpret(&super::source("maglev_pump")?)
     } else {
         super::compiled("maglev_pump")
     }
@@ -216,8 +216,8 @@ fn model(interpreted: bool) -> Result<Box<dyn Model>, String> {
 /// How Radau IIA renews its step size and Jacobian in co-rotating unknowns (`--renewal`).
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Renewal {
-    /// By what keeping them has cost, against the pump's measured renewal costs (`PUMP_COSTS`,
-    /// the runtime's `Options::radau_costs`), within the window 0.9..2 and Newton's rate 0.1
+    /// By what keeping them has cost, against the pump's measured renewal costs
+    /// ([`crate::integration::ROTOR_RADAU`]), within the window 0.9..2 and Newton's rate 0.1
     /// (the README compares the two).
     Costs,
     /// RADAU5's rules alone: the step kept while the proposed one is within 0.99..2 of it
@@ -226,19 +226,6 @@ pub enum Renewal {
     /// (at two thirds, on the rolling deck).
     Radau5,
 }
-
-/// What renewing Radau's iteration matrices costs on the pump in co-rotating unknowns, in
-/// Newton iterations: instructions per event by least squares over five whole runs of the
-/// decks with different rules (`valgrind --tool=cachegrind`; the fit is within 4 M of each
-/// run's 13–21 G): an iteration 0.75 M, a factorisation pair 3.5 M (4.7 iterations), a step's
-/// own work 0.26 M; a Jacobian, from one evaluation of the pump's parts
-/// (`Model::jacobian_parts`), 2.25 M on the pitching and on the rolling deck once the rest is
-/// taken off (3.0; 5.0 M when it took four evaluations). The steps and the gaps' errors
-/// hardly change with these values (5 and 2.3 gave the same within 1 %).
-pub const PUMP_COSTS: RadauCosts = RadauCosts {
-    factorisation: 4.7,
-    jacobian: 3.0,
-};
 
 /// The slowest oscillation of the pump at rest, rad/s: the smallest |λ| of the complex
 /// eigenvalues of its linearised model at t = 0 ([`mbd_runtime::linearise::eigenvalues`];
@@ -278,27 +265,19 @@ pub fn case_model(case: Case, settings: &Settings) -> Result<Box<dyn Model>, Str
 /// The integrator's options of the study for `model` (as [`case_model`] gives it).
 pub fn options(settings: &Settings, model: &dyn Model) -> Options {
     Options {
-        method: settings.method,
-        // In co-rotating unknowns a Jacobian stays good over many steps, so Radau keeps it
-        // while Newton contracts by 0.1 (RADAU5's advice for costly Jacobians): 29 Jacobians
-        // and 241 factorisations instead of 352 and 693 in the fixed deck's first second
-        // (`Options::radau_jacobian_reuse`). In inertial unknowns the default is the faster.
-        radau_jacobian_reuse: match settings.frame {
-            Frame::CoRotating => 0.1,
-            Frame::Inertial => Options::default().radau_jacobian_reuse,
-        },
-        // And keeps its step while the proposed one is within [0.9, 2] of it, each kept step
-        // then passing the error test by the proposal's safety factor ((0.84/0.9)^4 = 0.77
-        // at two iterations), but, by the costs, only until a shorter step than proposed
-        // has cost a factorisation (`Renewal`).
-        radau_keep_step: match (settings.frame, settings.renewal) {
-            (Frame::CoRotating, Renewal::Costs) => [0.9, 2.0],
-            (Frame::CoRotating, Renewal::Radau5) => [0.99, 2.0],
-            (Frame::Inertial, _) => Options::default().radau_keep_step,
-        },
-        radau_costs: match (settings.frame, settings.renewal) {
-            (Frame::CoRotating, Renewal::Costs) => Some(PUMP_COSTS),
-            _ => None,
+        method: match settings.method {
+            MethodArg::Bdf => Method::bdf(),
+            // In co-rotating unknowns a Jacobian stays good over many steps (ROTOR_RADAU); in
+            // inertial unknowns RADAU5's defaults are the faster.
+            MethodArg::Radau => Method::Radau5(match (settings.frame, settings.renewal) {
+                (Frame::CoRotating, Renewal::Costs) => ROTOR_RADAU,
+                (Frame::CoRotating, Renewal::Radau5) => RadauOptions {
+                    jacobian_reuse: ROTOR_RADAU.jacobian_reuse,
+                    keep_step: [0.99, 2.0],
+                    costs: None,
+                },
+                (Frame::Inertial, _) => RadauOptions::default(),
+            }),
         },
         condense_kinematics: settings.condense,
         atol: Tolerance::with_rates(model, settings.atol, settings.rate_atol()),
@@ -639,7 +618,7 @@ pub fn command(args: &Args) -> Result<(), String> {
         lu: args.lu.into(),
         condense: !args.no_condense,
         out: args.out.clone(),
-        method: args.method.into(),
+        method: args.method,
         frame: args.frame,
         deck_relative: !args.world_positions,
         renewal: args.renewal,

@@ -41,8 +41,8 @@ use mbd_runtime::{Integrator, Model, Options, Solution, Statistics};
 use plotters::prelude::*;
 
 use super::Output;
+use crate::models::{check, interpret};
 use crate::plot::Table;
-use crate::simulate::{check, interpret};
 
 /// The end of the runs, s (the span of Fig. 10).
 pub const T_END: f64 = 0.2;

@@ -1,0 +1,97 @@
+//! The models the commands run: compiled into `mbd-models` (by name), or a `.mbd` file checked,
+//! lowered and run by the interpreter.
+
+use std::io::IsTerminal;
+use std::path::Path;
+
+use mbd_compiler::{Source, Style};
+use mbd_runtime::Model;
+
+/// The model behind MODEL: a file if one exists at that path, otherwise a compiled model of
+/// that name. Returns the name for the default output file too.
+pub fn load(model: &str) -> Result<(String, Box<dyn Model>), String> {
+    let path = Path::new(model);
+    if path.is_file() {
+        let name = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "model".into());
+        return Ok((name, interpreted(path)?));
+    }
+    match compiled(model) {
+        Some(m) => Ok((model.to_owned(), m?)),
+        None if model.ends_with(".mbd") || model.contains(std::path::MAIN_SEPARATOR) => {
+            Err(format!("cannot read {model}: no such file"))
+        }
+        None => Err(format!(
+            "`{model}` is neither a file nor a compiled model; the compiled models are: {}",
+            mbd_models::COMPILED.join(", ")
+        )),
+    }
+}
+
+/// The model compiled into mbd under `name` with its default params; `None` when no compiled
+/// model has that name.
+pub fn compiled(name: &str) -> Option<Result<Box<dyn Model>, String>> {
+    mbd_models::compiled(name, &Boxed).map(|m| {
+        m.map_err(|e| {
+            format!("the compiled model {name} has an invalid layout (a compiler bug): {e}")
+        })
+    })
+}
+
+/// Assembles a compiled model ([`mbd_models::Assemble`]) behind a `Box<dyn Model>`.
+struct Boxed;
+
+impl mbd_models::Assemble for Boxed {
+    type Model = Result<Box<dyn Model>, mbd_runtime::LayoutError>;
+    fn assemble<K: mbd_runtime::contract::Kernels + 'static>(
+        &self,
+        layout: mbd_runtime::contract::Layout,
+        kernels: K,
+    ) -> Self::Model {
+        Ok(Box::new(mbd_runtime::Assembled::new(layout, kernels)?))
+    }
+}
+
+/// A `.mbd` file checked, lowered and made into an interpreter.
+pub fn interpreted(path: &Path) -> Result<Box<dyn Model>, String> {
+    let source = Source::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    interpret(&source)
+}
+
+/// A source checked ([`check`]), lowered and made into an interpreter.
+pub fn interpret(source: &Source) -> Result<Box<dyn Model>, String> {
+    let checked = check(source)?;
+    let dae = mbd_compiler::lower::lower(&checked).map_err(|e| format!("{}: {e}", source.name))?;
+    let layout = mbd_compiler::lower::layout(&dae).map_err(|e| format!("{}: {e}", source.name))?;
+    let model = mbd_runtime::Assembled::new(layout, mbd_compiler::interp::Tapes::new(&dae))
+        .map_err(|e| format!("{}: {e}", source.name))?;
+    Ok(Box::new(model))
+}
+
+/// A source checked, its errors rendered into the message and its warnings printed.
+pub fn check(source: &Source) -> Result<mbd_compiler::CheckedModel, String> {
+    let style = if std::io::stderr().is_terminal() {
+        Style::Fancy
+    } else {
+        Style::Plain
+    };
+    let checked = mbd_compiler::check_source(source).map_err(|failed| {
+        let rendered = failed.render(style);
+        let errors = failed.diagnostics.iter().filter(|d| d.is_error()).count();
+        format!(
+            "{}: {errors} error{} (run `mbd check` for the same report):\n{}",
+            source.name,
+            if errors == 1 { "" } else { "s" },
+            rendered.trim_end()
+        )
+    })?;
+    if !checked.warnings.is_empty() {
+        eprint!(
+            "{}",
+            mbd_compiler::render(&source.name, &source.text, &checked.warnings, style)
+        );
+    }
+    Ok(checked)
+}
