@@ -95,3 +95,17 @@ pub fn check(source: &Source) -> Result<mbd_compiler::CheckedModel, String> {
     }
     Ok(checked)
 }
+
+/// Writes the units file beside the CSV file `csv` of `model`'s outputs
+/// ([`crate::plot::units_path`]): `t` in s, each output in its description's unit. Nothing for
+/// a model without a description.
+pub fn write_units(model: &dyn Model, csv: &Path) -> Result<(), String> {
+    let Some(description) = model.description() else {
+        return Ok(());
+    };
+    let outputs = description.outputs.iter();
+    let (names, units): (Vec<String>, Vec<String>) = std::iter::once(("t".into(), "s".into()))
+        .chain(outputs.map(|o| (o.name.to_string(), o.unit.to_string())))
+        .unzip();
+    crate::plot::write_units(csv, &names, &units)
+}

@@ -1,6 +1,8 @@
 //! `mbd plot`: reads a CSV of columns (as `mbd simulate` writes them) and draws chosen columns
 //! as SVG, over time or against another column (an orbit), on one pair of axes or in stacked
-//! panels. `mbd simulate --plot` uses [`Table::read`] and [`draw`] too.
+//! panels, the axes labelled with the columns' units when the CSV has a units file beside it
+//! ([`units_path`], which `mbd simulate` writes from the model's description).
+//! `mbd simulate --plot` uses [`Table::read`] and [`draw`] too.
 
 use std::path::{Path, PathBuf};
 
@@ -79,16 +81,44 @@ pub struct Table {
     pub names: Vec<String>,
     /// One vector per column, all of the same length.
     pub columns: Vec<Vec<f64>>,
+    /// Each column's unit, empty where unknown.
+    pub units: Vec<String>,
+}
+
+/// The units file beside a CSV file (`run.csv` → `run.units.csv`): the same header line, then
+/// one line of units (`t,front_y,i_front_z` over `s,m,A`), empty where a column's unit is not
+/// known. A CSV reader takes it as a table of one row.
+pub fn units_path(csv: &Path) -> PathBuf {
+    csv.with_extension("units.csv")
+}
+
+/// Writes the units file of the CSV file `csv` ([`units_path`]).
+pub fn write_units(csv: &Path, names: &[String], units: &[String]) -> Result<(), String> {
+    let path = units_path(csv);
+    let text = format!("{}\n{}\n", names.join(","), units.join(","));
+    std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 impl Table {
     /// Reads a CSV file: a header line of names, then rows of numbers (`NaN` and `inf`
     /// allowed), all with as many fields as the header. Blank lines are skipped. Errors name
     /// the file, and the line of a malformed row.
+    ///
+    /// The units come from the units file beside it ([`units_path`]) when it has one whose
+    /// header is the CSV's; otherwise they are empty.
     pub fn read(path: &Path) -> Result<Table, String> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        Table::parse(&path.display().to_string(), &text)
+        let mut table = Table::parse(&path.display().to_string(), &text)?;
+        if let Ok(units) = std::fs::read_to_string(units_path(path)) {
+            let mut lines = units.lines();
+            let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+            let row: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+            if header == table.names && row.len() == header.len() {
+                table.units = row.iter().map(|u| u.trim().to_string()).collect();
+            }
+        }
+        Ok(table)
     }
 
     /// Parses CSV text; `name` is the file name for errors.
@@ -127,12 +157,23 @@ impl Table {
                 column.push(value);
             }
         }
-        Ok(Table { names, columns })
+        let units = vec![String::new(); names.len()];
+        Ok(Table {
+            names,
+            columns,
+            units,
+        })
     }
 
     /// The number of data rows.
     pub fn rows(&self) -> usize {
         self.columns.first().map_or(0, Vec::len)
+    }
+
+    /// The unit of column `name`, empty if unknown.
+    pub fn unit(&self, name: &str) -> &str {
+        let i = self.names.iter().position(|n| n == name);
+        i.and_then(|i| self.units.get(i)).map_or("", String::as_str)
     }
 
     /// The column `name`, or an error listing the columns there are.
@@ -172,7 +213,8 @@ pub enum Layout {
 }
 
 /// Draws the columns `ys` of `table` against the column `x` into the SVG file `out`: one line
-/// per column with a legend, axis labels from the column names. Non-finite values break a line.
+/// per column with a legend, axis labels from the column names and their units ([`label`]).
+/// Non-finite values break a line.
 pub fn draw(
     table: &Table,
     x: &str,
@@ -191,6 +233,7 @@ pub fn draw(
         .map(|(i, name)| {
             Ok(Series {
                 name,
+                unit: table.unit(name),
                 values: table.column(name)?,
                 colour: COLOURS[i % COLOURS.len()],
             })
@@ -205,22 +248,23 @@ pub fn draw(
     let root = SVGBackend::new(out, (1024, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| failed(&e))?;
     match layout {
-        Layout::Together => draw_axes(&root, (x, xs), &series, Some(title)).map_err(|e| {
-            e.unwrap_or_else(|| {
-                format!(
-                    "nothing to plot: {title} has no row where `{x}` and one of {} are \
+        Layout::Together => draw_axes(&root, (x, xs, table.unit(x)), &series, Some(title))
+            .map_err(|e| {
+                e.unwrap_or_else(|| {
+                    format!(
+                        "nothing to plot: {title} has no row where `{x}` and one of {} are \
                          finite numbers",
-                    ys.join(", ")
-                )
-            })
-        })?,
+                        ys.join(", ")
+                    )
+                })
+            })?,
         Layout::Panels => {
             let area = root
                 .titled(title, ("sans-serif", 24))
                 .map_err(|e| failed(&e))?;
             let mut drawn = 0;
             for (panel, s) in area.split_evenly((series.len(), 1)).iter().zip(&series) {
-                match draw_axes(panel, (x, xs), std::slice::from_ref(s), None) {
+                match draw_axes(panel, (x, xs, table.unit(x)), std::slice::from_ref(s), None) {
                     Ok(()) => drawn += 1,
                     // A column without a finite value leaves its panel empty.
                     Err(None) => {}
@@ -243,6 +287,7 @@ pub fn draw(
 /// One column to draw.
 struct Series<'a> {
     name: &'a str,
+    unit: &'a str,
     values: &'a [f64],
     colour: RGBColor,
 }
@@ -251,7 +296,7 @@ struct Series<'a> {
 /// no row has finite coordinates (nothing drawn), `Err(Some(message))` when drawing failed.
 fn draw_axes(
     area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
-    (x, xs): (&str, &[f64]),
+    (x, xs, x_unit): (&str, &[f64], &str),
     series: &[Series<'_>],
     caption: Option<&str>,
 ) -> Result<(), Option<String>> {
@@ -285,11 +330,11 @@ fn draw_axes(
         .map_err(|e| failed(&e))?;
     let x_ticks = |v: &f64| tick(*v, x_range);
     let y_ticks = |v: &f64| tick(*v, y_range);
-    let names: Vec<&str> = series.iter().map(|s| s.name).collect();
+    let columns: Vec<(&str, &str)> = series.iter().map(|s| (s.name, s.unit)).collect();
     chart
         .configure_mesh()
-        .x_desc(x)
-        .y_desc(names.join(", "))
+        .x_desc(label(&[(x, x_unit)]))
+        .y_desc(label(&columns))
         .x_label_formatter(&x_ticks)
         .y_label_formatter(&y_ticks)
         .axis_desc_style(("sans-serif", 18))
@@ -324,6 +369,25 @@ fn draw_axes(
         .draw()
         .map_err(|e| failed(&e))?;
     Ok(())
+}
+
+/// An axis label for columns and their units: `front_y, back_y [m]` when they share one,
+/// `x [m], ic [A]` when not, the bare names where no unit is known.
+fn label(columns: &[(&str, &str)]) -> String {
+    let first = columns.first().map_or("", |c| c.1);
+    let names: Vec<&str> = columns.iter().map(|c| c.0).collect();
+    if columns.iter().all(|c| c.1 == first) {
+        match first {
+            "" => names.join(", "),
+            unit => format!("{} [{unit}]", names.join(", ")),
+        }
+    } else {
+        let each = columns.iter().map(|&(name, unit)| match unit {
+            "" => name.to_string(),
+            unit => format!("{name} [{unit}]"),
+        });
+        each.collect::<Vec<_>>().join(", ")
+    }
 }
 
 /// The stretches of consecutive rows where both coordinates are finite.
@@ -394,6 +458,19 @@ fn trim_zeros(s: &str) -> &str {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Axis labels carry the columns' units: once when they share it, each otherwise.
+    #[test]
+    fn labels_name_the_units() {
+        assert_eq!(label(&[("t", "s")]), "t [s]");
+        assert_eq!(
+            label(&[("front_y", "m"), ("back_y", "m")]),
+            "front_y, back_y [m]"
+        );
+        assert_eq!(label(&[("x", "m"), ("ic", "A")]), "x [m], ic [A]");
+        assert_eq!(label(&[("a", ""), ("b", "")]), "a, b");
+        assert_eq!(label(&[("a", "m"), ("b", "")]), "a [m], b");
+    }
 
     #[test]
     fn ticks_have_the_digits_the_span_needs() {

@@ -1,8 +1,9 @@
 //! `mbd simulate`: loads a model (a `.mbd` file, run by the interpreter, or a model compiled
 //! into `mbd-models` by name), sets its params, integrates it (BDF or Radau IIA, `--method`;
 //! spinning bodies in inertial or co-rotating unknowns, `--frame`, and the bodies on a moving
-//! base relative to it, `--relative-to`), streams the outputs to CSV
-//! with a progress bar on a terminal, and prints a summary.
+//! base relative to it, `--relative-to`; each chosen from the model's description unless a flag
+//! says, `integration::Plan`), streams the outputs to CSV (their units beside it,
+//! `plot::units_path`) with a progress bar on a terminal, and prints a summary.
 
 use std::fs::File;
 use std::io::{BufWriter, IsTerminal};
@@ -174,6 +175,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("{name}.csv")));
 
+    crate::models::write_units(&*model, &out)?;
     let started = Instant::now();
     let mut integrator = Integrator::new(model, 0.0, options)
         .and_then(|i| match plan.lu {

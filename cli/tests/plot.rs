@@ -216,3 +216,32 @@ fn panels_give_each_column_its_own_axes() {
     }
     assert_eq!(texts.iter().filter(|t| *t == "t").count(), 2, "{texts:?}");
 }
+
+/// `mbd simulate` writes the outputs' units beside its CSV, from the model's description
+/// (`sdof_amb`: the gap in m, the control current in A, the bearing force in N), and `mbd plot`
+/// labels its axes with them; a units file whose header is not the CSV's is ignored.
+#[test]
+fn units_from_the_model_label_the_axes() {
+    let dir = Scratch::new("units");
+    let (code, _, stderr) = mbd(
+        &dir.0,
+        &[
+            "simulate", "sdof_amb", "--t-end", "0.01", "--out", "run.csv",
+        ],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(dir.read("run.units.csv"), "t,x,ic,f\ns,m,A,N\n");
+    let (code, _, stderr) = mbd(&dir.0, &["plot", "run.csv", "--y", "x,ic", "-o", "run.svg"]);
+    assert_eq!(code, 0, "{stderr}");
+    let labels = texts(&dir.read("run.svg"));
+    assert!(labels.iter().any(|t| t == "t [s]"), "{labels:?}");
+    assert!(labels.iter().any(|t| t == "x [m], ic [A]"), "{labels:?}");
+    dir.write("run.units.csv", "t,x\ns,m\n");
+    let (code, _, stderr) = mbd(&dir.0, &["plot", "run.csv", "--y", "x", "-o", "bare.svg"]);
+    assert_eq!(code, 0, "{stderr}");
+    let labels = texts(&dir.read("bare.svg"));
+    assert!(
+        labels.iter().any(|t| t == "x") && !labels.iter().any(|t| t == "t [s]"),
+        "{labels:?}"
+    );
+}

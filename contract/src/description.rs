@@ -169,6 +169,8 @@ pub struct Shaft {
     pub sections: List<Section>,
     /// The disks.
     pub disks: List<Disk>,
+    /// Its elements' Rayleigh damping β (C = β K), s.
+    pub damping: f64,
     /// The spin every node starts with.
     pub spin: Spin,
 }

@@ -108,7 +108,8 @@ impl ItemKind {
 /// | kind | `name` | `ports` | `on` | `value` | `block` |
 /// |---|---|---|---|---|---|
 /// | model | yes | | | | |
-/// | param, const, transfer, output | yes | | | yes | |
+/// | param, output | yes | | | yes | optional |
+/// | const, transfer | yes | | | yes | |
 /// | gravity | | | | yes | |
 /// | material, body, frame, shaft | yes | | | | yes |
 /// | joint | yes | | | yes (a call) | |
@@ -130,6 +131,9 @@ pub struct Item {
     pub value: Option<Expr>,
     /// The `{ .. }` block.
     pub block: Option<Block>,
+    /// Its doc comment: the `///` lines right above it, each without the `///` and one space
+    /// after it, joined by new lines (empty if none).
+    pub doc: String,
     /// The keyword.
     pub keyword_span: Span,
     /// The whole item.
@@ -213,6 +217,8 @@ pub struct Expr {
 pub enum ExprKind {
     /// A number literal.
     Number(f64),
+    /// A text literal, `"rpm"` (without the quotes).
+    Text(String),
     /// A name: a param, const, body, frame, transfer function, `t`, `s`, `pi`, ...
     Name(Ident),
     /// `-e`

@@ -117,6 +117,7 @@ fn parse_items(
     let text = &source[from..to];
     let mut pairs = Grammar::parse(Rule::items, text).map_err(Box::new)?;
     let builder = Builder {
+        source,
         offset: from,
         diagnostics: RefCell::new(Vec::new()),
     };
@@ -128,6 +129,21 @@ fn parse_items(
         .map(|p| builder.item(p))
         .collect();
     Ok((items, builder.diagnostics.into_inner()))
+}
+
+/// The doc comment of the item that starts at byte `start`: the lines right above its line
+/// that start with `///` (after indentation), top to bottom, each without the `///` and one
+/// space after it. A line of anything else, blank lines too, ends the comment.
+fn doc_above(source: &str, start: usize) -> String {
+    let line_start = source[..start].rfind('\n').map_or(0, |i| i + 1);
+    let mut lines: Vec<&str> = source[..line_start]
+        .lines()
+        .rev()
+        .map_while(|line| line.trim_start().strip_prefix("///"))
+        .map(|text| text.strip_prefix(' ').unwrap_or(text).trim_end())
+        .collect();
+    lines.reverse();
+    lines.join("\n")
 }
 
 /// Byte offsets of the lines whose first word is an item keyword followed by a name or value
@@ -344,12 +360,14 @@ static PRATT: LazyLock<PrattParser<Rule>> = LazyLock::new(|| {
 
 /// Builds AST nodes from pest pairs; spans are shifted by `offset` (the start of the parsed
 /// stretch in the file).
-struct Builder {
+struct Builder<'s> {
+    /// The whole file (for doc comments).
+    source: &'s str,
     offset: usize,
     diagnostics: RefCell<Vec<Diagnostic>>,
 }
 
-impl Builder {
+impl Builder<'_> {
     fn span(&self, pair: &Pair<'_, Rule>) -> Span {
         let s = pair.as_span();
         Span::new(s.start(), s.end()).shifted(self.offset)
@@ -393,6 +411,7 @@ impl Builder {
             on: None,
             value: None,
             block: None,
+            doc: doc_above(self.source, span.start),
             keyword_span,
             span,
         };
@@ -556,6 +575,10 @@ impl Builder {
                 ExprKind::Number(value)
             }
             Rule::ident => ExprKind::Name(self.ident(pair)),
+            Rule::string => {
+                let quoted = pair.as_str();
+                ExprKind::Text(quoted[1..quoted.len() - 1].to_string())
+            }
             Rule::paren => {
                 let inner = pair.into_inner().next().map(|e| self.expr(e));
                 return inner.unwrap_or_else(|| unreachable!("parentheses hold an expression"));

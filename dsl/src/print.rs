@@ -1,6 +1,7 @@
 //! The pretty printer: a [`File`] back to `.mbd` text that parses to an equal tree.
 //!
-//! Comments are not part of the tree and do not survive. Parentheses are written only where
+//! Comments are not part of the tree and do not survive, but doc comments (`///`, an item's
+//! `doc`) do. Parentheses are written only where
 //! precedence needs them; numbers are written in the shortest form that reads back to the same
 //! `f64`.
 
@@ -23,6 +24,16 @@ pub fn print_file(file: &File) -> String {
 }
 
 fn print_item(out: &mut String, item: &Item) {
+    if !item.doc.is_empty() {
+        for line in item.doc.lines() {
+            match line {
+                "" => out.push_str("///\n"),
+                text => {
+                    let _ = writeln!(out, "/// {text}");
+                }
+            }
+        }
+    }
     out.push_str(item.kind.keyword());
     if let Some(name) = &item.name {
         out.push(' ');
@@ -106,6 +117,7 @@ fn precedence(expr: &Expr) -> u8 {
 pub fn print_expr(expr: &Expr) -> String {
     match &expr.kind {
         ExprKind::Number(v) => print_number(*v),
+        ExprKind::Text(t) => format!("\"{t}\""),
         ExprKind::Name(n) => n.text.clone(),
         ExprKind::Neg(e) => {
             if precedence(e) < 4 || matches!(e.kind, ExprKind::Neg(_)) {

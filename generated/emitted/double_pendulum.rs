@@ -5,9 +5,9 @@ use ::mbd_runtime::contract::{self as c, description as d};
 #[derive(Clone, Debug, PartialEq)]
 #[allow(non_snake_case, reason = "param names as written in the model")]
 pub struct Params {
-    /// `m1`, default 1.
+    /// `m1`, default 1, kg.
     pub m1: f64,
-    /// `m2`, default 0.5.
+    /// `m2`, default 0.5, kg.
     pub m2: f64,
 }
 impl Default for Params {
@@ -70,13 +70,13 @@ pub static LAYOUT: c::Layout = c::Layout {
                 d::Param {
                     name: Cow::Borrowed("m1"),
                     default: 1f64,
-                    unit: Cow::Borrowed(""),
+                    unit: Cow::Borrowed("kg"),
                     doc: Cow::Borrowed(""),
                 },
                 d::Param {
                     name: Cow::Borrowed("m2"),
                     default: 0.5f64,
-                    unit: Cow::Borrowed(""),
+                    unit: Cow::Borrowed("kg"),
                     doc: Cow::Borrowed(""),
                 },
             ],

@@ -145,7 +145,11 @@ fn the_pumps_description_is_its_model_text() {
             "deck_ramp"
         ]
     );
-    assert_eq!(d.params[0].default, 3000.0);
+    let speed = &d.params[0];
+    assert_eq!(
+        (speed.default, &*speed.unit, &*speed.doc),
+        (3000.0, "rpm", "The rotor's speed.")
+    );
     // The deck moves with t (its motion is Eq. 22's, zero at the default amplitudes);
     // ground does not.
     let frames: Vec<(&str, bool)> = d.frames.iter().map(|f| (&*f.name, f.moving)).collect();

@@ -184,20 +184,14 @@ pub fn first_mode() -> Result<Mode, String> {
     })
 }
 
-/// The shaft's stiffness-proportional damping β, s, as the model file declares it (read from
-/// the text the compiled simulator is built from, so the prediction cannot drift from the
-/// model).
+/// The shaft's stiffness-proportional damping β, s, as the compiled model describes it (so
+/// that the prediction cannot drift from the model).
 pub fn model_damping() -> Result<f64, String> {
-    super::source(MODEL)?
-        .text
-        .lines()
-        .filter_map(|line| {
-            let code = line.split("//").next()?.trim();
-            let value = code.strip_prefix("damping")?.trim().strip_prefix('=')?;
-            value.trim().parse::<f64>().ok()
-        })
-        .next()
-        .ok_or_else(|| format!("{MODEL}.mbd declares no `damping = <number>` for its shaft"))
+    let model = compiled()?;
+    let shaft = model.description().and_then(|d| d.shafts.first().cloned());
+    shaft
+        .map(|s| s.damping)
+        .ok_or_else(|| format!("{MODEL} describes no shaft"))
 }
 
 /// The growth rates of the forward and backward whirl, 1/s, that the rotating damping

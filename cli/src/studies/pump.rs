@@ -301,6 +301,7 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     let file =
         std::fs::File::create(&csv).map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
     let mut sink = CsvSink::new(std::io::BufWriter::new(file)).flush_every(200);
+    crate::models::write_units(&*m, &csv)?;
     let options = options(settings, &*m);
     let start = Instant::now();
     let mut integrator = Integrator::new(m, 0.0, options)
@@ -405,9 +406,11 @@ pub fn run(settings: &Settings) -> Result<Report, String> {
     let rows = tables.iter().map(|t| t.rows()).min().unwrap_or(0);
     for axis in AXES {
         let mut names = vec!["t".to_string()];
+        let mut units = vec!["s".to_string()];
         let mut columns = vec![tables[0].column("t")?[..rows].to_vec()];
         for (case, table) in cases.iter().zip(&tables) {
-            names.push(format!("{} [um]", case.case.name));
+            names.push(case.case.name.to_string());
+            units.push("um".to_string());
             columns.push(
                 table.column(axis)?[..rows]
                     .iter()
@@ -417,7 +420,11 @@ pub fn run(settings: &Settings) -> Result<Report, String> {
         }
         // The clearance goes into the title, not as lines at ±250 um: on that scale the
         // cases' few micrometres would be one flat band.
-        let table = Table { names, columns };
+        let table = Table {
+            names,
+            columns,
+            units,
+        };
         let path = settings.out.join(format!("pump_{axis}.svg"));
         let ys: Vec<String> = table.names[1..].to_vec();
         plot::draw(
@@ -661,6 +668,7 @@ mod tests {
             table: Table {
                 names: vec!["t".into()],
                 columns: vec![vec![t]],
+                units: vec!["s".into()],
             },
             stats: Statistics::default(),
             wall,

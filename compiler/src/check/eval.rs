@@ -23,6 +23,7 @@ impl Checker<'_> {
     pub(super) fn eval(&mut self, e: &Expr) -> Option<Val> {
         match &e.kind {
             ExprKind::Number(v) => Some(Val::scalar(*v, Constant)),
+            ExprKind::Text(_) => Some(Val::opaque(Ty::Text, Constant)),
             ExprKind::Name(id) => self.name(id),
             ExprKind::Neg(inner) => {
                 let v = self.eval(inner)?;

@@ -68,6 +68,22 @@ const MATERIAL: &[FieldSpec] = &[
     ),
     f("rho", S, P, true, "kg/m^3", "density"),
 ];
+const PARAM: &[FieldSpec] = &[f(
+    "unit",
+    &[Ty::Text],
+    Constant,
+    false,
+    "",
+    "the param's unit as tables, plots and the model description show it, `\"rpm\"`",
+)];
+const OUTPUT: &[FieldSpec] = &[f(
+    "unit",
+    &[Ty::Text],
+    Constant,
+    false,
+    "",
+    "the output's unit (default: the unit of its expression's outermost call, `gap`: m)",
+)];
 const BODY: &[FieldSpec] = &[
     f("mass", S, P, true, "kg", "mass"),
     f(
@@ -450,6 +466,8 @@ const UNBALANCE: &[FieldSpec] = &[
 /// The fields of an item kind's block (empty for kinds without a block).
 pub fn fields_of(kind: ItemKind) -> &'static [FieldSpec] {
     match kind {
+        ItemKind::Param => PARAM,
+        ItemKind::Output => OUTPUT,
         ItemKind::Material => MATERIAL,
         ItemKind::Body => BODY,
         ItemKind::Frame => FRAME,
@@ -492,12 +510,16 @@ impl<'a> Checker<'a> {
                 if !was_used {
                     self.used.remove(&i);
                 }
+                let unit = match item.kind {
+                    ItemKind::Param => self.unit("param", PARAM, item, at),
+                    _ => None,
+                };
                 if let (ItemKind::Param, Some(default)) = (item.kind, value) {
                     out.params.push(Param {
                         name,
                         default,
-                        unit: String::new(),
-                        doc: String::new(),
+                        unit: unit.unwrap_or_default(),
+                        doc: item.doc.clone(),
                     });
                 }
             }
@@ -574,7 +596,25 @@ impl<'a> Checker<'a> {
                 if let Some(e) = &item.value {
                     self.expect(e, &[Ty::Scalar, Ty::Vec3], State, "an output");
                 }
+                self.unit("output", OUTPUT, item, at);
             }
+        }
+    }
+
+    /// The `unit` field of a param's or an output's block (checked against `specs`), if given.
+    fn unit(
+        &mut self,
+        what: &str,
+        specs: &'static [FieldSpec],
+        item: &'a Item,
+        at: Span,
+    ) -> Option<String> {
+        let fields = self.fields(what, specs, item.block.as_ref(), false);
+        self.field(what, specs, &fields, "unit", at)?;
+        let unit = fields.iter().find(|f| f.name.text == "unit")?;
+        match &unit.value.kind {
+            ExprKind::Text(text) => Some(text.clone()),
+            _ => None,
         }
     }
 

@@ -30,6 +30,8 @@ pub enum Ty {
     Material,
     /// Any other named item (a joint, beam, mount, ...), which no expression can use.
     Item,
+    /// A text, `"rpm"` (a param's or an output's unit).
+    Text,
 }
 
 impl Ty {
@@ -48,6 +50,7 @@ impl Ty {
             Ty::Bearing => "a bearing",
             Ty::Material => "a material",
             Ty::Item => "an item",
+            Ty::Text => "a text",
         }
     }
 }

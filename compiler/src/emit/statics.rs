@@ -149,6 +149,7 @@ struct_literal!(d::Shaft {
     nodes,
     sections,
     disks,
+    damping,
     spin
 });
 struct_literal!(d::ShaftNode { body, x });

@@ -8,7 +8,7 @@ use mbd_contract::description::{
     self as d, Attachment, BearingId, BodyId, BodyKind, BodyPart, BodyUnknowns, ConstraintId,
     ConstraintKind, Description, FrameId, Level, ParamId, ShaftId, Unknown, UnknownOf,
 };
-use mbd_dsl::ast::{Expr, ExprKind};
+use mbd_dsl::ast::{Expr, ExprKind, Item};
 
 use super::sym::V3;
 use super::{Builder, Input, SideRef};
@@ -35,6 +35,7 @@ pub(super) struct ShaftNotes {
     pub start: V3,
     pub axis: V3,
     pub spin: ExprId,
+    pub damping: ExprId,
     pub sections: Vec<SectionNotes>,
     pub disks: Vec<DiskNotes>,
 }
@@ -61,6 +62,16 @@ pub(super) struct BearingNotes {
     pub air_gap: Option<ExprId>,
     pub clearance: Option<ExprId>,
     pub orders: [usize; 3],
+}
+
+/// An output's unit: its `unit` field, or else the unit its expression's outermost call fixes
+/// ([`unit_of`]), or empty.
+pub(super) fn output_unit(item: &Item) -> String {
+    let given = item.fields().find(|f| f.name.text == "unit");
+    match given.map(|f| &f.value.kind) {
+        Some(ExprKind::Text(unit)) => unit.clone(),
+        _ => item.value.as_ref().map_or("", unit_of).to_string(),
+    }
 }
 
 /// The unit an output's expression has when its outermost call fixes it (`gap(b)`: m,
@@ -227,6 +238,7 @@ impl Builder<'_> {
                 nodes: nodes.collect(),
                 sections: sections.collect(),
                 disks: disks.collect(),
+                damping: self.value_at_defaults(notes.damping),
                 spin: d::Spin {
                     rate: self.value_at_defaults(notes.spin),
                     param: self.linear_in_one_param(notes.spin),

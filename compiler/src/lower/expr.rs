@@ -95,6 +95,7 @@ impl<'m> Lowerer<'m> {
     pub fn value(&self, dag: &mut Dag, env: &mut dyn Env, e: &Expr) -> R<SymVal> {
         match &e.kind {
             ExprKind::Number(v) => Ok(SymVal::Scalar(dag.constant(*v))),
+            ExprKind::Text(_) => Err(LowerError::Internal("a text in an expression".into())),
             ExprKind::Name(id) => self.name(dag, env, &id.text),
             ExprKind::Neg(inner) => Ok(match self.value(dag, env, inner)? {
                 SymVal::Scalar(x) => SymVal::Scalar(dag.neg(x)),

@@ -895,10 +895,10 @@ impl<'m> Builder<'m> {
             None => return Err(LowerError::Internal("an output without a value".into())),
         };
         let first = self.notes.outputs.len();
-        let unit = item.value.as_ref().map_or("", describe::unit_of);
+        let unit = describe::output_unit(item);
         let column = |name: String| mbd_contract::description::Output {
             name: name.into(),
-            unit: unit.into(),
+            unit: unit.clone().into(),
         };
         let values: Vec<ExprId> = match value {
             SymVal::Scalar(x) => {

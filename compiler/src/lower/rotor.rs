@@ -1145,6 +1145,7 @@ impl Builder<'_> {
             start,
             axis,
             spin,
+            damping: beta,
             sections: Vec::new(),
             disks: Vec::new(),
         };
