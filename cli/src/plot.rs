@@ -213,7 +213,7 @@ pub enum Layout {
 }
 
 /// Draws the columns `ys` of `table` against the column `x` into the SVG file `out`: one line
-/// per column with a legend, axis labels from the column names and their units ([`label`]).
+/// per column with a legend, axis labels from the column names and their units (`front_y, back_y [m]`).
 /// Non-finite values break a line.
 pub fn draw(
     table: &Table,
