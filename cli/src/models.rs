@@ -63,9 +63,8 @@ pub fn interpreted(path: &Path) -> Result<Box<dyn Model>, String> {
 /// A source checked ([`check`]), lowered and made into an interpreter.
 pub fn interpret(source: &Source) -> Result<Box<dyn Model>, String> {
     let checked = check(source)?;
-    let dae = mbd_compiler::lower::lower(&checked).map_err(|e| format!("{}: {e}", source.name))?;
-    let layout = mbd_compiler::lower::layout(&dae).map_err(|e| format!("{}: {e}", source.name))?;
-    let model = mbd_runtime::Assembled::new(layout, mbd_compiler::interp::Tapes::new(&dae))
+    let i = mbd_compiler::interpretable(&checked).map_err(|e| format!("{}: {e}", source.name))?;
+    let model = mbd_runtime::Assembled::new(i.layout, i.kernels)
         .map_err(|e| format!("{}: {e}", source.name))?;
     Ok(Box::new(model))
 }

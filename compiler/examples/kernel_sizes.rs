@@ -11,15 +11,16 @@ fn main() {
             std::process::exit(1);
         }
     };
-    let dae = match mbd_compiler::lower::lower(&model) {
+    let dae = match mbd_compiler::symbolic(&model) {
         Ok(d) => d,
         Err(e) => {
             eprintln!("{e}");
             std::process::exit(1);
         }
     };
+    let schedule = mbd_compiler::cse::cse(&dae);
     println!("{}", mbd_compiler::emit::KernelSize::HEADER);
-    for size in mbd_compiler::emit::kernel_sizes(&dae) {
+    for size in mbd_compiler::emit::kernel_sizes(&dae, &schedule) {
         println!("{size}");
     }
 }

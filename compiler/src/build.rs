@@ -1,5 +1,5 @@
-//! Compiling models from a build script, and the one-call pipeline that the build script, the
-//! proc-macro and `mbd emit` share.
+//! Compiling models from a build script ([`Builder`]), and why a compilation fails
+//! ([`CompileError`]).
 //!
 //! In the `main` of the `build.rs` of a crate with `mbd-compiler` as a build-dependency and
 //! `mbd-runtime` as a dependency:
@@ -16,9 +16,9 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use crate::emit::{Granularity, Origin, Target, emit_in};
-use crate::lower::{LowerError, lower};
-use crate::{Failed, Source, Style, check_source};
+use crate::dae::LowerError;
+use crate::emit::Target;
+use crate::{Source, Style, compile};
 
 /// Why a model did not compile.
 #[derive(Debug)]
@@ -58,38 +58,6 @@ impl fmt::Display for CompileError {
 }
 
 impl std::error::Error for CompileError {}
-
-/// A model's source → the Rust module that simulates it (parse, resolve, check, lower, emit),
-/// for a crate that depends on `mbd-runtime`.
-pub fn compile_source(source: &Source, style: Style) -> Result<String, CompileError> {
-    compile_source_in(source, style, &Target::runtime())
-}
-
-/// [`compile_source`] for code that refers to `target` (`::mbd::runtime` through the facade
-/// crate, or the contract alone).
-pub fn compile_source_in(
-    source: &Source,
-    style: Style,
-    target: &Target,
-) -> Result<String, CompileError> {
-    let model = check_source(source)
-        .map_err(|f: Box<Failed>| CompileError::Diagnostics(f.render(style)))?;
-    let lowered = |e| CompileError::Lower {
-        path: source.name.clone(),
-        error: e,
-    };
-    let dae = lower(&model).map_err(lowered)?;
-    emit_in(
-        &dae,
-        &Origin {
-            path: &source.name,
-            text: &source.text,
-        },
-        Granularity::PerKind,
-        target,
-    )
-    .map_err(lowered)
-}
 
 /// Compiles models from a build script into `OUT_DIR/<file stem>.rs`, for
 /// `mbd_runtime::include_model!("<file stem>")`.
@@ -151,7 +119,7 @@ impl Builder {
                 error,
             })?;
             let name = display(path);
-            let code = compile_source_in(&Source::new(name, text), Style::Plain, &self.target)?;
+            let code = compile(&Source::new(name, text), Style::Plain, &self.target)?;
             let stem = path
                 .file_stem()
                 .map_or_else(|| "model".into(), |s| s.to_string_lossy().into_owned());

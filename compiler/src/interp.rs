@@ -7,8 +7,9 @@ use std::cell::RefCell;
 
 use mbd_contract::Kernels;
 
-use crate::dag::{ExprId, Func, Func2, Op, Tape};
-use crate::lower::{Dae, Input, Program};
+use crate::cse::Schedule;
+use crate::dae::{Dae, Input, Program};
+use crate::dag::{Func, Func2, Op, Tape};
 
 /// A compiled tape and its own scratch (the constants stay in it from call to call).
 #[derive(Debug)]
@@ -29,9 +30,9 @@ impl Run {
     }
 }
 
-/// One kernel's three tapes.
+/// One kernel's three tapes, compiled.
 #[derive(Debug)]
-struct KernelTapes {
+struct KernelRuns {
     residual: Run,
     jacobian: Run,
     accel: Run,
@@ -45,9 +46,9 @@ struct ProgramTape {
 }
 
 impl ProgramTape {
-    fn new(p: &Program) -> Self {
+    fn new(p: &Program, tape: &Tape) -> Self {
         ProgramTape {
-            tape: Run::new(&Tape::new(&p.dag, &p.outputs)),
+            tape: Run::new(tape),
             inputs: p.inputs.clone(),
         }
     }
@@ -56,7 +57,7 @@ impl ProgramTape {
 /// Every kernel of a model as tapes, each with its scratch buffer, and one buffer for the
 /// programs' inputs (evaluation never allocates).
 pub struct Tapes {
-    kernels: Vec<KernelTapes>,
+    kernels: Vec<KernelRuns>,
     data: ProgramTape,
     frames: Vec<ProgramTape>,
     inputs: RefCell<Vec<f64>>,
@@ -64,25 +65,23 @@ pub struct Tapes {
 }
 
 impl Tapes {
-    /// The tapes of a lowered model.
-    pub fn new(dae: &Dae) -> Self {
-        let kernels: Vec<KernelTapes> = dae
+    /// The scheduled tapes ([`crate::cse`]) of a model, ready to run.
+    pub fn new(dae: &Dae, schedule: &Schedule) -> Self {
+        let kernels: Vec<KernelRuns> = schedule
             .kernels
             .iter()
-            .map(|k| {
-                let tape = |exprs: Vec<ExprId>| Run::new(&Tape::new(&k.dag, &exprs));
-                KernelTapes {
-                    residual: tape(k.residual.iter().map(|r| r.1).collect()),
-                    jacobian: tape(k.jacobian.iter().map(|j| j.2).collect()),
-                    accel: tape(k.accel.iter().map(|a| a.1).collect()),
-                }
+            .map(|k| KernelRuns {
+                residual: Run::new(&k.residual),
+                jacobian: Run::new(&k.jacobian),
+                accel: Run::new(&k.accel),
             })
             .collect();
-        let data = ProgramTape::new(&dae.data);
+        let data = ProgramTape::new(&dae.data, &schedule.data);
         let frames: Vec<ProgramTape> = dae
             .frames
             .iter()
-            .map(|f| ProgramTape::new(&f.motion))
+            .zip(&schedule.frames)
+            .map(|(f, tape)| ProgramTape::new(&f.motion, tape))
             .collect();
         let all = kernels
             .iter()

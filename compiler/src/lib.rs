@@ -1,15 +1,15 @@
-//! The mbd compiler: from `.mbd` text to a checked model, and (to come) to the symbolic DAE and
-//! the Rust simulator.
-//!
-//! The pipeline, one stage per module:
+//! The mbd compiler: from `.mbd` text to a checked model, its symbolic DAE and the Rust
+//! simulator, one stage per module:
 //!
 //! ```text
-//! parse (mbd-dsl) → resolve → check → [elaborate → lower → differentiate → cse → emit]
+//! parse (mbd-dsl) → resolve → check → lower (elaborate, lower) → differentiate → cse → emit
+//!                                                                                    ↘ interp
 //! ```
 //!
-//! The bracketed stages land with code generation. [`check_source`] runs the stages that exist
-//! and returns a [`CheckedModel`] — the only input later stages accept — or every diagnostic of
-//! the file.
+//! [`compile`] runs them all for one model and reads as the pipeline, one line per stage;
+//! [`check_source`] runs the front end and returns a [`CheckedModel`] — the only input later
+//! stages accept — or every diagnostic of the file; [`interpretable`] stops before `emit` for
+//! the interpreter. The IR between `lower` and `emit` is the module [`dae`].
 //!
 //! ```
 //! let source = mbd_compiler::Source::new("m.mbd", "model m\nbody b { mass = 1, inertia = diag(1, 1, 1) }\n");
@@ -21,8 +21,11 @@
 pub mod analysis;
 mod build;
 pub mod check;
+pub mod cse;
+pub mod dae;
 pub mod dag;
 pub mod diagnostics;
+pub mod differentiate;
 pub mod emit;
 pub mod interp;
 pub mod lower;
@@ -31,9 +34,10 @@ pub mod resolve;
 
 use mbd_dsl::Diagnostic;
 
-pub use build::{Builder, CompileError, compile_source, compile_source_in};
+pub use build::{Builder, CompileError};
 pub use check::check;
 pub use diagnostics::{Style, render};
+pub use emit::Target;
 pub use model::CheckedModel;
 pub use resolve::resolve;
 
@@ -112,4 +116,53 @@ pub fn check_source(source: &Source) -> Result<CheckedModel, Box<Failed>> {
         }
         _ => Err(failed(diagnostics)),
     }
+}
+
+/// A model's source → the Rust module that simulates it, referring to `target` (`::mbd_runtime`,
+/// `::mbd::runtime` through the facade crate, or the contract alone); the diagnostics of a
+/// model with errors rendered in `style`.
+pub fn compile(source: &Source, style: Style, target: &Target) -> Result<String, CompileError> {
+    let lowering = |error| CompileError::Lower {
+        path: source.name.clone(),
+        error,
+    };
+    let origin = emit::Origin {
+        path: &source.name,
+        text: &source.text,
+    };
+    let checked =
+        check_source(source).map_err(|failed| CompileError::Diagnostics(failed.render(style)))?; // parse → resolve → check
+    let lowered = lower::lower(&checked).map_err(lowering)?; // elaborate → lower
+    let dae = differentiate::differentiate(lowered); // the kernels' Jacobians
+    let schedule = cse::cse(&dae); // the kernels' instruction tapes
+    emit::emit(&dae, &schedule, &origin, target).map_err(lowering) // Rust
+}
+
+/// [`compile`] for a crate that depends on `mbd-runtime`.
+pub fn compile_source(source: &Source, style: Style) -> Result<String, CompileError> {
+    compile(source, style, &Target::runtime())
+}
+
+/// The symbolic DAE of a checked model: lowered, then differentiated.
+pub fn symbolic(checked: &CheckedModel) -> Result<dae::Dae, dae::LowerError> {
+    Ok(differentiate::differentiate(lower::lower(checked)?))
+}
+
+/// What the interpreter runs: a model's layout and its tapes, assembled by the runtime
+/// (`mbd_runtime::Assembled::new(i.layout, i.kernels)`).
+pub struct Interpretable {
+    /// The index tables, the pattern and the description.
+    pub layout: mbd_contract::Layout,
+    /// The kernels, as tapes.
+    pub kernels: interp::Tapes,
+}
+
+/// Every stage but `emit`, for the interpreter.
+pub fn interpretable(checked: &CheckedModel) -> Result<Interpretable, dae::LowerError> {
+    let dae = symbolic(checked)?; // lower → differentiate
+    let schedule = cse::cse(&dae); // the kernels' instruction tapes
+    Ok(Interpretable {
+        layout: lower::layout(&dae)?,
+        kernels: interp::Tapes::new(&dae, &schedule),
+    })
 }

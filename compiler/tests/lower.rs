@@ -15,10 +15,8 @@ type Interpreter = mbd_runtime::Assembled<mbd_compiler::interp::Tapes>;
 fn interpreter(text: &str) -> Interpreter {
     let model = mbd_compiler::check_source(&mbd_compiler::Source::new("test.mbd", text))
         .unwrap_or_else(|f| panic!("{}", f.render(mbd_compiler::Style::Plain)));
-    let dae = mbd_compiler::lower::lower(&model).unwrap_or_else(|e| panic!("{e}"));
-    let layout = mbd_compiler::lower::layout(&dae).unwrap_or_else(|e| panic!("{e}"));
-    mbd_runtime::Assembled::new(layout, mbd_compiler::interp::Tapes::new(&dae))
-        .unwrap_or_else(|e| panic!("{e}"))
+    let i = mbd_compiler::interpretable(&model).unwrap_or_else(|e| panic!("{e}"));
+    mbd_runtime::Assembled::new(i.layout, i.kernels).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// A compound pendulum: its centre of mass L from a pivot on the global y axis.

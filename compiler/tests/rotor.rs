@@ -25,11 +25,9 @@ fn checked(name: &str, text: &str) -> mbd_compiler::CheckedModel {
 }
 
 fn interpreter(text: &str) -> Interpreter {
-    let dae =
-        mbd_compiler::lower::lower(&checked("test.mbd", text)).unwrap_or_else(|e| panic!("{e}"));
-    let layout = mbd_compiler::lower::layout(&dae).unwrap_or_else(|e| panic!("{e}"));
-    mbd_runtime::Assembled::new(layout, mbd_compiler::interp::Tapes::new(&dae))
-        .unwrap_or_else(|e| panic!("{e}"))
+    let i =
+        mbd_compiler::interpretable(&checked("test.mbd", text)).unwrap_or_else(|e| panic!("{e}"));
+    mbd_runtime::Assembled::new(i.layout, i.kernels).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn reference_model(name: &str) -> String {
@@ -497,7 +495,7 @@ shaft rotor {
 #[test]
 fn lumped_shaft_masses_and_inertias_add_up_to_the_shafts() {
     let model = checked("overhung.mbd", OVERHUNG);
-    let dae = mbd_compiler::lower::lower(&model).unwrap_or_else(|e| panic!("{e}"));
+    let dae = mbd_compiler::symbolic(&model).unwrap_or_else(|e| panic!("{e}"));
     let params = dae.defaults();
     let data = dae.data.eval(&params, 0.0);
     let body_kernel = dae

@@ -18,10 +18,8 @@ fn interpreted(name: &str) -> Interpreter {
     .unwrap_or_default();
     let model = mbd_compiler::check_source(&mbd_compiler::Source::new(name, text))
         .unwrap_or_else(|f| panic!("{}", f.render(mbd_compiler::Style::Plain)));
-    let dae = mbd_compiler::lower::lower(&model).unwrap_or_else(|e| panic!("{e}"));
-    let layout = mbd_compiler::lower::layout(&dae).unwrap_or_else(|e| panic!("{e}"));
-    mbd_runtime::Assembled::new(layout, mbd_compiler::interp::Tapes::new(&dae))
-        .unwrap_or_else(|e| panic!("{e}"))
+    let i = mbd_compiler::interpretable(&model).unwrap_or_else(|e| panic!("{e}"));
+    mbd_runtime::Assembled::new(i.layout, i.kernels).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The compiled 20-link chain with its default params.

@@ -20,10 +20,8 @@ fn interpreted(name: &str) -> Box<dyn Model> {
         .unwrap_or_default();
     let model = mbd_compiler::check_source(&mbd_compiler::Source::new(path, text))
         .unwrap_or_else(|f| panic!("{}", f.render(mbd_compiler::Style::Plain)));
-    let dae = mbd_compiler::lower::lower(&model).unwrap_or_else(|e| panic!("{e}"));
-    let layout = mbd_compiler::lower::layout(&dae).unwrap_or_else(|e| panic!("{e}"));
-    let tapes = mbd_compiler::interp::Tapes::new(&dae);
-    Box::new(mbd_runtime::Assembled::new(layout, tapes).unwrap_or_else(|e| panic!("{e}")))
+    let i = mbd_compiler::interpretable(&model).unwrap_or_else(|e| panic!("{e}"));
+    Box::new(mbd_runtime::Assembled::new(i.layout, i.kernels).unwrap_or_else(|e| panic!("{e}")))
 }
 
 /// The compiled model's description, checked equal to the interpreted model's.

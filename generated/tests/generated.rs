@@ -22,10 +22,8 @@ fn source(name: &str) -> mbd_compiler::Source {
 fn interpreted(name: &str) -> Interpreter {
     let model = mbd_compiler::check_source(&source(name))
         .unwrap_or_else(|f| panic!("{}", f.render(mbd_compiler::Style::Plain)));
-    let dae = mbd_compiler::lower::lower(&model).unwrap_or_else(|e| panic!("{e}"));
-    let layout = mbd_compiler::lower::layout(&dae).unwrap_or_else(|e| panic!("{e}"));
-    mbd_runtime::Assembled::new(layout, mbd_compiler::interp::Tapes::new(&dae))
-        .unwrap_or_else(|e| panic!("{e}"))
+    let i = mbd_compiler::interpretable(&model).unwrap_or_else(|e| panic!("{e}"));
+    mbd_runtime::Assembled::new(i.layout, i.kernels).unwrap_or_else(|e| panic!("{e}"))
 }
 
 const MODELS: &[&str] = mbd_models::COMPILED;
@@ -135,7 +133,8 @@ fn emission_is_deterministic_and_matches_the_golden_file_and_the_statistics() {
         assert!(code == emit(), "{name}: two emissions differ");
         let model = mbd_compiler::check_source(&source(name))
             .unwrap_or_else(|f| panic!("{}", f.render(mbd_compiler::Style::Plain)));
-        let dae = mbd_compiler::lower::lower(&model).unwrap_or_else(|e| panic!("{e}"));
+        let dae = mbd_compiler::symbolic(&model).unwrap_or_else(|e| panic!("{e}"));
+        let schedule = mbd_compiler::cse::cse(&dae);
         statistics += &format!(
             "{name}: {} lines, {} bytes, fnv1a {:016x}\n    {}\n",
             code.lines().count(),
@@ -143,7 +142,7 @@ fn emission_is_deterministic_and_matches_the_golden_file_and_the_statistics() {
             fnv1a(code.as_bytes()),
             mbd_compiler::emit::KernelSize::HEADER
         );
-        for size in mbd_compiler::emit::kernel_sizes(&dae) {
+        for size in mbd_compiler::emit::kernel_sizes(&dae, &schedule) {
             statistics += &format!("    {size}\n");
         }
         if *name == GOLDEN {

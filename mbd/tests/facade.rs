@@ -15,12 +15,8 @@ fn a_model_compiled_through_the_facade_is_the_interpreted_model_and_integrates()
     let text = std::fs::read_to_string(path).expect("the model file");
     let checked = mbd_compiler::check_source(&mbd_compiler::Source::new("double_pendulum", text))
         .unwrap_or_else(|_| panic!("the model checks"));
-    let dae = mbd_compiler::lower::lower(&checked).expect("lowers");
-    let interpreted = mbd::runtime::Assembled::new(
-        mbd_compiler::lower::layout(&dae).expect("lays out"),
-        mbd_compiler::interp::Tapes::new(&dae),
-    )
-    .expect("a valid layout");
+    let i = mbd_compiler::interpretable(&checked).expect("lowers");
+    let interpreted = mbd::runtime::Assembled::new(i.layout, i.kernels).expect("a valid layout");
     // At a state away from the initial one, both residuals agree to round-off.
     let n = compiled.n_unknowns();
     let (y0, _) = compiled.initial(0.0).expect("initial values");

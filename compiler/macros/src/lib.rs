@@ -1,5 +1,5 @@
 //! `mbd_macros::model!("path.mbd")`: compiles a model where the macro is invoked, into a module
-//! named after the file. A thin wrapper over [`mbd_compiler::compile_source`]; all logic lives
+//! named after the file. A thin wrapper over [`mbd_compiler::compile`]; all logic lives
 //! there. The path is relative to the invoking crate's manifest directory; the file is tracked,
 //! so editing it rebuilds. A model with errors becomes a `compile_error!` carrying the rendered
 //! diagnostics.
@@ -44,10 +44,10 @@ fn expand(lit: &syn::LitStr, runtime: &str) -> Result<proc_macro2::TokenStream, 
     let path = std::path::Path::new(&dir).join(&relative);
     let text =
         std::fs::read_to_string(&path).map_err(|e| format!("cannot read {relative}: {e}"))?;
-    let code = mbd_compiler::compile_source_in(
+    let code = mbd_compiler::compile(
         &mbd_compiler::Source::new(relative.clone(), text),
         mbd_compiler::Style::Plain,
-        &mbd_compiler::emit::Target::Runtime(runtime.to_string()),
+        &mbd_compiler::Target::Runtime(runtime.to_string()),
     )
     .map_err(|e| e.to_string())?;
     let tokens: proc_macro2::TokenStream = code

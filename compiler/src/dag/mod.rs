@@ -393,44 +393,6 @@ impl Dag {
         out[0]
     }
 
-    /// A copy of the part of the DAG that `outputs` need, with the inputs that `value` gives a
-    /// number for replaced by that constant and everything rebuilt through the simplifying
-    /// constructors (so the constants fold). Returns the new DAG and the outputs in it; the
-    /// remaining inputs keep their positions.
-    pub fn specialise(
-        &self,
-        outputs: &[ExprId],
-        value: impl Fn(VarId) -> Option<f64>,
-    ) -> (Dag, Vec<ExprId>) {
-        let mut out = Dag::new();
-        for name in &self.vars {
-            out.var(name.clone());
-        }
-        let last = outputs.iter().map(|e| e.index() + 1).max().unwrap_or(0);
-        let mut map: Vec<ExprId> = Vec::with_capacity(last);
-        for node in &self.nodes[..last] {
-            let m = |e: ExprId| map[e.index()];
-            let new = match *node {
-                Node::Const(bits) => out.constant(f64::from_bits(bits)),
-                Node::Var(v) => match value(v) {
-                    Some(c) => out.constant(c),
-                    None => out.var_expr(v),
-                },
-                Node::Add(a, b) => out.add(m(a), m(b)),
-                Node::Mul(a, b) => out.mul(m(a), m(b)),
-                Node::Div(a, b) => out.div(m(a), m(b)),
-                Node::Neg(a) => out.neg(m(a)),
-                Node::Powi(a, n) => out.powi(m(a), n),
-                Node::Pow(a, b) => out.pow(m(a), m(b)),
-                Node::Call(f, a) => out.call(f, m(a)),
-                Node::Call2(f, a, b) => out.call2(f, m(a), m(b)),
-            };
-            map.push(new);
-        }
-        let outs = outputs.iter().map(|e| map[e.index()]).collect();
-        (out, outs)
-    }
-
     /// Checks the invariants of the module docs; returns the first violation found.
     pub fn verify(&self) -> Result<(), String> {
         for (i, node) in self.nodes.iter().enumerate() {

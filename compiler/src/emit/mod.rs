@@ -13,8 +13,10 @@ mod statics;
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
+use crate::cse::Schedule;
+use crate::dae::{Dae, Input, LowerError, Program};
 use crate::dag::{Func, Func2, Op, Tape};
-use crate::lower::{Dae, Input, LowerError, Program, layout};
+use crate::lower::layout;
 use mbd_contract::Layout;
 
 /// Where the model came from, for the header and the kernels' doc comments.
@@ -23,22 +25,6 @@ pub struct Origin<'a> {
     pub path: &'a str,
     /// Its text, to turn spans into line numbers.
     pub text: &'a str,
-}
-
-/// How kernels map to generated functions.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Granularity {
-    /// One set of functions per element kind, called per instance through index tables (the
-    /// default: code size grows with the number of kinds, params stay settable).
-    PerKind,
-    /// Full flattening, for comparison: one set of functions per instance, with the
-    /// instance's data folded in as constants at the params' defaults.
-    PerInstance,
-}
-
-/// The generated module's source text, for a crate that depends on `mbd-runtime`.
-pub fn emit(dae: &Dae, origin: &Origin<'_>) -> Result<String, LowerError> {
-    emit_with(dae, origin, Granularity::PerKind)
 }
 
 /// The path by which generated code reaches the runtime, unless the caller names another
@@ -65,22 +51,13 @@ impl Target {
     }
 }
 
-/// The generated module's source text at a given granularity, for a crate that depends on
-/// `mbd-runtime`.
-pub fn emit_with(
-    dae: &Dae,
-    origin: &Origin<'_>,
-    granularity: Granularity,
-) -> Result<String, LowerError> {
-    emit_in(dae, origin, granularity, &Target::runtime())
-}
-
 /// The generated module's source text, referring to `target` (its only references outside
-/// itself are `use` items there).
-pub fn emit_in(
+/// itself are `use` items there): the model's params, its layout and description as static
+/// data, the scheduled tapes ([`crate::cse`]) as kernel functions.
+pub fn emit(
     dae: &Dae,
+    schedule: &Schedule,
     origin: &Origin<'_>,
-    granularity: Granularity,
     target: &Target,
 ) -> Result<String, LowerError> {
     let path = match target {
@@ -88,14 +65,9 @@ pub fn emit_in(
     };
     let path: syn::Path = syn::parse_str(path)
         .map_err(|e| LowerError::Internal(format!("the path `{path}`: {e}")))?;
-    let mut layout = layout(dae)?;
-    if granularity == Granularity::PerInstance {
-        for (i, inst) in layout.instances.to_mut().iter_mut().enumerate() {
-            inst.kernel = i;
-        }
-    }
+    let layout = layout(dae)?;
     let runtime = matches!(target, Target::Runtime(_));
-    let tokens = module(dae, &layout, origin, granularity, &path, runtime);
+    let tokens = module(dae, schedule, &layout, origin, &path, runtime);
     let file: syn::File = syn::parse2(tokens)
         .map_err(|e| LowerError::Internal(format!("generated code does not parse: {e}")))?;
     let body = prettyplease::unparse(&file);
@@ -238,8 +210,7 @@ fn dispatch_arm(k: usize, f: &syn::Ident, n_in: usize, n_out: usize) -> TokenStr
     }
 }
 
-fn program_fn(name: &syn::Ident, doc: &str, p: &Program) -> TokenStream {
-    let tape = Tape::new(&p.dag, &p.outputs);
+fn program_fn(name: &syn::Ident, doc: &str, p: &Program, tape: &Tape) -> TokenStream {
     let inputs = p.inputs.iter().map(|i| match i {
         Input::Param(k) => {
             let k = usize_lit(*k);
@@ -249,7 +220,7 @@ fn program_fn(name: &syn::Ident, doc: &str, p: &Program) -> TokenStream {
     });
     let n_out = usize_lit(tape.outputs.len());
     let n_in = usize_lit(p.inputs.len());
-    let body = tape_body(&tape, &quote!(x), &quote!(out));
+    let body = tape_body(tape, &quote!(x), &quote!(out));
     quote! {
         #[doc = #doc]
         #[allow(clippy::all, unused_variables, reason = "generated straight-line code")]
@@ -276,57 +247,14 @@ fn ident(name: &str) -> syn::Ident {
     syn::parse_str::<syn::Ident>(&clean).unwrap_or_else(|_| format_ident!("{}_", clean))
 }
 
-/// The tapes of one generated function set: per kernel, or per instance with its data folded.
-fn units(dae: &Dae, granularity: Granularity) -> Vec<(usize, String, [Tape; 3])> {
-    let defaults = dae.defaults();
-    let data_values = dae.data.eval(&defaults, 0.0);
-    let exprs = |k: &crate::lower::Kernel| -> [Vec<crate::dag::ExprId>; 3] {
-        [
-            k.residual.iter().map(|r| r.1).collect(),
-            k.jacobian.iter().map(|j| j.2).collect(),
-            k.accel.iter().map(|a| a.1).collect(),
-        ]
-    };
-    match granularity {
-        Granularity::PerKind => dae
-            .kernels
-            .iter()
-            .enumerate()
-            .map(|(k, kernel)| {
-                (
-                    k,
-                    kernel.name.clone(),
-                    exprs(kernel).map(|e| Tape::new(&kernel.dag, &e)),
-                )
-            })
-            .collect(),
-        Granularity::PerInstance => dae
-            .instances
-            .iter()
-            .map(|inst| {
-                let kernel = &dae.kernels[inst.kernel];
-                let value = |v: crate::dag::VarId| match kernel.inputs[v.index()] {
-                    Input::Data(d) => data_values.get(inst.data[d]).copied(),
-                    _ => None,
-                };
-                let tapes = exprs(kernel).map(|e| {
-                    let (dag, outs) = kernel.dag.specialise(&e, value);
-                    Tape::new(&dag, &outs)
-                });
-                (inst.kernel, format!("{}_{}", kernel.name, inst.name), tapes)
-            })
-            .collect(),
-    }
-}
-
 /// The kernel functions and their dispatch (`impl Kernels for CompiledKernels`).
-fn kernels(dae: &Dae, origin: &Origin<'_>, granularity: Granularity) -> TokenStream {
+fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
     let line = |span: mbd_dsl::Span| mbd_dsl::line_col(origin.text, span.start).0;
     let mut fns = Vec::new();
     let (mut res_arms, mut jac_arms, mut acc_arms) = (Vec::new(), Vec::new(), Vec::new());
     let mut max_out = 21;
-    for (unit, (k, unit_name, unit_tapes)) in units(dae, granularity).into_iter().enumerate() {
-        let kernel = &dae.kernels[k];
+    for (k, (kernel, tapes)) in dae.kernels.iter().zip(&schedule.kernels).enumerate() {
+        let unit_tapes = [&tapes.residual, &tapes.jacobian, &tapes.accel];
         let users: Vec<String> = dae
             .instances
             .iter()
@@ -344,33 +272,36 @@ fn kernels(dae: &Dae, origin: &Origin<'_>, granularity: Granularity) -> TokenStr
             .into_iter()
             .zip(unit_tapes)
         {
-            let name = format_ident!("{}_{}", ident(&unit_name), what);
+            let name = format_ident!("{}_{}", ident(&kernel.name), what);
             let n_out = tape.outputs.len();
             max_out = max_out.max(n_out);
-            let arm = dispatch_arm(unit, &name, n_in, n_out);
+            let arm = dispatch_arm(k, &name, n_in, n_out);
             match what {
                 "residual" => res_arms.push(arm),
                 "jacobian" => jac_arms.push(arm),
                 _ => acc_arms.push(arm),
             }
             let doc = format!("{doc} The {what} outputs.");
-            fns.push(kernel_fn(&name, &doc, &tape, n_in));
+            fns.push(kernel_fn(&name, &doc, tape, n_in));
         }
     }
     let data_fn = program_fn(
         &format_ident!("data_program"),
         " The per-instance data (masses, offsets, axes) from the params.",
         &dae.data,
+        &schedule.data,
     );
     let frame_fns: Vec<TokenStream> = dae
         .frames
         .iter()
+        .zip(&schedule.frames)
         .enumerate()
-        .map(|(i, f)| {
+        .map(|(i, (f, tape))| {
             program_fn(
                 &format_ident!("frame_{}", i),
                 &format!(" The motion of frame `{}`: q, q̇, q̈ (21 values).", f.name),
                 &f.motion,
+                tape,
             )
         })
         .collect();
@@ -477,9 +408,9 @@ fn params(dae: &Dae) -> TokenStream {
 /// runtime at `path` (`runtime`) the model; otherwise `path` is the contract's.
 fn module(
     dae: &Dae,
+    schedule: &Schedule,
     layout: &Layout,
     origin: &Origin<'_>,
-    granularity: Granularity,
     path: &syn::Path,
     runtime: bool,
 ) -> TokenStream {
@@ -493,7 +424,7 @@ fn module(
     );
     let params = params(dae);
     let layout = statics::Static::tokens(layout);
-    let kernels = kernels(dae, origin, granularity);
+    let kernels = kernels(dae, schedule, origin);
     let (contract, model) = if runtime {
         let model = quote! {
             #[doc = #model_doc]
@@ -547,20 +478,18 @@ pub struct KernelSize {
 }
 
 /// The size of every kernel of `dae`, in the order of its kernels.
-pub fn kernel_sizes(dae: &Dae) -> Vec<KernelSize> {
+pub fn kernel_sizes(dae: &Dae, schedule: &Schedule) -> Vec<KernelSize> {
     dae.kernels
         .iter()
-        .map(|k| {
-            let ops = |e: Vec<crate::dag::ExprId>| Tape::new(&k.dag, &e).ops.len();
-            KernelSize {
-                name: k.name.clone(),
-                inputs: k.inputs.len(),
-                rows: k.residual.len(),
-                residual_ops: ops(k.residual.iter().map(|r| r.1).collect()),
-                jacobian_entries: k.jacobian.len(),
-                jacobian_ops: ops(k.jacobian.iter().map(|j| j.2).collect()),
-                accel_ops: ops(k.accel.iter().map(|a| a.1).collect()),
-            }
+        .zip(&schedule.kernels)
+        .map(|(k, tapes)| KernelSize {
+            name: k.name.clone(),
+            inputs: k.inputs.len(),
+            rows: k.residual.len(),
+            residual_ops: tapes.residual.ops.len(),
+            jacobian_entries: k.jacobian.len(),
+            jacobian_ops: tapes.jacobian.ops.len(),
+            accel_ops: tapes.accel.ops.len(),
         })
         .collect()
 }

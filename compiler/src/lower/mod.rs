@@ -1,25 +1,14 @@
-//! The `lower` stage: a checked model becomes a DAE of element kernels (DESIGN §3).
+//! The `lower` stage: a checked model becomes a [`Dae`] of element kernels (DESIGN §3, the IR
+//! in [`crate::dae`]).
 //!
-//! Unknowns, per free body i: q_i = [r_i, λ_i] (7) and w_i (7); per scalar constraint k: a
-//! multiplier μ_k and a GGL multiplier η_k. Equations, in GGL index-2 form:
-//!
-//! ```text
-//! q̇ − w − Φ_qᵀ η              = 0   (kinematic rows, at the q unknowns)
-//! M(q) ẇ + Q(q, w) − P + Φ_qᵀ μ = 0   (dynamic rows, at the w unknowns)
-//! Φ(q, t)                      = 0   (at the μ unknowns)
-//! Φ_q w + Φ_t                  = 0   (at the η unknowns)
-//! ```
-//!
-//! with M_i = diag(m I, 4 GᵀJG) and Q = (V − ½Vᵀ) q̇, V = ∂(M q̇)/∂q, derived symbolically.
-//!
-//! Each element kind is one [`Kernel`]: a DAG over *side* inputs (the pose q, its rate, the
-//! velocity v and acceleration a of each body or frame the element touches), its own unknowns
-//! (multipliers), per-instance data (masses, offsets, axes: functions of the params, computed
-//! by the model's [`Program`] of data), params and time. An [`Instance`] binds a kernel to the
-//! model: which bodies or frames are its sides, where its own unknowns and data are. The same
-//! kernel therefore serves every instance of its kind, whether its sides are bodies or
-//! prescribed frames. Loads and outputs, whose expressions differ per instance, get a kernel
-//! each.
+//! Lowering first *elaborates* the checked items (`Builder::elaborate`): frames, bodies and
+//! shafts into the free bodies of the model (a shaft into its lumped nodes), and every element
+//! (joints, beams and shaft elements, mounts, bearings with their control loops, loads,
+//! outputs) into an [`Instance`] of the kernel of its kind, which is built the first time its
+//! kind occurs, and its per-instance data into the data program. It then places each
+//! instance's own unknowns (multipliers and states) and describes the model
+//! (`lower::describe`). The kernels' Jacobians are the next stage's work
+//! ([`crate::differentiate`]).
 
 mod describe;
 pub mod expr;
@@ -31,282 +20,24 @@ pub mod transfer;
 pub use layout::layout;
 
 use std::collections::HashMap;
-use std::fmt;
 
 use mbd_dsl::ast::{Expr, Item, ItemKind};
 
+pub use crate::dae::{
+    BodyLayout, Dae, FrameLayout, Input, Instance, Kernel, LowerError, Lowered, Part, Program, Row,
+    SideRef,
+};
 use crate::dag::{Dag, ExprId, VarId};
 use crate::model::{BodyRef, CheckedModel, JointKind, Marker, Owner};
 use expr::{Env, Kinematics, Lowerer, SymVal};
-use mbd_contract::Description;
 use mbd_contract::description::{BodyId, ConstraintKind};
 use sym::{M3, Quat, Sym, V3};
 
-/// Why a checked model could not be lowered.
-#[derive(Clone, Debug, PartialEq)]
-pub enum LowerError {
-    /// The model uses an element the compiler cannot lower yet.
-    Unsupported(String),
-    /// A compiler bug: the checker let through what lowering cannot handle.
-    Internal(String),
-}
-
-impl fmt::Display for LowerError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            LowerError::Unsupported(what) => write!(f, "not supported yet: {what}"),
-            LowerError::Internal(what) => write!(f, "internal compiler error: {what}"),
-        }
-    }
-}
-
-impl std::error::Error for LowerError {}
-
-/// Which part of a side's motion an input is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Part {
-    /// The pose q = [r, λ] (y of a body's q block).
-    Q,
-    /// Its rate q̇ (y' of the q block).
-    QDot,
-    /// The velocity variable w (y of the w block; a frame's q̇).
-    V,
-    /// Its rate ẇ (y' of the w block; a frame's q̈).
-    A,
-}
-
-/// What a kernel input stands for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Input {
-    /// Component `k` (0..7) of `part` of side `side`.
-    Side {
-        /// Which side.
-        side: usize,
-        /// Which part.
-        part: Part,
-        /// Which component.
-        k: usize,
-    },
-    /// The element's own unknown `k` (its value, or its rate if `rate`): multipliers μ, η,
-    /// then transfer-function states.
-    Own {
-        /// Which.
-        k: usize,
-        /// y' rather than y.
-        rate: bool,
-    },
-    /// Own unknown `k` of another instance (an output or load that reads a bearing's
-    /// control states).
-    Other {
-        /// The instance, by index in [`Dae::instances`].
-        instance: usize,
-        /// Which of its own unknowns.
-        k: usize,
-    },
-    /// Per-instance data slot `k`.
-    Data(usize),
-    /// Param `k` (source order).
-    Param(usize),
-    /// Time.
-    Time,
-}
-
-/// Where a kernel's residual output goes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Row {
-    /// Kinematic row `k` of side `side` (dropped for frames).
-    Kin {
-        /// Which side.
-        side: usize,
-        /// Which component.
-        k: usize,
-    },
-    /// Dynamic row `k` of side `side` (dropped for frames).
-    Dyn {
-        /// Which side.
-        side: usize,
-        /// Which component.
-        k: usize,
-    },
-    /// The element's position constraint `k` (the row of its μ_k).
-    Position(usize),
-    /// The element's velocity constraint `k` (the row of its η_k).
-    Velocity(usize),
-    /// The equation of the element's transfer-function state `k` (the row of that unknown).
-    State(usize),
-    /// Output column `k` of the element (outputs only).
-    Output(usize),
-}
-
-/// One element kind's equations.
-#[derive(Clone, Debug)]
-pub struct Kernel {
-    /// A name for generated code and messages (`body`, `joint_revolute`, `force_shaker`).
-    pub name: String,
-    /// What it is and where it comes from.
-    pub doc: String,
-    /// The expressions.
-    pub dag: Dag,
-    /// What each DAG input is, by [`VarId::index`].
-    pub inputs: Vec<Input>,
-    /// Residual outputs and where each goes.
-    pub residual: Vec<(Row, ExprId)>,
-    /// ∂residual\[row\]/∂input for every input that is an unknown or its rate.
-    pub jacobian: Vec<(usize, usize, ExprId)>,
-    /// The acceleration-level constraints (the second time derivative of each position
-    /// constraint), for consistent initialisation: (local constraint, expression).
-    pub accel: Vec<(usize, ExprId)>,
-    /// Number of sides.
-    pub sides: usize,
-    /// Number of own unknowns: 2 m multipliers (μ then η), then the states.
-    pub own: usize,
-    /// Number of own transfer-function states (the last of the own unknowns).
-    pub states: usize,
-    /// Number of data slots.
-    pub data: usize,
-}
-
-impl Kernel {
-    /// Number of scalar constraints m of an instance.
-    pub fn constraints(&self) -> usize {
-        (self.own - self.states) / 2
-    }
-}
-
-/// What a side of an instance is bound to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SideRef {
-    /// Body `i` of [`Dae::bodies`].
-    Body(usize),
-    /// Frame `i` of [`Dae::frames`] (frame 0 is ground).
-    Frame(usize),
-}
-
-/// A kernel applied to one element.
-#[derive(Clone, Debug)]
-pub struct Instance {
-    /// Its kernel, by index in [`Dae::kernels`].
-    pub kernel: usize,
-    /// The element's name.
-    pub name: String,
-    /// What each side is.
-    pub sides: Vec<SideRef>,
-    /// Global unknowns of its own unknowns.
-    pub own: Vec<usize>,
-    /// Global data slot of each local data slot.
-    pub data: Vec<usize>,
-    /// First global constraint index (its μ_k is unknown `mu + constraint + k`).
-    pub constraint: usize,
-    /// First of its transfer-function states, counted over all instances.
-    pub state: usize,
-    /// First output column.
-    pub output: usize,
-    /// The item it comes from.
-    pub span: mbd_dsl::Span,
-}
-
-/// A straight-line program over params (and time, for frames).
-#[derive(Clone, Debug, Default)]
-pub struct Program {
-    /// The expressions.
-    pub dag: Dag,
-    /// What each input is (params and time only).
-    pub inputs: Vec<Input>,
-    /// The outputs.
-    pub outputs: Vec<ExprId>,
-}
-
-impl Program {
-    /// The values of the program's inputs: params from `params`, time `t`.
-    pub fn input_values<'a>(
-        inputs: &'a [Input],
-        params: &'a [f64],
-        t: f64,
-    ) -> impl Iterator<Item = f64> + 'a {
-        inputs.iter().map(move |i| match i {
-            Input::Param(p) => params.get(*p).copied().unwrap_or(f64::NAN),
-            _ => t,
-        })
-    }
-
-    /// Evaluates the program once (allocating; for compile-time use).
-    pub fn eval(&self, params: &[f64], t: f64) -> Vec<f64> {
-        let tape = crate::dag::Tape::new(&self.dag, &self.outputs);
-        let inputs: Vec<f64> = Program::input_values(&self.inputs, params, t).collect();
-        let mut scratch = vec![0.0; tape.ops.len()];
-        let mut out = vec![0.0; tape.outputs.len()];
-        tape.eval(&inputs, &mut scratch, &mut out);
-        out
-    }
-}
-
-/// A free rigid body's place in the unknowns and its initial values.
-#[derive(Clone, Debug)]
-pub struct BodyLayout {
-    /// Its name (`rotor`, or `shaft[3]` for a node).
-    pub name: String,
-    /// Index of q_0 (its q block is 7 unknowns from here, then the w block).
-    pub q: usize,
-    /// Data slots of its initial q (7) and w (7).
-    pub initial: usize,
-}
-
-/// A frame with prescribed motion: a program from (t, params) to q (7), q̇ (7), q̈ (7).
-#[derive(Clone, Debug)]
-pub struct FrameLayout {
-    /// `ground` or the frame's name.
-    pub name: String,
-    /// Its motion.
-    pub motion: Program,
-}
-
-/// The lowered model: unknowns, kernels and their instances.
-#[derive(Clone, Debug)]
-pub struct Dae {
-    /// What the model is: its params, bodies, shafts, bearings, outputs and unknowns.
-    pub description: Description,
-    /// Which unknowns are differential (not multipliers).
-    pub differential: Vec<bool>,
-    /// The per-instance data, from the params.
-    pub data: Program,
-    /// The frames; frame 0 is ground.
-    pub frames: Vec<FrameLayout>,
-    /// The bodies.
-    pub bodies: Vec<BodyLayout>,
-    /// The element kernels.
-    pub kernels: Vec<Kernel>,
-    /// Their instances.
-    pub instances: Vec<Instance>,
-    /// Number of scalar constraints.
-    pub constraints: usize,
-    /// Index of μ_0 (η_0 follows the μs).
-    pub mu: usize,
-    /// The transfer-function states: after the bodies, before the multipliers.
-    pub states: std::ops::Range<usize>,
-    /// Data slots that must not be zero at run time, and why.
-    pub guards: Vec<(usize, String)>,
-}
-
-impl Dae {
-    /// Index of η_0.
-    pub fn eta(&self) -> usize {
-        self.mu + self.constraints
-    }
-
-    /// Number of unknowns.
-    pub fn n_unknowns(&self) -> usize {
-        self.description.unknowns.len()
-    }
-
-    /// The params' defaults, in order.
-    pub fn defaults(&self) -> Vec<f64> {
-        self.description.params.iter().map(|p| p.default).collect()
-    }
-}
-
 /// Lowers a checked model.
-pub fn lower(model: &CheckedModel) -> Result<Dae, LowerError> {
-    Builder::new(model)?.build()
+pub fn lower(model: &CheckedModel) -> Result<Lowered, LowerError> {
+    let mut builder = Builder::new(model)?;
+    builder.elaborate()?;
+    builder.finish().map(Lowered)
 }
 
 struct Builder<'m> {
@@ -453,7 +184,10 @@ impl<'m> Builder<'m> {
         }
     }
 
-    fn build(mut self) -> Result<Dae, LowerError> {
+    /// Walks the checked items into the model's frames, bodies (a shaft's nodes among them) and
+    /// element instances, each kind's kernel built when it first occurs, and their data into
+    /// the data program.
+    fn elaborate(&mut self) -> Result<(), LowerError> {
         let gravity = match items(self.model, ItemKind::Gravity)
             .next()
             .and_then(|g| g.value.as_ref())
@@ -496,6 +230,12 @@ impl<'m> Builder<'m> {
         for item in items(self.model, ItemKind::Output) {
             self.output(item)?;
         }
+        Ok(())
+    }
+
+    /// Places every instance's own unknowns (multipliers, then the transfer-function states)
+    /// after the bodies', and describes the model.
+    fn finish(mut self) -> Result<Dae, LowerError> {
         let n_bodies = self.bodies.len();
         let states = 14 * n_bodies..14 * n_bodies + self.states;
         let mu = states.end;
@@ -951,7 +691,7 @@ impl<'m> Builder<'m> {
             .iter()
             .map(|(o, _)| self.side_of(*o))
             .collect::<Result<Vec<_>, _>>()?;
-        let mut kernel = Kernel {
+        let kernel = Kernel {
             name,
             doc,
             dag,
@@ -964,7 +704,6 @@ impl<'m> Builder<'m> {
             states: 0,
             data: 0,
         };
-        differentiate(&mut kernel);
         let k = self.kernels.len();
         self.kernels.push(kernel);
         self.instances.push(Instance {
@@ -1145,29 +884,6 @@ fn identity(dag: &mut Dag) -> Quat {
 }
 
 /// Fills a kernel's Jacobian: ∂residual/∂input for every input that is an unknown or a rate.
-fn differentiate(kernel: &mut Kernel) {
-    let outputs: Vec<ExprId> = kernel.residual.iter().map(|r| r.1).collect();
-    let one = kernel.dag.constant(1.0);
-    for (index, input) in kernel.inputs.clone().into_iter().enumerate() {
-        if matches!(kernel.residual.first(), Some((Row::Output(_), _))) {
-            break; // outputs have no Jacobian
-        }
-        if !matches!(
-            input,
-            Input::Side { .. } | Input::Own { .. } | Input::Other { .. }
-        ) {
-            continue;
-        }
-        let seeds = HashMap::from([(VarId::from_index(index), one)]);
-        let d = kernel.dag.tangent(&outputs, &seeds);
-        for (row, e) in d.into_iter().enumerate() {
-            if kernel.dag.as_const(e) != Some(0.0) {
-                kernel.jacobian.push((row, index, e));
-            }
-        }
-    }
-}
-
 /// Own-unknown inputs μ_k, η_k (k < m) of a constraint kernel, appended after its sides.
 fn multipliers(dag: &mut Dag, inputs: &mut Vec<Input>, m: usize) -> (Vec<ExprId>, Vec<ExprId>) {
     let mut make = |dag: &mut Dag, base: usize, name: &str| -> Vec<ExprId> {
@@ -1280,7 +996,7 @@ impl KernelDraft {
         data: usize,
     ) -> Kernel {
         let sides = self.sides.len();
-        let mut k = Kernel {
+        Kernel {
             name: name.into(),
             doc: doc.into(),
             dag: self.dag,
@@ -1292,9 +1008,7 @@ impl KernelDraft {
             own,
             states: 0,
             data,
-        };
-        differentiate(&mut k);
-        k
+        }
     }
 }
 
