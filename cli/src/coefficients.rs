@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use clap::Args as ClapArgs;
 use mbd_compiler::Source;
 
+use crate::error::Error;
 use crate::flags::parse_assignment;
 use crate::models::check;
 
@@ -44,10 +45,10 @@ for a gap x = X e^(i 2 pi f t) is (k_b + i 2 pi f c_b) x, with k_b + i w c_b = k
 and H the product of sensor, controller and amplifier (the paper's Eq. 14 for a PID).";
 
 /// Runs the command: a table of f, k_b, c_b per bearing.
-pub fn run(args: &Args) -> Result<(), String> {
+pub fn run(args: &Args) -> Result<(), Error> {
     let path = Path::new(&args.model);
     let source = if path.is_file() {
-        Source::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?
+        Source::read(path).map_err(|e| Error::read(path, e))?
     } else {
         match mbd_models::source(&args.model) {
             Some(text) => Source::new(
@@ -58,11 +59,11 @@ pub fn run(args: &Args) -> Result<(), String> {
                 text,
             ),
             None => {
-                return Err(format!(
+                return Err(Error::Usage(format!(
                     "`{}` is neither a file nor a compiled model; the compiled models are: {}",
                     args.model,
                     mbd_models::COMPILED.join(", ")
-                ));
+                )));
             }
         }
     };
@@ -72,12 +73,12 @@ pub fn run(args: &Args) -> Result<(), String> {
         None => model.bearings.iter().map(|b| b.name.clone()).collect(),
     };
     if bearings.is_empty() {
-        return Err(format!("{} has no bearings", source.name));
+        return Err(Error::Usage(format!("{} has no bearings", source.name)));
     }
     let mut rows = Vec::new();
     for name in &bearings {
         let at = mbd_compiler::analysis::bearing_coefficients(&model, name, &args.freq, &args.set)
-            .map_err(|e| format!("{}: {e}", source.name))?;
+            .map_err(|e| Error::Usage(format!("{}: {e}", source.name)))?;
         rows.extend(at.into_iter().map(|c| (name, c)));
     }
     println!(

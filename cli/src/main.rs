@@ -92,7 +92,7 @@ fn main() -> ExitCode {
 
 /// Prints a command's error (its text is complete: what failed and what to do) and maps it to
 /// the exit code.
-fn report(result: Result<(), String>) -> ExitCode {
+fn report(result: Result<(), mbd_cli::error::Error>) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(message) => {

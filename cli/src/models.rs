@@ -7,9 +7,11 @@ use std::path::Path;
 use mbd_compiler::{Source, Style};
 use mbd_runtime::Model;
 
+use crate::error::Error;
+
 /// The model behind MODEL: a file if one exists at that path, otherwise a compiled model of
 /// that name. Returns the name for the default output file too.
-pub fn load(model: &str) -> Result<(String, Box<dyn Model>), String> {
+pub fn load(model: &str) -> Result<(String, Box<dyn Model>), Error> {
     let path = Path::new(model);
     if path.is_file() {
         let name = path
@@ -21,21 +23,26 @@ pub fn load(model: &str) -> Result<(String, Box<dyn Model>), String> {
     match compiled(model) {
         Some(m) => Ok((model.to_owned(), m?)),
         None if model.ends_with(".mbd") || model.contains(std::path::MAIN_SEPARATOR) => {
-            Err(format!("cannot read {model}: no such file"))
+            Err(Error::read(
+                model,
+                std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+            ))
         }
-        None => Err(format!(
+        None => Err(Error::Usage(format!(
             "`{model}` is neither a file nor a compiled model; the compiled models are: {}",
             mbd_models::COMPILED.join(", ")
-        )),
+        ))),
     }
 }
 
 /// The model compiled into mbd under `name` with its default params; `None` when no compiled
 /// model has that name.
-pub fn compiled(name: &str) -> Option<Result<Box<dyn Model>, String>> {
+pub fn compiled(name: &str) -> Option<Result<Box<dyn Model>, Error>> {
     mbd_models::compiled(name, &Boxed).map(|m| {
         m.map_err(|e| {
-            format!("the compiled model {name} has an invalid layout (a compiler bug): {e}")
+            Error::Model(format!(
+                "the compiled model {name} has an invalid layout (a compiler bug): {e}"
+            ))
         })
     })
 }
@@ -55,22 +62,22 @@ impl mbd_models::Assemble for Boxed {
 }
 
 /// A `.mbd` file checked, lowered and made into an interpreter.
-pub fn interpreted(path: &Path) -> Result<Box<dyn Model>, String> {
-    let source = Source::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+pub fn interpreted(path: &Path) -> Result<Box<dyn Model>, Error> {
+    let source = Source::read(path).map_err(|e| Error::read(path, e))?;
     interpret(&source)
 }
 
 /// A source checked ([`check`]), lowered and made into an interpreter.
-pub fn interpret(source: &Source) -> Result<Box<dyn Model>, String> {
+pub fn interpret(source: &Source) -> Result<Box<dyn Model>, Error> {
     let checked = check(source)?;
-    let i = mbd_compiler::interpretable(&checked).map_err(|e| format!("{}: {e}", source.name))?;
-    let model = mbd_runtime::Assembled::new(i.layout, i.kernels)
-        .map_err(|e| format!("{}: {e}", source.name))?;
+    let built = |e: &dyn std::fmt::Display| Error::Model(format!("{}: {e}", source.name));
+    let i = mbd_compiler::interpretable(&checked).map_err(|e| built(&e))?;
+    let model = mbd_runtime::Assembled::new(i.layout, i.kernels).map_err(|e| built(&e))?;
     Ok(Box::new(model))
 }
 
 /// A source checked, its errors rendered into the message and its warnings printed.
-pub fn check(source: &Source) -> Result<mbd_compiler::CheckedModel, String> {
+pub fn check(source: &Source) -> Result<mbd_compiler::CheckedModel, Error> {
     let style = if std::io::stderr().is_terminal() {
         Style::Fancy
     } else {
@@ -79,12 +86,12 @@ pub fn check(source: &Source) -> Result<mbd_compiler::CheckedModel, String> {
     let checked = mbd_compiler::check_source(source).map_err(|failed| {
         let rendered = failed.render(style);
         let errors = failed.diagnostics.iter().filter(|d| d.is_error()).count();
-        format!(
+        Error::Diagnostics(format!(
             "{}: {errors} error{} (run `mbd check` for the same report):\n{}",
             source.name,
             if errors == 1 { "" } else { "s" },
             rendered.trim_end()
-        )
+        ))
     })?;
     if !checked.warnings.is_empty() {
         eprint!(
@@ -98,7 +105,7 @@ pub fn check(source: &Source) -> Result<mbd_compiler::CheckedModel, String> {
 /// Writes the units file beside the CSV file `csv` of `model`'s outputs
 /// ([`crate::plot::units_path`]): `t` in s, each output in its description's unit. Nothing for
 /// a model without a description.
-pub fn write_units(model: &dyn Model, csv: &Path) -> Result<(), String> {
+pub fn write_units(model: &dyn Model, csv: &Path) -> Result<(), Error> {
     let Some(description) = model.description() else {
         return Ok(());
     };

@@ -8,6 +8,8 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
+use crate::error::Error;
+
 /// The options of `mbd plot`.
 #[derive(clap::Args)]
 pub struct Args {
@@ -49,7 +51,7 @@ Examples:
       an x–y orbit: tip_z against tip_x";
 
 /// `mbd plot`.
-pub fn run(args: &Args) -> Result<(), String> {
+pub fn run(args: &Args) -> Result<(), Error> {
     let table = Table::read(&args.file)?;
     let title = args.title.clone().unwrap_or_else(|| file_name(&args.file));
     let layout = if args.panels {
@@ -57,7 +59,7 @@ pub fn run(args: &Args) -> Result<(), String> {
     } else {
         Layout::Together
     };
-    draw(&table, &args.x, &args.y, layout, &args.output, &title)?;
+    draw(&table, &args.x, &args.y, layout, &args.output, &title).map_err(Error::Data)?;
     println!(
         "{}: {} against {}, {} rows",
         args.output.display(),
@@ -93,10 +95,10 @@ pub fn units_path(csv: &Path) -> PathBuf {
 }
 
 /// Writes the units file of the CSV file `csv` ([`units_path`]).
-pub fn write_units(csv: &Path, names: &[String], units: &[String]) -> Result<(), String> {
+pub fn write_units(csv: &Path, names: &[String], units: &[String]) -> Result<(), Error> {
     let path = units_path(csv);
     let text = format!("{}\n{}\n", names.join(","), units.join(","));
-    std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+    std::fs::write(&path, text).map_err(|e| Error::write(path, e))
 }
 
 impl Table {
@@ -106,10 +108,9 @@ impl Table {
     ///
     /// The units come from the units file beside it ([`units_path`]) when it has one whose
     /// header is the CSV's; otherwise they are empty.
-    pub fn read(path: &Path) -> Result<Table, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        let mut table = Table::parse(&path.display().to_string(), &text)?;
+    pub fn read(path: &Path) -> Result<Table, Error> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::read(path, e))?;
+        let mut table = Table::parse(&path.display().to_string(), &text).map_err(Error::Data)?;
         if let Ok(units) = std::fs::read_to_string(units_path(path)) {
             let mut lines = units.lines();
             let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();

@@ -16,6 +16,7 @@ use mbd_runtime::{
     Statistics, Tolerance,
 };
 
+use crate::error::Error;
 use crate::flags::{parse_assignment, parse_costs, parse_range};
 use crate::integration::{Choices, Frame, Lu, MethodArg, Plan, Traits, co_rotating};
 use crate::models::load;
@@ -127,20 +128,23 @@ Compiled models: {}",
 const MAX_ROWS: f64 = 1e8;
 
 /// `mbd simulate`.
-pub fn run(args: &Args) -> Result<(), String> {
-    let times = output_times(args.t_end, args.dt_out)?;
+pub fn run(args: &Args) -> Result<(), Error> {
+    let times = output_times(args.t_end, args.dt_out).map_err(Error::Usage)?;
     let (name, mut model) = load(&args.model)?;
     for (param, value) in &args.set {
         model
             .set_param(param, *value)
-            .map_err(|e| format!("--set {param}={value}: {e}"))?;
+            .map_err(|e| Error::Usage(format!("--set {param}={value}: {e}")))?;
     }
     if let Some(v) = args.rate_atol
         && !(v > 0.0 && v.is_finite())
     {
-        return Err(format!("--rate-atol must be positive, got {v}"));
+        return Err(Error::Usage(format!(
+            "--rate-atol must be positive, got {v}"
+        )));
     }
-    let traits = Traits::of(&*model, args.t_end).map_err(|e| format!("{name}: {e}"))?;
+    let traits =
+        Traits::of(&*model, args.t_end).map_err(|e| Error::Model(format!("{name}: {e}")))?;
     let choices = Choices {
         method: args.method,
         frame: args.frame,
@@ -155,10 +159,11 @@ pub fn run(args: &Args) -> Result<(), String> {
         atol: args.atol,
         rate_atol: args.rate_atol,
     };
-    let plan = Plan::choose(&traits, &choices)?;
+    let plan = Plan::choose(&traits, &choices).map_err(Error::Usage)?;
     println!("{name}: {}", plan.describe());
     if plan.frame == Frame::CoRotating {
-        model = co_rotating(model, plan.carrier.as_deref()).map_err(|e| format!("{name}: {e}"))?;
+        model = co_rotating(model, plan.carrier.as_deref())
+            .map_err(|e| Error::Model(format!("{name}: {e}")))?;
     }
     let options = Options {
         max_steps: args.max_steps,
@@ -182,8 +187,8 @@ pub fn run(args: &Args) -> Result<(), String> {
             Some(lu) => i.with_sparse_lu(lu.into()),
             None => Ok(i),
         })
-        .map_err(|e| format!("{name}: cannot start the run: {e}"))?;
-    let file = File::create(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        .map_err(|e| Error::Run(format!("{name}: cannot start the run: {e}")))?;
+    let file = File::create(&out).map_err(|e| Error::write(&out, e))?;
     let mut sink = Tracked::new(CsvSink::new(BufWriter::new(file)));
     let bar = progress_bar();
     let mut last_position = u64::MAX;
@@ -244,24 +249,24 @@ pub fn run(args: &Args) -> Result<(), String> {
             Err(p) => format!("\nalso: {p}"),
             Ok(()) => String::new(),
         };
-        return Err(format!(
+        return Err(Error::Run(format!(
             "{name}: the simulation stopped at t = {}: {e}\n{kept}{hint}{plot_failed}",
             short(integrator.t())
-        ));
+        )));
     }
     plotted
 }
 
 /// `--plot`: every output column of the CSV file `csv` over time, one panel each.
-fn draw_outputs(csv: &Path, svg: &Path, name: &str) -> Result<(), String> {
+fn draw_outputs(csv: &Path, svg: &Path, name: &str) -> Result<(), Error> {
     let table = plot::Table::read(csv)?;
     let outputs: Vec<String> = table.names.iter().skip(1).cloned().collect();
     if outputs.is_empty() {
-        return Err(format!(
+        return Err(Error::Data(format!(
             "{name} has no outputs to plot (add `output` items)"
-        ));
+        )));
     }
-    plot::draw(&table, "t", &outputs, plot::Layout::Panels, svg, name)?;
+    plot::draw(&table, "t", &outputs, plot::Layout::Panels, svg, name).map_err(Error::Data)?;
     println!("plot: {}", svg.display());
     Ok(())
 }

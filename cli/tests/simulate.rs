@@ -633,3 +633,47 @@ fn bodies_relative_to_a_moving_frame_run_and_unknown_frames_are_refused() {
         assert!(stderr.contains(message), "{extra:?}: {stderr}");
     }
 }
+
+/// `mbd simulate`'s failures are typed by cause (`mbd_cli::error::Error`): a name that is no
+/// model is a usage error, a missing file an I/O error, a model with errors its diagnostics,
+/// a run that stops a run error.
+#[test]
+fn failures_are_typed_by_cause() {
+    use mbd_cli::error::Error;
+    #[derive(clap::Parser)]
+    struct Command {
+        #[command(flatten)]
+        args: mbd_cli::simulate::Args,
+    }
+    let dir = Scratch::new("typed");
+    let broken = dir.0.join("broken.mbd");
+    std::fs::write(
+        &broken,
+        "model broken\nbody b { mass = -1, inertia = diag(1, 1, 1) }\n",
+    )
+    .expect("the model is written");
+    let out = dir.0.join("out.csv").display().to_string();
+    let run = |model: &str, extra: &[&str]| {
+        let mut argv = vec!["simulate", model, "--t-end", "1", "--out", &out];
+        argv.extend_from_slice(extra);
+        let command = <Command as clap::Parser>::try_parse_from(argv).expect("flags parse");
+        mbd_cli::simulate::run(&command.args).expect_err("the run fails")
+    };
+    assert!(matches!(run("no_such_model", &[]), Error::Usage(_)));
+    assert!(matches!(
+        run("missing.mbd", &[]),
+        Error::Io { action: "read", .. }
+    ));
+    assert!(matches!(
+        run(&broken.display().to_string(), &[]),
+        Error::Diagnostics(_)
+    ));
+    assert!(matches!(
+        run("double_pendulum", &["--set", "nothing=1"]),
+        Error::Usage(_)
+    ));
+    assert!(matches!(
+        run("double_pendulum", &["--max-steps", "5"]),
+        Error::Run(m) if m.contains("limit of 5 steps")
+    ));
+}

@@ -32,6 +32,7 @@
 use std::fmt;
 
 use mbd_contract::Description;
+pub use mbd_contract::description::{BodyId, FrameId};
 
 use crate::dag::{Dag, ExprId};
 
@@ -91,8 +92,8 @@ pub enum Input {
     /// Own unknown `k` of another instance (an output or load that reads a bearing's
     /// control states).
     Other {
-        /// The instance, by index in [`Dae::instances`].
-        instance: usize,
+        /// The instance.
+        instance: InstanceId,
         /// Which of its own unknowns.
         k: usize,
     },
@@ -166,20 +167,56 @@ impl Kernel {
     }
 }
 
-/// What a side of an instance is bound to.
+/// What a side of an instance is bound to, by the numbering the model's description uses too.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SideRef {
-    /// Body `i` of [`Dae::bodies`].
-    Body(usize),
-    /// Frame `i` of [`Dae::frames`] (frame 0 is ground).
-    Frame(usize),
+    /// A body of [`Dae::bodies`].
+    Body(BodyId),
+    /// A frame of [`Dae::frames`] (frame 0 is ground).
+    Frame(FrameId),
+}
+
+/// A kernel, by its index in [`Dae::kernels`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct KernelId(pub u32);
+
+/// An instance, by its index in [`Dae::instances`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct InstanceId(pub u32);
+
+impl KernelId {
+    /// The index.
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+impl InstanceId {
+    /// The index.
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+impl std::ops::Index<KernelId> for Dae {
+    type Output = Kernel;
+    fn index(&self, id: KernelId) -> &Kernel {
+        &self.kernels[id.index()]
+    }
+}
+
+impl std::ops::Index<InstanceId> for Dae {
+    type Output = Instance;
+    fn index(&self, id: InstanceId) -> &Instance {
+        &self.instances[id.index()]
+    }
 }
 
 /// A kernel applied to one element.
 #[derive(Clone, Debug)]
 pub struct Instance {
-    /// Its kernel, by index in [`Dae::kernels`].
-    pub kernel: usize,
+    /// Its kernel.
+    pub kernel: KernelId,
     /// The element's name.
     pub name: String,
     /// What each side is.

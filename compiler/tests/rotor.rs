@@ -506,7 +506,7 @@ fn lumped_shaft_masses_and_inertias_add_up_to_the_shafts() {
     let nodes: Vec<[f64; 5]> = dae
         .instances
         .iter()
-        .filter(|i| i.kernel == body_kernel)
+        .filter(|i| i.kernel.index() == body_kernel)
         .zip(&dae.bodies)
         .map(|(inst, body)| {
             let d = |k: usize| data[inst.data[k]];

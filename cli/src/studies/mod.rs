@@ -40,8 +40,10 @@ pub struct Output {
 
 /// The compiled model a study runs.
 fn compiled(name: &str) -> Result<Box<dyn mbd_runtime::Model>, String> {
-    crate::models::compiled(name)
-        .unwrap_or_else(|| Err(format!("{name} is not among the compiled models")))
+    match crate::models::compiled(name) {
+        Some(model) => Ok(model?),
+        None => Err(format!("{name} is not among the compiled models")),
+    }
 }
 
 /// The text of a compiled model, as a source named after its file.
@@ -55,9 +57,10 @@ fn source(name: &str) -> Result<mbd_compiler::Source, String> {
 }
 
 /// Runs a study.
-pub fn run(args: &Args) -> Result<(), String> {
+pub fn run(args: &Args) -> Result<(), crate::error::Error> {
     match &args.study {
         Study::Sdof(output) => sdof::command(output),
         Study::Cantilever(args) => cantilever::command(args),
     }
+    .map_err(crate::error::Error::Run)
 }

@@ -20,6 +20,7 @@ use mbd_runtime::{
     CsvSink, Integrator, Method, Model, Options, RadauOptions, SparseLuKind, Statistics, Tolerance,
 };
 
+use crate::error::Error;
 pub use crate::integration::{Frame, Lu, MethodArg};
 use crate::integration::{ROTOR_RADAU, co_rotating};
 use crate::plot::{self, Layout, Table};
@@ -207,7 +208,7 @@ fn bearing_clearances() -> Result<[f64; 5], String> {
 
 fn model(interpreted: bool) -> Result<Box<dyn Model>, String> {
     if interpreted {
-        crate::models::interpret(&super::source("maglev_pump")?)
+        Ok(crate::models::interpret(&super::source("maglev_pump")?)?)
     } else {
         super::compiled("maglev_pump")
     }
@@ -567,8 +568,8 @@ pub struct Args {
     pub rate_atol: Option<f64>,
 }
 
-/// Runs `mbd pump`.
-pub fn command(args: &Args) -> Result<(), String> {
+/// The study's settings from `mbd pump`'s flags, or why the flags are refused.
+fn settings(args: &Args) -> Result<Settings, String> {
     if !(args.periods > 0.0 && args.periods.is_finite()) {
         return Err(format!("--periods must be positive, got {}", args.periods));
     }
@@ -634,7 +635,13 @@ pub fn command(args: &Args) -> Result<(), String> {
         rate_atol: args.rate_atol,
         ..Settings::default()
     };
-    let report = run(&settings)?;
+    Ok(settings)
+}
+
+/// Runs `mbd pump`.
+pub fn command(args: &Args) -> Result<(), Error> {
+    let settings = settings(args).map_err(Error::Usage)?;
+    let report = run(&settings).map_err(Error::Run)?;
     print!("{}", table(&report));
     println!(
         "figures: {}",
@@ -649,7 +656,9 @@ pub fn command(args: &Args) -> Result<(), String> {
         println!("{peak}");
     }
     if report.cases.iter().any(|c| c.error.is_some()) {
-        return Err("a case stopped early (its rows so far are in its CSV file)".into());
+        return Err(Error::Run(
+            "a case stopped early (its rows so far are in its CSV file)".into(),
+        ));
     }
     Ok(())
 }

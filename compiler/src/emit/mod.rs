@@ -258,7 +258,7 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
         let users: Vec<String> = dae
             .instances
             .iter()
-            .filter(|i| i.kernel == k)
+            .filter(|i| i.kernel.index() == k)
             .map(|i| format!("`{}` ({}:{})", i.name, origin.path, line(i.span)))
             .collect();
         let doc = format!(

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 
 use mbd_contract::description::{
     self as d, Attachment, BearingId, BodyId, BodyKind, BodyPart, BodyUnknowns, ConstraintId,
-    ConstraintKind, Description, FrameId, Level, ParamId, ShaftId, Unknown, UnknownOf,
+    ConstraintKind, Description, Level, ParamId, ShaftId, Unknown, UnknownOf,
 };
 use mbd_dsl::ast::{Expr, ExprKind, Item};
 
@@ -153,8 +153,8 @@ impl Builder<'_> {
 
     fn attachment(&self, marker: &Marker) -> Option<d::Port> {
         let on = match self.side_of(marker.owner).ok()? {
-            SideRef::Body(b) => Attachment::Body(BodyId(id(b))),
-            SideRef::Frame(f) => Attachment::Frame(FrameId(id(f))),
+            SideRef::Body(b) => Attachment::Body(b),
+            SideRef::Frame(f) => Attachment::Frame(f),
         };
         Some(d::Port {
             on,
@@ -246,7 +246,7 @@ impl Builder<'_> {
             }
         });
         let bearing_states = |k: usize, notes: &BearingNotes| {
-            let inst = &self.instances[self.bearing_instances[k]];
+            let inst = &self.instances[self.bearing_instances[k].index()];
             let first = states + inst.state;
             let [a, b, c] = notes.orders;
             [
@@ -278,7 +278,7 @@ impl Builder<'_> {
             .iter()
             .map(|&(i, kind)| {
                 let inst = &self.instances[i];
-                let m = self.kernels[inst.kernel].constraints();
+                let m = self.kernels[inst.kernel.index()].constraints();
                 let (c, eta) = (
                     mu + inst.constraint,
                     mu + self.constraints + inst.constraint,

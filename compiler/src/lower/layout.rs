@@ -24,10 +24,10 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
     let mut entries = Vec::new();
     let mut draft = Vec::new();
     for inst in &dae.instances {
-        let k = &dae.kernels[inst.kernel];
+        let k = &dae[inst.kernel];
         let side_src = |side: usize, part: Part, c: usize| match inst.sides[side] {
             SideRef::Body(b) => {
-                let q = dae.bodies[b].q;
+                let q = dae.bodies[b.index()].q;
                 match part {
                     Part::Q => Src::Y(q + c),
                     Part::QDot => Src::Yp(q + c),
@@ -36,9 +36,9 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
                 }
             }
             SideRef::Frame(f) => match part {
-                Part::Q => Src::Frame(21 * f + c),
-                Part::QDot | Part::V => Src::Frame(21 * f + 7 + c),
-                Part::A => Src::Frame(21 * f + 14 + c),
+                Part::Q => Src::Frame(21 * f.index() + c),
+                Part::QDot | Part::V => Src::Frame(21 * f.index() + 7 + c),
+                Part::A => Src::Frame(21 * f.index() + 14 + c),
             },
         };
         let inputs: Vec<Src> = k
@@ -48,14 +48,14 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
                 Input::Side { side, part, k } => side_src(side, part, k),
                 Input::Own { k, rate: false } => Src::Y(inst.own[k]),
                 Input::Own { k, rate: true } => Src::Yp(inst.own[k]),
-                Input::Other { instance, k } => Src::Y(dae.instances[instance].own[k]),
+                Input::Other { instance, k } => Src::Y(dae[instance].own[k]),
                 Input::Data(d) => Src::Data(inst.data[d]),
                 Input::Param(p) => Src::Param(p),
                 Input::Time => Src::Time,
             })
             .collect();
         let side_row = |side: usize, offset: usize| match inst.sides[side] {
-            SideRef::Body(b) => Some(dae.bodies[b].q + offset),
+            SideRef::Body(b) => Some(dae.bodies[b.index()].q + offset),
             SideRef::Frame(_) => None,
         };
         let mut output_cols = Vec::new();
@@ -88,7 +88,7 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
             .collect();
         entries.extend(cells.iter().flatten().map(|&(r, c, _)| (r, c)));
         let accel = k.accel.iter().map(|(c, _)| inst.constraint + c).collect();
-        draft.push((inst.kernel, inputs, rows, output_cols, cells, accel));
+        draft.push((inst.kernel.index(), inputs, rows, output_cols, cells, accel));
     }
     let pattern = CscPattern::from_entries(n, entries)
         .map_err(|e| LowerError::Internal(format!("the Jacobian pattern: {e}")))?;

@@ -27,6 +27,7 @@ pub use crate::dae::{
     BodyLayout, Dae, FrameLayout, Input, Instance, Kernel, LowerError, Lowered, Part, Program, Row,
     SideRef,
 };
+use crate::dae::{FrameId, InstanceId, KernelId};
 use crate::dag::{Dag, ExprId, VarId};
 use crate::model::{BodyRef, CheckedModel, JointKind, Marker, Owner};
 use expr::{Env, Kinematics, Lowerer, SymVal};
@@ -49,7 +50,7 @@ struct Builder<'m> {
     bodies: Vec<BodyLayout>,
     body_index: HashMap<BodyRef, usize>,
     kernels: Vec<Kernel>,
-    kernel_index: HashMap<String, usize>,
+    kernel_index: HashMap<String, KernelId>,
     instances: Vec<Instance>,
     constraints: usize,
     /// Transfer-function states so far.
@@ -57,7 +58,7 @@ struct Builder<'m> {
     /// Data slots that must stay nonzero, and why.
     guards: Vec<(usize, String)>,
     /// The instance of each bearing, by bearing index.
-    bearing_instances: Vec<usize>,
+    bearing_instances: Vec<InstanceId>,
     /// What the description needs beyond the bodies, frames and instances.
     notes: describe::Notes,
     /// Initial orientation (data slots of λ) of each body, and of each frame at t = 0.
@@ -241,7 +242,7 @@ impl<'m> Builder<'m> {
         let mu = states.end;
         let n = mu + 2 * self.constraints;
         for inst in &mut self.instances {
-            let kernel = &self.kernels[inst.kernel];
+            let kernel = &self.kernels[inst.kernel.index()];
             let m = kernel.constraints();
             let (c, eta) = (
                 mu + inst.constraint,
@@ -257,7 +258,7 @@ impl<'m> Builder<'m> {
             .notes
             .constraints
             .iter()
-            .map(|&(i, _)| self.kernels[self.instances[i].kernel].constraints())
+            .map(|&(i, _)| self.kernels[self.instances[i].kernel.index()].constraints())
             .sum();
         if described != self.constraints {
             return Err(LowerError::Internal(format!(
@@ -437,7 +438,7 @@ impl<'m> Builder<'m> {
         self.instances.push(Instance {
             kernel,
             name,
-            sides: vec![SideRef::Body(body)],
+            sides: vec![SideRef::Body(BodyId(body as u32))],
             own: Vec::new(),
             data: (first..first + data.len()).collect(),
             constraint,
@@ -448,11 +449,11 @@ impl<'m> Builder<'m> {
     }
 
     /// The kernel called `name`, built on first use.
-    fn kernel(&mut self, name: &str, build: impl FnOnce() -> Kernel) -> usize {
+    fn kernel(&mut self, name: &str, build: impl FnOnce() -> Kernel) -> KernelId {
         if let Some(&k) = self.kernel_index.get(name) {
             return k;
         }
-        let k = self.kernels.len();
+        let k = KernelId(self.kernels.len() as u32);
         self.kernels.push(build());
         self.kernel_index.insert(name.to_string(), k);
         k
@@ -460,12 +461,12 @@ impl<'m> Builder<'m> {
 
     fn side_of(&self, owner: Owner) -> Result<SideRef, LowerError> {
         match owner {
-            Owner::Frame(None) => Ok(SideRef::Frame(0)),
-            Owner::Frame(Some(i)) => Ok(SideRef::Frame(i + 1)),
+            Owner::Frame(None) => Ok(SideRef::Frame(FrameId(0))),
+            Owner::Frame(Some(i)) => Ok(SideRef::Frame(FrameId(i as u32 + 1))),
             Owner::Body(b) => self
                 .body_index
                 .get(&b)
-                .map(|&i| SideRef::Body(i))
+                .map(|&i| SideRef::Body(BodyId(i as u32)))
                 .ok_or_else(|| LowerError::Unsupported("shaft nodes".into())),
         }
     }
@@ -707,7 +708,7 @@ impl<'m> Builder<'m> {
         let k = self.kernels.len();
         self.kernels.push(kernel);
         self.instances.push(Instance {
-            kernel: k,
+            kernel: KernelId(k as u32),
             name: item.name.as_ref().map_or(String::new(), |n| n.text.clone()),
             sides,
             own: Vec::new(),
@@ -748,9 +749,9 @@ pub struct KernelEnv {
     params: HashMap<usize, ExprId>,
     time: Option<VarId>,
     /// The instance of each bearing (for `gap(..)`, `current(..)`, `force(..)`).
-    bearings: Vec<usize>,
+    bearings: Vec<InstanceId>,
     /// Inputs made for other instances' unknowns: (instance, own unknown) → input.
-    others: HashMap<(usize, usize), ExprId>,
+    others: HashMap<(InstanceId, usize), ExprId>,
 }
 
 impl KernelEnv {

@@ -45,6 +45,7 @@ use super::{
     BodyInit, Builder, DataEnv, Input, Instance, Kernel, KernelDraft, KernelEnv, LowerError,
     Program, Row, SideSyms, identity, items,
 };
+use crate::dae::InstanceId;
 use crate::dag::{Dag, ExprId, VarId};
 use crate::model::{BodyRef, Law, Link, Load, Marker, Owner};
 
@@ -1370,12 +1371,13 @@ impl Builder<'_> {
         let kernel = self.kernel(&bearing_kernel_name(law, &orders), || {
             bearing_kernel(law, &orders)
         });
-        let states = self.kernels[kernel].states;
+        let states = self.kernels[kernel.index()].states;
         let sides = vec![
             self.side_of(bearing.rotor.owner)?,
             self.side_of(bearing.stator.owner)?,
         ];
-        self.bearing_instances.push(self.instances.len());
+        self.bearing_instances
+            .push(InstanceId(self.instances.len() as u32));
         self.instances.push(Instance {
             kernel,
             name: bearing.name.clone(),
@@ -1481,7 +1483,7 @@ impl KernelEnv {
                 None => {
                     let (_, x) = self.input(
                         s.dag,
-                        format!("b{instance}x{k}"),
+                        format!("b{}x{k}", instance.index()),
                         Input::Other { instance, k },
                     );
                     self.others.insert((instance, k), x);
