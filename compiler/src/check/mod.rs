@@ -5,6 +5,7 @@
 //! impossible is reported here rather than as a failed run. All errors of a file are reported.
 
 mod eval;
+mod fields;
 mod functions;
 mod items;
 mod physics;
@@ -18,8 +19,8 @@ use mbd_dsl::{Diagnostic, Span};
 use crate::diagnostics::codes;
 use crate::model::{Bearing, CheckedModel, Joint, Link, Load, Param, Shaft, Summary};
 use crate::resolve::{Symbol, Symbols};
+pub use fields::{DISK, ELEMENT_KINDS, FieldSpec, SECTION, fields_of};
 pub use functions::{FUNCTIONS, Function};
-pub use items::{DISK, ELEMENT_KINDS, FieldSpec, SECTION, fields_of};
 use value::{Ty, Val, Variability};
 
 /// Checks a resolved file. Returns the checked model when there is no error; the diagnostics
