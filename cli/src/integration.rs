@@ -3,7 +3,10 @@
 //! (`mbd simulate`, `mbd pump`), and the choice `mbd simulate` makes from the model's
 //! description when the flags leave it open ([`Plan::choose`]).
 
-use mbd_runtime::{CoRotating, Method, Model, RadauCosts, RadauOptions, SparseLuKind, Spin};
+use mbd_runtime::contract::description::body_angular_velocity;
+use mbd_runtime::{
+    CoRotating, Method, Model, RadauCosts, RadauOptionError, RadauOptions, SparseLuKind, Spin,
+};
 
 /// `--method`: the integrator's method.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -101,24 +104,28 @@ pub fn slowest_mode(model: &dyn Model) -> Result<Option<f64>, String> {
     Ok(slowest.is_finite().then_some(slowest))
 }
 
-/// What the choice of [`Plan::choose`] rests on: the bodies that spin at the model's initial
-/// values and the frames that carry them during the run.
+/// What the choice of [`Plan::choose`] rests on: the model's rotors, the frames that carry
+/// them during the run, its slowest oscillation.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Traits {
-    /// The bodies spinning at t = 0.
+    /// The rotors: the bodies that spin at the model's initial values faster than its slowest
+    /// oscillation (so that the spin, not the motion the integrator resolves, turns the
+    /// iteration matrix), or, in a model with no oscillation, every body that spins.
     pub spinning: Vec<String>,
     /// The frames that move between 0 and the run's end but turn at most a tenth as fast as
     /// the slowest spin: bases the rotor rides on (a ship's deck), not hubs that drive it.
     pub bases: Vec<String>,
     /// For a model whose bodies spin: its slowest oscillation, rad/s ([`slowest_mode`]).
     pub slowest_mode: Option<f64>,
+    /// What could not be found out, for the plan's reasons (a linearisation that failed).
+    pub notes: Vec<String>,
 }
 
 impl Traits {
     /// The traits of `model` over a run to `t_end`, from its description, its initial values
     /// (after the params are set), its frames' motion at 65 times in [0, t_end] (their poses
-    /// and angular rates |ω| = 2|q̇ ⊗ q*|), and if a body spins its linearisation at t = 0.
-    /// A model without a description has none.
+    /// and angular rates), and if a body spins its linearisation at t = 0 (a linearisation that
+    /// fails leaves no slowest mode and a note). A model without a description has none.
     pub fn of(model: &dyn Model, t_end: f64) -> Result<Traits, String> {
         let Some(description) = model.description() else {
             return Ok(Traits::default());
@@ -135,6 +142,17 @@ impl Traits {
                 Some((b.name.to_string(), spin.omega))
             })
             .collect();
+        let (mut notes, mut slowest_mode) = (Vec::new(), None);
+        if !spins.is_empty() {
+            match self::slowest_mode(model) {
+                Ok(mode) => slowest_mode = mode,
+                Err(e) => notes.push(format!("no slowest mode: {e}")),
+            }
+        }
+        let spins: Vec<(String, f64)> = spins
+            .into_iter()
+            .filter(|s| slowest_mode.is_none_or(|mode| s.1 > mode))
+            .collect();
         let slowest_spin = spins.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
         let frames = description.frames.len();
         let mut motion = vec![0.0; 21 * frames];
@@ -149,9 +167,10 @@ impl Traits {
                 // A pose that changes, or a frame at rest only at the sampled times.
                 changes[f] |= motion[at.clone()] != start[at.clone()]
                     || motion[21 * f + 7..21 * f + 21].iter().any(|v| *v != 0.0);
-                let q = &motion[21 * f + 3..21 * f + 7];
-                let qd = &motion[21 * f + 10..21 * f + 14];
-                rates[f] = rates[f].max(angular_rate(q, qd));
+                let q = std::array::from_fn(|k| motion[21 * f + 3 + k]);
+                let qd = std::array::from_fn(|k| motion[21 * f + 10 + k]);
+                let omega = body_angular_velocity(q, qd);
+                rates[f] = rates[f].max(omega.iter().map(|w| w * w).sum::<f64>().sqrt());
             }
         }
         let bases = description
@@ -161,30 +180,13 @@ impl Traits {
             .filter(|&(f, frame)| frame.moving && changes[f] && rates[f] <= 0.1 * slowest_spin)
             .map(|(_, frame)| frame.name.to_string())
             .collect();
-        let spinning: Vec<String> = spins.into_iter().map(|s| s.0).collect();
-        let slowest_mode = match spinning.is_empty() {
-            true => None,
-            false => slowest_mode(model)?,
-        };
         Ok(Traits {
-            spinning,
+            spinning: spins.into_iter().map(|s| s.0).collect(),
             bases,
             slowest_mode,
+            notes,
         })
     }
-}
-
-/// The angular speed |ω| = 2|vec(q̇ ⊗ q*)| of a unit quaternion q with rate q̇.
-fn angular_rate(q: &[f64], qd: &[f64]) -> f64 {
-    let (w, v) = (q[0], [-q[1], -q[2], -q[3]]);
-    let (pw, pv) = (qd[0], [qd[1], qd[2], qd[3]]);
-    let cross = [
-        pv[1] * v[2] - pv[2] * v[1],
-        pv[2] * v[0] - pv[0] * v[2],
-        pv[0] * v[1] - pv[1] * v[0],
-    ];
-    let omega: [f64; 3] = std::array::from_fn(|k| 2.0 * (pw * v[k] + w * pv[k] + cross[k]));
-    omega.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
 /// What the flags of `mbd simulate` fix; `None` leaves the choice to [`Plan::choose`].
@@ -229,17 +231,17 @@ pub struct Plan {
 
 impl Plan {
     /// The plan of the flags, and for what they leave open, what suits a model of these
-    /// traits: a model whose bodies spin integrates with Radau IIA in co-rotating unknowns
-    /// ([`ROTOR_RADAU`], the refactoring sparse LU), relative to its base when it has exactly
-    /// one ([`Traits::bases`]: a moving deck; on a hub that turns with the rotor it gained
-    /// nothing on the rotating cantilever), its velocities held to atol times its slowest
-    /// oscillation (a velocity error δv in a motion at ω moves its position by δv/ω:
-    /// `mbd pump`'s rule); any other with BDF in the model's unknowns. On the maglev pump the
+    /// traits: a model with rotors ([`Traits::spinning`]) integrates with Radau IIA in
+    /// co-rotating unknowns ([`ROTOR_RADAU`], the refactoring sparse LU), relative to its base
+    /// when it has exactly one ([`Traits::bases`]: a moving deck, not a hub that turns with
+    /// the rotor), its velocities held to atol times its slowest oscillation (a velocity error
+    /// δv in a motion at ω moves its position by δv/ω: `mbd pump`'s rule); any other with BDF
+    /// in the model's unknowns. On the maglev pump the
     /// first takes 14-40x fewer steps than BDF and about 20x fewer than Radau IIA in the
-    /// model's unknowns (README).
+    /// model's unknowns (`docs/performance.md`).
     pub fn choose(traits: &Traits, flags: &Choices) -> Result<Plan, String> {
         let rotor = !traits.spinning.is_empty();
-        let mut why = Vec::new();
+        let mut why = traits.notes.clone();
         if rotor {
             why.push(match traits.spinning.len() {
                 1 => format!("`{}` spins at t = 0", traits.spinning[0]),
@@ -358,29 +360,20 @@ impl Plan {
     }
 }
 
-/// The flags' checks of Radau IIA's options, with the flag to blame.
+/// Radau IIA's options as the flags set them, or why one is refused, named by its flag.
 fn validate(radau: &RadauOptions) -> Result<(), String> {
-    if !(0.0..1.0).contains(&radau.jacobian_reuse) {
-        return Err(format!(
-            "--jacobian-reuse must be in [0, 1), got {}",
-            radau.jacobian_reuse
-        ));
-    }
-    if !mbd_runtime::Options::is_keep_step_range(radau.keep_step) {
-        let [lo, hi] = radau.keep_step;
-        return Err(format!(
-            "--keep-step must be LO,HI with 0 < LO <= 1 <= HI (finite), got {lo},{hi}"
-        ));
-    }
-    if let Some(c) = radau.costs
-        && !c.is_valid()
-    {
-        return Err(format!(
+    radau.check().map_err(|e| match e {
+        RadauOptionError::JacobianReuse(v) => {
+            format!("--jacobian-reuse must be in [0, 1), got {v}")
+        }
+        RadauOptionError::KeepStep([lo, hi]) => {
+            format!("--keep-step must be LO,HI with 0 < LO <= 1 <= HI (finite), got {lo},{hi}")
+        }
+        RadauOptionError::Costs(c) => format!(
             "--costs must be F,J with F >= 0 and J >= 0 (Newton iterations), got {},{}",
             c.factorisation, c.jacobian
-        ));
-    }
-    Ok(())
+        ),
+    })
 }
 
 #[cfg(test)]
@@ -392,6 +385,7 @@ mod tests {
             spinning: vec!["rotor[0]".into(), "rotor[1]".into()],
             bases: moving.iter().map(|f| f.to_string()).collect(),
             slowest_mode: Some(50.0),
+            notes: Vec::new(),
         }
     }
 
@@ -403,7 +397,7 @@ mod tests {
         }
     }
 
-    /// A spinning model gets Radau IIA in co-rotating unknowns with the rotor's renewals and
+    /// A model with rotors gets Radau IIA in co-rotating unknowns with the rotor's renewals and
     /// the refactoring LU, relative to its one moving frame; a model at rest BDF as it is.
     #[test]
     fn the_plan_follows_the_model() {

@@ -89,7 +89,8 @@ pub struct Table {
 
 /// The units file beside a CSV file (`run.csv` → `run.units.csv`): the same header line, then
 /// one line of units (`t,front_y,i_front_z` over `s,m,A`), empty where a column's unit is not
-/// known. A CSV reader takes it as a table of one row.
+/// known, in double quotes where it holds a comma. A CSV reader takes it as a table of one
+/// row.
 pub fn units_path(csv: &Path) -> PathBuf {
     csv.with_extension("units.csv")
 }
@@ -97,7 +98,14 @@ pub fn units_path(csv: &Path) -> PathBuf {
 /// Writes the units file of the CSV file `csv` ([`units_path`]).
 pub fn write_units(csv: &Path, names: &[String], units: &[String]) -> Result<(), Error> {
     let path = units_path(csv);
-    let text = format!("{}\n{}\n", names.join(","), units.join(","));
+    let quoted: Vec<String> = units
+        .iter()
+        .map(|u| match u.contains(',') {
+            true => format!("\"{u}\""),
+            false => u.clone(),
+        })
+        .collect();
+    let text = format!("{}\n{}\n", names.join(","), quoted.join(","));
     std::fs::write(&path, text).map_err(|e| Error::write(path, e))
 }
 
@@ -114,9 +122,9 @@ impl Table {
         if let Ok(units) = std::fs::read_to_string(units_path(path)) {
             let mut lines = units.lines();
             let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-            let row: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+            let row = unit_fields(lines.next().unwrap_or(""));
             if header == table.names && row.len() == header.len() {
-                table.units = row.iter().map(|u| u.trim().to_string()).collect();
+                table.units = row;
             }
         }
         Ok(table)
@@ -372,6 +380,21 @@ fn draw_axes(
     Ok(())
 }
 
+/// The fields of a units file's second line: split at commas outside double quotes (a text of
+/// the language holds no quote), each without its quotes.
+fn unit_fields(line: &str) -> Vec<String> {
+    let (mut fields, mut field, mut quoted) = (Vec::new(), String::new(), false);
+    for c in line.chars() {
+        match c {
+            '"' => quoted = !quoted,
+            ',' if !quoted => fields.push(std::mem::take(&mut field).trim().to_string()),
+            c => field.push(c),
+        }
+    }
+    fields.push(field.trim().to_string());
+    fields
+}
+
 /// An axis label for columns and their units: `front_y, back_y [m]` when they share one,
 /// `x [m], ic [A]` when not, the bare names where no unit is known.
 fn label(columns: &[(&str, &str)]) -> String {
@@ -459,6 +482,13 @@ fn trim_zeros(s: &str) -> &str {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A unit with a comma is quoted in the units file and read back whole.
+    #[test]
+    fn units_with_commas_are_quoted() {
+        assert_eq!(unit_fields("s,\"N, m\",A"), ["s", "N, m", "A"]);
+        assert_eq!(unit_fields("s,,m"), ["s", "", "m"]);
+    }
 
     /// Axis labels carry the columns' units: once when they share it, each otherwise.
     #[test]

@@ -47,9 +47,10 @@ pub struct Args {
     #[arg(long, value_name = "A", default_value = "1e-8")]
     pub atol: f64,
     /// Absolute tolerance of the velocities and quaternion rates, the unknowns the model's
-    /// kinematic rows define (m/s, 1/s; default: A). A velocity error δv in a motion at ω
-    /// moves its position by δv/ω, so A·ω asks of the motions at ω and above what A asks of
-    /// their positions (`mbd pump` uses A times the pump's slowest mode, 52 rad/s).
+    /// kinematic rows define (m/s, 1/s). A velocity error δv in a motion at ω moves its
+    /// position by δv/ω, so A·ω asks of the motions at ω and above what A asks of their
+    /// positions. Default: for a model with a rotor, A times its slowest oscillation (the
+    /// pump's: 52 rad/s, as `mbd pump` uses); otherwise A.
     #[arg(long, value_name = "V")]
     pub rate_atol: Option<f64>,
     /// The integration method (default: Radau IIA for a model whose bodies spin at t = 0,

@@ -318,7 +318,7 @@ pub struct Dae {
 }
 
 /// A model as `lower` leaves it: its kernels without their Jacobians, for
-/// [`crate::differentiate`] (the only way to a [`Dae`] the later stages take).
+/// [`crate::differentiate`], which makes the [`Dae`] the later stages take.
 #[derive(Clone, Debug)]
 pub struct Lowered(pub(crate) Dae);
 

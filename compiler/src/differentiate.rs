@@ -20,12 +20,12 @@ pub fn differentiate(lowered: Lowered) -> Dae {
 }
 
 fn jacobian(kernel: &mut Kernel) {
+    if matches!(kernel.residual.first(), Some((Row::Output(_), _))) {
+        return; // outputs have no Jacobian
+    }
     let outputs: Vec<ExprId> = kernel.residual.iter().map(|r| r.1).collect();
     let one = kernel.dag.constant(1.0);
     for (index, input) in kernel.inputs.clone().into_iter().enumerate() {
-        if matches!(kernel.residual.first(), Some((Row::Output(_), _))) {
-            break; // outputs have no Jacobian
-        }
         if !matches!(
             input,
             Input::Side { .. } | Input::Own { .. } | Input::Other { .. }

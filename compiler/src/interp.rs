@@ -5,7 +5,7 @@
 
 use std::cell::RefCell;
 
-use mbd_contract::Kernels;
+use mbd_contract::{KernelShape, Kernels};
 
 use crate::cse::Schedule;
 use crate::dae::{Dae, Input, Program};
@@ -61,7 +61,7 @@ pub struct Tapes {
     data: ProgramTape,
     frames: Vec<ProgramTape>,
     inputs: RefCell<Vec<f64>>,
-    max_outputs: usize,
+    shapes: Vec<KernelShape>,
 }
 
 impl Tapes {
@@ -83,12 +83,17 @@ impl Tapes {
             .zip(&schedule.frames)
             .map(|(f, tape)| ProgramTape::new(&f.motion, tape))
             .collect();
-        let all = kernels
+        let shapes = dae
+            .kernels
             .iter()
-            .flat_map(|k| [&k.residual, &k.jacobian, &k.accel])
-            .chain(std::iter::once(&data.tape))
-            .chain(frames.iter().map(|f| &f.tape));
-        let outs = all.map(|t| t.code.outputs.len()).max().unwrap_or(0);
+            .zip(&schedule.kernels)
+            .map(|(k, tapes)| KernelShape {
+                inputs: k.inputs.len(),
+                residual: tapes.residual.outputs.len(),
+                jacobian: tapes.jacobian.outputs.len(),
+                accel: tapes.accel.outputs.len(),
+            })
+            .collect();
         let inputs = (std::iter::once(&data).chain(&frames))
             .map(|p| p.inputs.len())
             .max()
@@ -98,7 +103,7 @@ impl Tapes {
             data,
             frames,
             inputs: RefCell::new(vec![0.0; inputs]),
-            max_outputs: outs,
+            shapes,
         }
     }
 
@@ -137,8 +142,8 @@ impl Kernels for Tapes {
         self.kernels[kernel].accel.eval(inputs, out);
     }
 
-    fn max_outputs(&self) -> usize {
-        self.max_outputs
+    fn shape(&self, kernel: usize) -> Option<KernelShape> {
+        self.shapes.get(kernel).copied()
     }
 }
 

@@ -412,9 +412,22 @@ pub enum Level {
     Velocity,
 }
 
+/// The body-frame angular velocity ω' = 2 vec(λ* ⊗ λ̇) of a body whose orientation is the
+/// unit quaternion λ, with rate λ̇ (its magnitude is that of the global angular velocity).
+pub fn body_angular_velocity(l: [f64; 4], ld: [f64; 4]) -> [f64; 3] {
+    // The vector part of the Hamilton product p ⊗ q with p = λ*, q = λ̇.
+    let (p, q) = ([l[0], -l[1], -l[2], -l[3]], ld);
+    [
+        2.0 * (p[0] * q[1] + p[1] * q[0] + p[2] * q[3] - p[3] * q[2]),
+        2.0 * (p[0] * q[2] - p[1] * q[3] + p[2] * q[0] + p[3] * q[1]),
+        2.0 * (p[0] * q[3] + p[1] * q[2] - p[2] * q[1] + p[3] * q[0]),
+    ]
+}
+
 impl Description {
-    /// The body that spins at t = 0, with its spin rate, rad/s: those whose initial angular
-    /// velocity is not zero.
+    /// The bodies that spin at t = 0 at the params' defaults, with their spin rates, rad/s:
+    /// those whose initial angular velocity is not zero. (A model whose params were set
+    /// since may spin otherwise: its initial values tell.)
     pub fn spinning_bodies(&self) -> impl Iterator<Item = (BodyId, f64)> + '_ {
         self.bodies.iter().enumerate().filter_map(|(i, b)| {
             let rate = b.initial_spin.iter().map(|w| w * w).sum::<f64>().sqrt();
@@ -449,10 +462,5 @@ impl Description {
     pub fn bearing(&self, name: &str) -> Option<BearingId> {
         let i = self.bearings.iter().position(|b| b.name == name)?;
         Some(BearingId(i as u32))
-    }
-
-    /// Whether any frame moves.
-    pub fn has_moving_frame(&self) -> bool {
-        self.frames.iter().any(|f| f.moving)
     }
 }

@@ -13,6 +13,27 @@ pub trait Kernels {
     fn jacobian(&self, kernel: usize, inputs: &[f64], out: &mut [f64]);
     /// Kernel `kernel`'s acceleration-level constraint outputs.
     fn accel(&self, kernel: usize, inputs: &[f64], out: &mut [f64]);
-    /// The largest number of outputs of any kernel (the scratch size).
-    fn max_outputs(&self) -> usize;
+    /// Kernel `kernel`'s numbers of inputs and outputs, `None` if there is no such kernel: what
+    /// a layout's instances must agree with.
+    fn shape(&self, kernel: usize) -> Option<KernelShape>;
+}
+
+/// A kernel's numbers of inputs and of each kind of output.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct KernelShape {
+    /// Inputs.
+    pub inputs: usize,
+    /// Residual outputs (an output kernel's are its output columns).
+    pub residual: usize,
+    /// Jacobian outputs.
+    pub jacobian: usize,
+    /// Acceleration-level outputs.
+    pub accel: usize,
+}
+
+impl KernelShape {
+    /// The most outputs of any kind.
+    pub fn outputs(&self) -> usize {
+        self.residual.max(self.jacobian).max(self.accel)
+    }
 }

@@ -110,6 +110,16 @@ pub enum LayoutError {
         /// Its length.
         found: usize,
     },
+    /// An instance whose tables do not have its kernel's numbers of inputs or outputs, or
+    /// whose kernel does not exist.
+    Shape {
+        /// The instance.
+        instance: usize,
+        /// Its kernel.
+        kernel: usize,
+        /// What does not fit: `kernel`, `inputs`, `rows`, `Jacobian`, `acceleration rows`.
+        what: &'static str,
+    },
     /// An index in a table is out of its range.
     OutOfRange {
         /// The table.
@@ -138,6 +148,14 @@ impl fmt::Display for LayoutError {
                 index,
                 bound,
             } => write!(f, "the layout's {table} has index {index}, beyond {bound}"),
+            LayoutError::Shape {
+                instance,
+                kernel,
+                what,
+            } => write!(
+                f,
+                "the layout's instance {instance} does not fit kernel {kernel}: its {what}"
+            ),
         }
     }
 }
@@ -177,6 +195,31 @@ fn length(table: &'static str, found: usize, expected: usize) -> Result<(), Layo
 }
 
 impl Layout {
+    /// Checks that every instance has its kernel's numbers of inputs and outputs, as
+    /// `kernels` evaluate them; returns the most outputs of any instance's kernel.
+    pub fn fits(&self, kernels: &impl crate::Kernels) -> Result<usize, LayoutError> {
+        let mut most = 0;
+        for (instance, inst) in self.instances.iter().enumerate() {
+            let misfit = |what| LayoutError::Shape {
+                instance,
+                kernel: inst.kernel,
+                what,
+            };
+            let shape = kernels.shape(inst.kernel).ok_or(misfit("kernel"))?;
+            let checks = [
+                ("inputs", inst.inputs.len(), shape.inputs),
+                ("rows", inst.rows.len(), shape.residual),
+                ("Jacobian", inst.jac.len(), shape.jacobian),
+                ("acceleration rows", inst.accel.len(), shape.accel),
+            ];
+            if let Some((what, _, _)) = checks.iter().find(|(_, a, b)| a != b) {
+                return Err(misfit(what));
+            }
+            most = most.max(shape.outputs());
+        }
+        Ok(most)
+    }
+
     /// Number of unknowns.
     pub fn n_unknowns(&self) -> usize {
         self.description.unknowns.len()
@@ -231,7 +274,7 @@ impl Layout {
     /// Why `data` is not a valid model, if it is not: a guarded slot that is zero, or a data
     /// slot that is not finite.
     pub fn invalid(&self, data: &[f64]) -> Option<String> {
-        if let Some(guard) = self.guards.iter().find(|g| data[g.slot] == 0.0) {
+        if let Some(guard) = self.guards.iter().find(|g| data.get(g.slot) == Some(&0.0)) {
             return Some(format!("{} (data slot {} is zero)", guard.why, guard.slot));
         }
         data.iter()

@@ -132,14 +132,18 @@ fn parse_items(
 }
 
 /// The doc comment of the item that starts at byte `start`: the lines right above its line
-/// that start with `///` (after indentation), top to bottom, each without the `///` and one
-/// space after it. A line of anything else, blank lines too, ends the comment.
+/// that start with `///` but not `////` (after indentation), top to bottom, each without the
+/// `///` and one space after it. A line of anything else, blank lines too, ends the comment.
 fn doc_above(source: &str, start: usize) -> String {
     let line_start = source[..start].rfind('\n').map_or(0, |i| i + 1);
     let mut lines: Vec<&str> = source[..line_start]
         .lines()
         .rev()
-        .map_while(|line| line.trim_start().strip_prefix("///"))
+        .map_while(|line| {
+            let text = line.trim_start().strip_prefix("///")?;
+            // `////` is a plain comment, as in Rust.
+            (!text.starts_with('/')).then_some(text)
+        })
         .map(|text| text.strip_prefix(' ').unwrap_or(text).trim_end())
         .collect();
     lines.reverse();

@@ -25,7 +25,7 @@ pub fn print_file(file: &File) -> String {
 
 fn print_item(out: &mut String, item: &Item) {
     if !item.doc.is_empty() {
-        for line in item.doc.lines() {
+        for line in item.doc.split('\n') {
             match line {
                 "" => out.push_str("///\n"),
                 text => {

@@ -2189,10 +2189,37 @@ impl c::Kernels for CompiledKernels {
             _ => {}
         }
     }
-    fn max_outputs(&self) -> usize {
-        352
+    fn shape(&self, kernel: usize) -> Option<c::KernelShape> {
+        SHAPES.get(kernel).copied()
     }
 }
+/// Each kernel's numbers of inputs and outputs.
+static SHAPES: [c::KernelShape; 4] = [
+    c::KernelShape {
+        inputs: 40,
+        residual: 30,
+        jacobian: 93,
+        accel: 1,
+    },
+    c::KernelShape {
+        inputs: 90,
+        residual: 38,
+        jacobian: 352,
+        accel: 5,
+    },
+    c::KernelShape {
+        inputs: 28,
+        residual: 1,
+        jacobian: 0,
+        accel: 0,
+    },
+    c::KernelShape {
+        inputs: 28,
+        residual: 1,
+        jacobian: 0,
+        accel: 0,
+    },
+];
 /// The per-instance data (masses, offsets, axes) from the params.
 #[allow(clippy::all, unused_variables, reason = "generated straight-line code")]
 fn data_program(t: f64, params: &[f64], out: &mut [f64]) {

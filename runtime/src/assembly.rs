@@ -140,6 +140,7 @@ impl<K: Kernels> Assembled<K> {
     /// number of values is not the number of params.
     pub fn with_params(layout: Layout, kernels: K, values: &[f64]) -> Result<Self, LayoutError> {
         layout.validate()?;
+        let out = layout.fits(&kernels)?;
         if values.len() != layout.description.params.len() {
             return Err(LayoutError::Length {
                 table: "param values",
@@ -147,7 +148,6 @@ impl<K: Kernels> Assembled<K> {
                 found: values.len(),
             });
         }
-        let out = kernels.max_outputs();
         let sources = Sources::new(&layout);
         let mut input_at = vec![0];
         for inst in layout.instances.iter() {
@@ -704,8 +704,14 @@ mod tests {
             out[..2].copy_from_slice(&[inputs[2], 1.0]);
         }
         fn accel(&self, _kernel: usize, _inputs: &[f64], _out: &mut [f64]) {}
-        fn max_outputs(&self) -> usize {
-            2
+        fn shape(&self, kernel: usize) -> Option<mbd_contract::KernelShape> {
+            let (inputs, jacobian) = [(3, 2), (1, 0)].get(kernel).copied()?;
+            Some(mbd_contract::KernelShape {
+                inputs,
+                residual: 1,
+                jacobian,
+                accel: 0,
+            })
         }
     }
 
@@ -761,8 +767,13 @@ mod tests {
         }
         fn jacobian(&self, _kernel: usize, _inputs: &[f64], _out: &mut [f64]) {}
         fn accel(&self, _kernel: usize, _inputs: &[f64], _out: &mut [f64]) {}
-        fn max_outputs(&self) -> usize {
-            1
+        fn shape(&self, _kernel: usize) -> Option<mbd_contract::KernelShape> {
+            Some(mbd_contract::KernelShape {
+                inputs: 4,
+                residual: 1,
+                jacobian: 0,
+                accel: 0,
+            })
         }
     }
 

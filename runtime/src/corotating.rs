@@ -87,8 +87,7 @@ impl Spin {
     pub fn from_initial(y0: &[f64], lambda: usize, rate: usize) -> Option<Spin> {
         let l: [f64; 4] = y0.get(lambda..lambda.checked_add(4)?)?.try_into().ok()?;
         let w: [f64; 4] = y0.get(rate..rate.checked_add(4)?)?.try_into().ok()?;
-        let product = quat_mul([l[0], -l[1], -l[2], -l[3]], w);
-        let spin = [2.0 * product[1], 2.0 * product[2], 2.0 * product[3]];
+        let spin = description::body_angular_velocity(l, w);
         let omega = spin.iter().map(|x| x * x).sum::<f64>().sqrt();
         (omega > 0.0 && omega.is_finite()).then(|| Spin {
             lambda,

@@ -72,5 +72,7 @@ pub use mbd_contract as contract;
 pub use mbd_contract::include_model;
 pub use mbd_contract::{CscPattern, Description, LayoutError, ParamError, PatternError};
 pub use model::{Model, ModelError};
-pub use options::{BdfOptions, Method, Options, RadauCosts, RadauOptions, Tolerance};
+pub use options::{
+    BdfOptions, Method, Options, RadauCosts, RadauOptionError, RadauOptions, Tolerance,
+};
 pub use output::{CsvSink, Header, NullSink, Progress, Sink, Solution};

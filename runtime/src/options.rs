@@ -22,8 +22,8 @@ impl Tolerance {
     /// `ω` moves its position by `δv/ω`. So `rate_atol = ω·atol`, with `ω` the lowest
     /// frequency whose motions the positions' `atol` must hold, asks about the same of both
     /// (as Modelica tools scale each state's tolerance by its `nominal` value). A heuristic,
-    /// to check against a tighter run: on the pump the gaps stay within `atol` (README); on
-    /// the rotating cantilever's impact, `ω` its first mode, the tip moved 1.4e-7 m from the
+    /// to check against a tighter run: on the pump the gaps stay within `atol`
+    /// (`docs/performance.md`); on the rotating cantilever's impact, `ω` its first mode, the tip moved 1.4e-7 m from the
     /// scalar-`atol` run at 0.01 s.
     pub fn with_rates(model: &(impl Model + ?Sized), atol: f64, rate_atol: f64) -> Self {
         let mut tolerances = vec![atol; model.n_unknowns()];
@@ -419,11 +419,6 @@ impl Options {
         }
     }
 
-    /// Whether `[lo, hi]` can be [`RadauOptions::keep_step`]: `0 < lo ≤ 1 ≤ hi < ∞`.
-    pub fn is_keep_step_range([lo, hi]: [f64; 2]) -> bool {
-        lo > 0.0 && lo <= 1.0 && hi >= 1.0 && hi.is_finite()
-    }
-
     /// Checks the options against a model of `n` unknowns.
     pub(crate) fn validate(&self, n: usize) -> Result<(), String> {
         if !(self.rtol.is_finite() && self.rtol >= 0.0) {
@@ -489,28 +484,45 @@ impl BdfOptions {
     }
 }
 
+/// A Radau IIA option out of its range, with the value given.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RadauOptionError {
+    /// [`RadauOptions::jacobian_reuse`] not in [0, 1).
+    JacobianReuse(f64),
+    /// [`RadauOptions::keep_step`] not `[lo, hi]` with `0 < lo ≤ 1 ≤ hi < ∞`.
+    KeepStep([f64; 2]),
+    /// [`RadauOptions::costs`] with a cost below 0 or NaN.
+    Costs(RadauCosts),
+}
+
 impl RadauOptions {
-    fn validate(&self) -> Result<(), String> {
+    /// Whether each option is in its range; the first that is not, if one is not.
+    pub fn check(&self) -> Result<(), RadauOptionError> {
         if !(0.0..1.0).contains(&self.jacobian_reuse) {
-            return Err(format!(
-                "jacobian_reuse must be in [0, 1), got {}",
-                self.jacobian_reuse
-            ));
+            return Err(RadauOptionError::JacobianReuse(self.jacobian_reuse));
         }
-        if !Options::is_keep_step_range(self.keep_step) {
-            let [lo, hi] = self.keep_step;
-            return Err(format!(
-                "keep_step must be [lo, hi] with 0 < lo <= 1 <= hi < inf, got [{lo}, {hi}]"
-            ));
+        let [lo, hi] = self.keep_step;
+        if !(lo > 0.0 && lo <= 1.0 && hi >= 1.0 && hi.is_finite()) {
+            return Err(RadauOptionError::KeepStep(self.keep_step));
         }
-        if let Some(costs) = self.costs
-            && !costs.is_valid()
-        {
-            return Err(format!(
+        match self.costs {
+            Some(costs) if !costs.is_valid() => Err(RadauOptionError::Costs(costs)),
+            _ => Ok(()),
+        }
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        self.check().map_err(|e| match e {
+            RadauOptionError::JacobianReuse(v) => {
+                format!("jacobian_reuse must be in [0, 1), got {v}")
+            }
+            RadauOptionError::KeepStep([lo, hi]) => {
+                format!("keep_step must be [lo, hi] with 0 < lo <= 1 <= hi < inf, got [{lo}, {hi}]")
+            }
+            RadauOptionError::Costs(c) => format!(
                 "costs must be >= 0 (Newton iterations), got factorisation {}, jacobian {}",
-                costs.factorisation, costs.jacobian
-            ));
-        }
-        Ok(())
+                c.factorisation, c.jacobian
+            ),
+        })
     }
 }

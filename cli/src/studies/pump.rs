@@ -89,8 +89,8 @@ pub struct Settings {
     /// Condense the iteration matrices by the bodies' kinematic rows before the LU
     /// ([`Options::condense_kinematics`]; off only for comparison).
     pub condense: bool,
-    /// The integration method (Radau IIA by default: the faster of the two on the pump; the
-    /// README compares them).
+    /// The integration method (Radau IIA by default: the faster of the two on the pump;
+    /// `docs/performance.md` compares them).
     pub method: MethodArg,
     /// The unknowns the rotor's quaternions are integrated in.
     pub frame: Frame,
@@ -219,7 +219,7 @@ fn model(interpreted: bool) -> Result<Box<dyn Model>, String> {
 pub enum Renewal {
     /// By what keeping them has cost, against the pump's measured renewal costs
     /// ([`crate::integration::ROTOR_RADAU`]), within the window 0.9..2 and Newton's rate 0.1
-    /// (the README compares the two).
+    /// (`docs/performance.md` compares the two).
     Costs,
     /// RADAU5's rules alone: the step kept while the proposed one is within 0.99..2 of it
     /// (RADAU5's advice for large systems), the Jacobian while Newton contracts by 0.1. Such a
@@ -556,7 +556,7 @@ pub struct Args {
     #[arg(long, value_name = "R", default_value_t = Settings::default().rtol)]
     pub rtol: f64,
     /// Absolute tolerance of the integrator's local error test, for every unknown but the
-    /// velocities (--rate-atol): m for the positions the gaps are made of. The README's table
+    /// velocities (--rate-atol): m for the positions the gaps are made of. docs/performance.md
     /// gives the gaps' error and the speed for several values (`cargo bench -p mbd-cli --bench
     /// pump_tolerances`).
     #[arg(long, value_name = "A", default_value_t = Settings::default().atol)]

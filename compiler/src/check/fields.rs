@@ -68,7 +68,7 @@ pub(super) const PARAM: &[FieldSpec] = &[f(
     Constant,
     false,
     "",
-    "the param's unit as tables, plots and the model description show it, `\"rpm\"`",
+    "the param's unit, as the model's description and the generated `Params` show it, `\"rpm\"`",
 )];
 pub(super) const OUTPUT: &[FieldSpec] = &[f(
     "unit",

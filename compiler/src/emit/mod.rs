@@ -1,4 +1,6 @@
-//! The `emit` stage: a lowered model as a Rust module that implements `mbd_runtime::Model`.
+//! The `emit` stage: a model's `Dae` and its tapes as a Rust module: its params, its layout and
+//! description as static data, and its kernels (`CompiledKernels`); with the runtime as the
+//! target, also the model type (`mbd_runtime::Assembled` of those kernels) and `model()`.
 //!
 //! Each kernel becomes straight-line functions (residual, Jacobian, acceleration level) over
 //! fixed-size arrays, so indexing is checked when the generated code compiles and cannot
@@ -6,7 +8,7 @@
 //! its [`Layout`], which the module holds as static data with the model's description
 //! (`statics`). The code is built with `quote`, parsed with `syn` and formatted with
 //! `prettyplease`; it allocates only when the model is built, uses no `unsafe`, and refers
-//! only to `::mbd_runtime` items. The same model always gives byte-identical text.
+//! only to items of its [`Target`]. The same model always gives byte-identical text.
 
 mod statics;
 
@@ -252,7 +254,7 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
     let line = |span: mbd_dsl::Span| mbd_dsl::line_col(origin.text, span.start).0;
     let mut fns = Vec::new();
     let (mut res_arms, mut jac_arms, mut acc_arms) = (Vec::new(), Vec::new(), Vec::new());
-    let mut max_out = 21;
+    let mut shapes = Vec::new();
     for (k, (kernel, tapes)) in dae.kernels.iter().zip(&schedule.kernels).enumerate() {
         let unit_tapes = [&tapes.residual, &tapes.jacobian, &tapes.accel];
         let users: Vec<String> = dae
@@ -268,13 +270,20 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
             users.join(", ")
         );
         let n_in = kernel.inputs.len();
+        let [residual, jacobian, accel] = unit_tapes.map(|t| usize_lit(t.outputs.len()));
+        let inputs = usize_lit(n_in);
+        shapes.push(quote!(c::KernelShape {
+            inputs: #inputs,
+            residual: #residual,
+            jacobian: #jacobian,
+            accel: #accel,
+        }));
         for (what, tape) in ["residual", "jacobian", "accel"]
             .into_iter()
             .zip(unit_tapes)
         {
             let name = format_ident!("{}_{}", ident(&kernel.name), what);
             let n_out = tape.outputs.len();
-            max_out = max_out.max(n_out);
             let arm = dispatch_arm(k, &name, n_in, n_out);
             match what {
                 "residual" => res_arms.push(arm),
@@ -310,7 +319,7 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
         let (a, b) = (usize_lit(21 * i), usize_lit(21 * i + 21));
         quote!(if let Some(f) = frames.get_mut(#a..#b) { #name(t, params, f); })
     });
-    let max_out = usize_lit(max_out);
+    let n_kernels = usize_lit(shapes.len());
     quote! {
         /// The compiled kernels.
         #[derive(Clone, Copy, Debug, Default)]
@@ -337,10 +346,13 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
             fn accel(&self, kernel: usize, inputs: &[f64], out: &mut [f64]) {
                 match kernel { #(#acc_arms)* _ => {} }
             }
-            fn max_outputs(&self) -> usize {
-                #max_out
+            fn shape(&self, kernel: usize) -> Option<c::KernelShape> {
+                SHAPES.get(kernel).copied()
             }
         }
+
+        /// Each kernel's numbers of inputs and outputs.
+        static SHAPES: [c::KernelShape; #n_kernels] = [#(#shapes),*];
 
         #data_fn
         #(#frame_fns)*

@@ -10,8 +10,9 @@ use mbd_contract::description::{
 };
 use mbd_dsl::ast::{Expr, ExprKind, Item};
 
+use super::rotor::internal;
 use super::sym::V3;
-use super::{Builder, Input, SideRef};
+use super::{Builder, Input, LowerError, SideRef};
 use crate::check::FUNCTIONS;
 use crate::dag::{ExprId, VarId};
 use crate::model::{BodyRef, Law, Marker};
@@ -106,18 +107,6 @@ const BODY_UNKNOWNS: [(&str, BodyPart, u8); 14] = [
     ("dl3", BodyPart::Rate, 3),
 ];
 
-/// The body-frame angular velocity ω' = 2 vec(λ* ⊗ λ̇) of a quaternion λ and its rate.
-fn body_rate(l: &[f64], ld: &[f64]) -> [f64; 3] {
-    let (w, v) = (l[0], [-l[1], -l[2], -l[3]]);
-    let (pw, pv) = (ld[0], [ld[1], ld[2], ld[3]]);
-    let cross = [
-        v[1] * pv[2] - v[2] * pv[1],
-        v[2] * pv[0] - v[0] * pv[2],
-        v[0] * pv[1] - v[1] * pv[0],
-    ];
-    std::array::from_fn(|k| 2.0 * (w * pv[k] + pw * v[k] + cross[k]))
-}
-
 fn id(i: usize) -> u32 {
     u32::try_from(i).unwrap_or(u32::MAX)
 }
@@ -151,12 +140,12 @@ impl Builder<'_> {
         })
     }
 
-    fn attachment(&self, marker: &Marker) -> Option<d::Port> {
-        let on = match self.side_of(marker.owner).ok()? {
+    fn attachment(&self, marker: &Marker) -> Result<d::Port, LowerError> {
+        let on = match self.side_of(marker.owner)? {
             SideRef::Body(b) => Attachment::Body(b),
             SideRef::Frame(f) => Attachment::Frame(f),
         };
-        Some(d::Port {
+        Ok(d::Port {
             on,
             point: marker.offset_value,
         })
@@ -164,7 +153,12 @@ impl Builder<'_> {
 
     /// The description, once every item is lowered and each instance's own unknowns are
     /// placed (`mu`: the first multiplier; `states`: the first transfer-function state).
-    pub(super) fn describe(&self, data: &[f64], mu: usize, states: usize) -> Description {
+    pub(super) fn describe(
+        &self,
+        data: &[f64],
+        mu: usize,
+        states: usize,
+    ) -> Result<Description, LowerError> {
         let model = self.model;
         let params = model.params.iter().map(|p| d::Param {
             name: p.name.clone().into(),
@@ -192,19 +186,23 @@ impl Builder<'_> {
                     _ => BodyKind::Rigid,
                 },
                 unknowns: BodyUnknowns { q: b.q },
-                initial_spin: body_rate(&initial[3..7], &initial[10..14]),
+                initial_spin: d::body_angular_velocity(
+                    std::array::from_fn(|k| initial[3 + k]),
+                    std::array::from_fn(|k| initial[10 + k]),
+                ),
             }
         });
         let shafts = model.shafts.iter().zip(&self.notes.shafts).enumerate();
         let shafts = shafts.map(|(k, (shaft, notes))| {
-            let node_body = |node: usize| {
+            let nodes = shaft.nodes.iter().enumerate().map(|(node, &x)| {
                 let at = self.body_index.get(&BodyRef::ShaftNode { shaft: k, node });
-                BodyId(id(at.copied().unwrap_or(usize::MAX)))
-            };
-            let nodes = shaft.nodes.iter().enumerate().map(|(n, &x)| d::ShaftNode {
-                body: node_body(n),
-                x,
+                let body = at.ok_or_else(|| internal("a shaft node without its body"))?;
+                Ok(d::ShaftNode {
+                    body: BodyId(id(*body)),
+                    x,
+                })
             });
+            let nodes: Result<Vec<d::ShaftNode>, LowerError> = nodes.collect();
             let sections = notes.sections.iter().map(|s| {
                 let end = (s.first_node + s.elements).min(shaft.nodes.len() - 1);
                 let [diameter, inner_diameter] =
@@ -231,11 +229,11 @@ impl Builder<'_> {
                         id: diametral,
                     }
                 });
-            d::Shaft {
+            Ok(d::Shaft {
                 name: shaft.name.clone().into(),
                 start: self.vector(notes.start),
                 axis: self.vector(notes.axis),
-                nodes: nodes.collect(),
+                nodes: nodes?.into(),
                 sections: sections.collect(),
                 disks: disks.collect(),
                 damping: self.value_at_defaults(notes.damping),
@@ -243,8 +241,9 @@ impl Builder<'_> {
                     rate: self.value_at_defaults(notes.spin),
                     param: self.linear_in_one_param(notes.spin),
                 },
-            }
+            })
         });
+        let shafts: Result<Vec<d::Shaft>, LowerError> = shafts.collect();
         let bearing_states = |k: usize, notes: &BearingNotes| {
             let inst = &self.instances[self.bearing_instances[k].index()];
             let first = states + inst.state;
@@ -256,9 +255,9 @@ impl Builder<'_> {
             ]
         };
         let bearings = model.bearings.iter().zip(&self.notes.bearings).enumerate();
-        let bearings = bearings.filter_map(|(k, (b, notes))| {
+        let bearings = bearings.map(|(k, (b, notes))| {
             let gap = |e: Option<ExprId>| e.map(|e| self.value_at_defaults(e));
-            Some(d::Bearing {
+            Ok(d::Bearing {
                 name: b.name.clone().into(),
                 law: match b.law {
                     Law::Linear => d::BearingLaw::Linear,
@@ -272,6 +271,7 @@ impl Builder<'_> {
                 states: bearing_states(k, notes),
             })
         });
+        let bearings: Result<Vec<d::Bearing>, LowerError> = bearings.collect();
         let constraints: Vec<d::Constraint> = self
             .notes
             .constraints
@@ -296,17 +296,17 @@ impl Builder<'_> {
             params: params.collect(),
             frames: frames.collect(),
             bodies: bodies.collect(),
-            shafts: shafts.collect(),
-            bearings: bearings.collect(),
+            shafts: shafts?.into(),
+            bearings: bearings?.into(),
             constraints: constraints.into(),
             outputs: self.notes.outputs.clone().into(),
             unknowns: Vec::new().into(),
         };
         let unknowns = unknowns(&description);
-        Description {
+        Ok(Description {
             unknowns: unknowns.into(),
             ..description
-        }
+        })
     }
 }
 

@@ -268,7 +268,7 @@ impl<'m> Builder<'m> {
         }
         let defaults: Vec<f64> = self.params.iter().map(|p| p.1).collect();
         let data = self.data.eval(&defaults, 0.0);
-        let description = self.describe(&data, mu, states.start);
+        let description = self.describe(&data, mu, states.start)?;
         let mut differential = vec![true; mu];
         differential.resize(n, false);
         Ok(Dae {

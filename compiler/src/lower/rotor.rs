@@ -51,7 +51,7 @@ use crate::model::{BodyRef, Law, Link, Load, Marker, Owner};
 
 type R<T> = Result<T, LowerError>;
 
-fn internal(what: &str) -> LowerError {
+pub(super) fn internal(what: &str) -> LowerError {
     LowerError::Internal(format!(
         "lowering met {what}, which the checker should have rejected"
     ))
