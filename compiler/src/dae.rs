@@ -75,7 +75,7 @@ pub enum Input {
     /// Component `k` (0..7) of `part` of side `side`.
     Side {
         /// Which side.
-        side: usize,
+        side: Side,
         /// Which part.
         part: Part,
         /// Which component.
@@ -111,14 +111,14 @@ pub enum Row {
     /// Kinematic row `k` of side `side` (dropped for frames).
     Kin {
         /// Which side.
-        side: usize,
+        side: Side,
         /// Which component.
         k: usize,
     },
     /// Dynamic row `k` of side `side` (dropped for frames).
     Dyn {
         /// Which side.
-        side: usize,
+        side: Side,
         /// Which component.
         k: usize,
     },
@@ -174,6 +174,28 @@ pub enum SideRef {
     Body(BodyId),
     /// A frame of [`Dae::frames`] (frame 0 is ground).
     Frame(FrameId),
+}
+
+/// A side of a kernel (0 for a one-sided element; 0 and 1, marker I and J, for a two-sided
+/// one): its index into each instance's [`Instance::sides`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Side(pub u32);
+
+impl Side {
+    /// The first side (marker I, or the only one).
+    pub const FIRST: Side = Side(0);
+
+    /// The index.
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+impl std::ops::Index<Side> for Instance {
+    type Output = SideRef;
+    fn index(&self, side: Side) -> &SideRef {
+        &self.sides[side.index()]
+    }
 }
 
 /// A kernel, by its index in [`Dae::kernels`].

@@ -4,7 +4,7 @@
 
 use mbd_contract::{CscPattern, Guard, InstanceLayout, Layout, Src};
 
-use super::{Dae, Input, LowerError, Part, Row, SideRef};
+use super::{Dae, Input, LowerError, Part, Row, Side, SideRef};
 
 /// One instance's tables before the pattern is known: its kernel, inputs, rows, output
 /// columns, Jacobian cells (row, column, whether by a rate) and acceleration rows.
@@ -25,7 +25,7 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
     let mut draft = Vec::new();
     for inst in &dae.instances {
         let k = &dae[inst.kernel];
-        let side_src = |side: usize, part: Part, c: usize| match inst.sides[side] {
+        let side_src = |side: Side, part: Part, c: usize| match inst[side] {
             SideRef::Body(b) => {
                 let q = dae.bodies[b.index()].q;
                 match part {
@@ -54,7 +54,7 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
                 Input::Time => Src::Time,
             })
             .collect();
-        let side_row = |side: usize, offset: usize| match inst.sides[side] {
+        let side_row = |side: Side, offset: usize| match inst[side] {
             SideRef::Body(b) => Some(dae.bodies[b.index()].q + offset),
             SideRef::Frame(_) => None,
         };

@@ -25,7 +25,7 @@ use mbd_dsl::ast::{Expr, Item, ItemKind};
 
 pub use crate::dae::{
     BodyLayout, Dae, FrameLayout, Input, Instance, Kernel, LowerError, Lowered, Part, Program, Row,
-    SideRef,
+    Side, SideRef,
 };
 use crate::dae::{FrameId, InstanceId, KernelId};
 use crate::dag::{Dag, ExprId, VarId};
@@ -592,7 +592,7 @@ impl<'m> Builder<'m> {
             _ => return Err(LowerError::Internal("a load that is no vector".into())),
         };
         let offset = self.lower.offset(&mut dag, &mut env, &on)?;
-        let syms = env.sides[side].1;
+        let syms = env.sides[side.index()].1;
         let mut s = Sym { dag: &mut dag };
         let lambda = [syms.q[3], syms.q[4], syms.q[5], syms.q[6]];
         let a = s.body_rotation(lambda);
@@ -782,11 +782,12 @@ impl KernelEnv {
     }
 
     /// The side for `owner`, made on first use.
-    fn side(&mut self, dag: &mut Dag, owner: Owner) -> usize {
+    fn side(&mut self, dag: &mut Dag, owner: Owner) -> Side {
+        let slot = |i: usize| Side(i as u32);
         if let Some(i) = self.sides.iter().position(|(o, _)| *o == owner) {
-            return i;
+            return slot(i);
         }
-        let side = self.sides.len();
+        let side = slot(self.sides.len());
         let syms = side_inputs(dag, &mut self.inputs, side);
         self.sides.push((owner, syms));
         side
@@ -816,7 +817,7 @@ impl Env for KernelEnv {
     ) -> Result<Kinematics, LowerError> {
         let side = self.side(dag, marker.owner);
         let offset = lower.offset(dag, self, marker)?;
-        let syms = self.sides[side].1;
+        let syms = self.sides[side.index()].1;
         Ok(side_kinematics(dag, &syms, offset))
     }
 
@@ -832,7 +833,7 @@ impl Env for KernelEnv {
 }
 
 /// New inputs for side `side`: q, q̇, w, ẇ, seven components each.
-fn side_inputs(dag: &mut Dag, inputs: &mut Vec<Input>, side: usize) -> SideSyms {
+fn side_inputs(dag: &mut Dag, inputs: &mut Vec<Input>, side: Side) -> SideSyms {
     let mut vars = [[VarId::from_index(0); 7]; 4];
     let mut exprs = [[dag.constant(0.0); 7]; 4];
     for (p, part) in [Part::Q, Part::QDot, Part::V, Part::A]
@@ -840,7 +841,7 @@ fn side_inputs(dag: &mut Dag, inputs: &mut Vec<Input>, side: usize) -> SideSyms 
         .enumerate()
     {
         for k in 0..7 {
-            let (v, e) = dag.var(format!("s{side}{part:?}{k}"));
+            let (v, e) = dag.var(format!("s{}{part:?}{k}", side.0));
             inputs.push(Input::Side { side, part, k });
             vars[p][k] = v;
             exprs[p][k] = e;
@@ -915,8 +916,8 @@ impl KernelDraft {
     fn new(sides: usize) -> Self {
         let mut dag = Dag::new();
         let mut inputs = Vec::new();
-        let syms = (0..sides)
-            .map(|side| side_inputs(&mut dag, &mut inputs, side))
+        let syms = (0..sides as u32)
+            .map(|side| side_inputs(&mut dag, &mut inputs, Side(side)))
             .collect();
         KernelDraft {
             dag,
@@ -964,7 +965,7 @@ impl KernelDraft {
             accel.push((k, gdot[k]));
         }
         let one = self.dag.constant(1.0);
-        for (side, s) in self.sides.clone().iter().enumerate() {
+        for (side, s) in (0..).map(Side).zip(self.sides.clone()) {
             for k in 0..7 {
                 let seeds = HashMap::from([(s.vars[0][k], one)]);
                 let dphi = self.dag.tangent(phi, &seeds);
@@ -1024,7 +1025,13 @@ fn body_kernel() -> Kernel {
     let mut residual = Vec::new();
     for k in 0..7 {
         let r = d.dag.sub(b.qdot[k], b.v[k]);
-        residual.push((Row::Kin { side: 0, k }, r));
+        residual.push((
+            Row::Kin {
+                side: Side::FIRST,
+                k,
+            },
+            r,
+        ));
     }
     // M(q) ẇ, and M(q) w for V = ∂(M w)/∂q.
     let lambda = [b.q[3], b.q[4], b.q[5], b.q[6]];
@@ -1066,7 +1073,13 @@ fn body_kernel() -> Kernel {
         };
         let lhs = d.dag.add(ma[jrow], q);
         let r = d.dag.sub(lhs, p);
-        residual.push((Row::Dyn { side: 0, k: jrow }, r));
+        residual.push((
+            Row::Dyn {
+                side: Side::FIRST,
+                k: jrow,
+            },
+            r,
+        ));
     }
     // Φ = λᵀλ − 1.
     let ll: Vec<ExprId> = lambda.iter().map(|&l| d.dag.mul(l, l)).collect();

@@ -45,7 +45,7 @@ use super::{
     BodyInit, Builder, DataEnv, Input, Instance, Kernel, KernelDraft, KernelEnv, LowerError,
     Program, Row, SideSyms, identity, items,
 };
-use crate::dae::InstanceId;
+use crate::dae::{InstanceId, Side};
 use crate::dag::{Dag, ExprId, VarId};
 use crate::model::{BodyRef, Law, Link, Load, Marker, Owner};
 
@@ -446,7 +446,7 @@ pub(super) fn generalised_force(
 }
 
 /// Pushes −P of a side into the residual's dynamic rows.
-fn push_load(residual: &mut Vec<(Row, ExprId)>, dag: &mut Dag, side: usize, p: [ExprId; 7]) {
+fn push_load(residual: &mut Vec<(Row, ExprId)>, dag: &mut Dag, side: Side, p: [ExprId; 7]) {
     for (k, x) in p.into_iter().enumerate() {
         residual.push((Row::Dyn { side, k }, dag.neg(x)));
     }
@@ -561,8 +561,8 @@ fn link_kernel(kind: LinkKind) -> Kernel {
     let tj = s.neg(tj_sum);
     let pj_gen = generalised_force(&mut s, lj, &aj, sj, fj, Some(tj));
     let mut residual = Vec::new();
-    push_load(&mut residual, s.dag, 0, pi_gen);
-    push_load(&mut residual, s.dag, 1, pj_gen);
+    push_load(&mut residual, s.dag, Side(0), pi_gen);
+    push_load(&mut residual, s.dag, Side(1), pj_gen);
     let (name, doc) = match kind {
         LinkKind::Beam => (
             "beam",
@@ -637,8 +637,8 @@ fn bearing_kernel(law: Law, orders: &[usize]) -> Kernel {
     let torque = s.neg(arm_torque);
     let on_stator = generalised_force(&mut s, ls, &as_, ss, reaction, Some(torque));
     let mut residual = Vec::new();
-    push_load(&mut residual, s.dag, 0, on_rotor);
-    push_load(&mut residual, s.dag, 1, on_stator);
+    push_load(&mut residual, s.dag, Side(0), on_rotor);
+    push_load(&mut residual, s.dag, Side(1), on_stator);
     for (k, (&xd, &rate)) in rates_in.iter().zip(&signals.rates).enumerate() {
         residual.push((Row::State(k), s.dag.sub(xd, rate)));
     }
@@ -693,7 +693,7 @@ fn unbalance_kernel() -> Kernel {
     let global = s.mat_vec(&a, local);
     let p = generalised_force(&mut s, lambda, &a, offset, global, None);
     let mut residual = Vec::new();
-    push_load(&mut residual, s.dag, 0, p);
+    push_load(&mut residual, s.dag, Side(0), p);
     d.finish(
         "unbalance",
         "a rotating unbalance: m e Ω² in the body frame at its phase",
