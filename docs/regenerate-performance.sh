@@ -30,20 +30,19 @@ splice() {
   rm -f "$body"
 }
 
+# Section $1 from the command $2..., the output filtered by the extended regex $FILTER if set.
 run() {
   local name=$1
   shift
   echo "== $name: $*" >&2
-  "$@" 2>/dev/null | splice "$name" "$*"
+  "$@" 2>/dev/null | grep -E "${FILTER:-.}" | splice "$name" "$*"
 }
 
 run pump_study cargo bench -q -p mbd-cli --bench pump_study
 run pump_tolerances cargo bench -q -p mbd-cli --bench pump_tolerances
 # criterion's lines of estimates, the benchmark's name before each.
-kernels() { cargo bench -q -p mbd-models --bench kernels 2>/dev/null | grep -E '^[a-z_0-9]+/|time:'; }
-run kernels kernels
-check() { cargo bench -q -p mbd-compiler --bench check 2>/dev/null | grep -E '^[a-z_0-9]+|time:'; }
-run check check
+FILTER='^[a-z_0-9+ ]+|time:' run kernels cargo bench -q -p mbd-models --bench kernels
+FILTER='^[a-z_0-9+ ]+|time:' run check cargo bench -q -p mbd-compiler --bench check
 if [[ "${1:-}" == "--builds" ]]; then
   run builds docs/build-times.sh "${2:?the commit to compare with}"
 fi
