@@ -20,15 +20,23 @@ build() {
   shift
   local start end
   start=$(date +%s.%N)
-  (cd "$work/$tree" && CARGO_TARGET_DIR="$target" cargo build -q --timings "$@" >/dev/null 2>&1)
+  if ! (cd "$work/$tree" && CARGO_TARGET_DIR="$target" cargo build -q --timings "$@" \
+    >"$work/build.log" 2>&1); then
+    echo "cargo build $* failed in $tree:" >&2
+    tail -n 30 "$work/build.log" >&2
+    exit 1
+  fi
   end=$(date +%s.%N)
-  printf '%s  %-7s %6.1f s' "$*" "$tree" "$(echo "$end - $start" | bc)"
-  # The mbd units' durations, from the timing file's unit data (one JSON field per line).
+  printf '%s  %-7s %6.1f s' "$*" "$tree" "$(awk -v a="$start" -v b="$end" 'BEGIN { print b - a }')"
+  # The mbd units over 2 s, from the timing file's unit data (one JSON field per line: name,
+  # then target, then duration): a library by its name alone, any other with cargo's target
+  # text (a binary, a build script or its run); a unit twice is built for host and target.
   awk '/^ *"name":/ { gsub(/[",]/, ""); name = $2 }
-       /^ *"target":/ { target = $0 }
+       /^ *"target":/ { sub(/^ *"target": *"/, ""); sub(/",? *$/, ""); target = $0 }
        /^ *"duration":/ {
          gsub(/[",]/, "")
-         what = target ~ /\(run\)/ ? " (build script run)" : target ~ /build-script/ ? " (build script)" : ""
+         what = target ~ /^ *$/ ? "" : " (" target ")"
+         gsub(/\\"/, "", what); gsub(/  +/, " ", what); sub(/\( /, "(", what)
          if (name ~ /^mbd/ && $2 > 2) printf "   %s%s %.1f s", name, what, $2
        }' "$target/cargo-timings/cargo-timing.html"
   echo

@@ -30,19 +30,28 @@ splice() {
   rm -f "$body"
 }
 
-# Section $1 from the command $2..., the output filtered by the extended regex $FILTER if set.
+# Section $1 from the command $2..., its output filtered by the extended regex $FILTER if set.
+# A command that fails leaves its section as it was.
 run() {
-  local name=$1
+  local name=$1 out
   shift
   echo "== $name: $*" >&2
-  "$@" 2>/dev/null | grep -E "${FILTER:-.}" | splice "$name" "$*"
+  out=$(mktemp)
+  if ! "$@" >"$out" 2>"$out.err"; then
+    echo "$name: \`$*\` failed; its section is left as it was:" >&2
+    tail -n 20 "$out.err" >&2
+    rm -f "$out" "$out.err"
+    return 1
+  fi
+  if [[ -n "${FILTER:-}" ]]; then grep -E "$FILTER" "$out"; else cat "$out"; fi | splice "$name" "$*"
+  rm -f "$out" "$out.err"
 }
 
 run pump_study cargo bench -q -p mbd-cli --bench pump_study
 run pump_tolerances cargo bench -q -p mbd-cli --bench pump_tolerances
 # criterion's lines of estimates, the benchmark's name before each.
-FILTER='^[a-z_0-9+ ]+|time:' run kernels cargo bench -q -p mbd-models --bench kernels
-FILTER='^[a-z_0-9+ ]+|time:' run check cargo bench -q -p mbd-compiler --bench check
+FILTER='^[a-z0-9]|^ +time:' run kernels cargo bench -q -p mbd-models --bench kernels
+FILTER='^[a-z0-9]|^ +time:' run check cargo bench -q -p mbd-compiler --bench check
 if [[ "${1:-}" == "--builds" ]]; then
   run builds docs/build-times.sh "${2:?the commit to compare with}"
 fi

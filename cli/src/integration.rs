@@ -149,11 +149,12 @@ impl Traits {
                 Err(e) => notes.push(format!("no slowest mode: {e}")),
             }
         }
+        // Over every spinning body: a hub that drives a slow rotor is no base either.
+        let slowest_spin = spins.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
         let spins: Vec<(String, f64)> = spins
             .into_iter()
             .filter(|s| slowest_mode.is_none_or(|mode| s.1 > mode))
             .collect();
-        let slowest_spin = spins.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
         let frames = description.frames.len();
         let mut motion = vec![0.0; 21 * frames];
         model.frame_motion(0.0, &mut motion);
@@ -237,15 +238,19 @@ impl Plan {
     /// the rotor), its velocities held to atol times its slowest oscillation (a velocity error
     /// δv in a motion at ω moves its position by δv/ω: `mbd pump`'s rule); any other with BDF
     /// in the model's unknowns. On the maglev pump the
-    /// first takes 14-40x fewer steps than BDF and about 20x fewer than Radau IIA in the
-    /// model's unknowns (`docs/performance.md`).
+    /// first takes 38-51x fewer steps than BDF and 2.3x fewer than Radau IIA in the model's
+    /// unknowns, with a thousandth of the latter's Jacobians (`docs/performance.md`).
     pub fn choose(traits: &Traits, flags: &Choices) -> Result<Plan, String> {
         let rotor = !traits.spinning.is_empty();
         let mut why = traits.notes.clone();
         if rotor {
-            why.push(match traits.spinning.len() {
-                1 => format!("`{}` spins at t = 0", traits.spinning[0]),
-                n => format!("{n} bodies spin at t = 0"),
+            let what = match traits.spinning.len() {
+                1 => format!("`{}` spins", traits.spinning[0]),
+                n => format!("{n} bodies spin"),
+            };
+            why.push(match traits.slowest_mode {
+                Some(mode) => format!("{what} faster than the slowest mode ({mode:.3} rad/s)"),
+                None => format!("{what} at t = 0"),
             });
         }
         let method = flags.method.unwrap_or(if rotor {
@@ -415,7 +420,7 @@ mod tests {
         assert_eq!(
             plan.why,
             [
-                "2 bodies spin at t = 0",
+                "2 bodies spin faster than the slowest mode (50.000 rad/s)",
                 "frame `deck` moves",
                 "slowest mode 50.000 rad/s"
             ]

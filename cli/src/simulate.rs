@@ -53,14 +53,15 @@ pub struct Args {
     /// pump's: 52 rad/s, as `mbd pump` uses); otherwise A.
     #[arg(long, value_name = "V")]
     pub rate_atol: Option<f64>,
-    /// The integration method (default: Radau IIA for a model whose bodies spin at t = 0,
-    /// BDF otherwise; the run's first line says what it chose and why).
+    /// The integration method (default: Radau IIA for a model with a rotor, a body that spins
+    /// at t = 0 faster than the model's slowest oscillation; BDF otherwise; the run's first
+    /// line says what it chose and why).
     #[arg(long, value_enum)]
     pub method: Option<MethodArg>,
     /// The unknowns of bodies that spin at t = 0: inertial (the model's quaternions) or
     /// co-rotating (relative to each one's initial spin: the same solution, with an iteration
-    /// matrix that does not turn with a rotor; see `mbd pump`). Default: co-rotating when a
-    /// body spins.
+    /// matrix that does not turn with a rotor; see `mbd pump`). Default: co-rotating for a
+    /// model with a rotor (see --method).
     #[arg(long, value_enum)]
     pub frame: Option<Frame>,
     /// With co-rotating unknowns: every body's position and orientation relative to this
@@ -87,8 +88,8 @@ pub struct Args {
     /// co-rotating unknowns, measured on the pump; RADAU5's rules alone otherwise).
     #[arg(long, value_name = "F,J", value_parser = parse_costs)]
     pub costs: Option<[f64; 2]>,
-    /// The sparse LU of the iteration matrices (default: the refactoring one for a spinning
-    /// model under Radau IIA; otherwise a dense LU for small models, faer's simplicial LU for
+    /// The sparse LU of the iteration matrices (default: the refactoring one for a model with
+    /// a rotor under Radau IIA; otherwise a dense LU for small models, faer's simplicial LU for
     /// large ones).
     #[arg(long, value_enum)]
     pub lu: Option<Lu>,

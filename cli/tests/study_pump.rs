@@ -589,7 +589,7 @@ fn a_run_that_stops_past_the_touchdown_clearance_says_so() {
 /// atol) are the study's. With `--rate-atol` at atol every unknown is held to atol and the run
 /// takes more steps. With no flags at all `mbd simulate` chooses the same from the pump's
 /// description (its rotor spins; the deck does not move) and the velocities' atol from its
-/// slowest mode, so it takes no more than twice the study's steps (the same steps here).
+/// slowest mode, so it takes no more than twice the study's steps (152 against 156 over these 0.2 s).
 #[test]
 fn mbd_simulate_with_the_pump_flags_takes_the_studys_steps() {
     let t_end = 0.2;

@@ -3,6 +3,8 @@
 //! once, children before parents: the common subexpressions of a kernel's outputs computed
 //! once). The interpreter runs the tapes, the emitter prints them.
 
+use mbd_contract::{KernelShape, ProgramShape};
+
 use crate::dae::Dae;
 use crate::dag::{ExprId, Tape};
 
@@ -46,5 +48,31 @@ pub fn cse(dae: &Dae) -> Schedule {
             .iter()
             .map(|f| Tape::new(&f.motion.dag, &f.motion.outputs))
             .collect(),
+    }
+}
+
+impl Schedule {
+    /// Each kernel's numbers of inputs and outputs, in the order of [`Dae::kernels`]: what the
+    /// emitted code and the interpreter report as [`mbd_contract::Kernels::shape`].
+    pub fn shapes(&self, dae: &Dae) -> Vec<KernelShape> {
+        dae.kernels
+            .iter()
+            .zip(&self.kernels)
+            .map(|(k, tapes)| KernelShape {
+                inputs: k.inputs.len(),
+                residual: tapes.residual.outputs.len(),
+                jacobian: tapes.jacobian.outputs.len(),
+                accel: tapes.accel.outputs.len(),
+            })
+            .collect()
+    }
+
+    /// The sizes of the data and frame programs ([`mbd_contract::Kernels::programs`]).
+    pub fn programs(&self, dae: &Dae) -> ProgramShape {
+        ProgramShape {
+            params: dae.description.params.len(),
+            data: self.data.outputs.len(),
+            frames: self.frames.len(),
+        }
     }
 }

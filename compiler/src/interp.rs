@@ -5,7 +5,7 @@
 
 use std::cell::RefCell;
 
-use mbd_contract::{KernelShape, Kernels};
+use mbd_contract::{KernelShape, Kernels, ProgramShape};
 
 use crate::cse::Schedule;
 use crate::dae::{Dae, Input, Program};
@@ -62,6 +62,7 @@ pub struct Tapes {
     frames: Vec<ProgramTape>,
     inputs: RefCell<Vec<f64>>,
     shapes: Vec<KernelShape>,
+    programs: ProgramShape,
 }
 
 impl Tapes {
@@ -83,17 +84,6 @@ impl Tapes {
             .zip(&schedule.frames)
             .map(|(f, tape)| ProgramTape::new(&f.motion, tape))
             .collect();
-        let shapes = dae
-            .kernels
-            .iter()
-            .zip(&schedule.kernels)
-            .map(|(k, tapes)| KernelShape {
-                inputs: k.inputs.len(),
-                residual: tapes.residual.outputs.len(),
-                jacobian: tapes.jacobian.outputs.len(),
-                accel: tapes.accel.outputs.len(),
-            })
-            .collect();
         let inputs = (std::iter::once(&data).chain(&frames))
             .map(|p| p.inputs.len())
             .max()
@@ -103,7 +93,8 @@ impl Tapes {
             data,
             frames,
             inputs: RefCell::new(vec![0.0; inputs]),
-            shapes,
+            shapes: schedule.shapes(dae),
+            programs: schedule.programs(dae),
         }
     }
 
@@ -125,8 +116,8 @@ impl Kernels for Tapes {
     }
 
     fn frames(&self, t: f64, params: &[f64], frames: &mut [f64]) {
-        for (f, p) in self.frames.iter().enumerate() {
-            self.run_program(p, t, params, &mut frames[21 * f..21 * f + 21]);
+        for (p, out) in self.frames.iter().zip(frames.chunks_exact_mut(21)) {
+            self.run_program(p, t, params, out);
         }
     }
 
@@ -144,6 +135,10 @@ impl Kernels for Tapes {
 
     fn shape(&self, kernel: usize) -> Option<KernelShape> {
         self.shapes.get(kernel).copied()
+    }
+
+    fn programs(&self) -> ProgramShape {
+        self.programs
     }
 }
 

@@ -16,6 +16,20 @@ pub trait Kernels {
     /// Kernel `kernel`'s numbers of inputs and outputs, `None` if there is no such kernel: what
     /// a layout's instances must agree with.
     fn shape(&self, kernel: usize) -> Option<KernelShape>;
+    /// The numbers of params, data slots and frames that [`Kernels::data`] and
+    /// [`Kernels::frames`] read and write: what a layout must agree with.
+    fn programs(&self) -> ProgramShape;
+}
+
+/// The sizes of a model's data and frame programs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProgramShape {
+    /// Params the programs read.
+    pub params: usize,
+    /// Data slots the data program writes.
+    pub data: usize,
+    /// Frames (21 values each) the frame programs write.
+    pub frames: usize,
 }
 
 /// A kernel's numbers of inputs and of each kind of output.

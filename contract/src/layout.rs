@@ -110,6 +110,16 @@ pub enum LayoutError {
         /// Its length.
         found: usize,
     },
+    /// The kernels' data and frame programs do not have the layout's numbers of params,
+    /// data slots or frames.
+    Programs {
+        /// What does not fit: `params`, `data slots`, `frames`.
+        what: &'static str,
+        /// The layout's number.
+        layout: usize,
+        /// The kernels' number.
+        kernels: usize,
+    },
     /// An instance whose tables do not have its kernel's numbers of inputs or outputs, or
     /// whose kernel does not exist.
     Shape {
@@ -117,8 +127,9 @@ pub enum LayoutError {
         instance: usize,
         /// Its kernel.
         kernel: usize,
-        /// What does not fit: `kernel`, `inputs`, `rows`, `Jacobian`, `acceleration rows`.
-        what: &'static str,
+        /// What does not fit: `inputs`, `rows`, `Jacobian`, `acceleration rows`; `None` for a
+        /// kernel that does not exist.
+        what: Option<&'static str>,
     },
     /// An index in a table is out of its range.
     OutOfRange {
@@ -148,13 +159,29 @@ impl fmt::Display for LayoutError {
                 index,
                 bound,
             } => write!(f, "the layout's {table} has index {index}, beyond {bound}"),
+            LayoutError::Programs {
+                what,
+                layout,
+                kernels,
+            } => write!(
+                f,
+                "the layout has {layout} {what}, the kernels' programs {kernels}"
+            ),
             LayoutError::Shape {
                 instance,
                 kernel,
-                what,
+                what: Some(what),
             } => write!(
                 f,
                 "the layout's instance {instance} does not fit kernel {kernel}: its {what}"
+            ),
+            LayoutError::Shape {
+                instance,
+                kernel,
+                what: None,
+            } => write!(
+                f,
+                "the layout's instance {instance} has kernel {kernel}, which the kernels lack"
             ),
         }
     }
@@ -195,9 +222,25 @@ fn length(table: &'static str, found: usize, expected: usize) -> Result<(), Layo
 }
 
 impl Layout {
-    /// Checks that every instance has its kernel's numbers of inputs and outputs, as
+    /// Checks that every instance has its kernel's numbers of inputs and outputs, and the
+    /// data and frame programs the layout's numbers of params, data slots and frames, as
     /// `kernels` evaluate them; returns the most outputs of any instance's kernel.
     pub fn fits(&self, kernels: &impl crate::Kernels) -> Result<usize, LayoutError> {
+        let programs = kernels.programs();
+        let d = &self.description;
+        for (what, layout, kernels) in [
+            ("params", d.params.len(), programs.params),
+            ("data slots", self.data, programs.data),
+            ("frames", d.frames.len(), programs.frames),
+        ] {
+            if layout != kernels {
+                return Err(LayoutError::Programs {
+                    what,
+                    layout,
+                    kernels,
+                });
+            }
+        }
         let mut most = 0;
         for (instance, inst) in self.instances.iter().enumerate() {
             let misfit = |what| LayoutError::Shape {
@@ -205,7 +248,7 @@ impl Layout {
                 kernel: inst.kernel,
                 what,
             };
-            let shape = kernels.shape(inst.kernel).ok_or(misfit("kernel"))?;
+            let shape = kernels.shape(inst.kernel).ok_or(misfit(None))?;
             let checks = [
                 ("inputs", inst.inputs.len(), shape.inputs),
                 ("rows", inst.rows.len(), shape.residual),
@@ -213,7 +256,7 @@ impl Layout {
                 ("acceleration rows", inst.accel.len(), shape.accel),
             ];
             if let Some((what, _, _)) = checks.iter().find(|(_, a, b)| a != b) {
-                return Err(misfit(what));
+                return Err(misfit(Some(what)));
             }
             most = most.max(shape.outputs());
         }
@@ -257,6 +300,9 @@ impl Layout {
             }
             for &row in inst.rows.iter().flatten() {
                 within("rows", row, n)?;
+            }
+            if !inst.output_cols.is_empty() {
+                length("output columns", inst.output_cols.len(), inst.rows.len())?;
             }
             for &col in inst.output_cols.iter() {
                 within("output columns", col, d.outputs.len())?;

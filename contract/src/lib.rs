@@ -16,7 +16,7 @@ mod param;
 mod pattern;
 
 pub use description::Description;
-pub use kernels::{KernelShape, Kernels};
+pub use kernels::{KernelShape, Kernels, ProgramShape};
 pub use layout::{Guard, InstanceLayout, Layout, LayoutError, Src};
 pub use param::ParamError;
 pub use pattern::{CscPattern, PatternError};

@@ -2192,6 +2192,13 @@ impl c::Kernels for CompiledKernels {
     fn shape(&self, kernel: usize) -> Option<c::KernelShape> {
         SHAPES.get(kernel).copied()
     }
+    fn programs(&self) -> c::ProgramShape {
+        c::ProgramShape {
+            params: 2,
+            data: 96,
+            frames: 1,
+        }
+    }
 }
 /// Each kernel's numbers of inputs and outputs.
 static SHAPES: [c::KernelShape; 4] = [

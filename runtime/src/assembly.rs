@@ -713,6 +713,13 @@ mod tests {
                 accel: 0,
             })
         }
+        fn programs(&self) -> mbd_contract::ProgramShape {
+            mbd_contract::ProgramShape {
+                params: 0,
+                data: 1,
+                frames: 1,
+            }
+        }
     }
 
     /// Each evaluation runs only the instances that contribute to it: the residual and the
@@ -775,6 +782,13 @@ mod tests {
                 accel: 0,
             })
         }
+        fn programs(&self) -> mbd_contract::ProgramShape {
+            mbd_contract::ProgramShape {
+                params: 1,
+                data: 1,
+                frames: 1,
+            }
+        }
     }
 
     /// The data and params an instance reads are stored in its inputs once, not gathered at
@@ -798,5 +812,52 @@ mod tests {
         assert_eq!(residual(&model), 0.25 + 6.0 * 0.5 + 3.0);
         assert!(model.set_param("k", f64::NAN).is_err());
         assert_eq!(residual(&model), 0.25 + 6.0 * 0.5 + 3.0);
+    }
+
+    /// Kernels that do not fit the layout are refused before anything is evaluated: an
+    /// instance with another number of inputs, a kernel the kernels lack, programs of another
+    /// number of data slots.
+    #[test]
+    fn kernels_that_do_not_fit_the_layout_are_refused() {
+        use mbd_contract::LayoutError;
+        let kernels = || Counting {
+            calls: [Cell::new(0), Cell::new(0)],
+        };
+        let with = |instance: InstanceLayout| layout_of_x(vec![], vec![], vec![instance]);
+        let short = instance(
+            0,
+            vec![Src::Y(0), Src::Yp(0)],
+            vec![Some(0)],
+            vec![],
+            vec![],
+        );
+        let missing = instance(2, vec![Src::Y(0)], vec![Some(0)], vec![], vec![]);
+        let refusal = |layout| Assembled::new(layout, kernels()).err();
+        assert_eq!(
+            refusal(with(short)),
+            Some(LayoutError::Shape {
+                instance: 0,
+                kernel: 0,
+                what: Some("inputs")
+            })
+        );
+        assert_eq!(
+            refusal(with(missing)),
+            Some(LayoutError::Shape {
+                instance: 0,
+                kernel: 2,
+                what: None
+            })
+        );
+        let mut two_slots = layout_of_x(vec![], vec![], vec![]);
+        two_slots.data = 2;
+        assert_eq!(
+            refusal(two_slots),
+            Some(LayoutError::Programs {
+                what: "data slots",
+                layout: 2,
+                kernels: 1
+            })
+        );
     }
 }

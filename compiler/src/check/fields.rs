@@ -68,7 +68,7 @@ pub(super) const PARAM: &[FieldSpec] = &[f(
     Constant,
     false,
     "",
-    "the param's unit, as the model's description and the generated `Params` show it, `\"rpm\"`",
+    "the param's unit, shown by the model's description, the generated `Params` and the tools that read them, `\"rpm\"`",
 )];
 pub(super) const OUTPUT: &[FieldSpec] = &[f(
     "unit",

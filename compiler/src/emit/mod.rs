@@ -254,7 +254,6 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
     let line = |span: mbd_dsl::Span| mbd_dsl::line_col(origin.text, span.start).0;
     let mut fns = Vec::new();
     let (mut res_arms, mut jac_arms, mut acc_arms) = (Vec::new(), Vec::new(), Vec::new());
-    let mut shapes = Vec::new();
     for (k, (kernel, tapes)) in dae.kernels.iter().zip(&schedule.kernels).enumerate() {
         let unit_tapes = [&tapes.residual, &tapes.jacobian, &tapes.accel];
         let users: Vec<String> = dae
@@ -270,14 +269,6 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
             users.join(", ")
         );
         let n_in = kernel.inputs.len();
-        let [residual, jacobian, accel] = unit_tapes.map(|t| usize_lit(t.outputs.len()));
-        let inputs = usize_lit(n_in);
-        shapes.push(quote!(c::KernelShape {
-            inputs: #inputs,
-            residual: #residual,
-            jacobian: #jacobian,
-            accel: #accel,
-        }));
         for (what, tape) in ["residual", "jacobian", "accel"]
             .into_iter()
             .zip(unit_tapes)
@@ -319,7 +310,15 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
         let (a, b) = (usize_lit(21 * i), usize_lit(21 * i + 21));
         quote!(if let Some(f) = frames.get_mut(#a..#b) { #name(t, params, f); })
     });
-    let n_kernels = usize_lit(shapes.len());
+    let shapes = schedule.shapes(dae).into_iter().map(|s| {
+        let [inputs, residual, jacobian, accel] =
+            [s.inputs, s.residual, s.jacobian, s.accel].map(usize_lit);
+        quote!(c::KernelShape { inputs: #inputs, residual: #residual, jacobian: #jacobian, accel: #accel })
+    });
+    let n_kernels = usize_lit(dae.kernels.len());
+    let programs = schedule.programs(dae);
+    let [n_params, n_data, n_frames] =
+        [programs.params, programs.data, programs.frames].map(usize_lit);
     quote! {
         /// The compiled kernels.
         #[derive(Clone, Copy, Debug, Default)]
@@ -348,6 +347,9 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
             }
             fn shape(&self, kernel: usize) -> Option<c::KernelShape> {
                 SHAPES.get(kernel).copied()
+            }
+            fn programs(&self) -> c::ProgramShape {
+                c::ProgramShape { params: #n_params, data: #n_data, frames: #n_frames }
             }
         }
 
