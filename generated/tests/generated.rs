@@ -168,3 +168,19 @@ fn emission_is_deterministic_and_matches_the_golden_file_and_the_statistics() {
         stale.join(", ")
     );
 }
+
+/// The params named by Rust's keywords and their neighbours (`build.rs`) are distinct fields:
+/// setting each by its name changes that param alone, as `values` and the layout's names say.
+#[test]
+fn params_named_by_rust_keywords_are_distinct_fields() {
+    use mbd_models::adversarial_names::{LAYOUT, Params};
+    let names: Vec<&str> = LAYOUT.description.params.iter().map(|p| &*p.name).collect();
+    assert_eq!(names, Params::NAMES);
+    assert!(names.contains(&"gen") && names.contains(&"self__") && names.contains(&"_"));
+    let mut params = Params::default();
+    for (k, name) in names.iter().enumerate() {
+        params.set(name, 10.0 + k as f64).unwrap();
+    }
+    let expected: Vec<f64> = (0..names.len()).map(|k| 10.0 + k as f64).collect();
+    assert_eq!(params.values(), expected);
+}

@@ -10,7 +10,7 @@
 //! ```
 
 use proc_macro::TokenStream;
-use quote::{format_ident, quote};
+use quote::quote;
 
 /// Compiles the `.mbd` file at the given path into `pub mod <file stem> { ... }`, for a crate
 /// that depends on `mbd-runtime`.
@@ -56,7 +56,8 @@ fn expand(lit: &syn::LitStr, runtime: &str) -> Result<proc_macro2::TokenStream, 
     let stem = path
         .file_stem()
         .map_or_else(|| "model".to_string(), |s| s.to_string_lossy().into_owned());
-    let name = syn::parse_str::<syn::Ident>(&stem).unwrap_or_else(|_| format_ident!("model"));
+    // The stem as the module's name, raw if it is a keyword (`type.mbd`: `r#type`).
+    let name = mbd_compiler::emit::names::unique_idents([stem.as_str()]).remove(0);
     let tracked = path.to_string_lossy().into_owned();
     let doc = format!(" The model compiled from `{relative}`.");
     Ok(quote! {

@@ -10,6 +10,7 @@
 //! `prettyplease`; it allocates only when the model is built, uses no `unsafe`, and refers
 //! only to items of its [`Target`]. The same model always gives byte-identical text.
 
+pub mod names;
 mod statics;
 
 use proc_macro2::{Literal, TokenStream};
@@ -62,6 +63,12 @@ pub fn emit(
     origin: &Origin<'_>,
     target: &Target,
 ) -> Result<String, LowerError> {
+    // The path goes into comments and docs: with its line breaks escaped.
+    let escaped = names::comment_text(origin.path);
+    let origin = &Origin {
+        path: &escaped,
+        text: origin.text,
+    };
     let path = match target {
         Target::Runtime(path) | Target::Contract(path) => path,
     };
@@ -234,21 +241,6 @@ fn program_fn(name: &syn::Ident, doc: &str, p: &Program, tape: &Tape) -> TokenSt
     }
 }
 
-/// A Rust identifier for a model name (keywords get a trailing `_`).
-fn ident(name: &str) -> syn::Ident {
-    let clean: String = name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    syn::parse_str::<syn::Ident>(&clean).unwrap_or_else(|_| format_ident!("{}_", clean))
-}
-
 /// The kernel functions and their dispatch (`impl Kernels for CompiledKernels`).
 fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
     let line = |span: mbd_dsl::Span| mbd_dsl::line_col(origin.text, span.start).0;
@@ -262,18 +254,19 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
             .filter(|i| i.kernel.index() == k)
             .map(|i| format!("`{}` ({}:{})", i.name, origin.path, line(i.span)))
             .collect();
-        let doc = format!(
+        let doc = names::doc_text(&format!(
             " Kernel `{}`: {}. Instances: {}.",
             kernel.name,
             kernel.doc,
             users.join(", ")
-        );
+        ));
         let n_in = kernel.inputs.len();
         for (what, tape) in ["residual", "jacobian", "accel"]
             .into_iter()
             .zip(unit_tapes)
         {
-            let name = format_ident!("{}_{}", ident(&kernel.name), what);
+            // Unique: each kernel's name is its kind's, or its kind's and its item's.
+            let name = names::unique_idents([format!("{}_{what}", kernel.name).as_str()]).remove(0);
             let n_out = tape.outputs.len();
             let arm = dispatch_arm(k, &name, n_in, n_out);
             match what {
@@ -365,7 +358,7 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
 /// The `Params` struct: a field per param, its defaults, `set` by name and `values`.
 fn params(dae: &Dae) -> TokenStream {
     let params = &dae.description.params;
-    let fields: Vec<syn::Ident> = params.iter().map(|p| ident(&p.name)).collect();
+    let fields = names::unique_idents(params.iter().map(|p| &*p.name));
     let names: Vec<&str> = params.iter().map(|p| &*p.name).collect();
     let defaults: Vec<TokenStream> = params.iter().map(|p| lit(p.default)).collect();
     let field_docs = params.iter().map(|p| {
@@ -379,7 +372,7 @@ fn params(dae: &Dae) -> TokenStream {
         } else {
             format!(" {}", p.doc)
         };
-        format!(" `{}`, default {}{unit}.{doc}", p.name, p.default)
+        names::doc_text(&format!(" `{}`, default {}{unit}.{doc}", p.name, p.default))
     });
     quote! {
         /// The model's run-time parameters.
