@@ -251,9 +251,22 @@ pub fn run(args: &Args) -> Result<(), Error> {
             Err(p) => format!("\nalso: {p}"),
             Ok(()) => String::new(),
         };
+        let non_finite = match sink.non_finite_report() {
+            Some(report) => format!("\nalso: {report}"),
+            None => String::new(),
+        };
         return Err(Error::Run(format!(
-            "{name}: the simulation stopped at t = {}: {e}\n{kept}{hint}{plot_failed}",
+            "{name}: the simulation stopped at t = {}: {e}\n{kept}{hint}{plot_failed}{non_finite}",
             short(integrator.t())
+        )));
+    }
+    // A run whose outputs are not all numbers has not given what was asked of it.
+    if let Some(report) = sink.non_finite_report() {
+        return Err(Error::Run(format!(
+            "{name}: the run finished, but {report}; {} keeps every row\nhint: an output's \
+             expression is undefined there (a division by zero, the square root of a negative \
+             number...)",
+            out.display()
         )));
     }
     plotted
@@ -319,11 +332,17 @@ fn progress_bar() -> Option<ProgressBar> {
     Some(bar)
 }
 
-/// A sink that passes rows on and remembers how many there were and the last time.
+/// A sink that passes rows on and remembers how many there were, the last time, and the
+/// first output that was not finite.
 struct Tracked<S> {
     inner: S,
     rows: usize,
     last_t: Option<f64>,
+    output_names: Vec<String>,
+    /// The first non-finite output: its time, name and value.
+    non_finite: Option<(f64, String, f64)>,
+    /// Rows with a non-finite output.
+    non_finite_rows: usize,
 }
 
 impl<S> Tracked<S> {
@@ -332,12 +351,28 @@ impl<S> Tracked<S> {
             inner,
             rows: 0,
             last_t: None,
+            output_names: Vec::new(),
+            non_finite: None,
+            non_finite_rows: 0,
         }
+    }
+
+    /// Why the outputs are not to be trusted, if one of them was NaN or infinite.
+    fn non_finite_report(&self) -> Option<String> {
+        let (t, name, value) = self.non_finite.as_ref()?;
+        Some(format!(
+            "output `{name}` is {value} at t = {} ({} of {} with a NaN or infinite output, \
+             written as such)",
+            short(*t),
+            self.non_finite_rows,
+            rows(self.rows),
+        ))
     }
 }
 
 impl<S: Sink> Sink for Tracked<S> {
     fn begin(&mut self, header: Header<'_>) -> std::io::Result<()> {
+        self.output_names = header.output_names.to_vec();
         self.inner.begin(header)
     }
 
@@ -345,6 +380,13 @@ impl<S: Sink> Sink for Tracked<S> {
         self.inner.row(t, y, yp, outputs)?;
         self.rows += 1;
         self.last_t = Some(t);
+        if let Some(k) = outputs.iter().position(|v| !v.is_finite()) {
+            self.non_finite_rows += 1;
+            if self.non_finite.is_none() {
+                let name = self.output_names.get(k).cloned().unwrap_or_default();
+                self.non_finite = Some((t, name, outputs[k]));
+            }
+        }
         Ok(())
     }
 

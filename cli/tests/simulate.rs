@@ -677,3 +677,41 @@ fn failures_are_typed_by_cause() {
         Error::Run(m) if m.contains("limit of 5 steps")
     ));
 }
+
+/// An output that becomes NaN while the motion stays finite does not pass silently: the run
+/// goes to its end and keeps every row, then fails naming the output and where it first was
+/// not finite. y = sqrt(0.25 − t) is NaN from the row at t = 0.26 on: 25 of the 51 rows.
+#[test]
+fn a_non_finite_output_is_reported_by_name_and_time() {
+    let dir = Scratch::new("non-finite-output");
+    dir.write(
+        "undefined.mbd",
+        "model undefined
+body b { mass = 1, inertia = diag(0.1, 0.1, 0.1) }
+joint slide = prismatic(ground, b, axis = [1, 0, 0])
+output x = position(b).x
+output y = sqrt(0.25 - t)
+",
+    );
+    let args = [
+        "simulate",
+        "undefined.mbd",
+        "--t-end",
+        "0.5",
+        "--dt-out",
+        "0.01",
+    ];
+    let (code, stdout, stderr) = mbd(&dir.0, &args);
+    assert_eq!(code, 1, "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains("the run finished, but output `y` is NaN at t = 0.26 (25 of 51 rows"),
+        "{stderr}"
+    );
+    let (header, rows) = read_csv(&dir.0.join("undefined.csv"));
+    assert_eq!((header.as_str(), rows.len()), ("t,x,y", 51));
+    assert!(
+        rows[25][2].is_finite() && rows[26][2].is_nan(),
+        "{:?}",
+        &rows[24..28]
+    );
+}
