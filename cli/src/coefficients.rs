@@ -81,14 +81,24 @@ pub fn run(args: &Args) -> Result<(), Error> {
             .map_err(|e| Error::Usage(format!("{}: {e}", source.name)))?;
         rows.extend(at.into_iter().map(|c| (name, c)));
     }
-    println!(
+    crate::say!(
         "{:<16} {:>10} {:>14} {:>14} {:>10} {:>12}",
-        "bearing", "f [Hz]", "k_b [N/m]", "c_b [N s/m]", "k_i [N/A]", "k_x [N/m]"
+        "bearing",
+        "f [Hz]",
+        "k_b [N/m]",
+        "c_b [N s/m]",
+        "k_i [N/A]",
+        "k_x [N/m]"
     );
     for (name, c) in rows {
-        println!(
+        crate::say!(
             "{:<16} {:>10} {:>14.6e} {:>14.6e} {:>10.4} {:>12.6e}",
-            name, c.freq, c.stiffness, c.damping, c.ki, c.kx
+            name,
+            c.freq,
+            c.stiffness,
+            c.damping,
+            c.ki,
+            c.kx
         );
     }
     Ok(())

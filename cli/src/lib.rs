@@ -2,7 +2,8 @@
 //! simulation (`simulate`), plots (`plot`), bearing coefficients (`coefficients`) and the
 //! paper's studies (`studies`). What they share: the models they run (`models`), how a model
 //! is integrated and the choice from its description (`integration`), the flags' parsers
-//! (`flags`), the summaries' peak memory (`memory`), and why a command failed (`error`).
+//! (`flags`), the summaries' peak memory (`memory`), printing that survives a closed pipe (`stdout`), and
+//! why a command failed (`error`).
 
 pub mod coefficients;
 pub mod error;
@@ -12,4 +13,5 @@ pub mod memory;
 pub mod models;
 pub mod plot;
 pub mod simulate;
+pub mod stdout;
 pub mod studies;

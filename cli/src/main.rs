@@ -79,7 +79,20 @@ Run `mbd help <command>` for the options of each command.";
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
+    let code = run(cli.command);
+    // A closed pipe or a full disk on standard output: the command has finished its work (its
+    // files are whole), but what it printed did not all arrive.
+    match mbd_cli::stdout::failure() {
+        Some(e) => {
+            eprintln!("error: writing to standard output failed: {e}");
+            ExitCode::FAILURE
+        }
+        None => code,
+    }
+}
+
+fn run(command: Command) -> ExitCode {
+    match command {
         Command::Check { files, plain } => check(&files, plain),
         Command::Emit { file } => emit(&file),
         Command::Simulate(args) => report(simulate::run(&args)),
@@ -117,7 +130,7 @@ fn emit(path: &std::path::Path) -> ExitCode {
     };
     match mbd_compiler::compile_source(&source, style) {
         Ok(code) => {
-            print!("{code}");
+            mbd_cli::stdout::say_text(&code);
             ExitCode::SUCCESS
         }
         Err(e) => {
@@ -154,7 +167,7 @@ fn check(files: &[PathBuf], plain: bool) -> ExitCode {
                         mbd_compiler::render(&source.name, &source.text, &model.warnings, style)
                     );
                 }
-                println!("{}: model {}: {}", source.name, model.name, model.summary);
+                mbd_cli::say!("{}: model {}: {}", source.name, model.name, model.summary);
             }
             Err(failed) => {
                 eprint!("{}", failed.render(style));

@@ -60,7 +60,7 @@ pub fn run(args: &Args) -> Result<(), Error> {
         Layout::Together
     };
     draw(&table, &args.x, &args.y, layout, &args.output, &title).map_err(Error::Data)?;
-    println!(
+    crate::say!(
         "{}: {} against {}, {} rows",
         args.output.display(),
         args.y.join(", "),

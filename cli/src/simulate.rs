@@ -162,7 +162,7 @@ pub fn run(args: &Args) -> Result<(), Error> {
         rate_atol: args.rate_atol,
     };
     let plan = Plan::choose(&traits, &choices).map_err(Error::Usage)?;
-    println!("{name}: {}", plan.describe());
+    crate::say!("{name}: {}", plan.describe());
     if plan.frame == Frame::CoRotating {
         model = co_rotating(model, plan.carrier.as_deref())
             .map_err(|e| Error::Model(format!("{name}: {e}")))?;
@@ -282,7 +282,7 @@ fn draw_outputs(csv: &Path, svg: &Path, name: &str) -> Result<(), Error> {
         )));
     }
     plot::draw(&table, "t", &outputs, plot::Layout::Panels, svg, name).map_err(Error::Data)?;
-    println!("plot: {}", svg.display());
+    crate::say!("plot: {}", svg.display());
     Ok(())
 }
 
@@ -418,14 +418,14 @@ impl Summary<'_> {
         } else {
             "stopped at"
         };
-        println!(
+        crate::say!(
             "{}: {verb} t = {} s ({} unknowns, {} LU)",
             self.name,
             short(self.t_reached),
             self.unknowns,
             self.solver
         );
-        println!(
+        crate::say!(
             "  steps {} ({} rejected), residual evaluations {}, Jacobian evaluations {}, \
              factorisations {}",
             s.steps,
@@ -442,17 +442,17 @@ impl Summary<'_> {
         let peak = crate::memory::peak_note()
             .map(|p| format!(", {p}"))
             .unwrap_or_default();
-        println!(
+        crate::say!(
             "  wall time {wall:.3} s, real-time factor {factor} (simulated / wall time){peak}"
         );
         match self.last_row {
-            Some(t) => println!(
+            Some(t) => crate::say!(
                 "  output: {} ({}, t = 0 … {})",
                 self.out.display(),
                 rows(self.rows),
                 short(t)
             ),
-            None => println!("  output: {} (no rows)", self.out.display()),
+            None => crate::say!("  output: {} (no rows)", self.out.display()),
         }
     }
 }

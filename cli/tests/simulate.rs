@@ -715,3 +715,47 @@ output y = sqrt(0.25 - t)
         &rows[24..28]
     );
 }
+
+/// Standard output closed before `mbd simulate` prints its summary (a pipe into `head -0`), or
+/// on a full disk (`/dev/full`): no panic, the CSV file written whole, exit code 1 with the
+/// reason on standard error.
+#[test]
+fn a_closed_or_full_standard_output_is_an_error_not_a_panic() {
+    use std::process::Stdio;
+    let dir = Scratch::new("closed-stdout");
+    dir.write("oscillator.mbd", OSCILLATOR);
+    let args = [
+        "simulate",
+        "oscillator.mbd",
+        "--t-end",
+        "0.5",
+        "--dt-out",
+        "0.01",
+    ];
+    let run = |stdout: Stdio, csv: &str| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_mbd"))
+            .args(args)
+            .args(["--out", csv])
+            .current_dir(&dir.0)
+            .stdout(stdout)
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("the mbd binary runs");
+        // Close the pipe's reading end before the run ends and prints.
+        drop(child.stdout.take());
+        let out = child.wait_with_output().expect("mbd ends");
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert_eq!(out.status.code(), Some(1), "{stderr}");
+        assert!(
+            stderr.contains("error: writing to standard output failed")
+                && !stderr.contains("panicked"),
+            "{stderr}"
+        );
+        let (_, rows) = read_csv(&dir.0.join(csv));
+        assert_eq!(rows.len(), 51);
+    };
+    run(Stdio::piped(), "closed.csv");
+    if let Ok(full) = std::fs::File::create("/dev/full") {
+        run(Stdio::from(full), "full.csv");
+    }
+}

@@ -571,9 +571,9 @@ pub fn command(args: &Args) -> Result<(), String> {
         ..Settings::default()
     };
     let report = run(&args.output.out, &settings)?;
-    print!("{}", report.table());
+    crate::stdout::say_text(&report.table());
     for f in &report.files {
-        println!("wrote {}", f.display());
+        crate::say!("wrote {}", f.display());
     }
     Ok(())
 }

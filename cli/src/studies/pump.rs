@@ -642,8 +642,8 @@ fn settings(args: &Args) -> Result<Settings, String> {
 pub fn command(args: &Args) -> Result<(), Error> {
     let settings = settings(args).map_err(Error::Usage)?;
     let report = run(&settings).map_err(Error::Run)?;
-    print!("{}", table(&report));
-    println!(
+    crate::stdout::say_text(&table(&report));
+    crate::say!(
         "figures: {}",
         report
             .figures
@@ -653,7 +653,7 @@ pub fn command(args: &Args) -> Result<(), Error> {
             .join(", ")
     );
     if let Some(peak) = crate::memory::peak_note() {
-        println!("{peak}");
+        crate::say!("{peak}");
     }
     if report.cases.iter().any(|c| c.error.is_some()) {
         return Err(Error::Run(

@@ -174,7 +174,7 @@ impl fmt::Display for SdofReport {
 /// `mbd study sdof`: runs the study and prints its table.
 pub fn command(output: &Output) -> Result<(), String> {
     let report = run(&output.out)?;
-    print!("{report}");
+    crate::stdout::say_text(&report.to_string());
     Ok(())
 }
 
