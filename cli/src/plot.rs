@@ -106,7 +106,7 @@ pub fn write_units(csv: &Path, names: &[String], units: &[String]) -> Result<(),
         })
         .collect();
     let text = format!("{}\n{}\n", names.join(","), quoted.join(","));
-    std::fs::write(&path, text).map_err(|e| Error::write(path, e))
+    crate::files::write_whole(&path, text.as_bytes()).map_err(|e| Error::write(path, e))
 }
 
 impl Table {
@@ -254,43 +254,47 @@ pub fn draw(
         Layout::Panels => series.len(),
     };
     let height = (640).max(60 + 220 * panels as u32);
-    let root = SVGBackend::new(out, (1024, height)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| failed(&e))?;
-    match layout {
-        Layout::Together => draw_axes(&root, (x, xs, table.unit(x)), &series, Some(title))
-            .map_err(|e| {
-                e.unwrap_or_else(|| {
-                    format!(
-                        "nothing to plot: {title} has no row where `{x}` and one of {} are \
+    // Drawn in memory and written whole: a failed figure leaves no file behind.
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1024, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| failed(&e))?;
+        match layout {
+            Layout::Together => draw_axes(&root, (x, xs, table.unit(x)), &series, Some(title))
+                .map_err(|e| {
+                    e.unwrap_or_else(|| {
+                        format!(
+                            "nothing to plot: {title} has no row where `{x}` and one of {} are \
                          finite numbers",
+                            ys.join(", ")
+                        )
+                    })
+                })?,
+            Layout::Panels => {
+                let area = root
+                    .titled(title, ("sans-serif", 24))
+                    .map_err(|e| failed(&e))?;
+                let mut drawn = 0;
+                for (panel, s) in area.split_evenly((series.len(), 1)).iter().zip(&series) {
+                    match draw_axes(panel, (x, xs, table.unit(x)), std::slice::from_ref(s), None) {
+                        Ok(()) => drawn += 1,
+                        // A column without a finite value leaves its panel empty.
+                        Err(None) => {}
+                        Err(Some(e)) => return Err(e),
+                    }
+                }
+                if drawn == 0 {
+                    return Err(format!(
+                        "nothing to plot: {title} has no row where `{x}` and one of {} are finite \
+                     numbers",
                         ys.join(", ")
-                    )
-                })
-            })?,
-        Layout::Panels => {
-            let area = root
-                .titled(title, ("sans-serif", 24))
-                .map_err(|e| failed(&e))?;
-            let mut drawn = 0;
-            for (panel, s) in area.split_evenly((series.len(), 1)).iter().zip(&series) {
-                match draw_axes(panel, (x, xs, table.unit(x)), std::slice::from_ref(s), None) {
-                    Ok(()) => drawn += 1,
-                    // A column without a finite value leaves its panel empty.
-                    Err(None) => {}
-                    Err(Some(e)) => return Err(e),
+                    ));
                 }
             }
-            if drawn == 0 {
-                return Err(format!(
-                    "nothing to plot: {title} has no row where `{x}` and one of {} are finite \
-                     numbers",
-                    ys.join(", ")
-                ));
-            }
         }
+        root.present().map_err(|e| failed(&e))?;
     }
-    root.present().map_err(|e| failed(&e))?;
-    Ok(())
+    crate::files::write_whole(out, svg.as_bytes()).map_err(|e| failed(&e))
 }
 
 /// One column to draw.

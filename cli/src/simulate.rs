@@ -5,7 +5,7 @@
 //! says, `integration::Plan`), streams the outputs to CSV (their units beside it,
 //! `plot::units_path`) with a progress bar on a terminal, and prints a summary.
 
-use std::fs::File;
+use crate::files::Staged;
 use std::io::{BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -190,7 +190,8 @@ pub fn run(args: &Args) -> Result<(), Error> {
             None => Ok(i),
         })
         .map_err(|e| Error::Run(format!("{name}: cannot start the run: {e}")))?;
-    let file = File::create(&out).map_err(|e| Error::write(&out, e))?;
+    // Written beside `out` and renamed over it when the run ends, finished or not.
+    let file = Staged::create(&out).map_err(|e| Error::write(&out, e))?;
     let mut sink = Tracked::new(CsvSink::new(BufWriter::new(file)));
     let bar = progress_bar();
     let mut last_position = u64::MAX;
@@ -206,6 +207,13 @@ pub fn run(args: &Args) -> Result<(), Error> {
     };
     let result = integrator.run(&times, &mut sink, Some(&mut on_progress));
     let wall = started.elapsed();
+    let (rows_written, last_row, non_finite) = (sink.rows, sink.last_t, sink.non_finite_report());
+    sink.inner
+        .into_inner()
+        .into_inner()
+        .map_err(|e| e.into_error())
+        .and_then(Staged::finish)
+        .map_err(|e| Error::write(&out, e))?;
     if let Some(bar) = &bar {
         bar.finish_and_clear();
     }
@@ -217,22 +225,22 @@ pub fn run(args: &Args) -> Result<(), Error> {
         wall,
         t_reached: integrator.t().min(args.t_end),
         finished: result.is_ok(),
-        rows: sink.rows,
-        last_row: sink.last_t,
+        rows: rows_written,
+        last_row,
         out: &out,
     };
     summary.print();
     // A failed run's rows are drawn too: they show how it went wrong.
     let plotted = match &args.plot {
-        Some(svg) if sink.rows > 0 => draw_outputs(&out, svg, &name),
+        Some(svg) if rows_written > 0 => draw_outputs(&out, svg, &name),
         _ => Ok(()),
     };
     if let Err(e) = result {
-        let kept = match sink.last_t {
+        let kept = match last_row {
             Some(t) => format!(
                 "{} keeps the {} written before the failure, up to t = {}",
                 out.display(),
-                rows(sink.rows),
+                rows(rows_written),
                 short(t)
             ),
             None => format!("{} has the header only (no rows)", out.display()),
@@ -251,7 +259,7 @@ pub fn run(args: &Args) -> Result<(), Error> {
             Err(p) => format!("\nalso: {p}"),
             Ok(()) => String::new(),
         };
-        let non_finite = match sink.non_finite_report() {
+        let non_finite = match &non_finite {
             Some(report) => format!("\nalso: {report}"),
             None => String::new(),
         };
@@ -261,7 +269,7 @@ pub fn run(args: &Args) -> Result<(), Error> {
         )));
     }
     // A run whose outputs are not all numbers has not given what was asked of it.
-    if let Some(report) = sink.non_finite_report() {
+    if let Some(report) = non_finite {
         return Err(Error::Run(format!(
             "{name}: the run finished, but {report}; {} keeps every row\nhint: an output's \
              expression is undefined there (a division by zero, the square root of a negative \

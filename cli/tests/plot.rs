@@ -245,3 +245,38 @@ fn units_from_the_model_label_the_axes() {
         "{labels:?}"
     );
 }
+
+/// A figure that cannot be drawn (no finite value to plot) leaves no file behind, not even a
+/// temporary one (the commit before left half an SVG); a drawn one appears whole.
+#[test]
+fn a_failed_figure_leaves_no_file_behind() {
+    let dir = Scratch::new("no-half-figure");
+    std::fs::write(dir.0.join("nan.csv"), "t,x\n0,NaN\n1,NaN\n").unwrap();
+    let (code, _, stderr) = mbd(
+        &dir.0,
+        &["plot", "nan.csv", "--y", "x", "--output", "nan.svg"],
+    );
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("nothing to plot"), "{stderr}");
+    let names = |dir: &Path| -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    };
+    assert_eq!(names(&dir.0), ["nan.csv"]);
+    std::fs::write(dir.0.join("ok.csv"), "t,x\n0,1\n1,2\n").unwrap();
+    let (code, _, stderr) = mbd(
+        &dir.0,
+        &["plot", "ok.csv", "--y", "x", "--output", "nan.svg"],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(names(&dir.0), ["nan.csv", "nan.svg", "ok.csv"]);
+    assert!(
+        std::fs::read_to_string(dir.0.join("nan.svg"))
+            .unwrap()
+            .ends_with("</svg>\n")
+    );
+}

@@ -714,6 +714,16 @@ output y = sqrt(0.25 - t)
         "{:?}",
         &rows[24..28]
     );
+    // The CSV was written beside its path and renamed: no temporary file is left.
+    let mut names: Vec<String> = std::fs::read_dir(&dir.0)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["undefined.csv", "undefined.mbd", "undefined.units.csv"]
+    );
 }
 
 /// Standard output closed before `mbd simulate` prints its summary (a pipe into `head -0`), or
