@@ -5,7 +5,6 @@
 //! says, `integration::Plan`), streams the outputs to CSV (their units beside it,
 //! `plot::units_path`) with a progress bar on a terminal, and prints a summary.
 
-use crate::files::Staged;
 use std::io::{BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -190,8 +189,7 @@ pub fn run(args: &Args) -> Result<(), Error> {
             None => Ok(i),
         })
         .map_err(|e| Error::Run(format!("{name}: cannot start the run: {e}")))?;
-    // Written beside `out` and renamed over it when the run ends, finished or not.
-    let file = Staged::create(&out).map_err(|e| Error::write(&out, e))?;
+    let file = open_locked(&out)?;
     let mut sink = Tracked::new(CsvSink::new(BufWriter::new(file)));
     let bar = progress_bar();
     let mut last_position = u64::MAX;
@@ -208,12 +206,11 @@ pub fn run(args: &Args) -> Result<(), Error> {
     let result = integrator.run(&times, &mut sink, Some(&mut on_progress));
     let wall = started.elapsed();
     let (rows_written, last_row, non_finite) = (sink.rows, sink.last_t, sink.non_finite_report());
+    // Flushed and closed (which releases the lock) before the figure reads it back.
     sink.inner
         .into_inner()
         .into_inner()
-        .map_err(|e| e.into_error())
-        .and_then(Staged::finish)
-        .map_err(|e| Error::write(&out, e))?;
+        .map_err(|e| Error::write(&out, e.into_error()))?;
     if let Some(bar) = &bar {
         bar.finish_and_clear();
     }
@@ -278,6 +275,31 @@ pub fn run(args: &Args) -> Result<(), Error> {
         )));
     }
     plotted
+}
+
+/// The CSV file `out`, emptied and locked for this run: its rows appear as they are computed
+/// (and stay, however the run ends), and a second run aimed at the same file is refused
+/// rather than interleaving its rows with this one's.
+fn open_locked(out: &Path) -> Result<std::fs::File, Error> {
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(out)
+        .map_err(|e| Error::write(out, e))?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            return Err(Error::Run(format!(
+                "{} is being written by another run; give this one another --out",
+                out.display()
+            )));
+        }
+        // A file system without locks: the file is written unlocked.
+        Err(std::fs::TryLockError::Error(_)) => {}
+    }
+    file.set_len(0).map_err(|e| Error::write(out, e))?;
+    Ok(file)
 }
 
 /// `--plot`: every output column of the CSV file `csv` over time, one panel each.

@@ -769,3 +769,34 @@ fn a_closed_or_full_standard_output_is_an_error_not_a_panic() {
         run(Stdio::from(full), "full.csv");
     }
 }
+
+/// A second run aimed at a CSV file that a run is writing is refused, and the first run's
+/// file is left as it was (here the lock is held by the test, as a running `mbd simulate`
+/// holds it); once the lock is gone, the run writes it.
+#[test]
+fn two_runs_cannot_write_one_file() {
+    let dir = Scratch::new("locked-csv");
+    dir.write("oscillator.mbd", OSCILLATOR);
+    let csv = dir.write("busy.csv", "t,x\n0,1\n");
+    let held = std::fs::OpenOptions::new().write(true).open(&csv).unwrap();
+    held.lock().unwrap();
+    let args = [
+        "simulate",
+        "oscillator.mbd",
+        "--t-end",
+        "0.1",
+        "--out",
+        "busy.csv",
+    ];
+    let (code, _, stderr) = mbd(&dir.0, &args);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains("busy.csv is being written by another run"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), "t,x\n0,1\n");
+    drop(held);
+    let (code, _, stderr) = mbd(&dir.0, &args);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(read_csv(&csv).1.len() > 2);
+}
