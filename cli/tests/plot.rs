@@ -280,3 +280,63 @@ fn a_failed_figure_leaves_no_file_behind() {
             .ends_with("</svg>\n")
     );
 }
+
+/// Extreme and degenerate data, each drawn or refused with a reason within seconds, never a
+/// panic or a hang (the commit before hung on ±1e308 values and panicked on ±1e308 times):
+/// values near ±f64::MAX on either axis, infinities among finite values, one row, a flat
+/// column, subnormal values and times, an orbit whose x does not move.
+#[test]
+fn extreme_and_degenerate_ranges_are_drawn_or_refused_clearly() {
+    let dir = Scratch::new("extreme");
+    let cases: &[(&str, &str, &[&str], bool)] = &[
+        ("huge values", "t,x\n0,1e308\n1,-1e308\n", &[], false),
+        ("huge times", "t,x\n1e308,1\n-1e308,2\n", &[], false),
+        ("large values", "t,x\n0,8e307\n1,-8e307\n", &[], true),
+        ("an infinity", "t,x\n0,inf\n1,2\n2,-inf\n3,1\n", &[], true),
+        ("one row", "t,x\n0,1\n", &[], true),
+        ("a flat column", "t,x\n0,5\n1,5\n", &[], true),
+        ("subnormal values", "t,x\n0,1e-320\n1,2e-320\n", &[], true),
+        ("subnormal times", "t,x\n1e-310,1\n2e-310,2\n", &[], true),
+        ("a still orbit", "a,x\n0,1\n0,2\n", &["--x", "a"], true),
+    ];
+    for (k, (what, csv, extra, drawn)) in cases.iter().enumerate() {
+        let (data, svg) = (format!("case{k}.csv"), format!("case{k}.svg"));
+        dir.write(&data, csv);
+        let mut child = Command::new(env!("CARGO_BIN_EXE_mbd"))
+            .args(["plot", &data, "--y", "x", "--output", &svg])
+            .args(*extra)
+            .current_dir(&dir.0)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("mbd runs");
+        let started = std::time::Instant::now();
+        let status = loop {
+            if let Some(status) = child.try_wait().expect("mbd is waited for") {
+                break status;
+            }
+            if started.elapsed() > std::time::Duration::from_secs(60) {
+                let _ = child.kill();
+                panic!("{what}: mbd plot hangs");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        let mut stderr = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+        assert!(!stderr.contains("panicked"), "{what}: {stderr}");
+        if *drawn {
+            assert_eq!(status.code(), Some(0), "{what}: {stderr}");
+            assert!(dir.read(&svg).ends_with("</svg>\n"), "{what}: no whole SVG");
+        } else {
+            assert_eq!(status.code(), Some(1), "{what}: {stderr}");
+            assert!(
+                stderr.contains("more than an axis can hold"),
+                "{what}: {stderr}"
+            );
+            assert!(
+                !dir.0.join(&svg).exists(),
+                "{what}: a figure was left behind"
+            );
+        }
+    }
+}
