@@ -327,16 +327,15 @@ fn draw_axes(
     ) else {
         return Err(None);
     };
+    let columns: Vec<(&str, &str)> = series.iter().map(|s| (s.name, s.unit)).collect();
+    let (x_data, y_data) = (x_range, y_range);
     // Time histories use the whole time span; orbits and values get a margin.
-    let data = [
-        (x.to_string(), x_range),
-        (label(&columns_of(series)), y_range),
-    ];
     let x_range = widen(x_range, if x == "t" { 0.0 } else { 0.05 });
     let y_range = widen(y_range, 0.05);
     // An axis needs a finite span: values near ±f64::MAX would make it infinite.
-    for ((what, (lo, hi)), axis) in data.iter().zip([x_range, y_range]) {
+    for (axis, (lo, hi), ys) in [(x_range, x_data, None), (y_range, y_data, Some(&columns))] {
         if !(axis.1 - axis.0).is_finite() {
+            let what = ys.map_or_else(|| x.to_string(), |ys| label(ys));
             return Err(Some(format!(
                 "cannot draw {what}: its values span from {lo:e} to {hi:e}, more than an axis \
                  can hold"
@@ -356,7 +355,6 @@ fn draw_axes(
         .map_err(|e| failed(&e))?;
     let x_ticks = |v: &f64| tick(*v, x_range);
     let y_ticks = |v: &f64| tick(*v, y_range);
-    let columns = columns_of(series);
     chart
         .configure_mesh()
         .x_desc(label(&[(x, x_unit)]))
@@ -445,11 +443,6 @@ fn finite_runs(xs: &[f64], ys: &[f64]) -> Vec<Vec<(f64, f64)>> {
     }
     runs.retain(|r| !r.is_empty());
     runs
-}
-
-/// The names and units of `series`, for an axis label.
-fn columns_of<'a>(series: &[Series<'a>]) -> Vec<(&'a str, &'a str)> {
-    series.iter().map(|s| (s.name, s.unit)).collect()
 }
 
 /// The smallest and largest of finite values, `None` if there are none.

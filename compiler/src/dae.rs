@@ -176,62 +176,46 @@ pub enum SideRef {
     Frame(FrameId),
 }
 
-/// A side of a kernel (0 for a one-sided element; 0 and 1, marker I and J, for a two-sided
-/// one): its index into each instance's [`Instance::sides`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct Side(pub u32);
+/// An index newtype into one list: `index()` and `Index<$name> for $container`.
+macro_rules! index_id {
+    ($(#[$doc:meta])* $name:ident: $container:ident.$list:ident[$item:ident]) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        pub struct $name(pub u32);
+
+        impl $name {
+            /// The index.
+            pub fn index(self) -> usize {
+                self.0 as usize
+            }
+        }
+
+        impl std::ops::Index<$name> for $container {
+            type Output = $item;
+            fn index(&self, id: $name) -> &$item {
+                &self.$list[id.index()]
+            }
+        }
+    };
+}
+
+index_id!(
+    /// A side of a kernel (0 for a one-sided element; 0 and 1, marker I and J, for a two-sided
+    /// one): its index into each instance's [`Instance::sides`].
+    Side: Instance.sides[SideRef]
+);
+index_id!(
+    /// A kernel, by its index in [`Dae::kernels`].
+    KernelId: Dae.kernels[Kernel]
+);
+index_id!(
+    /// An instance, by its index in [`Dae::instances`].
+    InstanceId: Dae.instances[Instance]
+);
 
 impl Side {
     /// The first side (marker I, or the only one).
     pub const FIRST: Side = Side(0);
-
-    /// The index.
-    pub fn index(self) -> usize {
-        self.0 as usize
-    }
-}
-
-impl std::ops::Index<Side> for Instance {
-    type Output = SideRef;
-    fn index(&self, side: Side) -> &SideRef {
-        &self.sides[side.index()]
-    }
-}
-
-/// A kernel, by its index in [`Dae::kernels`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct KernelId(pub u32);
-
-/// An instance, by its index in [`Dae::instances`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct InstanceId(pub u32);
-
-impl KernelId {
-    /// The index.
-    pub fn index(self) -> usize {
-        self.0 as usize
-    }
-}
-
-impl InstanceId {
-    /// The index.
-    pub fn index(self) -> usize {
-        self.0 as usize
-    }
-}
-
-impl std::ops::Index<KernelId> for Dae {
-    type Output = Kernel;
-    fn index(&self, id: KernelId) -> &Kernel {
-        &self.kernels[id.index()]
-    }
-}
-
-impl std::ops::Index<InstanceId> for Dae {
-    type Output = Instance;
-    fn index(&self, id: InstanceId) -> &Instance {
-        &self.instances[id.index()]
-    }
 }
 
 /// A kernel applied to one element.
