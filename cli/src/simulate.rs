@@ -11,8 +11,8 @@ use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressStyle};
 use mbd_runtime::{
-    CsvSink, Header, IntegrateError, Integrator, Model, Options, Progress, RadauCosts, Sink,
-    Statistics, Tolerance,
+    CsvSink, Header, IntegrateError, Integrator, Model, Options, ParamError, Progress, RadauCosts,
+    Sink, Statistics, Tolerance,
 };
 
 use crate::error::Error;
@@ -128,15 +128,28 @@ Compiled models: {}",
 /// The most output rows a run may ask for (a typo in `--dt-out` should not fill the disk).
 const MAX_ROWS: f64 = 1e8;
 
+/// The `--set` values, set as one change (so that values admissible together may come in any
+/// order); a refusal names the flag and the model's rule it breaks.
+pub fn set_params(model: &mut dyn Model, set: &[(String, f64)]) -> Result<(), Error> {
+    let values: Vec<(&str, f64)> = set.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+    model.set_params(&values).map_err(|e| {
+        let flag = match &e {
+            ParamError::Unknown { name, .. }
+            | ParamError::NonFinite { name, .. }
+            | ParamError::Invalid { name, .. } => set.iter().rev().find(|(n, _)| n == name),
+        };
+        match flag {
+            Some((name, value)) => Error::Usage(format!("--set {name}={value}: {e}")),
+            None => Error::Usage(format!("--set: {e}")),
+        }
+    })
+}
+
 /// `mbd simulate`.
 pub fn run(args: &Args) -> Result<(), Error> {
     let times = output_times(args.t_end, args.dt_out).map_err(Error::Usage)?;
     let (name, mut model) = load(&args.model)?;
-    for (param, value) in &args.set {
-        model
-            .set_param(param, *value)
-            .map_err(|e| Error::Usage(format!("--set {param}={value}: {e}")))?;
-    }
+    set_params(&mut *model, &args.set)?;
     if let Some(v) = args.rate_atol
         && !(v > 0.0 && v.is_finite())
     {

@@ -319,8 +319,10 @@ pub struct Dae {
     pub mu: usize,
     /// The transfer-function states: after the bodies, before the multipliers.
     pub states: std::ops::Range<usize>,
-    /// Data slots that must not be zero at run time, and why.
-    pub guards: Vec<(usize, String)>,
+    /// The ruled data values the runtime checks whenever a param is set.
+    pub checks: Vec<mbd_contract::Check>,
+    /// The first data slot of each item's data, and the item as messages name it.
+    pub data_owners: Vec<(usize, mbd_contract::Text)>,
 }
 
 /// A model as `lower` leaves it: its kernels without their Jacobians, for

@@ -57,6 +57,7 @@ pub mod codes {
         ZERO_DENOMINATOR = "E0414", "transfer function with zero denominator";
         NEGATIVE = "E0415", "negative value where none is possible";
         BEARING_GAIN = "E0416", "impossible bearing coefficient";
+        REDUNDANT_JOINTS = "E0417", "redundant joints";
         UNUSED_PARAM = "W0001", "param never used";
         UNUSED_ITEM = "W0002", "const or transfer function never used";
     }

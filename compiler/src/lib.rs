@@ -106,7 +106,7 @@ pub fn check_source(source: &Source) -> Result<CheckedModel, Box<Failed>> {
     }
     let mut diagnostics = parse.diagnostics;
     let symbols = resolve(&parse.file, &mut diagnostics);
-    let (model, mut more) = check(&parse.file, &symbols);
+    let (model, mut more) = check(&source.text, &parse.file, &symbols);
     diagnostics.append(&mut more);
     diagnostics.sort_by_key(|d| d.span().start);
     match model {

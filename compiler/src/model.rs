@@ -7,8 +7,9 @@
 
 use std::fmt;
 
-use mbd_dsl::Diagnostic;
+use mbd_contract::Rule;
 use mbd_dsl::ast::{self, File};
+use mbd_dsl::{Diagnostic, Span};
 
 use crate::resolve::Symbols;
 
@@ -176,4 +177,50 @@ pub struct CheckedModel {
     pub summary: Summary,
     /// Warnings (the model is accepted with them).
     pub warnings: Vec<Diagnostic>,
+    /// The ruled values that depend on params, in source order: admissible at the params'
+    /// defaults, checked again at run time.
+    pub ruled: Vec<RuledValue>,
+    /// Where each line of the model's text starts, to name lines in later messages.
+    pub lines: Lines,
+}
+
+impl CheckedModel {
+    /// The line (from 1) of a span's start.
+    pub fn line(&self, span: Span) -> usize {
+        self.lines.line(span.start)
+    }
+}
+
+/// A rule over fields of an item whose values depend on params (`check::rules`): lowering
+/// computes them in the data program, and the runtime applies the rule whenever a param is set
+/// ([`mbd_contract::Check`]).
+#[derive(Clone, Debug)]
+pub struct RuledValue {
+    /// The rule.
+    pub rule: Rule,
+    /// The item, as messages name it: "body `rotor`", "section 2 of shaft `s`".
+    pub item: String,
+    /// Where the item is.
+    pub span: Span,
+    /// The fields' names, in the order the rule reads them.
+    pub fields: Vec<String>,
+    /// The fields' values.
+    pub exprs: Vec<ast::Expr>,
+}
+
+/// The byte offsets at which the lines of a text start.
+#[derive(Clone, Debug, Default)]
+pub struct Lines(Vec<usize>);
+
+impl Lines {
+    /// The line starts of `text`.
+    pub fn of(text: &str) -> Self {
+        let starts = text.match_indices('\n').map(|(i, _)| i + 1);
+        Lines(std::iter::once(0).chain(starts).collect())
+    }
+
+    /// The line (from 1) of a byte offset.
+    pub fn line(&self, offset: usize) -> usize {
+        self.0.partition_point(|&start| start <= offset).max(1)
+    }
 }

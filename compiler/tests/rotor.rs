@@ -733,7 +733,8 @@ fn a_param_that_zeroes_a_leading_denominator_coefficient_is_refused() {
     let err = m.set_param("Td", 0.0).expect_err("T_d = 0 is refused");
     let text = err.to_string();
     assert!(
-        text.contains("leading denominator coefficient of the controller of bearing `amb`"),
+        text.contains("bearing `amb` (line")
+            && text.contains("the leading denominator coefficient of `controller` is 0"),
         "{text}"
     );
     // The model keeps its previous value and still runs.

@@ -10,6 +10,7 @@
 use std::fmt;
 use std::ops::Range;
 
+use crate::rules::Check;
 use crate::{CscPattern, Description, List, PatternError, Text};
 
 /// Where a kernel input's value comes from.
@@ -56,16 +57,6 @@ pub struct InstanceLayout {
     pub accel: List<usize>,
 }
 
-/// A data slot that must not be zero, with what a zero would break (the leading denominator
-/// coefficient of a transfer function whose coefficients use params).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Guard {
-    /// The data slot.
-    pub slot: usize,
-    /// What a zero there would break.
-    pub why: Text,
-}
-
 /// Everything about a model except its kernels' formulas. A compiled model holds one as
 /// static data; the interpreter builds the same value.
 ///
@@ -92,8 +83,23 @@ pub struct Layout {
     /// The transfer-function states (differential, initially zero; each one's residual row
     /// is ẋ − (A x + B u), linear in ẋ with coefficient one).
     pub states: Range<usize>,
-    /// Data slots that must not be zero.
-    pub guards: List<Guard>,
+    /// The ruled values that depend on params ([`crate::rules`]), checked whenever a param
+    /// is set.
+    pub checks: List<Check>,
+    /// The first data slot of each item's data, and the item as messages name it ("mount
+    /// `base` (line 30)"), in slot order: who owns a data value that is not finite.
+    pub data_owners: List<(usize, Text)>,
+}
+
+/// Why a model's data is refused: a value breaks a [`Check`], or a value derived from the
+/// params is not finite.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Refusal {
+    /// What is wrong, located in the model's text where possible.
+    pub message: String,
+    /// The params the offending value depends on (indices into the description's params;
+    /// empty when not known).
+    pub params: Vec<usize>,
 }
 
 /// A [`Layout`] whose tables do not fit together (a bug of whatever made it).
@@ -284,8 +290,18 @@ impl Layout {
         }
         within("multipliers", self.mu + 2 * self.constraints, n + 1)?;
         within("states", self.states.end, n + 1)?;
-        for guard in self.guards.iter() {
-            within("guards", guard.slot, self.data)?;
+        for (first, _) in self.data_owners.iter() {
+            within("data owners", *first, self.data)?;
+        }
+        for pair in self.data_owners.windows(2) {
+            // In slot order: each first slot at most the next one.
+            within("data owners' order", pair[0].0, pair[1].0 + 1)?;
+        }
+        for check in self.checks.iter() {
+            within("checks", check.slots().end, self.data + 1)?;
+            for &p in check.params.iter() {
+                within("checks' params", p, d.params.len())?;
+            }
         }
         let frames = 21 * d.frames.len();
         for inst in self.instances.iter() {
@@ -317,14 +333,31 @@ impl Layout {
         Ok(())
     }
 
-    /// Why `data` is not a valid model, if it is not: a guarded slot that is zero, or a data
-    /// slot that is not finite.
-    pub fn invalid(&self, data: &[f64]) -> Option<String> {
-        if let Some(guard) = self.guards.iter().find(|g| data.get(g.slot) == Some(&0.0)) {
-            return Some(format!("{} (data slot {} is zero)", guard.why, guard.slot));
+    /// Why `data` (the data program's values for some params) is not a valid model, if it is
+    /// not: the first check it breaks, else the first data slot that is not finite.
+    pub fn refusal(&self, data: &[f64]) -> Option<Refusal> {
+        if let Some((check, message)) = self
+            .checks
+            .iter()
+            .find_map(|c| c.breach(data).map(|m| (c, m)))
+        {
+            return Some(Refusal {
+                message,
+                params: check.params.to_vec(),
+            });
         }
-        data.iter()
-            .position(|x| !x.is_finite())
-            .map(|slot| format!("a value derived from the params is not finite (data slot {slot})"))
+        let slot = data.iter().position(|x| !x.is_finite())?;
+        let owner = self
+            .data_owners
+            .partition_point(|(first, _)| *first <= slot);
+        let what = "a value derived from the params is not finite";
+        let message = match owner.checked_sub(1).map(|k| &self.data_owners[k].1) {
+            Some(item) => format!("{item}: {what} (data slot {slot})"),
+            None => format!("{what} (data slot {slot})"),
+        };
+        Some(Refusal {
+            message,
+            params: Vec::new(),
+        })
     }
 }

@@ -14,12 +14,14 @@ mod kernels;
 mod layout;
 mod param;
 mod pattern;
+pub mod rules;
 
 pub use description::Description;
 pub use kernels::{KernelShape, Kernels, ProgramShape};
-pub use layout::{Guard, InstanceLayout, Layout, LayoutError, Src};
+pub use layout::{InstanceLayout, Layout, LayoutError, Refusal, Src};
 pub use param::ParamError;
 pub use pattern::{CscPattern, PatternError};
+pub use rules::{Check, Rule};
 
 /// A list: static in generated code, owned when built at run time.
 pub type List<T> = std::borrow::Cow<'static, [T]>;

@@ -568,13 +568,31 @@ impl Builder<'_> {
         let kind = match pair.as_rule() {
             Rule::number => {
                 let value: f64 = pair.as_str().parse().unwrap_or(f64::INFINITY);
+                let text = pair.as_str();
+                // A literal with a nonzero digit before its exponent that reads as zero or as a
+                // subnormal has lost its value (`1e-99999` is 0).
+                let mantissa = text.split(['e', 'E']).next().unwrap_or(text);
+                let nonzero = mantissa.bytes().any(|b| (b'1'..=b'9').contains(&b));
                 if !value.is_finite() {
                     self.diagnostics.borrow_mut().push(Diagnostic::error(
                         codes::BAD_NUMBER,
-                        format!("`{}` is too large for a 64-bit float", pair.as_str()),
+                        format!("`{text}` is too large for a 64-bit float"),
                         span,
                         "out of range",
                     ));
+                } else if nonzero && value.abs() < f64::MIN_POSITIVE {
+                    self.diagnostics.borrow_mut().push(
+                        Diagnostic::error(
+                            codes::BAD_NUMBER,
+                            match value {
+                                0.0 => format!("`{text}` is too small for a 64-bit float: it would be 0"),
+                                _ => format!("`{text}` is too small for a 64-bit float: it would lose its precision ({value:e})"),
+                            },
+                            span,
+                            "out of range",
+                        )
+                        .with_hint("the smallest normal 64-bit float is about 2.2e-308; write 0 if you mean zero"),
+                    );
                 }
                 ExprKind::Number(value)
             }

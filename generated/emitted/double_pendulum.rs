@@ -577,7 +577,7 @@ pub static LAYOUT: c::Layout = c::Layout {
             false, false, false, false,
         ],
     ),
-    data: 96,
+    data: 134,
     instances: Cow::Borrowed(
         &[
             c::InstanceLayout {
@@ -2059,7 +2059,68 @@ pub static LAYOUT: c::Layout = c::Layout {
     constraints: 12,
     mu: 28,
     states: 28..28,
-    guards: Cow::Borrowed(&[]),
+    checks: Cow::Borrowed(
+        &[
+            c::Check {
+                rule: c::Rule::Positive,
+                item: Cow::Borrowed("body `upper`"),
+                line: 11,
+                fields: Cow::Borrowed(&[Cow::Borrowed("mass")]),
+                slot: 96,
+                params: Cow::Borrowed(&[0]),
+            },
+            c::Check {
+                rule: c::Rule::PositiveDefinite,
+                item: Cow::Borrowed("body `upper`"),
+                line: 11,
+                fields: Cow::Borrowed(&[Cow::Borrowed("inertia")]),
+                slot: 97,
+                params: Cow::Borrowed(&[0]),
+            },
+            c::Check {
+                rule: c::Rule::Triangle,
+                item: Cow::Borrowed("body `upper`"),
+                line: 11,
+                fields: Cow::Borrowed(&[Cow::Borrowed("inertia")]),
+                slot: 106,
+                params: Cow::Borrowed(&[0]),
+            },
+            c::Check {
+                rule: c::Rule::Positive,
+                item: Cow::Borrowed("body `lower`"),
+                line: 12,
+                fields: Cow::Borrowed(&[Cow::Borrowed("mass")]),
+                slot: 115,
+                params: Cow::Borrowed(&[1]),
+            },
+            c::Check {
+                rule: c::Rule::PositiveDefinite,
+                item: Cow::Borrowed("body `lower`"),
+                line: 12,
+                fields: Cow::Borrowed(&[Cow::Borrowed("inertia")]),
+                slot: 116,
+                params: Cow::Borrowed(&[1]),
+            },
+            c::Check {
+                rule: c::Rule::Triangle,
+                item: Cow::Borrowed("body `lower`"),
+                line: 12,
+                fields: Cow::Borrowed(&[Cow::Borrowed("inertia")]),
+                slot: 125,
+                params: Cow::Borrowed(&[1]),
+            },
+        ],
+    ),
+    data_owners: Cow::Borrowed(
+        &[
+            (0, Cow::Borrowed("body `upper` (line 11)")),
+            (24, Cow::Borrowed("body `lower` (line 12)")),
+            (48, Cow::Borrowed("joint `shoulder` (line 14)")),
+            (72, Cow::Borrowed("joint `elbow` (line 15)")),
+            (96, Cow::Borrowed("body `upper` (line 11)")),
+            (115, Cow::Borrowed("body `lower` (line 12)")),
+        ],
+    ),
 };
 /// The compiled kernels.
 #[derive(Clone, Copy, Debug, Default)]
@@ -2195,7 +2256,7 @@ impl c::Kernels for CompiledKernels {
     fn programs(&self) -> c::ProgramShape {
         c::ProgramShape {
             params: 2,
-            data: 96,
+            data: 134,
             frames: 1,
         }
     }
@@ -2234,7 +2295,7 @@ fn data_program(t: f64, params: &[f64], out: &mut [f64]) {
         params.get(0).copied().unwrap_or(f64::NAN),
         params.get(1).copied().unwrap_or(f64::NAN),
     ];
-    let Ok(out) = <&mut [f64; 96]>::try_from(out) else { return };
+    let Ok(out) = <&mut [f64; 134]>::try_from(out) else { return };
     let [v0, v1, v2, v3, v4, v5, v6, v7, v8, v9, v10, v11, v12, v13, v14, v15,
     ]: [f64; 16];
     v0 = 0f64;
@@ -2349,6 +2410,44 @@ fn data_program(t: f64, params: &[f64], out: &mut [f64]) {
     out[93] = v0;
     out[94] = v9;
     out[95] = v0;
+    out[96] = v2;
+    out[97] = v3;
+    out[98] = v0;
+    out[99] = v0;
+    out[100] = v0;
+    out[101] = v7;
+    out[102] = v0;
+    out[103] = v0;
+    out[104] = v0;
+    out[105] = v7;
+    out[106] = v3;
+    out[107] = v0;
+    out[108] = v0;
+    out[109] = v0;
+    out[110] = v7;
+    out[111] = v0;
+    out[112] = v0;
+    out[113] = v0;
+    out[114] = v7;
+    out[115] = v11;
+    out[116] = v3;
+    out[117] = v0;
+    out[118] = v0;
+    out[119] = v0;
+    out[120] = v13;
+    out[121] = v0;
+    out[122] = v0;
+    out[123] = v0;
+    out[124] = v13;
+    out[125] = v3;
+    out[126] = v0;
+    out[127] = v0;
+    out[128] = v0;
+    out[129] = v13;
+    out[130] = v0;
+    out[131] = v0;
+    out[132] = v0;
+    out[133] = v13;
 }
 /// The motion of frame `ground`: q, q̇, q̈ (21 values).
 #[allow(clippy::all, unused_variables, reason = "generated straight-line code")]

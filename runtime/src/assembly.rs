@@ -392,9 +392,21 @@ impl<K: Kernels> Model for Assembled<K> {
     }
 
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
-        if let Some(reason) = self.layout.invalid(&self.data) {
+        if let Some(refusal) = self.layout.refusal(&self.data) {
+            let names: Vec<String> = refusal
+                .params
+                .iter()
+                .filter_map(|&p| self.layout.description.params.get(p))
+                .map(|p| format!("`{}`", p.name))
+                .collect();
+            let from = match names.len() {
+                0 => String::new(),
+                1 => format!(" (it depends on param {})", names[0]),
+                _ => format!(" (it depends on params {})", names.join(", ")),
+            };
             return Err(ModelError::new(format!(
-                "the params do not make a valid model: {reason}"
+                "the params do not make a valid model: {}{from}",
+                refusal.message
             )));
         }
         consistent_initial(self, t0)
@@ -432,29 +444,49 @@ impl<K: Kernels> Model for Assembled<K> {
     }
 
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
-        let Some(i) = self.layout.description.param(name).map(|p| p.index()) else {
-            return Err(ParamError::Unknown {
-                name: name.into(),
-                known: self.param_names(),
-            });
-        };
-        if !value.is_finite() {
-            return Err(ParamError::NonFinite {
-                name: name.into(),
-                value,
-            });
+        self.set_params(&[(name, value)])
+    }
+
+    /// Sets every value, then recomputes the data and applies the layout's checks once, so
+    /// that values which are admissible together (an inner diameter and the outer one) may be
+    /// set in any order. On an error nothing changes.
+    fn set_params(&mut self, values: &[(&str, f64)]) -> Result<(), ParamError> {
+        let mut params = self.params.clone();
+        let mut changed = Vec::with_capacity(values.len());
+        for &(name, value) in values {
+            let Some(i) = self.layout.description.param(name).map(|p| p.index()) else {
+                return Err(ParamError::Unknown {
+                    name: name.into(),
+                    known: self.param_names(),
+                });
+            };
+            if !value.is_finite() {
+                return Err(ParamError::NonFinite {
+                    name: name.into(),
+                    value,
+                });
+            }
+            params[i] = value;
+            changed.push((i, name, value));
         }
-        let old = std::mem::replace(&mut self.params[i], value);
         let mut data = vec![0.0; self.data.len()];
-        self.kernels.data(&self.params, &mut data);
-        if let Some(reason) = self.layout.invalid(&data) {
-            self.params[i] = old;
+        self.kernels.data(&params, &mut data);
+        if let Some(refusal) = self.layout.refusal(&data) {
+            // Blame the last value set that the refused value depends on (all values are
+            // suspects when nothing is known of its dependence).
+            let culprit = changed
+                .iter()
+                .rev()
+                .find(|(i, ..)| refusal.params.is_empty() || refusal.params.contains(i))
+                .or(changed.last());
+            let (name, value) = culprit.map_or(("", f64::NAN), |&(_, n, v)| (n, v));
             return Err(ParamError::Invalid {
                 name: name.into(),
                 value,
-                reason,
+                reason: refusal.message,
             });
         }
+        self.params = params;
         self.data = data;
         self.store_constants();
         Ok(())
@@ -678,7 +710,8 @@ mod tests {
             constraints: 0,
             mu: 1,
             states: 1..1,
-            guards: vec![].into(),
+            checks: vec![].into(),
+            data_owners: vec![].into(),
         }
     }
 

@@ -1172,8 +1172,12 @@ impl<M: Model> Model for CoRotating<M> {
 
     /// The wrapped model's; the carrier's motion may depend on it.
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        self.set_params(&[(name, value)])
+    }
+
+    fn set_params(&mut self, values: &[(&str, f64)]) -> Result<(), ParamError> {
         self.at.get_mut().times = [None; 4];
-        self.inner.set_param(name, value)
+        self.inner.set_params(values)
     }
 }
 

@@ -240,6 +240,10 @@ impl<M: Model> Model for FiniteDifference<M> {
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         self.inner.set_param(name, value)
     }
+
+    fn set_params(&mut self, values: &[(&str, f64)]) -> Result<(), ParamError> {
+        self.inner.set_params(values)
+    }
 }
 
 #[cfg(test)]

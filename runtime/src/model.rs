@@ -109,8 +109,18 @@ pub trait Model {
     fn output_names(&self) -> Vec<String>;
     /// Names of the run-time parameters.
     fn param_names(&self) -> Vec<String>;
-    /// Sets a run-time parameter. Errors for an unknown name or a non-finite value.
+    /// Sets a run-time parameter. Errors for an unknown name, a non-finite value, or a value
+    /// the model's admissibility rules refuse ([`mbd_contract::rules`]); the model is then
+    /// unchanged.
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError>;
+    /// Sets several run-time parameters as one change: a model with admissibility rules
+    /// checks them together, so that values admissible together may come in any order.
+    /// Default: [`Model::set_param`] for each in turn.
+    fn set_params(&mut self, values: &[(&str, f64)]) -> Result<(), ParamError> {
+        values
+            .iter()
+            .try_for_each(|&(name, value)| self.set_param(name, value))
+    }
     /// What the model is in its own terms: its bodies, shafts, bearings and what each
     /// unknown belongs to ([`Description`]). Every compiled and interpreted model has one
     /// (the same value for both); a wrapper that changes the unknowns' values but not their
@@ -121,9 +131,9 @@ pub trait Model {
     }
 }
 
-/// `impl Model for $ty` by `(**self)`, but for `set_param`, whose body is given.
+/// `impl Model for $ty` by `(**self)`, but for `set_params`, whose body is given.
 macro_rules! forward {
-    ($(#[$doc:meta])* $ty:ty, |$this:ident, $name:ident, $value:ident| $set:expr) => {
+    ($(#[$doc:meta])* $ty:ty, |$this:ident, $values:ident| $set:expr) => {
         $(#[$doc])*
         impl<M: Model + ?Sized> Model for $ty {
             fn n_unknowns(&self) -> usize {
@@ -182,7 +192,10 @@ macro_rules! forward {
                 (**self).param_names()
             }
             fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
-                let ($this, $name, $value) = (self, name, value);
+                self.set_params(&[(name, value)])
+            }
+            fn set_params(&mut self, values: &[(&str, f64)]) -> Result<(), ParamError> {
+                let ($this, $values) = (self, values);
                 $set
             }
             fn description(&self) -> Option<&Description> {
@@ -196,7 +209,7 @@ forward!(
     /// A boxed model is a model, so the CLI can run compiled and interpreted models through
     /// one `Integrator<Box<dyn Model>>`.
     Box<M>,
-    |this, name, value| (**this).set_param(name, value)
+    |this, values| (**this).set_params(values)
 );
 
 forward!(
@@ -204,9 +217,9 @@ forward!(
     /// ([`crate::CoRotating`], [`crate::FiniteDifference`]) can take one for evaluations (a
     /// linearisation's).
     &M,
-    |_this, name, value| Err(ParamError::Invalid {
-        name: name.into(),
-        value,
+    |_this, values| Err(ParamError::Invalid {
+        name: values.first().map_or(String::new(), |v| v.0.to_string()),
+        value: values.first().map_or(f64::NAN, |v| v.1),
         reason: "the model is borrowed here; set its params on the model itself".into(),
     })
 );

@@ -7,7 +7,7 @@ use super::fields::{
     BEAM, BEARING, BODY, DISK, ELEMENT_KINDS, FRAME, FieldSpec, MATERIAL, MOUNT, OUTPUT, PARAM, S,
     SECTION, SHAFT, TF, UNBALANCE, V,
 };
-use super::physics::{InertiaFault, inertia_fault};
+use super::rules::{self, RuledBlock};
 use super::value::{
     IDENTITY, Mat3, Num, Rational, Ty, Val, Variability, axis_angle, mat_vec, norm,
 };
@@ -16,6 +16,7 @@ use crate::diagnostics::codes;
 use crate::model::{
     Bearing, BodyRef, Joint, JointKind, Law, Link, Load, Marker, Owner, Param, Shaft,
 };
+use crate::resolve::Symbol;
 
 use Variability::{Constant, Param as P, State};
 
@@ -147,83 +148,28 @@ impl<'a> Checker<'a> {
         }
     }
 
-    /// A scalar field that must satisfy `ok`; reports `code` with `msg` otherwise.
-    #[allow(
-        clippy::too_many_arguments,
-        reason = "each call spells out its rule: field, test, code, wording"
-    )]
-    fn scalar_such_that(
-        &mut self,
-        what: &str,
+    /// An item's block as its rules see it ("material `steel`").
+    fn ruled<'b, 'f>(
+        what: &'static str,
         specs: &'static [FieldSpec],
-        fields: &[&Field],
-        name: &str,
+        fields: &'b [&'f Field],
         at: Span,
-        ok: impl Fn(f64) -> bool,
-        code: mbd_dsl::Code,
-        must: &str,
-    ) -> Option<f64> {
-        let val = self.field(what, specs, fields, name, at)?;
-        let v = val.as_scalar()?;
-        if ok(v) {
-            return Some(v);
+        item: &Item,
+    ) -> RuledBlock<'b, 'f> {
+        let name = item.name.as_ref().map_or("", |n| n.text.as_str());
+        RuledBlock {
+            what,
+            specs,
+            fields,
+            at,
+            item: format!("{what} `{name}`"),
         }
-        let span = field_span(fields, name).unwrap_or(at);
-        let mut d = Diagnostic::error(
-            code,
-            format!("`{name}` must be {must}, but it is {v}"),
-            span,
-            format!("{v}"),
-        );
-        if val.var == Variability::Param {
-            d = d.with_hint("this is its value with every param at its default");
-        }
-        self.fail(d)
     }
 
     fn material(&mut self, item: &Item, at: Span) {
         let fields = self.fields("material", MATERIAL, item.block.as_ref(), false);
-        let pos = |x: f64| x > 0.0;
-        self.scalar_such_that(
-            "material",
-            MATERIAL,
-            &fields,
-            "E",
-            at,
-            pos,
-            codes::MATERIAL,
-            "positive",
-        );
-        self.scalar_such_that(
-            "material",
-            MATERIAL,
-            &fields,
-            "rho",
-            at,
-            pos,
-            codes::MATERIAL,
-            "positive",
-        );
-        let g = self.scalar_such_that(
-            "material",
-            MATERIAL,
-            &fields,
-            "G",
-            at,
-            pos,
-            codes::MATERIAL,
-            "positive",
-        );
-        let nu = self.scalar_such_that(
-            "material",
-            MATERIAL,
-            &fields,
-            "nu",
-            at,
-            |x| x > -1.0 && x < 0.5,
-            codes::MATERIAL,
-            "between -1 and 0.5",
-        );
+        let block = Self::ruled("material", MATERIAL, &fields, at, item);
+        self.apply_rules(&block, rules::MATERIAL);
         let has = |n: &str| fields.iter().any(|f| f.name.text == n);
         if has("G") && has("nu") {
             let span = field_span(&fields, "nu").unwrap_or(at);
@@ -247,51 +193,14 @@ impl<'a> Checker<'a> {
                 .with_hint("add `G = ...` (Pa) or `nu = ...`"),
             );
         }
-        let _ = (g, nu);
     }
 
     fn body(&mut self, item: &Item, at: Span) {
         let fields = self.fields("body", BODY, item.block.as_ref(), false);
-        self.scalar_such_that(
-            "body",
-            BODY,
-            &fields,
-            "mass",
-            at,
-            |m| m > 0.0,
-            codes::NON_POSITIVE_MASS,
-            "positive",
-        );
-        if let Some(inertia) = self
-            .field("body", BODY, &fields, "inertia", at)
-            .and_then(|v| v.as_mat3())
-        {
-            let span = field_span(&fields, "inertia").unwrap_or(at);
-            self.check_inertia(&inertia, span);
-        }
+        let block = Self::ruled("body", BODY, &fields, at, item);
+        self.apply_rules(&block, rules::BODY);
         for name in ["position", "orientation", "velocity", "angular_velocity"] {
             self.field("body", BODY, &fields, name, at);
-        }
-    }
-
-    fn check_inertia(&mut self, inertia: &Mat3, span: Span) {
-        let fmt = |e: [f64; 3]| e.map(|x| format!("{}", significant(x))).join(", ");
-        match inertia_fault(inertia) {
-            None => {}
-            Some(InertiaFault::NotSymmetric) => self.diagnostics.push(Diagnostic::error(
-                codes::INERTIA_NOT_SPD,
-                "the inertia tensor is not symmetric",
-                span,
-                "I[i][j] differs from I[j][i]",
-            )),
-            Some(InertiaFault::NotPositive(e)) => self.diagnostics.push(
-                Diagnostic::error(codes::INERTIA_NOT_SPD, "the inertia tensor is not positive definite", span, format!("principal moments {}", fmt(e)))
-                    .with_hint("every principal moment of inertia of a real body is positive"),
-            ),
-            Some(InertiaFault::Triangle(e)) => self.diagnostics.push(
-                Diagnostic::error(codes::INERTIA_TRIANGLE, "no body has this inertia: the largest principal moment exceeds the sum of the other two", span, format!("principal moments {}", fmt(e)))
-                    .with_hint("for every real body I1 + I2 >= I3; check the units and the axes"),
-            ),
         }
     }
 
@@ -413,6 +322,38 @@ impl<'a> Checker<'a> {
         Some(v)
     }
 
+    /// Two joints between the same two bodies (or a body and the same frame) are always
+    /// redundant: each joint's constraints include a spherical joint's three, and two of those
+    /// on one pair have rank at most five, so the multipliers would not be unique. Reported
+    /// at the second joint.
+    pub(super) fn redundant_joints(&mut self, joints: &[Joint]) {
+        let mut pairs: std::collections::HashMap<[Owner; 2], &str> = Default::default();
+        for joint in joints {
+            let (a, b) = (joint.a.owner, joint.b.owner);
+            let Some(&first) = pairs.get(&[a, b]).or_else(|| pairs.get(&[b, a])) else {
+                pairs.insert([a, b], &joint.name);
+                continue;
+            };
+            let span = match self.symbols.get(&joint.name) {
+                Some(Symbol::Item { item, .. }) => self.file.items.get(item).map(|i| i.span),
+                _ => None,
+            };
+            let Some(span) = span else { continue };
+            self.diagnostics.push(
+                Diagnostic::error(
+                    codes::REDUNDANT_JOINTS,
+                    format!(
+                        "joints `{first}` and `{}` connect the same two bodies: together their constraints are redundant",
+                        joint.name
+                    ),
+                    span,
+                    format!("also `{first}`'s pair"),
+                )
+                .with_hint("two joints on one pair always over-constrain it (even two spherical joints fix one rotation twice); make them one joint that leaves the motion you want"),
+            );
+        }
+    }
+
     fn joint(&mut self, item: &Item, name: String) -> Option<Joint> {
         let (kind, a, b, named) = self.element_call(item, &["axis"])?;
         let kind = match kind {
@@ -451,7 +392,6 @@ impl<'a> Checker<'a> {
                     "conflicts with `diameter`",
                 ));
             }
-            self.circle(BEAM, "beam", &fields, at);
         } else if explicit.iter().any(|n| has(n)) || !has("inner_diameter") {
             for n in explicit {
                 if !has(n) {
@@ -462,18 +402,6 @@ impl<'a> Checker<'a> {
                     break;
                 }
             }
-            for n in explicit {
-                self.scalar_such_that(
-                    "beam",
-                    BEAM,
-                    &fields,
-                    n,
-                    at,
-                    |x| x > 0.0,
-                    codes::SECTION,
-                    "positive",
-                );
-            }
         } else {
             self.diagnostics.push(Diagnostic::error(
                 codes::MISSING_FIELD,
@@ -482,26 +410,8 @@ impl<'a> Checker<'a> {
                 "no outer diameter",
             ));
         }
-        self.scalar_such_that(
-            "beam",
-            BEAM,
-            &fields,
-            "shear_factor",
-            at,
-            |x| x > 0.0,
-            codes::SECTION,
-            "positive",
-        );
-        self.scalar_such_that(
-            "beam",
-            BEAM,
-            &fields,
-            "damping",
-            at,
-            |x| x >= 0.0,
-            codes::NEGATIVE,
-            "zero or positive",
-        );
+        let block = Self::ruled("beam", BEAM, &fields, at, item);
+        self.apply_rules(&block, rules::BEAM);
         if item.ports.len() != 2 || item.ports.iter().any(|p| p.name.is_some()) {
             return self.fail(Diagnostic::error(
                 codes::ARGUMENTS,
@@ -539,66 +449,13 @@ impl<'a> Checker<'a> {
         })
     }
 
-    /// The diameters of a circular section: outer positive, inner in [0, outer).
-    fn circle(&mut self, specs: &'static [FieldSpec], what: &str, fields: &[&Field], at: Span) {
-        let d = self.scalar_such_that(
-            what,
-            specs,
-            fields,
-            "diameter",
-            at,
-            |x| x > 0.0,
-            codes::SECTION,
-            "positive",
-        );
-        let inner = self.scalar_such_that(
-            what,
-            specs,
-            fields,
-            "inner_diameter",
-            at,
-            |x| x >= 0.0,
-            codes::SECTION,
-            "zero or positive",
-        );
-        if let (Some(d), Some(inner)) = (d, inner)
-            && inner >= d
-        {
-            let span = field_span(fields, "inner_diameter").unwrap_or(at);
-            self.diagnostics.push(Diagnostic::error(
-                codes::SECTION,
-                format!("the inner diameter {inner} is not less than the outer {d}"),
-                span,
-                "no material left",
-            ));
-        }
-    }
-
     fn shaft(&mut self, item: &Item, index: usize, at: Span) {
         let fields = self.fields("shaft", SHAFT, item.block.as_ref(), true);
         self.field("shaft", SHAFT, &fields, "material", at);
         self.field("shaft", SHAFT, &fields, "start", at);
         self.field("shaft", SHAFT, &fields, "spin", at);
-        self.scalar_such_that(
-            "shaft",
-            SHAFT,
-            &fields,
-            "damping",
-            at,
-            |x| x >= 0.0,
-            codes::NEGATIVE,
-            "zero or positive",
-        );
-        self.scalar_such_that(
-            "shaft",
-            SHAFT,
-            &fields,
-            "shear_factor",
-            at,
-            |x| x > 0.0,
-            codes::SECTION,
-            "positive",
-        );
+        let block = Self::ruled("shaft", SHAFT, &fields, at, item);
+        self.apply_rules(&block, rules::SHAFT);
         if let Some(axis) = self
             .field("shaft", SHAFT, &fields, "axis", at)
             .and_then(|v| v.as_vec3())
@@ -614,55 +471,33 @@ impl<'a> Checker<'a> {
         }
         // Geometry (lengths, element counts, disk positions) is checked when first needed.
         self.shaft_nodes(index);
+        let shaft = item.name.as_ref().map_or("", |n| n.text.as_str());
         let entries = item.block.iter().flat_map(|b| &b.entries);
+        let mut sections = 0;
         for entry in entries {
             match entry {
                 Entry::Section { block, .. } => {
+                    sections += 1;
                     let fields = self.fields("section", SECTION, Some(block), false);
-                    self.circle(SECTION, "section", &fields, block.span);
+                    let ruled = RuledBlock {
+                        what: "section",
+                        specs: SECTION,
+                        fields: &fields,
+                        at: block.span,
+                        item: format!("section {sections} of shaft `{shaft}`"),
+                    };
+                    self.apply_rules(&ruled, rules::SECTION);
                 }
-                Entry::Disk { block, .. } => {
+                Entry::Disk { name, block, .. } => {
                     let fields = self.fields("disk", DISK, Some(block), false);
-                    let span = block.span;
-                    self.scalar_such_that(
-                        "disk",
-                        DISK,
-                        &fields,
-                        "mass",
-                        span,
-                        |x| x > 0.0,
-                        codes::NON_POSITIVE_MASS,
-                        "positive",
-                    );
-                    let ip = self.scalar_such_that(
-                        "disk",
-                        DISK,
-                        &fields,
-                        "ip",
-                        span,
-                        |x| x >= 0.0,
-                        codes::INERTIA_NOT_SPD,
-                        "zero or positive",
-                    );
-                    let id = self.scalar_such_that(
-                        "disk",
-                        DISK,
-                        &fields,
-                        "id",
-                        span,
-                        |x| x >= 0.0,
-                        codes::INERTIA_NOT_SPD,
-                        "zero or positive",
-                    );
-                    if let (Some(ip), Some(id)) = (ip, id)
-                        && ip > 2.0 * id * (1.0 + 1e-12)
-                    {
-                        let span = field_span(&fields, "ip").unwrap_or(span);
-                        self.diagnostics.push(
-                            Diagnostic::error(codes::INERTIA_TRIANGLE, format!("no disk has ip = {ip} > 2 id = {}", 2.0 * id), span, "polar moment too large")
-                                .with_hint("the triangle inequality: the polar moment of a disk is at most twice its diametral moment"),
-                        );
-                    }
+                    let ruled = RuledBlock {
+                        what: "disk",
+                        specs: DISK,
+                        fields: &fields,
+                        at: block.span,
+                        item: format!("disk `{}` of shaft `{shaft}`", name.text),
+                    };
+                    self.apply_rules(&ruled, rules::DISK);
                 }
                 Entry::Field(_) => {}
             }
@@ -976,66 +811,9 @@ impl<'a> Checker<'a> {
             None if magnet.iter().any(|n| has(n)) => Law::Nonlinear,
             None => Law::Linear,
         };
-        let pos = |x: f64| x > 0.0;
-        for n in ["ki", "pole_area", "turns", "mu0_a_n2", "bias_current"] {
-            self.scalar_such_that(
-                "bearing",
-                BEARING,
-                &fields,
-                n,
-                at,
-                pos,
-                codes::BEARING_GAIN,
-                "positive",
-            );
-        }
-        self.scalar_such_that(
-            "bearing",
-            BEARING,
-            &fields,
-            "kx",
-            at,
-            |x| x >= 0.0,
-            codes::BEARING_GAIN,
-            "zero or positive",
-        );
+        let block = Self::ruled("bearing", BEARING, &fields, at, item);
+        self.apply_rules(&block, rules::BEARING);
         self.field("bearing", BEARING, &fields, "static_current", at);
-        let gap = self.scalar_such_that(
-            "bearing",
-            BEARING,
-            &fields,
-            "air_gap",
-            at,
-            pos,
-            codes::AIR_GAP,
-            "positive",
-        );
-        let clearance = self.scalar_such_that(
-            "bearing",
-            BEARING,
-            &fields,
-            "clearance",
-            at,
-            pos,
-            codes::CLEARANCE,
-            "positive",
-        );
-        if let (Some(gap), Some(c)) = (gap, clearance)
-            && c >= gap
-        {
-            let span = field_span(&fields, "clearance").unwrap_or(at);
-            self.diagnostics.push(
-                Diagnostic::error(
-                    codes::CLEARANCE,
-                    format!("the touchdown clearance {c} m is not less than the air gap {gap} m"),
-                    span,
-                    "rotor would hit the magnet first",
-                )
-                .with_hint(
-                    "the touchdown bearing's clearance is smaller than the magnetic air gap",
-                ),
-            );
-        }
         let lumped = has("mu0_a_n2");
         let area_turns = has("pole_area") || has("turns");
         if lumped && area_turns {
@@ -1142,24 +920,8 @@ impl<'a> Checker<'a> {
 
     fn mount(&mut self, item: &Item, name: String, at: Span) -> Option<Link> {
         let fields = self.fields("mount", MOUNT, item.block.as_ref(), false);
-        for n in ["stiffness", "damping", "rot_stiffness", "rot_damping"] {
-            if let Some(v) = self
-                .field("mount", MOUNT, &fields, n, at)
-                .and_then(|v| v.as_vec3())
-                && v.iter().any(|c| *c < 0.0)
-            {
-                let span = field_span(&fields, n).unwrap_or(at);
-                self.diagnostics.push(
-                    Diagnostic::error(
-                        codes::NEGATIVE,
-                        format!("`{n}` has a negative component"),
-                        span,
-                        "negative",
-                    )
-                    .with_hint("a passive mount has no negative stiffness or damping"),
-                );
-            }
-        }
+        let block = Self::ruled("mount", MOUNT, &fields, at, item);
+        self.apply_rules(&block, rules::MOUNT);
         let (_, a, b, _) = self.element_call(item, &[])?;
         Some(Link {
             name,
@@ -1171,16 +933,8 @@ impl<'a> Checker<'a> {
 
     fn unbalance(&mut self, item: &Item, name: String, at: Span) -> Option<Load> {
         let fields = self.fields("unbalance", UNBALANCE, item.block.as_ref(), false);
-        self.scalar_such_that(
-            "unbalance",
-            UNBALANCE,
-            &fields,
-            "amount",
-            at,
-            |x| x >= 0.0,
-            codes::NEGATIVE,
-            "zero or positive",
-        );
+        let block = Self::ruled("unbalance", UNBALANCE, &fields, at, item);
+        self.apply_rules(&block, rules::UNBALANCE);
         self.field("unbalance", UNBALANCE, &fields, "phase", at);
         let axis = self.field("unbalance", UNBALANCE, &fields, "axis", at);
         if let Some(a) = axis.as_ref().and_then(|v| v.as_vec3())
@@ -1233,20 +987,11 @@ fn element_kind_error(kind: ItemKind, span: Span, found: Option<&str>) -> Diagno
     d
 }
 
-fn field_span(fields: &[&Field], name: &str) -> Option<Span> {
+pub(super) fn field_span(fields: &[&Field], name: &str) -> Option<Span> {
     fields
         .iter()
         .find(|f| f.name.text == name)
         .map(|f| f.value.span)
-}
-
-/// `x` rounded to 6 significant digits, for messages.
-fn significant(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return x;
-    }
-    let scale = 10f64.powi(5 - x.abs().log10().floor() as i32);
-    (x * scale).round() / scale
 }
 
 fn round(x: f64) -> f64 {

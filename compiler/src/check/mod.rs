@@ -8,7 +8,7 @@ mod eval;
 mod fields;
 mod functions;
 mod items;
-mod physics;
+mod rules;
 pub mod value;
 
 use std::collections::BTreeSet;
@@ -25,7 +25,11 @@ use value::{Ty, Val, Variability};
 
 /// Checks a resolved file. Returns the checked model when there is no error; the diagnostics
 /// (errors and warnings, in source order) either way.
-pub fn check(file: &File, symbols: &Symbols) -> (Option<CheckedModel>, Vec<Diagnostic>) {
+pub fn check(
+    text: &str,
+    file: &File,
+    symbols: &Symbols,
+) -> (Option<CheckedModel>, Vec<Diagnostic>) {
     let mut checker = Checker::new(file, symbols);
     let name = checker.model_header();
     let mut out = Output::default();
@@ -35,6 +39,7 @@ pub fn check(file: &File, symbols: &Symbols) -> (Option<CheckedModel>, Vec<Diagn
         checker.item(i, item, *index, &mut out);
         *index += 1;
     }
+    checker.redundant_joints(&out.joints);
     checker.warn_unused();
     let mut diagnostics = checker.diagnostics;
     diagnostics.sort_by_key(|d| (d.span().start, d.is_error()));
@@ -66,6 +71,8 @@ pub fn check(file: &File, symbols: &Symbols) -> (Option<CheckedModel>, Vec<Diagn
         loads: out.loads,
         summary,
         warnings: diagnostics.clone(),
+        ruled: checker.ruled,
+        lines: crate::model::Lines::of(text),
     };
     (Some(model), diagnostics)
 }
@@ -129,6 +136,8 @@ pub(crate) struct Checker<'a> {
     shafts: Vec<Lazy<Shaft>>,
     /// Items (by file index) that some expression refers to.
     used: BTreeSet<usize>,
+    /// The ruled values that depend on params, for run time.
+    ruled: Vec<crate::model::RuledValue>,
 }
 
 impl<'a> Checker<'a> {
@@ -142,6 +151,7 @@ impl<'a> Checker<'a> {
             definitions: vec![Lazy::Pending; file.items.len()],
             shafts: vec![Lazy::Pending; count(ItemKind::Shaft)],
             used: BTreeSet::new(),
+            ruled: Vec::new(),
         }
     }
 

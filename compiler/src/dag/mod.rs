@@ -383,6 +383,25 @@ impl Dag {
         terms.into_iter().fold(zero, |acc, t| self.add(acc, t))
     }
 
+    /// The inputs that `roots` depend on, in order of their index (each node visited once).
+    pub fn vars_reached(&self, roots: &[ExprId]) -> Vec<VarId> {
+        let mut seen = std::collections::HashSet::new();
+        let mut stack: Vec<ExprId> = roots.to_vec();
+        let mut vars = Vec::new();
+        while let Some(e) = stack.pop() {
+            if !seen.insert(e) {
+                continue;
+            }
+            let node = self.node(e);
+            if let Node::Var(v) = node {
+                vars.push(v);
+            }
+            stack.extend(node.children());
+        }
+        vars.sort_by_key(|v| v.index());
+        vars
+    }
+
     /// Evaluates `e` with the inputs at `vars` (by [`VarId::index`]). For repeated evaluation of
     /// several outputs, build a [`Tape`] once.
     pub fn eval(&self, e: ExprId, vars: &[f64]) -> f64 {

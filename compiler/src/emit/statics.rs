@@ -13,7 +13,7 @@ use mbd_contract::description::{
     self as d, Attachment, BearingLaw, BodyKind, BodyPart, ConstraintKind, JointKind, Level,
     UnknownOf,
 };
-use mbd_contract::{CscPattern, Guard, InstanceLayout, Layout, List, Src, Text};
+use mbd_contract::{Check, CscPattern, InstanceLayout, Layout, List, Rule, Src, Text};
 
 use super::lit;
 
@@ -210,7 +210,14 @@ struct_literal!(c::InstanceLayout {
     jac,
     accel
 });
-struct_literal!(c::Guard { slot, why });
+struct_literal!(c::Check {
+    rule,
+    item,
+    line,
+    fields,
+    slot,
+    params
+});
 struct_literal!(c::Layout {
     description,
     differential,
@@ -221,12 +228,32 @@ struct_literal!(c::Layout {
     constraints,
     mu,
     states,
-    guards
+    checks,
+    data_owners
 });
 
 /// The contract's root module, as the `c::` of [`struct_literal`]'s paths.
 mod c {
-    pub(super) use super::{Guard, InstanceLayout, Layout};
+    pub(super) use super::{Check, InstanceLayout, Layout};
+}
+
+impl Static for Rule {
+    fn tokens(&self) -> TokenStream {
+        match *self {
+            Rule::Positive => quote!(c::Rule::Positive),
+            Rule::NonNegative => quote!(c::Rule::NonNegative),
+            Rule::Between(low, high) => {
+                let (low, high) = (low.tokens(), high.tokens());
+                quote!(c::Rule::Between(#low, #high))
+            }
+            Rule::Less => quote!(c::Rule::Less),
+            Rule::AtMostTwice => quote!(c::Rule::AtMostTwice),
+            Rule::NonNegativeComponents => quote!(c::Rule::NonNegativeComponents),
+            Rule::PositiveDefinite => quote!(c::Rule::PositiveDefinite),
+            Rule::Triangle => quote!(c::Rule::Triangle),
+            Rule::LeadingCoefficient => quote!(c::Rule::LeadingCoefficient),
+        }
+    }
 }
 
 impl Static for BodyKind {

@@ -2,7 +2,7 @@
 //! kernel's inputs come from, where its outputs go) and the Jacobian's pattern, the union of
 //! every instance's blocks.
 
-use mbd_contract::{CscPattern, Guard, InstanceLayout, Layout, Src};
+use mbd_contract::{CscPattern, InstanceLayout, Layout, Src};
 
 use super::{Dae, Input, LowerError, Part, Row, Side, SideRef};
 
@@ -110,10 +110,6 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
             },
         )
         .collect();
-    let guards = dae.guards.iter().map(|(slot, why)| Guard {
-        slot: *slot,
-        why: why.clone().into(),
-    });
     Ok(Layout {
         description: dae.description.clone(),
         differential: dae.differential.clone().into(),
@@ -124,6 +120,7 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
         constraints: dae.constraints,
         mu: dae.mu,
         states: dae.states.clone(),
-        guards: guards.collect(),
+        checks: dae.checks.clone().into(),
+        data_owners: dae.data_owners.clone().into(),
     })
 }

@@ -29,9 +29,11 @@ pub use crate::dae::{
 };
 use crate::dae::{FrameId, InstanceId, KernelId};
 use crate::dag::{Dag, ExprId, VarId};
-use crate::model::{BodyRef, CheckedModel, JointKind, Marker, Owner};
+use crate::model::{BodyRef, CheckedModel, JointKind, Marker, Owner, RuledValue};
+use crate::resolve::Symbol;
 use expr::{Env, Kinematics, Lowerer, SymVal};
 use mbd_contract::description::{BodyId, ConstraintKind};
+use mbd_contract::{Check, Rule, Text};
 use sym::{M3, Quat, Sym, V3};
 
 /// Lowers a checked model.
@@ -55,8 +57,12 @@ struct Builder<'m> {
     constraints: usize,
     /// Transfer-function states so far.
     states: usize,
-    /// Data slots that must stay nonzero, and why.
-    guards: Vec<(usize, String)>,
+    /// The ruled data values the runtime checks whenever a param is set.
+    checks: Vec<Check>,
+    /// The item being lowered, as messages name it (owner of the data slots it adds).
+    owner: Text,
+    /// The first data slot of each item's data, and the item.
+    data_owners: Vec<(usize, Text)>,
     /// The instance of each bearing, by bearing index.
     bearing_instances: Vec<InstanceId>,
     /// What the description needs beyond the bodies, frames and instances.
@@ -142,7 +148,9 @@ impl<'m> Builder<'m> {
             instances: Vec::new(),
             constraints: 0,
             states: 0,
-            guards: Vec::new(),
+            checks: Vec::new(),
+            owner: "the model".into(),
+            data_owners: Vec::new(),
             bearing_instances: Vec::new(),
             notes: describe::Notes::default(),
             initial_rotation: HashMap::new(),
@@ -168,8 +176,29 @@ impl<'m> Builder<'m> {
 
     fn data_slots(&mut self, values: &[ExprId]) -> usize {
         let first = self.data.outputs.len();
+        if self.data_owners.last().map(|(_, owner)| owner) != Some(&self.owner) {
+            self.data_owners.push((first, self.owner.clone()));
+        }
         self.data.outputs.extend_from_slice(values);
         first
+    }
+
+    /// An item as messages name it: "mount `base` (line 30)".
+    fn label(&self, item: &Item) -> Text {
+        let name = item.name.as_ref().map_or("", |n| n.text.as_str());
+        let line = self.model.line(item.span);
+        format!("{} `{name}` (line {line})", item.kind.keyword()).into()
+    }
+
+    /// The item named `name`, as messages name it.
+    fn label_of(&self, name: &str) -> Text {
+        match self.model.symbols.get(name) {
+            Some(Symbol::Item { item, .. }) => match self.model.file.items.get(item) {
+                Some(item) => self.label(item),
+                None => format!("`{name}`").into(),
+            },
+            _ => format!("`{name}`").into(),
+        }
     }
 
     fn field<'i>(item: &'i Item, name: &str) -> Option<&'i Expr> {
@@ -203,35 +232,107 @@ impl<'m> Builder<'m> {
             .cv([0.0, 0.0, -9.81]),
         };
         for (i, item) in items(self.model, ItemKind::Frame).enumerate() {
+            self.owner = self.label(item);
             self.frame(i, item)?;
         }
         for (i, item) in items(self.model, ItemKind::Body).enumerate() {
+            self.owner = self.label(item);
             self.body(i, item, gravity)?;
         }
         for (i, item) in items(self.model, ItemKind::Shaft).enumerate() {
+            self.owner = self.label(item);
             self.shaft(i, item, gravity)?;
         }
         for joint in &self.model.joints {
+            self.owner = self.label_of(&joint.name);
             self.joint(joint.kind, &joint.name, &joint.a, &joint.b)?;
         }
         for link in &self.model.links {
+            self.owner = self.label_of(&link.name);
             self.link(link)?;
         }
         for (i, item) in items(self.model, ItemKind::Bearing).enumerate() {
+            self.owner = self.label(item);
             self.bearing(i, item)?;
         }
         for load in &self.model.loads {
             if load.kind == ItemKind::Unbalance {
+                self.owner = self.label_of(&load.name);
                 self.unbalance(load)?;
             }
         }
         for item in items(self.model, ItemKind::Force).chain(items(self.model, ItemKind::Torque)) {
+            self.owner = self.label(item);
             self.load(item)?;
         }
         for item in items(self.model, ItemKind::Output) {
+            self.owner = self.label(item);
             self.output(item)?;
         }
+        for ruled in &self.model.ruled {
+            self.owner = format!("{} (line {})", ruled.item, self.model.line(ruled.span)).into();
+            self.ruled_value(ruled)?;
+        }
         Ok(())
+    }
+
+    /// A ruled value that depends on params: its fields' values into the data program, and a
+    /// check of them into the layout.
+    fn ruled_value(&mut self, ruled: &RuledValue) -> Result<(), LowerError> {
+        let mut values = Vec::with_capacity(ruled.rule.arity());
+        for e in &ruled.exprs {
+            match self.data_value(e)? {
+                SymVal::Scalar(x) => values.push(x),
+                SymVal::Vec3(v) => values.extend(v),
+                SymVal::Mat3(m) => values.extend(m.iter().flatten()),
+                _ => return Err(LowerError::Internal("a ruled value of no number".into())),
+            }
+        }
+        if values.len() != ruled.rule.arity() {
+            return Err(LowerError::Internal(format!(
+                "{} values for a rule over {}",
+                values.len(),
+                ruled.rule.arity()
+            )));
+        }
+        let line = self.model.line(ruled.span);
+        let fields = ruled.fields.iter().map(|f| f.clone().into()).collect();
+        self.check(ruled.rule, ruled.item.clone(), line, fields, &values);
+        Ok(())
+    }
+
+    /// Adds a check of `values` (data-program expressions) by `rule`, unless they are constants
+    /// (the checker has applied the rule to those).
+    fn check(
+        &mut self,
+        rule: Rule,
+        item: String,
+        line: usize,
+        fields: Vec<Text>,
+        values: &[ExprId],
+    ) {
+        if values.iter().all(|&v| self.data.dag.as_const(v).is_some()) {
+            return;
+        }
+        let params = self
+            .data
+            .dag
+            .vars_reached(values)
+            .into_iter()
+            .filter_map(|v| match self.data.inputs.get(v.index()) {
+                Some(Input::Param(p)) => Some(*p),
+                _ => None,
+            })
+            .collect();
+        let slot = self.data_slots(values);
+        self.checks.push(Check {
+            rule,
+            item: item.into(),
+            line,
+            fields: fields.into(),
+            slot,
+            params,
+        });
     }
 
     /// Places every instance's own unknowns (multipliers, then the transfer-function states)
@@ -282,7 +383,8 @@ impl<'m> Builder<'m> {
             constraints: self.constraints,
             mu,
             states,
-            guards: self.guards,
+            checks: self.checks,
+            data_owners: self.data_owners,
         })
     }
 

@@ -34,6 +34,7 @@
 
 use std::collections::HashMap;
 
+use mbd_contract::Rule;
 use mbd_dsl::Span;
 use mbd_dsl::ast::{Entry, Expr, ExprKind, Field, Item, ItemKind};
 
@@ -1341,21 +1342,21 @@ impl Builder<'_> {
             data.push(stage.d);
         }
         let first = self.data_slots(&data);
-        for (stage, part) in coefs
+        let line = self.model.line(item.span);
+        for (stage, field) in coefs
             .stages
             .iter()
             .zip(["sensor", "controller", "amplifier"])
         {
-            if self.data.dag.as_const(stage.leading).is_none() {
-                let slot = self.data_slots(&[stage.leading]);
-                self.guards.push((
-                    slot,
-                    format!(
-                        "the leading denominator coefficient of the {part} of bearing `{}` is zero, which would lower the transfer function's order",
-                        bearing.name
-                    ),
-                ));
-            }
+            let item = format!("bearing `{}`", bearing.name);
+            let fields = vec![field.into()];
+            self.check(
+                Rule::LeadingCoefficient,
+                item,
+                line,
+                fields,
+                &[stage.leading],
+            );
         }
         let orders = coefs.orders();
         let fields: Vec<&Field> = item.fields().collect();
