@@ -20,6 +20,7 @@ use crate::flags::{parse_assignment, parse_costs, parse_range};
 use crate::integration::{Choices, Frame, Lu, MethodArg, Plan, Traits, co_rotating};
 use crate::models::load;
 use crate::plot;
+use mbd_runtime::contract::rules::shown;
 
 /// The options of `mbd simulate`.
 #[derive(clap::Args)]
@@ -139,7 +140,7 @@ pub fn set_params(model: &mut dyn Model, set: &[(String, f64)]) -> Result<(), Er
             | ParamError::Invalid { name, .. } => set.iter().rev().find(|(n, _)| n == name),
         };
         match flag {
-            Some((name, value)) => Error::Usage(format!("--set {name}={value}: {e}")),
+            Some((name, value)) => Error::Usage(format!("--set {name}={}: {e}", shown(*value))),
             None => Error::Usage(format!("--set: {e}")),
         }
     })

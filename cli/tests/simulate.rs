@@ -800,3 +800,92 @@ fn two_runs_cannot_write_one_file() {
     assert_eq!(code, 0, "{stderr}");
     assert!(read_csv(&csv).1.len() > 2);
 }
+
+/// A failure names the model's item that caused it, with its line, not an equation or a data
+/// slot: a bearing started at its air gap (the magnet's force is infinite), a force that
+/// divides by zero at the start and one that becomes NaN during the run, and a shaft so thin
+/// that its second moment of area underflows. (The commit before named "the acceleration-level
+/// system", "equation 7" and no item.)
+#[test]
+fn failures_name_the_models_items() {
+    let dir = Scratch::new("named-failures");
+    dir.write(
+        "at_gap.mbd",
+        "model at_gap
+gravity [0, 0, 0]
+body rotor { mass = 10, inertia = diag(1, 1, 1), position = [0.5e-3, 0, 0] }
+joint slide = prismatic(ground, rotor, axis = [1, 0, 0])
+bearing amb = magnetic(rotor, ground, axis = [1, 0, 0]) {
+  sensor = 3.33e4, controller = 0.25 + 0.001*s/(1 + 0.0016*s), amplifier = 4
+  mu0_a_n2 = 9.937e-6, bias_current = 3.346, air_gap = 0.5e-3, clearance = 0.25e-3
+}
+output x = gap(amb)
+",
+    );
+    let (code, _, stderr) = mbd(
+        dir.0.as_path(),
+        &["simulate", "at_gap.mbd", "--t-end", "0.01"],
+    );
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains(
+            "bearing `amb` (line 5) computes a value that is not finite at the initial state"
+        ),
+        "{stderr}"
+    );
+
+    let pushed = |force: &str| {
+        format!(
+            "model pushed
+gravity [0, 0, 0]
+body b {{ mass = 1, inertia = diag(1, 1, 1) }}
+joint slide = prismatic(ground, b, axis = [1, 0, 0])
+force push on b = {force}
+output x = position(b).x
+"
+        )
+    };
+    dir.write("at_zero.mbd", &pushed("[1/position(b).x^2, 0, 0]"));
+    let (code, _, stderr) = mbd(
+        dir.0.as_path(),
+        &["simulate", "at_zero.mbd", "--t-end", "1"],
+    );
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains("force `push` (line 5) computes a value that is not finite"),
+        "{stderr}"
+    );
+    for method in ["bdf", "radau"] {
+        dir.write("later.mbd", &pushed("[sqrt(0.5 - t), 0, 0]"));
+        let args = ["simulate", "later.mbd", "--t-end", "1", "--method", method];
+        let (code, _, stderr) = mbd(dir.0.as_path(), &args);
+        assert_eq!(code, 1, "{method}: {stderr}");
+        assert!(stderr.contains("NaN or infinite"), "{method}: {stderr}");
+        assert!(
+            stderr.contains("computed by force `push` (line 5)"),
+            "{method}: {stderr}"
+        );
+    }
+
+    dir.write(
+        "thin.mbd",
+        "model thin
+param d = 0.05
+material steel { E = 2.1e11, G = 8.1e10, rho = 7850 }
+shaft rotor {
+  material = steel
+  section { length = 0.4, diameter = d, elements = 2 }
+}
+output z = position(rotor @ 0.4).z
+",
+    );
+    let args = [
+        "simulate", "thin.mbd", "--t-end", "1e-3", "--set", "d=1e-80",
+    ];
+    let (code, _, stderr) = mbd(dir.0.as_path(), &args);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains("--set d=1e-80: parameter `d` = 1e-80 is not allowed: section 1 of shaft `rotor` (line 6): `Iy` = "),
+        "{stderr}"
+    );
+}

@@ -323,6 +323,8 @@ pub struct Dae {
     pub checks: Vec<mbd_contract::Check>,
     /// The first data slot of each item's data, and the item as messages name it.
     pub data_owners: Vec<(usize, mbd_contract::Text)>,
+    /// The first instance of each item's instances, and the item as messages name it.
+    pub instance_owners: Vec<(usize, mbd_contract::Text)>,
 }
 
 /// A model as `lower` leaves it: its kernels without their Jacobians, for

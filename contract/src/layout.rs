@@ -89,6 +89,9 @@ pub struct Layout {
     /// The first data slot of each item's data, and the item as messages name it ("mount
     /// `base` (line 30)"), in slot order: who owns a data value that is not finite.
     pub data_owners: List<(usize, Text)>,
+    /// The first instance of each item's instances, and the item, in instance order: who
+    /// computes a residual that is not finite.
+    pub instance_owners: List<(usize, Text)>,
 }
 
 /// Why a model's data is refused: a value breaks a [`Check`], or a value derived from the
@@ -214,6 +217,12 @@ fn within(table: &'static str, index: usize, bound: usize) -> Result<(), LayoutE
     }
 }
 
+/// The item owning `index` in a list of (first index, item) in order of the first index.
+fn owner(owners: &[(usize, Text)], index: usize) -> Option<&str> {
+    let after = owners.partition_point(|(first, _)| *first <= index);
+    Some(&owners[after.checked_sub(1)?].1)
+}
+
 /// `Ok` when `found == expected`.
 fn length(table: &'static str, found: usize, expected: usize) -> Result<(), LayoutError> {
     if found == expected {
@@ -290,12 +299,22 @@ impl Layout {
         }
         within("multipliers", self.mu + 2 * self.constraints, n + 1)?;
         within("states", self.states.end, n + 1)?;
-        for (first, _) in self.data_owners.iter() {
-            within("data owners", *first, self.data)?;
-        }
-        for pair in self.data_owners.windows(2) {
-            // In slot order: each first slot at most the next one.
-            within("data owners' order", pair[0].0, pair[1].0 + 1)?;
+        for (table, owners, bound) in [
+            ("data owners", &self.data_owners, self.data),
+            // The last item may own no instance (its first index is the number of instances).
+            (
+                "instance owners",
+                &self.instance_owners,
+                self.instances.len() + 1,
+            ),
+        ] {
+            for (first, _) in owners.iter() {
+                within(table, *first, bound)?;
+            }
+            for pair in owners.windows(2) {
+                // In order: each first index at most the next one.
+                within(table, pair[0].0, pair[1].0 + 1)?;
+            }
         }
         for check in self.checks.iter() {
             within("checks", check.slots().end, self.data + 1)?;
@@ -331,6 +350,12 @@ impl Layout {
             }
         }
         Ok(())
+    }
+
+    /// The item whose elaboration made instance `k`, as messages name it ("mount `base` (line
+    /// 30)").
+    pub fn instance_owner(&self, k: usize) -> Option<&str> {
+        owner(&self.instance_owners, k)
     }
 
     /// Why `data` (the data program's values for some params) is not a valid model, if it is

@@ -2,6 +2,8 @@
 
 use std::fmt;
 
+use crate::rules::shown;
+
 /// Why a param value was refused (by the runtime's `Model::set_param`, or a generated
 /// `Params::set`).
 #[derive(Debug, Clone, PartialEq)]
@@ -44,13 +46,21 @@ impl fmt::Display for ParamError {
                 }
             }
             ParamError::NonFinite { name, value } => {
-                write!(f, "parameter `{name}` must be finite, got {value}")
+                write!(
+                    f,
+                    "parameter `{name}` must be finite, got {}",
+                    shown(*value)
+                )
             }
             ParamError::Invalid {
                 name,
                 value,
                 reason,
-            } => write!(f, "parameter `{name}` = {value} is not allowed: {reason}"),
+            } => write!(
+                f,
+                "parameter `{name}` = {} is not allowed: {reason}",
+                shown(*value)
+            ),
         }
     }
 }

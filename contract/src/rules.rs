@@ -20,6 +20,9 @@ pub enum Rule {
     Positive,
     /// x ≥ 0 (a damping, an unbalance, a moment of a disk).
     NonNegative,
+    /// x at least the smallest normal 64-bit float, 2.2e-308 (a derived section property:
+    /// below it the value has lost its precision, and what divides by it overflows).
+    Normal,
     /// low < x < high (Poisson's ratio: −1 < ν < ½).
     Between(f64, f64),
     /// Two values, a < b (an inner diameter less than the outer, a clearance less than the air
@@ -48,7 +51,11 @@ impl Rule {
             Rule::Less | Rule::AtMostTwice => 2,
             Rule::NonNegativeComponents => 3,
             Rule::PositiveDefinite | Rule::Triangle => 9,
-            Rule::Positive | Rule::NonNegative | Rule::Between(..) | Rule::LeadingCoefficient => 1,
+            Rule::Positive
+            | Rule::NonNegative
+            | Rule::Normal
+            | Rule::Between(..)
+            | Rule::LeadingCoefficient => 1,
         }
     }
 
@@ -60,27 +67,30 @@ impl Rule {
         let value = |k: usize| values.get(k).copied().unwrap_or(f64::NAN);
         let (a, x) = (name(0), value(0));
         match self {
-            Rule::Positive => unless(x > 0.0, || format!("`{a}` must be positive, but it is {x}")),
+            Rule::Positive => unless(x > 0.0, || format!("`{a}` must be positive, but it is {}", shown(x))),
             Rule::NonNegative => {
-                unless(x >= 0.0, || format!("`{a}` must be zero or positive, but it is {x}"))
+                unless(x >= 0.0, || format!("`{a}` must be zero or positive, but it is {}", shown(x)))
             }
+            Rule::Normal => unless(x >= f64::MIN_POSITIVE, || {
+                format!("`{a}` = {} is below the smallest normal 64-bit float (2.2e-308): too small to compute with", shown(x))
+            }),
             Rule::Between(low, high) => unless(x > low && x < high, || {
-                format!("`{a}` must be between {low} and {high}, but it is {x}")
+                format!("`{a}` must be between {low} and {high}, but it is {}", shown(x))
             }),
             Rule::Less => {
                 let y = value(1);
-                unless(x < y, || format!("`{a}` = {x} must be less than `{}` = {y}", name(1)))
+                unless(x < y, || format!("`{a}` = {} must be less than `{}` = {}", shown(x), name(1), shown(y)))
             }
             Rule::AtMostTwice => {
                 let y = value(1);
                 unless(x <= 2.0 * y * (1.0 + 1e-12), || {
-                    format!("`{a}` = {x} must be at most twice `{}` = {y}", name(1))
+                    format!("`{a}` = {} must be at most twice `{}` = {}", shown(x), name(1), shown(y))
                 })
             }
             Rule::NonNegativeComponents => {
                 let v = [x, value(1), value(2)];
                 unless(v.iter().all(|c| *c >= 0.0), || {
-                    let v = v.map(|c| c.to_string()).join(", ");
+                    let v = v.map(|c| shown(c).to_string()).join(", ");
                     format!("`{a}` must have no negative component, but it is [{v}]")
                 })
             }
@@ -99,10 +109,27 @@ impl Rule {
                 }
             }
             Rule::LeadingCoefficient => (x == 0.0 || !x.is_finite()).then(|| {
-                format!("the leading denominator coefficient of `{a}` is {x}, which would lower the transfer function's order")
+                format!("the leading denominator coefficient of `{a}` is {}, which would lower the transfer function's order", shown(x))
             }),
         }
     }
+}
+
+/// A number as messages show it: as Rust prints it when that is short (`-50`, `0.0006`),
+/// in exponent form otherwise (`1e-80`, not 80 zeros).
+pub fn shown(x: f64) -> impl std::fmt::Display {
+    struct Shown(f64);
+    impl std::fmt::Display for Shown {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            let x = self.0;
+            if x == 0.0 || !x.is_finite() || (1e-4..1e16).contains(&x.abs()) {
+                write!(f, "{x}")
+            } else {
+                write!(f, "{x:e}")
+            }
+        }
+    }
+    Shown(x)
 }
 
 /// `None` when `keeps` (written as the rule holds, so that NaN, which compares false, breaks
@@ -244,7 +271,12 @@ mod tests {
         );
         assert!(one(Rule::Positive, 0.0).is_some());
         assert!(one(Rule::Positive, f64::NAN).is_some());
+        assert_eq!(shown(1e-80).to_string(), "1e-80");
+        assert_eq!(shown(-50.0).to_string(), "-50");
+        assert_eq!(shown(6e-4).to_string(), "0.0006");
         assert_eq!(one(Rule::NonNegative, 0.0), None);
+        assert_eq!(one(Rule::Normal, 1e-300), None);
+        assert!(one(Rule::Normal, 1e-310).is_some() && one(Rule::Normal, 0.0).is_some());
         assert!(one(Rule::NonNegative, -1e-300).is_some());
         let nu = Rule::Between(-1.0, 0.5);
         assert_eq!(one(nu, 0.3), None);

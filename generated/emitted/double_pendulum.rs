@@ -2121,6 +2121,17 @@ pub static LAYOUT: c::Layout = c::Layout {
             (115, Cow::Borrowed("body `lower` (line 12)")),
         ],
     ),
+    instance_owners: Cow::Borrowed(
+        &[
+            (0, Cow::Borrowed("body `upper` (line 11)")),
+            (1, Cow::Borrowed("body `lower` (line 12)")),
+            (2, Cow::Borrowed("joint `shoulder` (line 14)")),
+            (3, Cow::Borrowed("joint `elbow` (line 15)")),
+            (4, Cow::Borrowed("output `tip_x` (line 17)")),
+            (5, Cow::Borrowed("output `tip_z` (line 18)")),
+            (6, Cow::Borrowed("body `lower` (line 12)")),
+        ],
+    ),
 };
 /// The compiled kernels.
 #[derive(Clone, Copy, Debug, Default)]

@@ -409,7 +409,30 @@ impl<K: Kernels> Model for Assembled<K> {
                 refusal.message
             )));
         }
-        consistent_initial(self, t0)
+        // A value that is not finite at the start (a bearing started at its air gap, a force
+        // dividing by a zero distance) is named by its item, whichever step it broke.
+        let not_finite = |y: &[f64], yp: &[f64]| {
+            let culprit = self.culprit(t0, y, yp)?;
+            Some(format!(
+                "{culprit} computes a value that is not finite at the initial state"
+            ))
+        };
+        match consistent_initial(self, t0) {
+            Ok((y, yp)) => match not_finite(&y, &yp) {
+                Some(why) => Err(ModelError::new(why)),
+                None => Ok((y, yp)),
+            },
+            Err(e) => {
+                let mut y = vec![0.0; self.layout.n_unknowns()];
+                for (q, initial) in self.bodies() {
+                    y[q..q + 14].copy_from_slice(&self.data[initial..initial + 14]);
+                }
+                match not_finite(&y, &vec![0.0; y.len()]) {
+                    Some(why) => Err(ModelError::new(format!("{why} ({})", e.message))),
+                    None => Err(e),
+                }
+            }
+        }
     }
 
     fn n_outputs(&self) -> usize {
@@ -445,6 +468,23 @@ impl<K: Kernels> Model for Assembled<K> {
 
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         self.set_params(&[(name, value)])
+    }
+
+    /// The item of the first instance whose residual, else whose Jacobian outputs, are not all
+    /// finite.
+    fn culprit(&self, t: f64, y: &[f64], yp: &[f64]) -> Option<String> {
+        for which in [Which::Residual, Which::Jacobian] {
+            let mut first = None;
+            self.each(t, y, yp, which, |k, _, out| {
+                if first.is_none() && out.iter().any(|x| !x.is_finite()) {
+                    first = Some(k);
+                }
+            });
+            if let Some(k) = first {
+                return self.layout.instance_owner(k).map(String::from);
+            }
+        }
+        None
     }
 
     /// Sets every value, then recomputes the data and applies the layout's checks once, so
@@ -712,6 +752,7 @@ mod tests {
             states: 1..1,
             checks: vec![].into(),
             data_owners: vec![].into(),
+            instance_owners: vec![].into(),
         }
     }
 

@@ -269,7 +269,12 @@ impl<M: Model> Bdf<M> {
         self.model
             .residual(self.tn, &self.yy, &self.yp, &mut self.delta);
         if let Some(index) = self.delta.iter().position(|v| !v.is_finite()) {
-            return Err(IntegrateError::NonFiniteResidual { t: self.tn, index });
+            let culprit = self.model.culprit(self.tn, &self.yy, &self.yp);
+            return Err(IntegrateError::NonFiniteResidual {
+                t: self.tn,
+                index,
+                culprit,
+            });
         }
         Ok(())
     }
@@ -286,6 +291,7 @@ impl<M: Model> Bdf<M> {
                 t: self.tn,
                 row: pattern.row_idx()[k],
                 col,
+                culprit: self.model.culprit(self.tn, &self.yy, &self.yp),
             });
         }
         self.cjold = self.cj;

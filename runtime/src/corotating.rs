@@ -1179,6 +1179,13 @@ impl<M: Model> Model for CoRotating<M> {
         self.at.get_mut().times = [None; 4];
         self.inner.set_params(values)
     }
+
+    /// The wrapped model's, at the same state in its own unknowns.
+    fn culprit(&self, t: f64, y: &[f64], yp: &[f64]) -> Option<String> {
+        let (mut yi, mut ypi) = (vec![0.0; y.len()], vec![0.0; yp.len()]);
+        self.to_inner(t, y, yp, &mut yi, &mut ypi);
+        self.inner.culprit(t, &yi, &ypi)
+    }
 }
 
 #[cfg(test)]

@@ -61,6 +61,8 @@ pub enum IntegrateError {
         t: f64,
         /// The first equation with a non-finite value.
         index: usize,
+        /// The model's item that computed it, when the model can tell ([`Model::culprit`]).
+        culprit: Option<String>,
     },
     /// The Jacobian returned a NaN or an infinity.
     NonFiniteJacobian {
@@ -70,6 +72,8 @@ pub enum IntegrateError {
         row: usize,
         /// Column of the first non-finite entry.
         col: usize,
+        /// The model's item that computed it, when the model can tell ([`Model::culprit`]).
+        culprit: Option<String>,
     },
     /// The iteration matrix `∂F/∂y + c_j ∂F/∂y'` is singular.
     SingularJacobian {
@@ -119,16 +123,25 @@ impl fmt::Display for IntegrateError {
                 f,
                 "local error test failed repeatedly at t = {t} (h = {h:e})"
             ),
-            NonFiniteResidual { t, index } => {
+            NonFiniteResidual { t, index, culprit } => {
                 write!(
                     f,
                     "residual of equation {index} is NaN or infinite at t = {t}"
-                )
+                )?;
+                by(f, culprit)
             }
-            NonFiniteJacobian { t, row, col } => write!(
-                f,
-                "Jacobian entry ({row}, {col}) is NaN or infinite at t = {t}"
-            ),
+            NonFiniteJacobian {
+                t,
+                row,
+                col,
+                culprit,
+            } => {
+                write!(
+                    f,
+                    "Jacobian entry ({row}, {col}) is NaN or infinite at t = {t}"
+                )?;
+                by(f, culprit)
+            }
             SingularJacobian { t } => write!(
                 f,
                 "iteration matrix dF/dy + cj dF/dy' is singular at t = {t}: an equation may be \
@@ -168,5 +181,13 @@ impl From<ModelError> for IntegrateError {
 impl From<std::io::Error> for IntegrateError {
     fn from(e: std::io::Error) -> Self {
         IntegrateError::Sink(e)
+    }
+}
+
+/// ", computed by ITEM" when the item is known.
+fn by(f: &mut fmt::Formatter<'_>, culprit: &Option<String>) -> fmt::Result {
+    match culprit {
+        Some(item) => write!(f, ", computed by {item}"),
+        None => Ok(()),
     }
 }

@@ -244,6 +244,10 @@ impl<M: Model> Model for FiniteDifference<M> {
     fn set_params(&mut self, values: &[(&str, f64)]) -> Result<(), ParamError> {
         self.inner.set_params(values)
     }
+
+    fn culprit(&self, t: f64, y: &[f64], yp: &[f64]) -> Option<String> {
+        self.inner.culprit(t, y, yp)
+    }
 }
 
 #[cfg(test)]

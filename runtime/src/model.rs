@@ -121,6 +121,13 @@ pub trait Model {
             .iter()
             .try_for_each(|&(name, value)| self.set_param(name, value))
     }
+    /// Which of the model's items computes a value that is not finite at (`t`, `y`, `y'`),
+    /// as messages name it ("bearing `amb` (line 30)"): asked after a residual or Jacobian
+    /// came out NaN or infinite, so that the error names the element, not an equation.
+    /// Default: not known.
+    fn culprit(&self, _t: f64, _y: &[f64], _yp: &[f64]) -> Option<String> {
+        None
+    }
     /// What the model is in its own terms: its bodies, shafts, bearings and what each
     /// unknown belongs to ([`Description`]). Every compiled and interpreted model has one
     /// (the same value for both); a wrapper that changes the unknowns' values but not their
@@ -200,6 +207,9 @@ macro_rules! forward {
             }
             fn description(&self) -> Option<&Description> {
                 (**self).description()
+            }
+            fn culprit(&self, t: f64, y: &[f64], yp: &[f64]) -> Option<String> {
+                (**self).culprit(t, y, yp)
             }
         }
     };

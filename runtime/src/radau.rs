@@ -424,6 +424,7 @@ impl<M: Model> Radau<M> {
                     t: self.tn,
                     row: pattern.row_idx()[k],
                     col,
+                    culprit: self.model.culprit(self.tn, &self.y, &self.yp),
                 }
             })?;
         }
@@ -537,6 +538,7 @@ impl<M: Model> Radau<M> {
                     return Err(IntegrateError::NonFiniteResidual {
                         t: self.tn,
                         index: i,
+                        culprit: self.model.culprit(self.tn, &self.y, &self.yp),
                     });
                 }
                 if v.abs() > residual_norm {
@@ -751,7 +753,8 @@ impl<M: Model> Radau<M> {
             self.model
                 .residual(t, &self.stage_y, &self.stage_yp, &mut self.g[i]);
             if let Some(index) = self.g[i].iter().position(|v| !v.is_finite()) {
-                return Err(IntegrateError::NonFiniteResidual { t, index });
+                let culprit = self.model.culprit(t, &self.stage_y, &self.stage_yp);
+                return Err(IntegrateError::NonFiniteResidual { t, index, culprit });
             }
         }
         Ok(())
@@ -867,7 +870,12 @@ impl<M: Model> Radau<M> {
             self.model
                 .residual(self.tn, &self.stage_y, &self.yp, &mut self.g[0]);
             if let Some(index) = self.g[0].iter().position(|v| !v.is_finite()) {
-                return Err(IntegrateError::NonFiniteResidual { t: self.tn, index });
+                let culprit = self.model.culprit(self.tn, &self.stage_y, &self.yp);
+                return Err(IntegrateError::NonFiniteResidual {
+                    t: self.tn,
+                    index,
+                    culprit,
+                });
             }
             self.jp_times_v();
             for (e, r) in self.err.iter_mut().zip(&self.g[0]) {

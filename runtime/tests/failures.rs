@@ -75,7 +75,7 @@ fn nan_in_the_residual_is_caught_at_once_and_rows_are_kept_on_disk() {
     let mut sink = CsvSink::new(std::io::BufWriter::new(file));
     let mut integrator = Integrator::new(decay(1.0), 0.0, Options::default()).unwrap();
     let err = integrator.run(&times(), &mut sink, None).unwrap_err();
-    let IntegrateError::NonFiniteResidual { t, index } = err else {
+    let IntegrateError::NonFiniteResidual { t, index, .. } = err else {
         panic!("wrong error: {err}");
     };
     assert_eq!(index, 0);
@@ -198,7 +198,7 @@ fn nan_in_the_jacobian_is_reported_with_its_entry() {
     // tolerance instead; the Jacobian is re-evaluated as the step grows past t = 0.5.
     let (result, sol) = run(decay(4.0), Options::default());
     let err = result.unwrap_err();
-    let IntegrateError::NonFiniteJacobian { t, row, col } = err else {
+    let IntegrateError::NonFiniteJacobian { t, row, col, .. } = err else {
         panic!("wrong error: {err}");
     };
     assert_eq!((row, col), (0, 0));
@@ -453,7 +453,7 @@ fn radau_reports_the_failures_too() {
     let err = check(decay(1.0), Options::default(), |e| {
         matches!(e, IntegrateError::NonFiniteResidual { .. })
     });
-    let IntegrateError::NonFiniteResidual { t, index: 0 } = err else {
+    let IntegrateError::NonFiniteResidual { t, index: 0, .. } = err else {
         unreachable!()
     };
     assert!(t > 0.5);

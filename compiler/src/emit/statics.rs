@@ -229,7 +229,8 @@ struct_literal!(c::Layout {
     mu,
     states,
     checks,
-    data_owners
+    data_owners,
+    instance_owners
 });
 
 /// The contract's root module, as the `c::` of [`struct_literal`]'s paths.
@@ -242,6 +243,7 @@ impl Static for Rule {
         match *self {
             Rule::Positive => quote!(c::Rule::Positive),
             Rule::NonNegative => quote!(c::Rule::NonNegative),
+            Rule::Normal => quote!(c::Rule::Normal),
             Rule::Between(low, high) => {
                 let (low, high) = (low.tokens(), high.tokens());
                 quote!(c::Rule::Between(#low, #high))

@@ -122,5 +122,6 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
         states: dae.states.clone(),
         checks: dae.checks.clone().into(),
         data_owners: dae.data_owners.clone().into(),
+        instance_owners: dae.instance_owners.clone().into(),
     })
 }

@@ -63,6 +63,8 @@ struct Builder<'m> {
     owner: Text,
     /// The first data slot of each item's data, and the item.
     data_owners: Vec<(usize, Text)>,
+    /// The first instance of each item's instances, and the item.
+    instance_owners: Vec<(usize, Text)>,
     /// The instance of each bearing, by bearing index.
     bearing_instances: Vec<InstanceId>,
     /// What the description needs beyond the bodies, frames and instances.
@@ -151,6 +153,7 @@ impl<'m> Builder<'m> {
             checks: Vec::new(),
             owner: "the model".into(),
             data_owners: Vec::new(),
+            instance_owners: Vec::new(),
             bearing_instances: Vec::new(),
             notes: describe::Notes::default(),
             initial_rotation: HashMap::new(),
@@ -181,6 +184,21 @@ impl<'m> Builder<'m> {
         }
         self.data.outputs.extend_from_slice(values);
         first
+    }
+
+    /// Starts lowering the item `owner` (as messages name it): the data slots and instances
+    /// added from here on are its.
+    fn begin(&mut self, owner: Text) {
+        let first = self.instances.len();
+        if self
+            .instance_owners
+            .last()
+            .is_some_and(|(k, _)| *k == first)
+        {
+            self.instance_owners.pop();
+        }
+        self.instance_owners.push((first, owner.clone()));
+        self.owner = owner;
     }
 
     /// An item as messages name it: "mount `base` (line 30)".
@@ -232,45 +250,45 @@ impl<'m> Builder<'m> {
             .cv([0.0, 0.0, -9.81]),
         };
         for (i, item) in items(self.model, ItemKind::Frame).enumerate() {
-            self.owner = self.label(item);
+            self.begin(self.label(item));
             self.frame(i, item)?;
         }
         for (i, item) in items(self.model, ItemKind::Body).enumerate() {
-            self.owner = self.label(item);
+            self.begin(self.label(item));
             self.body(i, item, gravity)?;
         }
         for (i, item) in items(self.model, ItemKind::Shaft).enumerate() {
-            self.owner = self.label(item);
+            self.begin(self.label(item));
             self.shaft(i, item, gravity)?;
         }
         for joint in &self.model.joints {
-            self.owner = self.label_of(&joint.name);
+            self.begin(self.label_of(&joint.name));
             self.joint(joint.kind, &joint.name, &joint.a, &joint.b)?;
         }
         for link in &self.model.links {
-            self.owner = self.label_of(&link.name);
+            self.begin(self.label_of(&link.name));
             self.link(link)?;
         }
         for (i, item) in items(self.model, ItemKind::Bearing).enumerate() {
-            self.owner = self.label(item);
+            self.begin(self.label(item));
             self.bearing(i, item)?;
         }
         for load in &self.model.loads {
             if load.kind == ItemKind::Unbalance {
-                self.owner = self.label_of(&load.name);
+                self.begin(self.label_of(&load.name));
                 self.unbalance(load)?;
             }
         }
         for item in items(self.model, ItemKind::Force).chain(items(self.model, ItemKind::Torque)) {
-            self.owner = self.label(item);
+            self.begin(self.label(item));
             self.load(item)?;
         }
         for item in items(self.model, ItemKind::Output) {
-            self.owner = self.label(item);
+            self.begin(self.label(item));
             self.output(item)?;
         }
         for ruled in &self.model.ruled {
-            self.owner = format!("{} (line {})", ruled.item, self.model.line(ruled.span)).into();
+            self.begin(format!("{} (line {})", ruled.item, self.model.line(ruled.span)).into());
             self.ruled_value(ruled)?;
         }
         Ok(())
@@ -314,6 +332,19 @@ impl<'m> Builder<'m> {
         if values.iter().all(|&v| self.data.dag.as_const(v).is_some()) {
             return;
         }
+        self.check_derived(rule, item, line, fields, values);
+    }
+
+    /// Adds a check of `values`, constants too: values the lowering derives, which the checker
+    /// has not seen (a section's area).
+    fn check_derived(
+        &mut self,
+        rule: Rule,
+        item: String,
+        line: usize,
+        fields: Vec<Text>,
+        values: &[ExprId],
+    ) {
         let params = self
             .data
             .dag
@@ -385,6 +416,7 @@ impl<'m> Builder<'m> {
             states,
             checks: self.checks,
             data_owners: self.data_owners,
+            instance_owners: self.instance_owners,
         })
     }
 

@@ -807,6 +807,15 @@ impl Builder<'_> {
 
     /// A circular section (outer `d`, inner `di`): A = π(d² − d_i²)/4, I = π(d⁴ − d_i⁴)/64
     /// about both axes, J = 2I; κ given or Cowper's.
+    /// Checks that a circular section's area and second moment of area are normal floats: a
+    /// section so thin that π d⁴/64 underflows has lost its stiffness to round-off.
+    fn check_section(&mut self, item: String, line: usize, sec: &Section) {
+        for (field, value) in [("area", sec.area), ("Iy", sec.iy)] {
+            let fields = vec![field.into()];
+            self.check_derived(Rule::Normal, item.clone(), line, fields, &[value]);
+        }
+    }
+
     fn circle_section(
         &mut self,
         d: ExprId,
@@ -1006,7 +1015,10 @@ impl Builder<'_> {
                             Some(x) => x,
                             None => self.data.dag.constant(0.0),
                         };
-                        self.circle_section(d, di, m.nu, kappa)
+                        let sec = self.circle_section(d, di, m.nu, kappa);
+                        let name = format!("beam `{}`", link.name);
+                        self.check_section(name, self.model.line(item.span), &sec);
+                        sec
                     }
                     None => {
                         let get = |b: &mut Self, n: &str| {
@@ -1161,6 +1173,9 @@ impl Builder<'_> {
                 .ok_or_else(|| internal("a section without a diameter"))?;
             let di = self.scalar_of(&sf, "inner_diameter")?.unwrap_or(zero);
             let sec = self.circle_section(d, di, m.nu, kappa);
+            let shaft = item.name.as_ref().map_or("", |n| n.text.as_str());
+            let name = format!("section {} of shaft `{shaft}`", notes.sections.len() + 1);
+            self.check_section(name, self.model.line(block.span), &sec);
             let elements_here = match self.scalar_of(&sf, "elements")? {
                 Some(n) => self.value_at_defaults(n).round() as usize,
                 None => return Err(internal("a section without `elements`")),
