@@ -40,6 +40,26 @@ fn parse_pair(text: &str, form: &str) -> Result<[f64; 2], String> {
     }
 }
 
+/// Checks `--rtol`: a positive number no smaller than [`mbd_runtime::MIN_RTOL`], which the
+/// error explains (the unknowns' own rounding errors would exceed such a tolerance).
+pub fn check_rtol(rtol: f64) -> Result<(), String> {
+    if !(rtol > 0.0 && rtol.is_finite()) {
+        return Err(format!("--rtol must be positive, got {rtol}"));
+    }
+    if rtol < mbd_runtime::MIN_RTOL {
+        return Err(format!(
+            "--rtol {rtol:e} asks for more than double precision can give: an unknown is \
+             computed to a few ulps of its value at best, and a relative tolerance below \
+             about a hundred ulps, {:.1e} (100 ε), is beneath the rounding errors of the \
+             unknowns themselves, so the steps would shrink until the run fails; use --rtol \
+             {:.1e} or more",
+            mbd_runtime::MIN_RTOL,
+            mbd_runtime::MIN_RTOL
+        ));
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -16,7 +16,7 @@ use mbd_runtime::{
 };
 
 use crate::error::Error;
-use crate::flags::{parse_assignment, parse_costs, parse_range};
+use crate::flags::{check_rtol, parse_assignment, parse_costs, parse_range};
 use crate::integration::{Choices, Frame, Lu, MethodArg, Plan, Traits, co_rotating};
 use crate::models::load;
 use crate::plot;
@@ -38,7 +38,8 @@ pub struct Args {
     /// unknown name gives an error that lists the model's params.
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
     pub set: Vec<(String, f64)>,
-    /// Relative tolerance of the integrator's local error test.
+    /// Relative tolerance of the integrator's local error test (at least 2.2e-14, 100 ε: below
+    /// that the unknowns' own rounding errors exceed it, and the run is refused).
     #[arg(long, value_name = "R", default_value = "1e-6")]
     pub rtol: f64,
     /// Absolute tolerance of the integrator's local error test (all unknowns, but the
@@ -131,6 +132,7 @@ const MAX_ROWS: f64 = 1e8;
 /// `mbd simulate`.
 pub fn run(args: &Args) -> Result<(), Error> {
     let times = output_times(args.t_end, args.dt_out).map_err(Error::Usage)?;
+    check_rtol(args.rtol).map_err(Error::Usage)?;
     let (name, mut model) = load(&args.model)?;
     for (param, value) in &args.set {
         model

@@ -6,7 +6,7 @@
 //! The method is described on [`crate::Method::Bdf`].
 
 use crate::Statistics;
-use crate::drive::{self, Rows, Stepping, Weights};
+use crate::drive::{self, RoundOff, Rows, Stepping, Weights};
 use crate::error::{IntegrateError, Unknown};
 use crate::linear::{LinearError, LinearSolver};
 use crate::model::Model;
@@ -44,6 +44,9 @@ pub(crate) struct Bdf<M: Model> {
     rows: Rows,
     lin: Box<dyn LinearSolver>,
     jac_values: Vec<f64>,
+    /// The round-off of the algebraic unknowns' Newton corrections at the last
+    /// factorisation ([`RoundOff`]).
+    round_off: RoundOff,
     /// Polishing is on and the model has algebraic unknowns.
     polish: bool,
     /// The iteration matrix was evaluated during the current step attempt.
@@ -83,7 +86,7 @@ pub(crate) struct Bdf<M: Model> {
     cjratio: f64,
     ss: f64,
     oldnrm: f64,
-    /// The last corrector correction's norm.
+    /// The last corrector correction's WRMS norm (without the round-off floors), for polishing.
     lastnrm: f64,
     err_k: f64,
     err_km1: f64,
@@ -139,6 +142,7 @@ impl<M: Model> Bdf<M> {
             rows,
             lin,
             jac_values: vec![0.0; nnz],
+            round_off: RoundOff::new(n),
             polish,
             jac_this_step: false,
             phi,
@@ -252,6 +256,21 @@ impl<M: Model> Bdf<M> {
         (s / self.n.max(1) as f64).sqrt()
     }
 
+    /// The Newton convergence norm of a correction `v`: [`Bdf::wrms`], but a correction of an
+    /// algebraic unknown counts only by how far it exceeds its round-off ([`RoundOff`]), which no
+    /// iteration can reduce.
+    fn newton_norm(&self, v: &[f64]) -> f64 {
+        let alg = self.hh.abs().min(1.0);
+        let s: f64 = v
+            .iter()
+            .zip(&self.weights.ewt)
+            .zip(&self.differential)
+            .zip(&self.round_off.floor)
+            .map(|(((x, w), d), floor)| drive::newton_term(*x, *w, *d, *floor, alg).powi(2))
+            .sum();
+        (s / self.n.max(1) as f64).sqrt()
+    }
+
     /// WRMS norm of `v` over the differential unknowns (divided by `n`, as IDA's masked norm).
     fn wrms_differential(&self, v: &[f64]) -> f64 {
         let s: f64 = v
@@ -293,10 +312,18 @@ impl<M: Model> Bdf<M> {
         self.cjratio = 1.0;
         self.ss = 20.0;
         self.stats.factorizations += 1;
-        match self.lin.factor(&self.jac_values) {
-            Ok(()) => Ok(Ok(())),
-            Err(_) => Ok(Err(Failure::Singular)),
+        if self.lin.factor(&self.jac_values).is_err() {
+            return Ok(Err(Failure::Singular));
         }
+        // J = ∂F/∂y + c_j ∂F/∂y' and y' = y'⁽⁰⁾ + c_j (y − y⁽⁰⁾): the ulps of y reach the
+        // residual through both parts, as |J| |y|.
+        self.round_off.estimate(
+            self.model.pattern(),
+            (&self.jac_values, &self.yy),
+            None,
+            &mut *self.lin,
+        );
+        Ok(Ok(()))
     }
 
     /// First-step setup: step size, consistency check, initial Jacobian.
@@ -353,7 +380,7 @@ impl<M: Model> Bdf<M> {
                 return Err(IntegrateError::SingularJacobian { t: self.tn });
             }
             // The correction must be well inside the Newton tolerance of the first step.
-            if self.wrms(&self.delta) > self.bdf.newton_tolerance {
+            if self.newton_norm(&self.delta) > self.bdf.newton_tolerance {
                 return Err(IntegrateError::InconsistentInitialValues {
                     residual_norm,
                     worst_equation,
@@ -627,8 +654,11 @@ impl<M: Model> Bdf<M> {
                 self.ee[i] -= d;
                 self.yp[i] -= cj * d;
             }
-            let delnrm = self.wrms(&self.delta);
-            self.lastnrm = delnrm;
+            let delnrm = self.newton_norm(&self.delta);
+            if self.polish {
+                // Polishing goes below the round-off floors, and measures in the plain norm.
+                self.lastnrm = self.wrms(&self.delta);
+            }
             if !delnrm.is_finite() {
                 return Ok(Err(Failure::Newton {
                     worst: self.worst_correction(),

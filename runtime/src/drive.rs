@@ -4,7 +4,10 @@
 
 use std::ops::Range;
 
+use mbd_contract::CscPattern;
+
 use crate::error::{IntegrateError, Unknown};
+use crate::linear::LinearSolver;
 use crate::model::Model;
 use crate::options::{Options, Tolerance};
 use crate::output::{Header, Progress, Sink};
@@ -97,6 +100,99 @@ impl Weights {
             *w = 1.0 / (rtol * size + atol_scale * atol.get(i));
         }
     }
+}
+
+/// How many times its estimated round-off a Newton correction may be and still count as zero
+/// ([`RoundOff`]). The estimate is of one evaluation's rounding; iterations that had stalled
+/// on round-off were measured at 1 to 1.5 times it (a Jeffcott rotor pinned at both ends, at
+/// rtol 1e-9 and atol 1e-14).
+const ROUND_OFF_MARGIN: f64 = 4.0;
+
+/// The round-off floor of the Newton corrections: how large a correction the rounding errors
+/// of one residual evaluation ask for, unknown by unknown, through the factorised iteration
+/// matrix. In the Newton convergence norm a correction counts only by how far it exceeds
+/// [`ROUND_OFF_MARGIN`] times its floor ([`newton_term`]).
+///
+/// Why: a residual `F(t, y, y')` is evaluated with errors of a few ulps of its terms, which
+/// the first-order terms `Σⱼ |∂F/∂yⱼ| |yⱼ| + |∂F/∂y'ⱼ| |y'ⱼ|` measure, and the Newton
+/// correction of such a residual is noise that no iteration can reduce. The tolerances
+/// expect an unknown's noise to be a few ulps of its own value (which `rtol ≥ 100 ε` covers),
+/// but the noise comes from the largest terms it is computed from:
+///
+/// * a constraint `Φ(q) = 0` holds to the ulps of the positions `q`, and the index-2
+///   multiplier that enforces it answers with `ulp(q)` over the step size; the velocities'
+///   ulps come back in the force multipliers times a mass over the step size. Weighted by the
+///   step size (the index-2 scaling), that is `ulp(q)`- and `m ulp(v)`-sized at any step;
+/// * a stiff spring's force `k (x_b − x_a)` between points at 0.3 m carries `k ulp(0.3)`, and
+///   a light node's velocity, at rest, its `h k ulp(0.3)/m`.
+///
+/// With an absolute tolerance near round-off (1e-14 m) for every unknown, such noise exceeds
+/// what the convergence test asks: the iteration stalls, the step is cut, and the run stops
+/// with "Newton iteration diverged" at a step far below anything the motion needs.
+#[derive(Debug, Clone)]
+pub(crate) struct RoundOff {
+    /// The residual's round-off, then its correction, with the rows' signs as they are.
+    coherent: Vec<f64>,
+    /// The same with alternating signs (so that no cancellation hides the noise).
+    alternating: Vec<f64>,
+    /// The floor per unknown: [`ROUND_OFF_MARGIN`] times the larger of the two corrections
+    /// (0 before the first estimate).
+    pub(crate) floor: Vec<f64>,
+}
+
+impl RoundOff {
+    pub(crate) fn new(n: usize) -> Self {
+        Self {
+            coherent: vec![0.0; n],
+            alternating: vec![0.0; n],
+            floor: vec![0.0; n],
+        }
+    }
+
+    /// The floors for the matrices `a` and `b` of `pattern` (the latter optional) at `u` and
+    /// `v`: the round-off `ε Σⱼ (|aᵢⱼ| |uⱼ| + |bᵢⱼ| |vⱼ|)` of each row solved with `solver`'s
+    /// last factorisation (floors of 0 if that fails). Does not allocate.
+    pub(crate) fn estimate(
+        &mut self,
+        pattern: &CscPattern,
+        (a, u): (&[f64], &[f64]),
+        b: Option<(&[f64], &[f64])>,
+        solver: &mut dyn LinearSolver,
+    ) {
+        self.coherent.fill(0.0);
+        let rows = pattern.row_idx();
+        for (col, &uj) in u.iter().enumerate() {
+            let vj = b.map_or(0.0, |(_, v)| v[col].abs());
+            for k in pattern.col_range(col) {
+                let mut term = a[k].abs() * uj.abs();
+                if let Some((b, _)) = b {
+                    term += b[k].abs() * vj;
+                }
+                self.coherent[rows[k]] += UROUND * term;
+            }
+        }
+        for (i, (alt, r)) in self.alternating.iter_mut().zip(&self.coherent).enumerate() {
+            *alt = if i % 2 == 0 { *r } else { -r };
+        }
+        let solved =
+            solver.solve(&mut self.coherent).is_ok() && solver.solve(&mut self.alternating).is_ok();
+        let corrections = self.coherent.iter().zip(&self.alternating);
+        for (floor, (x, y)) in self.floor.iter_mut().zip(corrections) {
+            *floor = if solved {
+                ROUND_OFF_MARGIN * x.abs().max(y.abs())
+            } else {
+                0.0
+            };
+        }
+    }
+}
+
+/// The weighted size of a Newton correction `x` of an unknown with weight `w` in the
+/// convergence norm: the part of `|x|` above its round-off `floor` ([`RoundOff`]) times `w`,
+/// and for an algebraic unknown also times the index-2 scale `alg = min(1, h)`.
+pub(crate) fn newton_term(x: f64, w: f64, differential: bool, floor: f64, alg: f64) -> f64 {
+    let above = (x.abs() - floor).max(0.0) * w;
+    if differential { above } else { above * alg }
 }
 
 /// IDA's first step: `0.001·|t_out − t₀|`, reduced so that `‖h y'₀‖_WRMS ≤ 0.5` over the

@@ -73,6 +73,7 @@ pub use mbd_contract::include_model;
 pub use mbd_contract::{CscPattern, Description, LayoutError, ParamError, PatternError};
 pub use model::{Model, ModelError};
 pub use options::{
-    BdfOptions, Method, Options, RadauCosts, RadauOptionError, RadauOptions, Tolerance,
+    BdfOptions, MIN_RTOL, Method, Options, RadauCosts, RadauOptionError, RadauOptions, Tolerance,
+    check_rtol,
 };
 pub use output::{CsvSink, Header, NullSink, Progress, Sink, Solution};

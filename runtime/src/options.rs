@@ -46,6 +46,30 @@ impl Tolerance {
     }
 }
 
+/// The smallest relative tolerance the integrators accept: 100 ε ≈ 2.2e-14 (ε the unit
+/// round-off of `f64`).
+///
+/// An unknown is computed to a few ulps of its value at best, and to more where it comes from
+/// larger terms; a relative tolerance below about a hundred ulps asks the error test for less
+/// than the rounding errors of the unknowns themselves, and the steps shrink until the run
+/// fails. (RADAU5 refuses `rtol ≤ 10 ε`; CVODE and IDA stop with "too much accuracy
+/// requested" once `ε ‖y‖` exceeds the tolerance.)
+pub const MIN_RTOL: f64 = 100.0 * f64::EPSILON;
+
+/// Whether `rtol` is a relative tolerance the integrators can reach (finite, at least
+/// [`MIN_RTOL`]); the reason if not.
+pub fn check_rtol(rtol: f64) -> Result<(), String> {
+    if rtol.is_finite() && rtol >= MIN_RTOL {
+        return Ok(());
+    }
+    Err(format!(
+        "rtol must be a number of at least {MIN_RTOL:.1e} (100 ε, ε = {:.1e} the unit \
+         round-off of f64), got {rtol}: below that the unknowns' own rounding errors exceed \
+         what the error test asks, and the steps would shrink until the run fails",
+        f64::EPSILON
+    ))
+}
+
 /// The integration method of an [`crate::Integrator`], with the options that only it reads.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Method {
@@ -105,6 +129,13 @@ pub enum Method {
     ///   [`crate::Model::differential`]) are weighted by `min(1, h)`: index-2 multipliers absorb the
     ///   round-off `ε c_j |y|` of `y'`, which otherwise stalls Newton at small steps and tight
     ///   absolute tolerances (the scaling RADAU5 applies to index-2 variables).
+    /// * A correction counts in the Newton convergence norm only by how far it exceeds its
+    ///   round-off: the correction that the rounding errors of one residual evaluation ask
+    ///   for (`ε Σⱼ |Jᵢⱼ| |yⱼ|` per row, solved with the iteration matrix at each
+    ///   factorisation), times 4. At tolerances near round-off the multipliers, and the
+    ///   velocities of light bodies on stiff springs, have more noise than their absolute
+    ///   tolerance, and without the floor the iteration stalls on it (IDA and RADAU5 leave
+    ///   that to the user's choice of tolerances).
     /// * Polishing (step 6) is not in IDA, which leaves the corrector at its convergence test.
     /// * A NaN or infinity from the residual or the Jacobian stops the run at once with
     ///   [`crate::IntegrateError::NonFiniteResidual`] / [`crate::IntegrateError::NonFiniteJacobian`] (IDA
@@ -149,7 +180,8 @@ pub enum Method {
     ///   steps and 562 Newton failures, against 1556 and 719 with `J` at `tₙ`). Convergence and the early rejection of slow iterations follow RADAU5 (rate
     ///   `θ`, stop when `θ/(1−θ)·‖ΔZ‖ ≤ κ`, `κ = max(10ε/rtol', min(0.03, √rtol'))`, at most 7
     ///   iterations); the norm is the WRMS norm over all `3n` increments with the algebraic
-    ///   unknowns weighted by `min(1, h)`, as the BDF integrator does.
+    ///   unknowns weighted by `min(1, h)`, each counted only above its round-off, as the BDF
+    ///   integrator does (see its departures from IDA).
     /// * **Error estimate** (RADAU5's, for `F = J_p y' − f`): `e = E₁⁻¹ J_p (y'ₙ + Σ dᵢ Zᵢ/h)`,
     ///   over the differential unknowns; on the first step and after a rejection, if `‖e‖ ≥ 1`,
     ///   refined once as `e = E₁⁻¹ (J_p (y'ₙ + Σ dᵢ Zᵢ/h) − F(tₙ, yₙ + e, y'ₙ))`. The estimate is
@@ -175,7 +207,7 @@ pub enum Method {
     /// contracts fast; the method pays off when its longer steps (it is not held back by
     /// lightly damped stiff modes, as BDF of orders 3–5 is) outweigh that.
     ///
-    /// The options used: `rtol` (which must exceed 10 ε, as RADAU5 requires), `atol`,
+    /// The options used: `rtol` (at least [`MIN_RTOL`], as for BDF; RADAU5 requires 10 ε), `atol`,
     /// `max_steps`, `h_init`, `h_max`, `h_min`, `t_stop`, `solver` (for `E₁`; `E₂` always
     /// uses the complex sparse LU), `check_initial`,
     /// `max_convergence_failures`, `max_error_test_failures` and its own [`RadauOptions`].
@@ -338,7 +370,7 @@ impl Default for RadauOptions {
 pub struct Options {
     /// The integration method and its own options (default [`Method::Bdf`]).
     pub method: Method,
-    /// Relative tolerance (default 1e-6).
+    /// Relative tolerance (default 1e-6); at least [`MIN_RTOL`].
     pub rtol: f64,
     /// Absolute tolerance (default 1e-8 for all unknowns). Must be positive.
     pub atol: Tolerance,
@@ -421,9 +453,7 @@ impl Options {
 
     /// Checks the options against a model of `n` unknowns.
     pub(crate) fn validate(&self, n: usize) -> Result<(), String> {
-        if !(self.rtol.is_finite() && self.rtol >= 0.0) {
-            return Err(format!("rtol must be finite and >= 0, got {}", self.rtol));
-        }
+        check_rtol(self.rtol)?;
         match &self.atol {
             Tolerance::Scalar(a) if !(a.is_finite() && *a > 0.0) => {
                 return Err(format!("atol must be finite and > 0, got {a}"));

@@ -8,7 +8,7 @@
 use faer::c64 as Complex;
 
 use crate::Statistics;
-use crate::drive::{self, Rows, Stepping, Weights};
+use crate::drive::{self, RoundOff, Rows, Stepping, Weights};
 use crate::error::{IntegrateError, Unknown};
 use crate::linear::{ComplexSparseLu, LinearError, LinearSolver, SparseLu, SparseLuKind};
 use crate::model::Model;
@@ -200,6 +200,9 @@ pub(crate) struct Radau<M: Model> {
     jacobian_fresh: bool,
     /// The step size `E₁`, `E₂` are factorised for (NaN: none).
     factored_h: f64,
+    /// The round-off of the algebraic unknowns' Newton corrections at the last
+    /// factorisation ([`RoundOff`]).
+    round_off: RoundOff,
 
     t0: f64,
     tn: f64,
@@ -258,13 +261,6 @@ impl<M: Model> Radau<M> {
         radau: RadauOptions,
     ) -> Result<Self, IntegrateError> {
         drive::check_inputs(&model, t0, y0, yp0, &options)?;
-        if options.rtol <= 10.0 * UROUND {
-            // RADAU5 refuses these too: its map of the tolerances (below) needs rtol > 0.
-            return Err(IntegrateError::InvalidInput(format!(
-                "Radau IIA needs rtol > 1e-15 (10 ε), got {}",
-                options.rtol
-            )));
-        }
         let n = model.n_unknowns();
         let pattern = model.pattern();
         let build_error = |e| match e {
@@ -300,6 +296,7 @@ impl<M: Model> Radau<M> {
             have_jacobian: false,
             jacobian_fresh: false,
             factored_h: f64::NAN,
+            round_off: RoundOff::new(n),
             t0,
             tn: t0,
             y: y0.to_vec(),
@@ -391,17 +388,19 @@ impl<M: Model> Radau<M> {
         drive::unknown(&self.rows.unknown_names, index)
     }
 
-    /// WRMS norm of the three increments `v` (algebraic unknowns weighted by `min(1, h)`).
-    fn norm3(&self, v: &[Vec<f64>; 3]) -> f64 {
+    /// The Newton convergence norm of the corrections `v` of one stage (`v.len() == 1`) or of
+    /// all three: WRMS, the algebraic unknowns weighted by `min(1, h)` and counted only by how
+    /// far they exceed their round-off ([`RoundOff`]), which no iteration can reduce.
+    fn newton_norm(&self, v: &[Vec<f64>]) -> f64 {
         let alg = self.h.abs().min(1.0);
         let mut s = 0.0;
         for vi in v {
-            for ((x, w), d) in vi.iter().zip(&self.weights.ewt).zip(&self.differential) {
-                let e = if *d { x * w } else { x * w * alg };
-                s += e * e;
+            let weights = self.weights.ewt.iter().zip(&self.differential);
+            for ((x, (w, d)), floor) in vi.iter().zip(weights).zip(&self.round_off.floor) {
+                s += drive::newton_term(*x, *w, *d, *floor, alg).powi(2);
             }
         }
-        (s / (3 * self.n).max(1) as f64).sqrt()
+        (s / (v.len() * self.n).max(1) as f64).sqrt()
     }
 
     /// Evaluates `J_y` and `J_p` (from one evaluation of the model's parts, or two of
@@ -496,6 +495,14 @@ impl<M: Model> Radau<M> {
             .factor(&self.e2_re, &self.e2_im)
             .map_err(|_| Failure::Singular)?;
         self.factored_h = h;
+        // The stages' residuals at yₙ + Zᵢ and Y'ᵢ = W Z/h: the ulps of y and of the
+        // increments' derivatives, through E₁ (whose inverse stands for the stages').
+        self.round_off.estimate(
+            self.model.pattern(),
+            (&self.jy, &self.y),
+            Some((&self.jp, &self.yp)),
+            &mut *self.real_lu,
+        );
         Ok(())
     }
 
@@ -549,15 +556,7 @@ impl<M: Model> Radau<M> {
                 }
                 // The correction at the first step's E₁ must be inside the Newton tolerance
                 // of BDF's first step (0.33), as for the BDF integrator.
-                let alg = self.h.min(1.0);
-                let s: f64 = self.g[0]
-                    .iter()
-                    .zip(&self.weights.ewt)
-                    .zip(&self.differential)
-                    .map(|((x, w), d)| if *d { x * w } else { x * w * alg })
-                    .map(|e| e * e)
-                    .sum();
-                if (s / self.n.max(1) as f64).sqrt() > 0.33 {
+                if self.newton_norm(&self.g[..1]) > 0.33 {
                     return Err(IntegrateError::InconsistentInitialValues {
                         residual_norm,
                         worst_equation,
@@ -793,7 +792,7 @@ impl<M: Model> Radau<M> {
                 *g2 = t[2][0] * a + t[2][1] * b + t[2][2] * c;
             }
             // g now holds the corrections ΔZ.
-            let dyno = self.norm3(&self.g);
+            let dyno = self.newton_norm(&self.g);
             if newt > 1 && newt < NEWTON_ITERATIONS {
                 let thq = dyno / dyno_old;
                 self.theta = if newt == 2 {

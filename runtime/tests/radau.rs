@@ -121,19 +121,32 @@ fn output_before_the_first_step_is_the_initial_value() {
 
 #[test]
 fn a_relative_tolerance_at_round_off_is_refused() {
-    // RADAU5's tolerance map rtol' = 0.1 rtol^(2/3), atol' = atol rtol'/rtol needs rtol > 0.
-    for rtol in [0.0, 1e-16] {
-        let err = Integrator::new(
-            common::oscillator(),
-            0.0,
-            radau(rtol, Tolerance::Scalar(1e-8)),
-        )
-        .unwrap_err();
-        assert!(
-            matches!(err, mbd_runtime::IntegrateError::InvalidInput(_)),
-            "{err}"
-        );
-        assert!(err.to_string().contains("rtol"), "{err}");
+    // Below 100 ε the unknowns' own rounding errors exceed the tolerance (and RADAU5's map
+    // rtol' = 0.1 rtol^(2/3), atol' = atol rtol'/rtol needs rtol > 0): both methods refuse it
+    // with the reason, and accept MIN_RTOL itself.
+    for method in [Method::radau5(), Method::bdf()] {
+        for rtol in [0.0, 1e-16, 2e-14, f64::NAN] {
+            let options = Options {
+                method,
+                ..radau(rtol, Tolerance::Scalar(1e-8))
+            };
+            let err = Integrator::new(common::oscillator(), 0.0, options).unwrap_err();
+            assert!(
+                matches!(err, mbd_runtime::IntegrateError::InvalidInput(_)),
+                "{err}"
+            );
+            let text = err.to_string();
+            assert!(
+                text.contains("rtol must be a number of at least 2.2e-14"),
+                "{text}"
+            );
+            assert!(text.contains("rounding errors exceed"), "{text}");
+        }
+        let options = Options {
+            method,
+            ..radau(mbd_runtime::MIN_RTOL, Tolerance::Scalar(1e-8))
+        };
+        assert!(Integrator::new(common::oscillator(), 0.0, options).is_ok());
     }
 }
 

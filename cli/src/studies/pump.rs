@@ -551,8 +551,8 @@ pub struct Args {
     /// unknowns: by what keeping them has cost, or by RADAU5's rules alone (for comparison).
     #[arg(long, value_enum, default_value_t = Renewal::Costs)]
     pub renewal: Renewal,
-    /// Relative tolerance of the integrator's local error test (Radau IIA needs more than
-    /// 1e-15).
+    /// Relative tolerance of the integrator's local error test (at least 2.2e-14, 100 ε:
+    /// below that the unknowns' own rounding errors exceed it).
     #[arg(long, value_name = "R", default_value_t = Settings::default().rtol)]
     pub rtol: f64,
     /// Absolute tolerance of the integrator's local error test, for every unknown but the
@@ -599,8 +599,9 @@ fn settings(args: &Args) -> Result<Settings, String> {
                 .into(),
         );
     }
+    crate::flags::check_rtol(args.rtol)?;
     let rate_atol = args.rate_atol.map(|value| ("--rate-atol", value));
-    let tolerances = [("--rtol", args.rtol), ("--atol", args.atol)];
+    let tolerances = [("--atol", args.atol)];
     for (flag, value) in tolerances.into_iter().chain(rate_atol) {
         if !(value > 0.0 && value.is_finite()) {
             return Err(format!("{flag} must be positive, got {value}"));
