@@ -1,5 +1,5 @@
 //! Why a command failed, by cause. A command returns one; `main` prints it after `error: ` and
-//! exits with 1 (clap's own usage errors exit with 2). Each message is complete: what failed,
+//! exits with 1 (130 for [`Error::Interrupted`]; clap's own usage errors exit with 2). Each message is complete: what failed,
 //! where, and what to do.
 
 use std::fmt;
@@ -28,6 +28,8 @@ pub enum Error {
     Run(String),
     /// Data the command cannot use: a CSV row that is no number, nothing to plot.
     Data(String),
+    /// Stopped by Ctrl-C: how far it got and what was kept (exit code 130).
+    Interrupted(String),
 }
 
 impl Error {
@@ -57,7 +59,8 @@ impl fmt::Display for Error {
             | Error::Diagnostics(m)
             | Error::Model(m)
             | Error::Run(m)
-            | Error::Data(m) => write!(f, "{m}"),
+            | Error::Data(m)
+            | Error::Interrupted(m) => write!(f, "{m}"),
             Error::Io {
                 action,
                 path,

@@ -3,13 +3,15 @@
 //! paper's studies (`studies`). What they share: the models they run (`models`), how a model
 //! is integrated and the choice from its description (`integration`), the flags' parsers
 //! (`flags`), the summaries' peak memory (`memory`), printing that survives a closed pipe (`stdout`),
-//! output files written whole (`files`), and why a command failed (`error`).
+//! output files written whole and input files read within limits (`files`), Ctrl-C
+//! (`interrupt`), and why a command failed (`error`).
 
 pub mod coefficients;
 pub mod error;
 pub mod files;
 pub mod flags;
 pub mod integration;
+pub mod interrupt;
 pub mod memory;
 pub mod models;
 pub mod plot;

@@ -92,6 +92,15 @@ fn main() -> ExitCode {
 }
 
 fn run(command: Command) -> ExitCode {
+    // The commands that run simulations stop them on Ctrl-C and say how far they got; the
+    // others keep Ctrl-C's default, which ends them at once.
+    if matches!(
+        command,
+        Command::Simulate(_) | Command::Study(_) | Command::Pump(_)
+    ) && let Err(e) = mbd_cli::interrupt::install()
+    {
+        eprintln!("warning: Ctrl-C will end the run without a report: {e}");
+    }
     match command {
         Command::Check { files, plain } => check(&files, plain),
         Command::Emit { file } => emit(&file),
@@ -108,6 +117,10 @@ fn run(command: Command) -> ExitCode {
 fn report(result: Result<(), mbd_cli::error::Error>) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(mbd_cli::error::Error::Interrupted(message)) => {
+            eprintln!("interrupted: {message}");
+            ExitCode::from(mbd_cli::interrupt::EXIT_CODE)
+        }
         Err(message) => {
             eprintln!("error: {message}");
             ExitCode::FAILURE

@@ -234,6 +234,26 @@ pub fn run(args: &Args) -> Result<(), Error> {
         Some(svg) if rows_written > 0 => draw_outputs(&out, svg, &name),
         _ => Ok(()),
     };
+    if let Err(IntegrateError::Stopped { t }) = result {
+        let kept = match last_row {
+            Some(last) => format!(
+                "{} keeps the {} written, t = 0 … {} (the header and whole rows)",
+                out.display(),
+                rows(rows_written),
+                short(last)
+            ),
+            None => format!("{} has the header only (no rows)", out.display()),
+        };
+        let plot_failed = match plotted {
+            Err(p) => format!("\nalso: {p}"),
+            Ok(()) => String::new(),
+        };
+        return Err(Error::Interrupted(format!(
+            "{name}: stopped by Ctrl-C at t = {} s of {} s; {kept}{plot_failed}",
+            short(t),
+            short(args.t_end)
+        )));
+    }
     if let Err(e) = result {
         let kept = match last_row {
             Some(t) => format!(
@@ -424,6 +444,11 @@ impl<S: Sink> Sink for Tracked<S> {
 
     fn finish(&mut self) -> std::io::Result<()> {
         self.inner.finish()
+    }
+
+    /// Ctrl-C stops the run between steps ([`crate::interrupt`]).
+    fn stop_requested(&mut self) -> bool {
+        crate::interrupt::requested()
     }
 }
 

@@ -467,6 +467,9 @@ fn run_inner<I: Stepping + ?Sized, S: Sink + ?Sized>(
     *integrator.run_steps() = 0;
     for &tout in times {
         while needs_step(integrator, tout)? {
+            if sink.stop_requested() {
+                return Err(IntegrateError::Stopped { t: integrator.tn() });
+            }
             let tn = integrator.step(tout)?;
             if let Some(p) = progress.as_mut() {
                 let fraction = if span > 0.0 {

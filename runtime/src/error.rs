@@ -90,6 +90,11 @@ pub enum IntegrateError {
     InvalidInput(String),
     /// The output sink failed (disk full, closed pipe...).
     Sink(std::io::Error),
+    /// The sink asked the run to stop ([`crate::Sink::stop_requested`]).
+    Stopped {
+        /// Time reached (last accepted step).
+        t: f64,
+    },
 }
 
 impl fmt::Display for IntegrateError {
@@ -145,6 +150,7 @@ impl fmt::Display for IntegrateError {
             Model(e) => write!(f, "{e}"),
             InvalidInput(s) => write!(f, "invalid input: {s}"),
             Sink(e) => write!(f, "writing output failed: {e}"),
+            Stopped { t } => write!(f, "stopped on request at t = {t}"),
         }
     }
 }

@@ -208,8 +208,9 @@ impl<M: Model> Integrator<M> {
 
     /// Integrates over the output times `times` (non-decreasing, none before `t₀`), handing
     /// `t, y, y', outputs` at each of them to `sink` as soon as it is known, and calling
-    /// `progress` after each accepted step. On failure the sink keeps every row produced
-    /// before it (and is finished), and the error is returned.
+    /// `progress` after each accepted step. Before each step it asks the sink whether to stop
+    /// ([`Sink::stop_requested`]: then [`IntegrateError::Stopped`]). On failure the sink keeps
+    /// every row produced before it (and is finished), and the error is returned.
     pub fn run<S: Sink + ?Sized>(
         &mut self,
         times: &[f64],

@@ -27,6 +27,14 @@ pub trait Sink {
     fn finish(&mut self) -> io::Result<()> {
         Ok(())
     }
+    /// Asked before every step: `true` stops the run where it is, with
+    /// [`crate::IntegrateError::Stopped`] (the rows written so far kept, and the sink
+    /// finished). The default never stops. This is how a program stops a run from outside
+    /// (on Ctrl-C, a deadline): its sink reads a flag that the program sets; the runtime
+    /// itself handles no signals.
+    fn stop_requested(&mut self) -> bool {
+        false
+    }
 }
 
 /// A sink that drops everything (benches, tests of the step loop).

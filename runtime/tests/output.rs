@@ -204,3 +204,51 @@ fn empty_models_run() {
         assert_eq!(sol.outputs, vec![vec![0.25], vec![1.0]], "{solver:?}");
     }
 }
+
+/// A sink that asks the run to stop once it has `limit` rows, and counts `finish` calls.
+struct StopAfter {
+    rows: Solution,
+    limit: usize,
+    finished: usize,
+}
+
+impl mbd_runtime::Sink for StopAfter {
+    fn begin(&mut self, header: mbd_runtime::Header<'_>) -> std::io::Result<()> {
+        self.rows.begin(header)
+    }
+    fn row(&mut self, t: f64, y: &[f64], yp: &[f64], outputs: &[f64]) -> std::io::Result<()> {
+        self.rows.row(t, y, yp, outputs)
+    }
+    fn finish(&mut self) -> std::io::Result<()> {
+        self.finished += 1;
+        Ok(())
+    }
+    fn stop_requested(&mut self) -> bool {
+        self.rows.len() >= self.limit
+    }
+}
+
+#[test]
+fn a_sink_can_stop_the_run_between_steps() {
+    let mut integrator = Integrator::new(common::oscillator(), 0.0, Options::default()).unwrap();
+    let times = common::linspace(0.0, 10.0, 101);
+    let mut sink = StopAfter {
+        rows: Solution::new(),
+        limit: 5,
+        finished: 0,
+    };
+    let err = integrator.run(&times, &mut sink, None).unwrap_err();
+    let mbd_runtime::IntegrateError::Stopped { t } = err else {
+        panic!("{err}")
+    };
+    // Asked before each step: the run stops at the first step after the fifth row, with the
+    // rows it wrote and the sink finished once.
+    assert_eq!(sink.rows.len(), 5);
+    assert_eq!(t, integrator.t());
+    assert!(t >= times[4] && t < times[5], "t = {t}");
+    assert_eq!(sink.finished, 1);
+    assert!(
+        err.to_string().contains("stopped on request at t = "),
+        "{err}"
+    );
+}

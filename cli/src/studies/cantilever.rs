@@ -47,6 +47,7 @@
 //! midline (r_max + r_min)/2 per whirl period, which equals the forward amplitude A when the
 //! two amplitudes are constant over a period, and the naive per-period maxima.
 
+use crate::interrupt::Watched;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -248,10 +249,12 @@ pub fn strike(spin: f64, settings: &Settings) -> Result<Strike, String> {
     let started = Instant::now();
     let mut integrator = Integrator::new(model, 0.0, options)
         .map_err(|e| format!("{MODEL} at {spin} rev/s: cannot start: {e}"))?;
-    let mut solution = Solution::new();
+    // Ctrl-C stops the run (crate::interrupt); the study then reports where.
+    let mut watched = Watched(Solution::new());
     integrator
-        .run(&times, &mut solution, None)
+        .run(&times, &mut watched, None)
         .map_err(|e| format!("{MODEL} at {spin} rev/s: {e}"))?;
+    let solution = watched.0;
     let column = |i: usize| -> Vec<f64> { solution.outputs.iter().map(|row| row[i]).collect() };
     Ok(Strike {
         spin,

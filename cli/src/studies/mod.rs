@@ -62,5 +62,8 @@ pub fn run(args: &Args) -> Result<(), crate::error::Error> {
         Study::Sdof(output) => sdof::command(output),
         Study::Cantilever(args) => cantilever::command(args),
     }
-    .map_err(crate::error::Error::Run)
+    .map_err(|e| match crate::interrupt::requested() {
+        true => crate::error::Error::Interrupted(format!("the study was stopped by Ctrl-C: {e}")),
+        false => crate::error::Error::Run(e),
+    })
 }

@@ -23,6 +23,7 @@ use mbd_runtime::{
 use crate::error::Error;
 pub use crate::integration::{Frame, Lu, MethodArg};
 use crate::integration::{ROTOR_RADAU, co_rotating};
+use crate::interrupt::{self, Watched};
 use crate::plot::{self, Layout, Table};
 
 /// One deck motion.
@@ -301,7 +302,7 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     let csv = settings.out.join(format!("pump_{}.csv", case.name));
     let file =
         std::fs::File::create(&csv).map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
-    let mut sink = CsvSink::new(std::io::BufWriter::new(file)).flush_every(200);
+    let mut sink = Watched(CsvSink::new(std::io::BufWriter::new(file)).flush_every(200));
     crate::models::write_units(&*m, &csv)?;
     let options = options(settings, &*m);
     let start = Instant::now();
@@ -402,6 +403,25 @@ pub fn run(settings: &Settings) -> Result<Report, String> {
             .collect()
     });
     let cases = results.into_iter().collect::<Result<Vec<_>, String>>()?;
+    if interrupt::requested() {
+        // Ctrl-C: no figures; each case's rows are in its CSV file.
+        let kept: Vec<String> = cases
+            .iter()
+            .map(|c| {
+                format!(
+                    "{} reached t = {:.3} s, {} keeps its {} rows",
+                    c.case.name,
+                    c.t,
+                    c.csv.display(),
+                    c.table.rows()
+                )
+            })
+            .collect();
+        return Err(format!(
+            "the pump study was stopped by Ctrl-C before its figures: {}",
+            kept.join("; ")
+        ));
+    }
     let mut figures = Vec::new();
     let tables: Vec<&Table> = cases.iter().map(|c| &c.table).collect();
     let rows = tables.iter().map(|t| t.rows()).min().unwrap_or(0);
@@ -642,7 +662,10 @@ fn settings(args: &Args) -> Result<Settings, String> {
 /// Runs `mbd pump`.
 pub fn command(args: &Args) -> Result<(), Error> {
     let settings = settings(args).map_err(Error::Usage)?;
-    let report = run(&settings).map_err(Error::Run)?;
+    let report = run(&settings).map_err(|e| match interrupt::requested() {
+        true => Error::Interrupted(e),
+        false => Error::Run(e),
+    })?;
     crate::stdout::say_text(&table(&report));
     crate::say!(
         "figures: {}",

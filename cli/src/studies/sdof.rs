@@ -31,6 +31,7 @@
 //! |k_b − mω² + iωc_b| = 2.30e-5 m) but the 10 Hz tone's 39% too small (1.77e-5 m instead of
 //! 2.88e-5 m) and the 100 Hz tone's 27% too small (6.11e-6 m instead of 8.37e-6 m).
 
+use crate::interrupt::Watched;
 use std::fmt;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -294,10 +295,12 @@ fn simulate(
     let options = Options::with_tolerances(RTOL, ATOL);
     let mut integrator = Integrator::new(model, 0.0, options)
         .map_err(|e| format!("{name}: cannot start the run: {e}"))?;
-    let mut solution = Solution::new();
+    // Ctrl-C stops the run (crate::interrupt); the study then reports where.
+    let mut watched = Watched(Solution::new());
     integrator
-        .run(times, &mut solution, None)
+        .run(times, &mut watched, None)
         .map_err(|e| format!("{name}: the run stopped at t = {}: {e}", integrator.t()))?;
+    let solution = watched.0;
     if solution.len() != times.len() {
         return Err(format!(
             "{name}: {} rows for {} output times",

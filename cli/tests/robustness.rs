@@ -1,0 +1,186 @@
+//! The CLI never panics or hangs (issue 21, item 4): Ctrl-C stops a run and says how far it
+//! got and what was kept.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A fresh empty directory for one test, removed on drop.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(test: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("mbd-robust-{}-{test}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("a temporary directory");
+        Scratch(dir)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Starts `mbd` in `dir` with its output captured.
+fn spawn(dir: &Path, args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_mbd"))
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the mbd binary starts")
+}
+
+/// Waits for `child` to exit within `limit`, or kills it and fails the test (the hang guard):
+/// exit code, stdout, stderr.
+fn finish(mut child: Child, limit: Duration) -> (i32, String, String) {
+    let deadline = Instant::now() + limit;
+    while child.try_wait().expect("the child's status").is_none() {
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            let out = child.wait_with_output().expect("the killed child's output");
+            panic!(
+                "mbd did not exit within {limit:?} (killed)\nstdout:\n{}\nstderr:\n{}",
+                String::from_utf8_lossy(&out.stdout),
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = child.wait_with_output().expect("the child's output");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Sends SIGINT (what Ctrl-C sends) to `child`.
+fn interrupt(child: &Child) {
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(status.success(), "kill -INT {}", child.id());
+}
+
+/// The rows of a CSV file: each line after the header split into numbers, every line whole
+/// (the file ends with a line break, every row has the header's fields and parses).
+fn whole_rows(path: &Path, header: &str) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(path).expect("the CSV file");
+    assert!(
+        text.ends_with('\n'),
+        "the last row is whole: {:?}",
+        text.lines().last()
+    );
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some(header));
+    let fields = header.split(',').count();
+    lines
+        .map(|line| {
+            let row: Vec<f64> = line
+                .split(',')
+                .map(|v| v.parse().unwrap_or_else(|_| panic!("a number: {line}")))
+                .collect();
+            assert_eq!(row.len(), fields, "{line}");
+            row
+        })
+        .collect()
+}
+
+/// Ctrl-C in the middle of a long `mbd simulate`: the run stops between steps with exit code
+/// 130, says the time reached and the rows written, and its CSV has the header and those rows,
+/// whole. (Before, SIGINT killed the process where it was: no message, and the last row could
+/// be cut.)
+#[test]
+fn ctrl_c_stops_a_simulation_and_keeps_its_rows() {
+    let dir = Scratch::new("ctrl-c");
+    let child = spawn(
+        &dir.0,
+        &[
+            "simulate",
+            "double_pendulum",
+            "--t-end",
+            "1e5",
+            "--dt-out",
+            "0.01",
+            "--out",
+            "long.csv",
+        ],
+    );
+    // Wait until rows are coming.
+    let csv = dir.0.join("long.csv");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 20 {
+        assert!(Instant::now() < deadline, "no rows after 60 s");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    interrupt(&child);
+    let (code, stdout, stderr) = finish(child, Duration::from_secs(30));
+    assert_eq!(code, 130, "{stdout}\n{stderr}");
+    let rows = whole_rows(&csv, "t,tip_x,tip_z");
+    assert!(rows.len() >= 20, "{} rows", rows.len());
+    let last = rows.last().unwrap()[0];
+    assert!(
+        stderr.contains("interrupted: double_pendulum: stopped by Ctrl-C at t = ")
+            && stderr.contains(&format!("long.csv keeps the {} rows written", rows.len()))
+            && stderr.contains("(the header and whole rows)"),
+        "{stderr}"
+    );
+    assert!(
+        stdout.contains("double_pendulum: stopped at t = "),
+        "{stdout}"
+    );
+    // The rows are the run's, every 0.01 s from 0 to the last one.
+    for (k, row) in rows.iter().enumerate() {
+        assert!(
+            (row[0] - k as f64 * 0.01).abs() < 1e-9,
+            "row {k}: t = {}",
+            row[0]
+        );
+    }
+    assert!(last < 1e5);
+}
+
+/// Ctrl-C during `mbd pump`: the cases stop, the study says where each got and which file
+/// keeps its rows, and draws no figures; exit code 130.
+#[test]
+fn ctrl_c_stops_the_pump_study_with_what_each_case_kept() {
+    let dir = Scratch::new("ctrl-c-pump");
+    let child = spawn(
+        &dir.0,
+        &[
+            "pump",
+            "--cases",
+            "fixed",
+            "--periods",
+            "100",
+            "--out",
+            "out",
+        ],
+    );
+    std::thread::sleep(Duration::from_secs(3));
+    interrupt(&child);
+    let (code, stdout, stderr) = finish(child, Duration::from_secs(60));
+    assert_eq!(code, 130, "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains(
+            "the pump study was stopped by Ctrl-C before its figures: fixed reached t = "
+        ),
+        "{stderr}"
+    );
+    let csv = dir.0.join("out").join("pump_fixed.csv");
+    let text = std::fs::read_to_string(&csv).expect("the case's CSV file");
+    let header = text.lines().next().expect("a header").to_owned();
+    let rows = whole_rows(&csv, &header);
+    assert!(
+        stderr.contains(&format!("keeps its {} rows", rows.len())),
+        "{} rows\n{stderr}",
+        rows.len()
+    );
+    assert!(!dir.0.join("out").join("pump_front_y.svg").exists());
+}
