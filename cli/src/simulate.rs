@@ -105,6 +105,10 @@ pub struct Args {
     /// output (`mbd plot` draws chosen columns).
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
+    /// Write the CSV even if it would be larger than 1 GB (estimated before the run from the
+    /// rows and columns; without this flag such a run is refused).
+    #[arg(long)]
+    pub large_output: bool,
 }
 
 /// The `after_help` of `mbd simulate`: examples and the compiled models.
@@ -126,14 +130,30 @@ Compiled models: {}",
     )
 }
 
-/// The most output rows a run may ask for (a typo in `--dt-out` should not fill the disk).
+/// The most output rows a run may ask for, even with `--large-output`: the output times are
+/// held in memory (8 bytes each), and a typo in `--dt-out` should not fill it.
 const MAX_ROWS: f64 = 1e8;
+
+/// The largest CSV file a run writes without `--large-output`, bytes (1 GB).
+const LARGE_OUTPUT: f64 = 1e9;
+
+/// What a value takes in the CSV file, bytes: a full-precision number and its comma
+/// (`-1.2345678901234567e-10,`, 24; short ones such as the times take fewer).
+const BYTES_PER_VALUE: f64 = 24.0;
 
 /// `mbd simulate`.
 pub fn run(args: &Args) -> Result<(), Error> {
-    let times = output_times(args.t_end, args.dt_out).map_err(Error::Usage)?;
+    let rows_asked = output_rows(args.t_end, args.dt_out).map_err(Error::Usage)?;
     check_rtol(args.rtol).map_err(Error::Usage)?;
     let (name, mut model) = load(&args.model)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("{name}.csv")));
+    if !args.large_output {
+        check_output_size(rows_asked, 1 + model.n_outputs(), &out).map_err(Error::Usage)?;
+    }
+    let times = output_times(args.t_end, args.dt_out).map_err(Error::Usage)?;
     for (param, value) in &args.set {
         model
             .set_param(param, *value)
@@ -178,10 +198,6 @@ pub fn run(args: &Args) -> Result<(), Error> {
         },
         ..Options::with_tolerances(args.rtol, args.atol)
     };
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("{name}.csv")));
 
     crate::models::write_units(&*model, &out)?;
     let started = Instant::now();
@@ -338,8 +354,33 @@ fn draw_outputs(csv: &Path, svg: &Path, name: &str) -> Result<(), Error> {
     Ok(())
 }
 
-/// The output times `0, D, 2D, ...` and `t_end`.
-fn output_times(t_end: f64, dt_out: Option<f64>) -> Result<Vec<f64>, String> {
+/// The number of output rows for `--t-end` and `--dt-out` (checked as [`output_times`]
+/// checks them), without making the times.
+fn output_rows(t_end: f64, dt_out: Option<f64>) -> Result<usize, String> {
+    let (intervals, _) = output_grid(t_end, dt_out)?;
+    Ok(intervals + 1)
+}
+
+/// Refuses a CSV file estimated above [`LARGE_OUTPUT`] (`rows` × `columns` ×
+/// [`BYTES_PER_VALUE`]), naming the estimate and the flag that allows it.
+fn check_output_size(rows: usize, columns: usize, out: &Path) -> Result<(), String> {
+    let bytes = rows as f64 * columns as f64 * BYTES_PER_VALUE;
+    if bytes <= LARGE_OUTPUT {
+        return Ok(());
+    }
+    Err(format!(
+        "the run would write about {:.1} GB into {} ({rows} rows of {columns} columns, about \
+         {BYTES_PER_VALUE} bytes a value), more than {:.0} GB: give --large-output to write it \
+         anyway, or a larger --dt-out",
+        bytes / 1e9,
+        out.display(),
+        LARGE_OUTPUT / 1e9
+    ))
+}
+
+/// The checked `--t-end` and `--dt-out`: the number of whole intervals before `t_end` and
+/// the interval.
+fn output_grid(t_end: f64, dt_out: Option<f64>) -> Result<(usize, f64), String> {
     if !(t_end.is_finite() && t_end > 0.0) {
         return Err(format!(
             "--t-end must be a positive number of seconds, got {t_end}"
@@ -355,12 +396,17 @@ fn output_times(t_end: f64, dt_out: Option<f64>) -> Result<Vec<f64>, String> {
     if intervals > MAX_ROWS {
         return Err(format!(
             "--dt-out {dt} over --t-end {t_end} asks for {intervals:.3e} rows, more than \
-             {MAX_ROWS:e}: use a larger --dt-out"
+             {MAX_ROWS:e} (each output time is held in memory): use a larger --dt-out"
         ));
     }
     // Rows at k·dt (computed as a product, so no drift), the last one at t_end exactly; a
     // k·dt within round-off of t_end is t_end.
-    let n = (intervals * (1.0 - 1e-12)).ceil() as usize;
+    Ok(((intervals * (1.0 - 1e-12)).ceil() as usize, dt))
+}
+
+/// The output times `0, D, 2D, ...` and `t_end`.
+fn output_times(t_end: f64, dt_out: Option<f64>) -> Result<Vec<f64>, String> {
+    let (n, dt) = output_grid(t_end, dt_out)?;
     let mut times: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
     times.push(t_end);
     Ok(times)
@@ -554,6 +600,21 @@ mod tests {
         assert!(output_times(0.0, None).is_err());
         assert!(output_times(1.0, Some(f64::NAN)).is_err());
         assert!(output_times(1.0, Some(1e-300)).is_err());
+    }
+
+    #[test]
+    fn an_output_above_a_gigabyte_is_refused_by_its_estimate() {
+        let out = Path::new("run.csv");
+        // 24 bytes a value: 1e7 rows of 4 columns are 0.96 GB, of 5 columns 1.2 GB.
+        assert_eq!(check_output_size(10_000_000, 4, out), Ok(()));
+        let err = check_output_size(10_000_000, 5, out).unwrap_err();
+        assert!(
+            err.starts_with("the run would write about 1.2 GB into run.csv"),
+            "{err}"
+        );
+        assert!(err.contains("give --large-output"), "{err}");
+        assert_eq!(output_rows(1.0, Some(0.25)), Ok(5));
+        assert_eq!(output_rows(2.0, None), Ok(1001));
     }
 
     #[test]

@@ -1,5 +1,5 @@
 //! The CLI never panics or hangs (issue 21, item 4): Ctrl-C stops a run and says how far it
-//! got and what was kept.
+//! got and what was kept; an output of gigabytes needs a flag.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -112,13 +112,8 @@ fn ctrl_c_stops_a_simulation_and_keeps_its_rows() {
             "long.csv",
         ],
     );
-    // Wait until rows are coming.
     let csv = dir.0.join("long.csv");
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 20 {
-        assert!(Instant::now() < deadline, "no rows after 60 s");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_for_rows(&csv, 20);
     interrupt(&child);
     let (code, stdout, stderr) = finish(child, Duration::from_secs(30));
     assert_eq!(code, 130, "{stdout}\n{stderr}");
@@ -183,4 +178,51 @@ fn ctrl_c_stops_the_pump_study_with_what_each_case_kept() {
         rows.len()
     );
     assert!(!dir.0.join("out").join("pump_front_y.svg").exists());
+}
+
+/// Waits until the CSV file at `path` has at least `rows` lines (60 s at most).
+fn wait_for_rows(path: &Path, rows: usize) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while std::fs::read_to_string(path).map_or(0, |t| t.lines().count()) < rows {
+        assert!(
+            Instant::now() < deadline,
+            "fewer than {rows} rows after 60 s"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// An output grid whose CSV would pass 1 GB is refused before anything runs or is written,
+/// naming the estimate and the flag that allows it; with `--large-output` the run goes ahead
+/// (stopped here by Ctrl-C). Before, the run started writing its 1.4 GB (the hang guard
+/// stopped it).
+#[test]
+fn an_output_of_gigabytes_needs_a_flag() {
+    let dir = Scratch::new("large");
+    let args = [
+        "simulate",
+        "double_pendulum",
+        "--t-end",
+        "2000",
+        "--dt-out",
+        "1e-4",
+        "--out",
+        "big.csv",
+    ];
+    let (code, stdout, stderr) = finish(spawn(&dir.0, &args), Duration::from_secs(30));
+    assert_eq!(code, 1, "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains(
+            "the run would write about 1.4 GB into big.csv (20000001 rows of 3 columns, about \
+             24 bytes a value), more than 1 GB: give --large-output to write it anyway"
+        ),
+        "{stderr}"
+    );
+    let left: Vec<_> = std::fs::read_dir(&dir.0).unwrap().collect();
+    assert!(left.is_empty(), "nothing is written: {left:?}");
+    let child = spawn(&dir.0, &[&args[..], &["--large-output"]].concat());
+    wait_for_rows(&dir.0.join("big.csv"), 20);
+    interrupt(&child);
+    let (code, stdout, stderr) = finish(child, Duration::from_secs(30));
+    assert_eq!(code, 130, "{stdout}\n{stderr}");
 }
