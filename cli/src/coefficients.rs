@@ -47,8 +47,8 @@ and H the product of sensor, controller and amplifier (the paper's Eq. 14 for a 
 /// Runs the command: a table of f, k_b, c_b per bearing.
 pub fn run(args: &Args) -> Result<(), Error> {
     let path = Path::new(&args.model);
-    let source = if path.is_file() {
-        Source::read(path).map_err(|e| Error::read(path, e))?
+    let source = if path.is_file() || (path.exists() && mbd_models::source(&args.model).is_none()) {
+        crate::models::read(path)?
     } else {
         match mbd_models::source(&args.model) {
             Some(text) => Source::new(

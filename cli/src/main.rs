@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use mbd_compiler::{Source, Style};
+use mbd_compiler::Style;
 
 /// mbd: a model compiler and simulator for rotating machinery on magnetic bearings.
 ///
@@ -129,10 +129,10 @@ fn report(result: Result<(), mbd_cli::error::Error>) -> ExitCode {
 }
 
 fn emit(path: &std::path::Path) -> ExitCode {
-    let source = match Source::read(path) {
+    let source = match mbd_cli::models::read(path) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("error: cannot read {}: {e}", path.display());
+            eprintln!("error: {e}");
             return ExitCode::FAILURE;
         }
     };
@@ -164,10 +164,10 @@ fn check(files: &[PathBuf], plain: bool) -> ExitCode {
     };
     let mut ok = true;
     for path in files {
-        let source = match Source::read(path) {
+        let source = match mbd_cli::models::read(path) {
             Ok(s) => s,
             Err(e) => {
-                eprintln!("error: cannot read {}: {e}", path.display());
+                eprintln!("error: {e}");
                 ok = false;
                 continue;
             }

@@ -13,7 +13,9 @@ use crate::error::Error;
 /// that name. Returns the name for the default output file too.
 pub fn load(model: &str) -> Result<(String, Box<dyn Model>), Error> {
     let path = Path::new(model);
-    if path.is_file() {
+    // A path that exists but is no regular file (a device, a FIFO) is refused by `read`,
+    // with the reason, unless a compiled model has that name.
+    if path.is_file() || (path.exists() && mbd_models::source(model).is_none()) {
         let name = path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
@@ -63,8 +65,15 @@ impl mbd_models::Assemble for Boxed {
 
 /// A `.mbd` file checked, lowered and made into an interpreter.
 pub fn interpreted(path: &Path) -> Result<Box<dyn Model>, Error> {
-    let source = Source::read(path).map_err(|e| Error::read(path, e))?;
-    interpret(&source)
+    interpret(&read(path)?)
+}
+
+/// The model file at `path` as a source named by the path: a regular file of at most
+/// [`crate::files::MODEL_LIMIT`] bytes ([`crate::files::read_text`]).
+pub fn read(path: &Path) -> Result<Source, Error> {
+    let text = crate::files::read_text(path, crate::files::MODEL_LIMIT)
+        .map_err(|e| Error::read(path, e))?;
+    Ok(Source::new(path.display().to_string(), text))
 }
 
 /// A source checked ([`check`]), lowered and made into an interpreter.

@@ -112,14 +112,16 @@ pub fn write_units(csv: &Path, names: &[String], units: &[String]) -> Result<(),
 impl Table {
     /// Reads a CSV file: a header line of names, then rows of numbers (`NaN` and `inf`
     /// allowed), all with as many fields as the header. Blank lines are skipped. Errors name
-    /// the file, and the line of a malformed row.
+    /// the file, and the line of a malformed row. The file must be a regular file of at most
+    /// [`crate::files::CSV_LIMIT`] bytes ([`crate::files::read_text`]).
     ///
     /// The units come from the units file beside it ([`units_path`]) when it has one whose
     /// header is the CSV's; otherwise they are empty.
     pub fn read(path: &Path) -> Result<Table, Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::read(path, e))?;
+        let text = crate::files::read_text(path, crate::files::CSV_LIMIT)
+            .map_err(|e| Error::read(path, e))?;
         let mut table = Table::parse(&path.display().to_string(), &text).map_err(Error::Data)?;
-        if let Ok(units) = std::fs::read_to_string(units_path(path)) {
+        if let Ok(units) = crate::files::read_text(&units_path(path), crate::files::UNITS_LIMIT) {
             let mut lines = units.lines();
             let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
             let row = unit_fields(lines.next().unwrap_or(""));

@@ -1,5 +1,6 @@
 //! The CLI never panics or hangs (issue 21, item 4): Ctrl-C stops a run and says how far it
-//! got and what was kept; an output of gigabytes needs a flag.
+//! got and what was kept; an output of gigabytes needs a flag; devices, FIFOs and endless files
+//! are refused, not read.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -225,4 +226,71 @@ fn an_output_of_gigabytes_needs_a_flag() {
     interrupt(&child);
     let (code, stdout, stderr) = finish(child, Duration::from_secs(30));
     assert_eq!(code, 130, "{stdout}\n{stderr}");
+}
+
+/// Every command that reads a user's file refuses a character device and a FIFO that never
+/// closes (nothing writes to it) with the reason and exit code 1, within a hang guard, and a
+/// regular file past its limit (sparse, so the test writes nothing) likewise. Before,
+/// `/dev/zero` was read until memory ran out and opening the FIFO waited for ever.
+#[test]
+fn devices_fifos_and_endless_files_are_refused_not_read() {
+    let dir = Scratch::new("devices");
+    let fifo = dir.0.join("never.fifo");
+    let made = Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo runs");
+    assert!(made.success());
+    let huge_model = dir.0.join("huge.mbd");
+    std::fs::File::create(&huge_model)
+        .and_then(|f| f.set_len(65 << 20))
+        .expect("a sparse file");
+    let huge_csv = dir.0.join("huge.csv");
+    std::fs::File::create(&huge_csv)
+        .and_then(|f| f.set_len((1 << 30) + 1))
+        .expect("a sparse file");
+    let fifo = fifo.to_str().unwrap();
+    for input in ["/dev/zero", "/dev/urandom", fifo] {
+        let kind = match input {
+            "/dev/zero" | "/dev/urandom" => "a character device",
+            _ => "a FIFO (named pipe)",
+        };
+        for args in [
+            vec!["check", input],
+            vec!["emit", input],
+            vec!["simulate", input, "--t-end", "1"],
+            vec!["bearing-coefficients", input, "--freq", "50"],
+            vec!["plot", input, "--y", "x", "-o", "out.svg"],
+        ] {
+            let (code, stdout, stderr) = finish(spawn(&dir.0, &args), Duration::from_secs(20));
+            assert_eq!(code, 1, "{args:?}\n{stdout}\n{stderr}");
+            assert!(
+                stderr.contains(&format!(
+                    "cannot read {input}: it is {kind}, not a regular file"
+                )),
+                "{args:?}: {stderr}"
+            );
+        }
+    }
+    for args in [
+        vec!["check", "huge.mbd"],
+        vec!["simulate", "huge.mbd", "--t-end", "1"],
+    ] {
+        let (code, _, stderr) = finish(spawn(&dir.0, &args), Duration::from_secs(20));
+        assert_eq!(code, 1, "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("cannot read huge.mbd: it is larger than the 64 MiB limit"),
+            "{args:?}: {stderr}"
+        );
+    }
+    let (code, _, stderr) = finish(
+        spawn(&dir.0, &["plot", "huge.csv", "--y", "x", "-o", "out.svg"]),
+        Duration::from_secs(20),
+    );
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains("cannot read huge.csv: it is larger than the 1 GiB limit"),
+        "{stderr}"
+    );
+    assert!(!dir.0.join("out.svg").exists());
 }
