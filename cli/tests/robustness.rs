@@ -1,6 +1,6 @@
 //! The CLI never panics or hangs (issue 21, item 4): Ctrl-C stops a run and says how far it
 //! got and what was kept; an output of gigabytes needs a flag; devices, FIFOs and endless files
-//! are refused, not read.
+//! are refused, not read; the studies' files are written whole.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -293,4 +293,57 @@ fn devices_fifos_and_endless_files_are_refused_not_read() {
         "{stderr}"
     );
     assert!(!dir.0.join("out.svg").exists());
+}
+
+/// A study whose file cannot be written whole leaves no half file: with the file size limited
+/// to 100 kB (`ulimit -f 200`, SIGXFSZ ignored so that the write fails with EFBIG), `mbd study
+/// sdof` stops at its 143 kB CSV file with the reason, and its output directory is empty (no
+/// temporary file either); without the limit it writes its four files, the figure whole.
+/// Before, the CSV was streamed into its path and 102400 bytes of it were left there.
+#[test]
+fn a_study_file_that_cannot_be_written_leaves_no_half_file() {
+    let dir = Scratch::new("study-whole");
+    let child = Command::new("sh")
+        .args([
+            "-c",
+            "trap '' XFSZ; ulimit -f 200; exec \"$0\" study sdof --out out",
+            env!("CARGO_BIN_EXE_mbd"),
+        ])
+        .current_dir(&dir.0)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("sh runs");
+    let (code, stdout, stderr) = finish(child, Duration::from_secs(60));
+    assert_eq!(code, 1, "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains("cannot write out/sdof_state_space.csv: File too large"),
+        "{stderr}"
+    );
+    let left: Vec<_> = std::fs::read_dir(dir.0.join("out"))
+        .expect("the output directory")
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(left.is_empty(), "half files left: {left:?}");
+    let (code, stdout, stderr) = finish(
+        spawn(&dir.0, &["study", "sdof", "--out", "out"]),
+        Duration::from_secs(60),
+    );
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let mut names: Vec<_> = std::fs::read_dir(dir.0.join("out"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "sdof_equivalent.csv",
+            "sdof_equivalent.mbd",
+            "sdof_fig10.svg",
+            "sdof_state_space.csv"
+        ]
+    );
+    let svg = std::fs::read_to_string(dir.0.join("out").join("sdof_fig10.svg")).unwrap();
+    assert!(svg.ends_with("</svg>\n"), "the figure is whole");
 }

@@ -47,7 +47,6 @@
 //! midline (r_max + r_min)/2 per whirl period, which equals the forward amplitude A when the
 //! two amplitudes are constant over a period, and the naive per-period maxima.
 
-use crate::interrupt::Watched;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -57,6 +56,7 @@ use mbd_runtime::{Integrator, Model, Options, Solution};
 use plotters::prelude::*;
 
 use super::Output;
+use crate::interrupt::Watched;
 
 /// The model's name in `mbd_models::compiled`.
 const MODEL: &str = "rotating_cantilever";
@@ -600,7 +600,8 @@ fn write_csv(run: &Strike, path: &Path) -> Result<(), String> {
     for ((t, y), z) in run.t.iter().zip(&run.tip_y).zip(&run.tip_z) {
         let _ = writeln!(text, "{t:e},{y:e},{z:e}");
     }
-    std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+    crate::files::write_whole(path, text.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 /// The tip orbit, tip_z against tip_y on equal scales (a circle looks like one), as the
@@ -617,7 +618,8 @@ fn draw_orbit(run: &Strike, result: &SpinResult, path: &Path) -> Result<(), Stri
         * mm
         * 1.08;
     let reach = if reach > 0.0 { reach } else { 1.0 };
-    let root = SVGBackend::new(path, (760, 785)).into_drawing_area();
+    let mut svg_text = String::new();
+    let root = SVGBackend::with_string(&mut svg_text, (760, 785)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| failed(&e))?;
     let w = &result.whirl;
     let title = format!(
@@ -679,7 +681,10 @@ fn draw_orbit(run: &Strike, result: &SpinResult, path: &Path) -> Result<(), Stri
         .draw()
         .map_err(|e| failed(&e))?;
     root.present().map_err(|e| failed(&e))?;
-    Ok(())
+    drop(chart);
+    drop(root);
+    // Drawn in memory and written whole: a failed figure leaves no half file.
+    crate::files::write_whole(path, svg_text.as_bytes()).map_err(|e| failed(&e))
 }
 
 /// The envelope midline of every run over the window, divided by its first value, with the
@@ -705,7 +710,8 @@ fn draw_envelopes(results: &[SpinResult], path: &Path) -> Result<(), String> {
     let lo = all().map(|p| p.1).fold(1.0, f64::min);
     let hi = all().map(|p| p.1).fold(1.0, f64::max);
     let pad = 0.08 * (hi - lo).max(1e-3);
-    let root = SVGBackend::new(path, (1024, 640)).into_drawing_area();
+    let mut svg_text = String::new();
+    let root = SVGBackend::with_string(&mut svg_text, (1024, 640)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| failed(&e))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(
@@ -771,7 +777,10 @@ fn draw_envelopes(results: &[SpinResult], path: &Path) -> Result<(), String> {
         .draw()
         .map_err(|e| failed(&e))?;
     root.present().map_err(|e| failed(&e))?;
-    Ok(())
+    drop(chart);
+    drop(root);
+    // Drawn in memory and written whole: a failed figure leaves no half file.
+    crate::files::write_whole(path, svg_text.as_bytes()).map_err(|e| failed(&e))
 }
 
 // ---------------------------------------------------------------------------------------------

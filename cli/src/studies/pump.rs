@@ -300,9 +300,9 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     std::fs::create_dir_all(&settings.out)
         .map_err(|e| format!("cannot create {}: {e}", settings.out.display()))?;
     let csv = settings.out.join(format!("pump_{}.csv", case.name));
-    let file =
-        std::fs::File::create(&csv).map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
-    let mut sink = Watched(CsvSink::new(std::io::BufWriter::new(file)).flush_every(200));
+    // The rows go to memory (a few MB) and the file is written whole when the run ends,
+    // however it ends: a reader never sees half a row, a failed write leaves no half file.
+    let mut sink = Watched(CsvSink::new(Vec::new()));
     crate::models::write_units(&*m, &csv)?;
     let options = options(settings, &*m);
     let start = Instant::now();
@@ -314,6 +314,8 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
         .err()
         .map(|e| e.to_string());
     let wall = start.elapsed().as_secs_f64();
+    crate::files::write_whole(&csv, &sink.0.into_inner())
+        .map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
     let table = Table::read(&csv)?;
     // The integrator's own words are kept whatever the note's lookups give.
     let error = error.map(

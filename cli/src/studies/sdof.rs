@@ -31,10 +31,8 @@
 //! |k_b − mω² + iωc_b| = 2.30e-5 m) but the 10 Hz tone's 39% too small (1.77e-5 m instead of
 //! 2.88e-5 m) and the 100 Hz tone's 27% too small (6.11e-6 m instead of 8.37e-6 m).
 
-use crate::interrupt::Watched;
 use std::fmt;
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use mbd_compiler::Source;
@@ -42,6 +40,7 @@ use mbd_runtime::{Integrator, Model, Options, Solution, Statistics};
 use plotters::prelude::*;
 
 use super::Output;
+use crate::interrupt::Watched;
 use crate::models::{check, interpret};
 use crate::plot::Table;
 
@@ -205,7 +204,7 @@ pub fn run(out: &Path) -> Result<SdofReport, String> {
     // 2. The equivalent spring-damper model, interpreted.
     let text = equivalent_model(stiffness, damping);
     let mbd_path = out.join(EQUIVALENT_MBD);
-    std::fs::write(&mbd_path, &text)
+    crate::files::write_whole(&mbd_path, text.as_bytes())
         .map_err(|e| format!("cannot write {}: {e}", mbd_path.display()))?;
     files.push(mbd_path);
     let interpreted = interpret(&Source::new(EQUIVALENT_MBD, text))?;
@@ -315,16 +314,16 @@ fn simulate(
 fn write_csv(dir: &Path, name: &str, solution: &Solution) -> Result<PathBuf, String> {
     let path = dir.join(name);
     let failed = |e: std::io::Error| format!("cannot write {}: {e}", path.display());
-    let mut w = BufWriter::new(File::create(&path).map_err(failed)?);
-    writeln!(w, "t,{}", solution.output_names.join(",")).map_err(failed)?;
+    let mut text = format!("t,{}\n", solution.output_names.join(","));
     for (t, row) in solution.t.iter().zip(&solution.outputs) {
-        write!(w, "{t:?}").map_err(failed)?;
+        let _ = write!(text, "{t:?}");
         for v in row {
-            write!(w, ",{v:?}").map_err(failed)?;
+            let _ = write!(text, ",{v:?}");
         }
-        writeln!(w).map_err(failed)?;
+        text.push('\n');
     }
-    w.flush().map_err(failed)?;
+    // Written whole: a failed write leaves no half file.
+    crate::files::write_whole(&path, text.as_bytes()).map_err(failed)?;
     Ok(path)
 }
 
@@ -409,7 +408,8 @@ fn figure(
     // Room above the curves for the legend.
     let y_range = -1.1 * top..1.5 * top;
 
-    let root = SVGBackend::new(svg, (1024, 640)).into_drawing_area();
+    let mut svg_text = String::new();
+    let root = SVGBackend::with_string(&mut svg_text, (1024, 640)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| failed(&e))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(
@@ -477,7 +477,10 @@ fn figure(
         .draw()
         .map_err(|e| failed(&e))?;
     root.present().map_err(|e| failed(&e))?;
-    Ok(())
+    drop(chart);
+    drop(root);
+    // Drawn in memory and written whole: a failed figure leaves no half file.
+    crate::files::write_whole(svg, svg_text.as_bytes()).map_err(|e| failed(&e))
 }
 
 /// `v` with `decimals` decimals, trailing zeros dropped, and no `-0`.
