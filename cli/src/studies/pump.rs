@@ -23,6 +23,7 @@ use mbd_runtime::{
 use crate::error::Error;
 pub use crate::integration::{Frame, Lu, MethodArg};
 use crate::integration::{ROTOR_RADAU, co_rotating};
+use crate::interrupt::{self, Watched};
 use crate::plot::{self, Layout, Table};
 
 /// One deck motion.
@@ -299,9 +300,9 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     std::fs::create_dir_all(&settings.out)
         .map_err(|e| format!("cannot create {}: {e}", settings.out.display()))?;
     let csv = settings.out.join(format!("pump_{}.csv", case.name));
-    let file =
-        std::fs::File::create(&csv).map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
-    let mut sink = CsvSink::new(std::io::BufWriter::new(file)).flush_every(200);
+    // The rows go to memory (a few MB) and the file is written whole when the run ends,
+    // however it ends: a reader never sees half a row, a failed write leaves no half file.
+    let mut sink = Watched(CsvSink::new(Vec::new()));
     crate::models::write_units(&*m, &csv)?;
     let options = options(settings, &*m);
     let start = Instant::now();
@@ -313,6 +314,8 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
         .err()
         .map(|e| e.to_string());
     let wall = start.elapsed().as_secs_f64();
+    crate::files::write_whole(&csv, &sink.0.into_inner())
+        .map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
     let table = Table::read(&csv)?;
     // The integrator's own words are kept whatever the note's lookups give.
     let error = error.map(
@@ -402,6 +405,25 @@ pub fn run(settings: &Settings) -> Result<Report, String> {
             .collect()
     });
     let cases = results.into_iter().collect::<Result<Vec<_>, String>>()?;
+    if interrupt::requested() {
+        // Ctrl-C: no figures; each case's rows are in its CSV file.
+        let kept: Vec<String> = cases
+            .iter()
+            .map(|c| {
+                format!(
+                    "{} reached t = {:.3} s, {} keeps its {} rows",
+                    c.case.name,
+                    c.t,
+                    c.csv.display(),
+                    c.table.rows()
+                )
+            })
+            .collect();
+        return Err(format!(
+            "the pump study was stopped by Ctrl-C before its figures: {}",
+            kept.join("; ")
+        ));
+    }
     let mut figures = Vec::new();
     let tables: Vec<&Table> = cases.iter().map(|c| &c.table).collect();
     let rows = tables.iter().map(|t| t.rows()).min().unwrap_or(0);
@@ -551,8 +573,8 @@ pub struct Args {
     /// unknowns: by what keeping them has cost, or by RADAU5's rules alone (for comparison).
     #[arg(long, value_enum, default_value_t = Renewal::Costs)]
     pub renewal: Renewal,
-    /// Relative tolerance of the integrator's local error test (Radau IIA needs more than
-    /// 1e-15).
+    /// Relative tolerance of the integrator's local error test (at least 2.2e-14, 100 ε:
+    /// below that the unknowns' own rounding errors exceed it).
     #[arg(long, value_name = "R", default_value_t = Settings::default().rtol)]
     pub rtol: f64,
     /// Absolute tolerance of the integrator's local error test, for every unknown but the
@@ -599,8 +621,9 @@ fn settings(args: &Args) -> Result<Settings, String> {
                 .into(),
         );
     }
+    crate::flags::check_rtol(args.rtol)?;
     let rate_atol = args.rate_atol.map(|value| ("--rate-atol", value));
-    let tolerances = [("--rtol", args.rtol), ("--atol", args.atol)];
+    let tolerances = [("--atol", args.atol)];
     for (flag, value) in tolerances.into_iter().chain(rate_atol) {
         if !(value > 0.0 && value.is_finite()) {
             return Err(format!("{flag} must be positive, got {value}"));
@@ -641,7 +664,10 @@ fn settings(args: &Args) -> Result<Settings, String> {
 /// Runs `mbd pump`.
 pub fn command(args: &Args) -> Result<(), Error> {
     let settings = settings(args).map_err(Error::Usage)?;
-    let report = run(&settings).map_err(Error::Run)?;
+    let report = run(&settings).map_err(|e| match interrupt::requested() {
+        true => Error::Interrupted(e),
+        false => Error::Run(e),
+    })?;
     crate::stdout::say_text(&table(&report));
     crate::say!(
         "figures: {}",
