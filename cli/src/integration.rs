@@ -85,23 +85,39 @@ pub fn co_rotating(m: Box<dyn Model>, carrier: Option<&str>) -> Result<Box<dyn M
 }
 
 /// The model's slowest oscillation at its initial values, rad/s: the smallest |λ| of the
-/// eigenvalues of its linearisation at t = 0 ([`mbd_runtime::linearise::eigenvalues`], in
-/// co-rotating unknowns when bodies spin) that oscillate (damping ratio −Re λ/|λ| below 0.995)
-/// and lie above 0.01 rad/s (a free rotation, such as a rotor's spin angle, gives a zero
-/// pair). `None` for a model with no such mode. The eigenvalues are those below 1e4 rad/s
-/// (above, the index-2 part's spurious ones), from the shift 0.37 (no eigenvalue).
+/// eigenvalues of its linearisation at t = 0 (in co-rotating unknowns when bodies spin) that
+/// oscillate (damping ratio −Re λ/|λ| below 0.995) and lie above 0.01 rad/s (a free rotation,
+/// such as a rotor's spin angle, gives a zero pair). `None` for a model with no such mode
+/// below 1e4 rad/s (above, the index-2 part's spurious eigenvalues). The eigenvalues are
+/// those nearest the shift 0.37 (no eigenvalue, [`mbd_runtime::linearise::nearest`]: a sparse
+/// LU and a Krylov–Schur iteration, so that the search costs in proportion to the model's
+/// size), 16 at first and twice as many until every eigenvalue nearer the shift than the
+/// slowest oscillation found is among them.
 pub fn slowest_mode(model: &dyn Model) -> Result<Option<f64>, String> {
+    const SHIFT: f64 = 0.37;
+    const BOUND: f64 = 1e4;
     let (y, yp) = model
         .initial(0.0)
         .map_err(|e| format!("the initial values: {e}"))?;
-    let lambda = mbd_runtime::linearise::eigenvalues(model, 0.0, &y, &yp, 0.37, 1e4)
-        .map_err(|e| format!("the linearisation: {e}"))?;
-    let slowest = lambda
-        .iter()
-        .filter(|l| l.im > 0.1 * l.norm() && l.norm() > 1e-2)
-        .map(|l| l.norm())
-        .fold(f64::INFINITY, f64::min);
-    Ok(slowest.is_finite().then_some(slowest))
+    let n = model.n_unknowns();
+    let mut count = 16;
+    loop {
+        let near = mbd_runtime::linearise::nearest(model, 0.0, &y, &yp, SHIFT, count)
+            .map_err(|e| format!("the linearisation: {e}"))?;
+        let floor = near.zero.max(1e-2);
+        let slowest = near
+            .eigenvalues
+            .iter()
+            .filter(|l| l.im > 0.1 * l.norm() && l.norm() > floor && l.norm() <= BOUND)
+            .map(|l| l.norm())
+            .fold(f64::INFINITY, f64::min);
+        // An oscillation not found lies at |λ − σ| ≥ radius, so |λ| ≥ radius − σ.
+        let covered = slowest.is_finite() && slowest + SHIFT <= near.radius;
+        if covered || near.radius > BOUND + SHIFT || count >= n {
+            return Ok(slowest.is_finite().then_some(slowest));
+        }
+        count *= 2;
+    }
 }
 
 /// What the choice of [`Plan::choose`] rests on: the model's rotors, the frames that carry

@@ -7,7 +7,7 @@ use std::cell::RefCell;
 
 use mbd_contract::{Description, InstanceLayout, Kernels, Layout, LayoutError, Src};
 
-use crate::linear::{DenseLu, LinearSolver};
+use crate::linear::{LinearSolver, SparseLu};
 use crate::{CscPattern, Model, ModelError, ParamError};
 
 struct Scratch {
@@ -466,8 +466,12 @@ impl<K: Kernels> Model for Assembled<K> {
 /// Φ_q w + Φ_t = 0 the same way, η = 0, q̇ = w, then the acceleration-level system
 /// [M Φ_qᵀ; Φ_q 0] [ẇ; μ] = [P − Q; −γ] solved for ẇ and μ (its matrix and right-hand side
 /// come from the residual's dynamic rows and the acceleration-level constraints, both linear
-/// in ẇ and μ, evaluated at unit vectors). Transfer-function states start at zero with their
-/// rates from their own rows, ẋ = A x + B u.
+/// in ẇ and μ, evaluated at sums of unit vectors: [`AccelSystem`]). Transfer-function states
+/// start at zero with their rates from their own rows, ẋ = A x + B u.
+///
+/// Every matrix here is sparse (Φ_q from the Jacobian's pattern, Φ_q Φ_qᵀ and the
+/// acceleration-level matrix in patterns of their own, each solved by a sparse LU), so that
+/// the cost grows with the model's size, not with its square or cube.
 fn consistent_initial<K: Kernels>(
     m: &Assembled<K>,
     t0: f64,
@@ -485,44 +489,6 @@ fn consistent_initial<K: Kernels>(
     let w_cols: Vec<usize> = m.bodies().flat_map(|(q, _)| q + 7..q + 14).collect();
     let mut r = vec![0.0; n];
     let mut values = vec![0.0; layout.pattern.nnz()];
-    // Rows `rows0..rows0 + c` of the Jacobian restricted to `cols`, dense, row-major.
-    let block =
-        |y: &[f64], yp: &[f64], values: &mut [f64], cols: &[usize], rows0: usize| -> Vec<f64> {
-            m.jacobian(t0, y, yp, 0.0, values);
-            let mut a = vec![0.0; c * cols.len()];
-            for (j, &col) in cols.iter().enumerate() {
-                for k in layout.pattern.col_range(col) {
-                    let row = layout.pattern.row_idx()[k];
-                    if (rows0..rows0 + c).contains(&row) {
-                        a[(row - rows0) * cols.len() + j] = values[k];
-                    }
-                }
-            }
-            a
-        };
-    // The minimal-norm x with A x = −b, x = −Aᵀ (A Aᵀ)⁻¹ b.
-    let correct = |a: &[f64], b: &[f64], ncols: usize| -> Result<Vec<f64>, ModelError> {
-        let mut aat = vec![0.0; c * c];
-        for i in 0..c {
-            for j in 0..c {
-                aat[j * c + i] = (0..ncols)
-                    .map(|k| a[i * ncols + k] * a[j * ncols + k])
-                    .sum();
-            }
-        }
-        let mut lu = DenseLu::new(&CscPattern::dense(c));
-        lu.factor(&aat).map_err(|_| {
-            ModelError::new(
-                "the constraints are redundant or singular at the initial configuration",
-            )
-        })?;
-        let mut z = b.to_vec();
-        lu.solve(&mut z)
-            .map_err(|_| ModelError::new("the constraint projection is singular"))?;
-        Ok((0..ncols)
-            .map(|k| -(0..c).map(|i| a[i * ncols + k] * z[i]).sum::<f64>())
-            .collect())
-    };
     if c > 0 {
         for iteration in 0.. {
             m.residual(t0, &y, &yp, &mut r);
@@ -536,9 +502,9 @@ fn consistent_initial<K: Kernels>(
                     "the initial positions cannot be made to satisfy the constraints (residual {norm:e})"
                 )));
             }
-            let a = block(&y, &yp, &mut values, &q_cols, layout.mu);
-            let dq = correct(&a, &phi, q_cols.len())?;
-            for (&col, d) in q_cols.iter().zip(dq) {
+            m.jacobian(t0, &y, &yp, 0.0, &mut values);
+            let a = ConstraintRows::new(&layout.pattern, &values, &q_cols, layout.mu, c);
+            for (&col, d) in q_cols.iter().zip(a.correct(&phi)?) {
                 y[col] += d;
             }
         }
@@ -546,9 +512,9 @@ fn consistent_initial<K: Kernels>(
         for _ in 0..2 {
             m.residual(t0, &y, &yp, &mut r);
             let g = r[eta..eta + c].to_vec();
-            let a = block(&y, &yp, &mut values, &w_cols, eta);
-            let dw = correct(&a, &g, w_cols.len())?;
-            for (&col, d) in w_cols.iter().zip(dw) {
+            m.jacobian(t0, &y, &yp, 0.0, &mut values);
+            let a = ConstraintRows::new(&layout.pattern, &values, &w_cols, eta, c);
+            for (&col, d) in w_cols.iter().zip(a.correct(&g)?) {
                 y[col] += d;
             }
         }
@@ -562,7 +528,7 @@ fn consistent_initial<K: Kernels>(
             yp[k] = -r[k];
         }
     }
-    let nz = w_cols.len() + c;
+    let system = AccelSystem::new(layout, &w_cols);
     let mut acc = vec![0.0; c];
     let mut eval = |y: &[f64], yp: &[f64]| -> Vec<f64> {
         m.residual(t0, y, yp, &mut r);
@@ -574,23 +540,28 @@ fn consistent_initial<K: Kernels>(
             .collect()
     };
     let base = eval(&y, &yp);
-    let mut a = vec![0.0; nz * nz];
-    for j in 0..nz {
+    let mut a = vec![0.0; system.pattern.nnz()];
+    for group in &system.groups {
         let (mut yj, mut ypj) = (y.clone(), yp.clone());
-        if j < w_cols.len() {
-            ypj[w_cols[j]] = 1.0;
-        } else {
-            yj[layout.mu + j - w_cols.len()] = 1.0;
+        for &j in group {
+            if j < w_cols.len() {
+                ypj[w_cols[j]] = 1.0;
+            } else {
+                yj[layout.mu + j - w_cols.len()] = 1.0;
+            }
         }
         let col = eval(&yj, &ypj);
-        for i in 0..nz {
-            a[j * nz + i] = col[i] - base[i];
+        for &j in group {
+            for k in system.pattern.col_range(j) {
+                let i = system.pattern.row_idx()[k];
+                a[k] = col[i] - base[i];
+            }
         }
     }
-    let mut lu = DenseLu::new(&CscPattern::dense(nz));
-    lu.factor(&a).map_err(|_| {
-        ModelError::new("the acceleration-level system is singular at the initial state")
-    })?;
+    let singular =
+        || ModelError::new("the acceleration-level system is singular at the initial state");
+    let mut lu = SparseLu::new(&system.pattern).map_err(|_| singular())?;
+    lu.factor(&a).map_err(|_| singular())?;
     let mut z: Vec<f64> = base.iter().map(|x| -x).collect();
     lu.solve(&mut z)
         .map_err(|_| ModelError::new("the acceleration-level system is singular"))?;
@@ -601,6 +572,137 @@ fn consistent_initial<K: Kernels>(
         y[layout.mu + k] = z[w_cols.len() + k];
     }
     Ok((y, yp))
+}
+
+/// The rows `rows0..rows0 + c` of a Jacobian restricted to some of its columns (Φ_q, or Φ_q
+/// for the velocities), by columns: column `j` holds `(row - rows0, value)` in increasing rows.
+struct ConstraintRows {
+    c: usize,
+    cols: Vec<Vec<(usize, f64)>>,
+}
+
+impl ConstraintRows {
+    fn new(pattern: &CscPattern, values: &[f64], cols: &[usize], rows0: usize, c: usize) -> Self {
+        let cols = cols
+            .iter()
+            .map(|&col| {
+                pattern
+                    .col_range(col)
+                    .filter(|&k| (rows0..rows0 + c).contains(&pattern.row_idx()[k]))
+                    .map(|k| (pattern.row_idx()[k] - rows0, values[k]))
+                    .collect()
+            })
+            .collect();
+        ConstraintRows { c, cols }
+    }
+
+    /// The minimal-norm x with A x = −b, x = −Aᵀ (A Aᵀ)⁻¹ b, by a sparse LU of A Aᵀ (its
+    /// entries summed over the columns in order, as a dense product would).
+    fn correct(&self, b: &[f64]) -> Result<Vec<f64>, ModelError> {
+        let entries = self.cols.iter().flat_map(|col| {
+            col.iter()
+                .flat_map(|&(i, _)| col.iter().map(move |&(j, _)| (i, j)))
+        });
+        let pattern = CscPattern::from_entries(self.c, entries)
+            .map_err(|e| ModelError::new(format!("the constraint projection: {e}")))?;
+        let mut aat = vec![0.0; pattern.nnz()];
+        for col in &self.cols {
+            for &(i, ai) in col {
+                for &(j, aj) in col {
+                    if let Some(slot) = pattern.find(i, j) {
+                        aat[slot] += ai * aj;
+                    }
+                }
+            }
+        }
+        let redundant = || {
+            ModelError::new(
+                "the constraints are redundant or singular at the initial configuration",
+            )
+        };
+        let mut lu = SparseLu::new(&pattern).map_err(|_| redundant())?;
+        lu.factor(&aat).map_err(|_| redundant())?;
+        let mut z = b.to_vec();
+        lu.solve(&mut z)
+            .map_err(|_| ModelError::new("the constraint projection is singular"))?;
+        Ok(self
+            .cols
+            .iter()
+            .map(|col| -col.iter().map(|&(i, a)| a * z[i]).sum::<f64>())
+            .collect())
+    }
+}
+
+/// The structure of the acceleration-level system of [`consistent_initial`]: its unknowns
+/// (columns) are the bodies' ẇ, then the multipliers μ; its equations (rows) the dynamic rows
+/// of the bodies, then the acceleration-level constraints. Column `j` may touch the equations
+/// that any instance reading it writes; `groups` are sets of columns no two of which touch
+/// one equation (greedy colouring), so that one evaluation at the sum of a group's unit
+/// vectors gives each of its columns exactly as an evaluation at its own unit vector would:
+/// every instance that writes an equation of a column reads no other column of the group.
+struct AccelSystem {
+    pattern: CscPattern,
+    groups: Vec<Vec<usize>>,
+}
+
+impl AccelSystem {
+    fn new(layout: &Layout, w_cols: &[usize]) -> Self {
+        let n = layout.n_unknowns();
+        let nw = w_cols.len();
+        let nz = nw + layout.constraints;
+        // The column of each rate ẇ (in y') and each μ (in y); the equation of each dynamic row.
+        let (mut rate_col, mut equation) = (vec![None; n], vec![None; n]);
+        for (j, &w) in w_cols.iter().enumerate() {
+            rate_col[w] = Some(j);
+            equation[w] = Some(j);
+        }
+        let mu = layout.mu..layout.mu + layout.constraints;
+        let mut touches: Vec<Vec<usize>> = vec![Vec::new(); nz];
+        for inst in layout.instances.iter() {
+            let reads = inst.inputs.iter().filter_map(|src| match *src {
+                Src::Yp(i) => rate_col[i],
+                Src::Y(i) if mu.contains(&i) => Some(nw + i - mu.start),
+                _ => None,
+            });
+            let writes: Vec<usize> = inst
+                .rows
+                .iter()
+                .filter_map(|row| row.and_then(|row| equation[row]))
+                .chain(inst.accel.iter().map(|&k| nw + k))
+                .collect();
+            for j in reads {
+                touches[j].extend_from_slice(&writes);
+            }
+        }
+        for rows in &mut touches {
+            rows.sort_unstable();
+            rows.dedup();
+        }
+        // Greedy colouring; `used[g][i]`: equation i is touched by a column of group g.
+        let mut groups: Vec<Vec<usize>> = Vec::new();
+        let mut used: Vec<Vec<bool>> = Vec::new();
+        for (j, rows) in touches.iter().enumerate() {
+            let g = match used.iter().position(|u| rows.iter().all(|&i| !u[i])) {
+                Some(g) => g,
+                None => {
+                    groups.push(Vec::new());
+                    used.push(vec![false; nz]);
+                    groups.len() - 1
+                }
+            };
+            groups[g].push(j);
+            for &i in rows {
+                used[g][i] = true;
+            }
+        }
+        let entries = touches
+            .iter()
+            .enumerate()
+            .flat_map(|(j, rows)| rows.iter().map(move |&i| (i, j)));
+        let pattern = CscPattern::from_entries(nz, entries)
+            .expect("rows and columns within the acceleration-level system");
+        AccelSystem { pattern, groups }
+    }
 }
 
 #[cfg(test)]

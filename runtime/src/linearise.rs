@@ -19,9 +19,20 @@
 //! (F_y T + F_y' Ṫ) + λ F_y' T (the change of unknowns y = T ỹ), has the rotor's whirl
 //! frequencies, seen from the world. (For a rotor that is not axisymmetric the co-rotating
 //! equations still depend on the angle, and the eigenvalues are those of the instant.)
+//!
+//! [`eigenvalues`] computes the whole spectrum of T, dense: its cost grows with the cube of the
+//! number of unknowns (a 200-element shaft, 3 226 unknowns: 39 s and 600 MB). [`nearest`]
+//! computes only the eigenvalues nearest the shift, from a sparse LU of F_y + σ F_y' and faer's
+//! Krylov–Schur iteration for the largest |μ| of T (shift and invert), in time and memory
+//! linear in the model's size for a fixed number of eigenvalues.
 
-use faer::Mat;
-use faer::linalg::solvers::Solve;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::solvers::{Solve, SolveCore};
+use faer::matrix_free::LinOp;
+use faer::matrix_free::eigen::{PartialEigenParams, partial_eigen, partial_eigen_scratch};
+use faer::sparse::linalg::solvers::Lu;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, Mat, MatMut, MatRef, Par};
 
 pub use faer::c64 as Complex;
 
@@ -39,6 +50,58 @@ pub fn eigenvalues<M: Model + ?Sized>(
     shift: f64,
     bound: f64,
 ) -> Result<Vec<Complex>, ModelError> {
+    linearised(m, t, y, yp, |m, t, y, yp| {
+        pencil_eigenvalues(m, t, y, yp, shift, bound)
+    })
+}
+
+/// The eigenvalues of a pencil nearest a shift ([`nearest`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Nearest {
+    /// The eigenvalues found, nearest the shift first (a complex pair together).
+    pub eigenvalues: Vec<Complex>,
+    /// Every eigenvalue λ with |λ − shift| < `radius` is among them: the distance of the
+    /// farthest one found; infinite when they are every finite eigenvalue.
+    pub radius: f64,
+    /// How far round-off moves a double eigenvalue at zero (a free rotation's angle and
+    /// rate): √ε times the fastest frequency of the bodies' rows, estimated per kinematic pair
+    /// as √(max |F_y| / max |F_y'|) over the velocity's dynamic row (a stiffness over a mass).
+    /// The entries of F_y carry relative round-off ε, which moves a Jordan block's zero
+    /// eigenvalues by about √ε times its scale: eigenvalues smaller than this are zero as far
+    /// as the computation can tell. A 2000-element shaft's free spin comes out as ±0.014 i
+    /// rad/s, below its 0.2 (the maglev pump's: about 6e-4 i, its 2e-3). Zero for a model
+    /// without kinematic pairs.
+    pub zero: f64,
+}
+
+/// About `count` eigenvalues λ of the pencil F_y + λ F_y' of `m` at (t, y, y') nearest
+/// `shift` (in co-rotating unknowns when bodies of the model's description spin at y, as
+/// [`eigenvalues`]): the largest |μ| of T = (F_y + σ F_y')⁻¹ F_y' by faer's Krylov–Schur
+/// iteration ([`partial_eigen`]) on a sparse LU of F_y + σ F_y', each to a residual of
+/// 1e-12 of T's largest |μ|. Sparse: for any size, where [`eigenvalues`] is dense. The
+/// pencil's infinite eigenvalues (μ = 0) are the farthest and never found.
+pub fn nearest<M: Model + ?Sized>(
+    m: &M,
+    t: f64,
+    y: &[f64],
+    yp: &[f64],
+    shift: f64,
+    count: usize,
+) -> Result<Nearest, ModelError> {
+    linearised(m, t, y, yp, |m, t, y, yp| {
+        pencil_nearest(m, t, y, yp, shift, count)
+    })
+}
+
+/// `f` of the model as it is linearised at (t, y, y'): in co-rotating unknowns when bodies of
+/// its description spin at y (the module docs), as it is otherwise.
+fn linearised<M: Model + ?Sized, R>(
+    m: &M,
+    t: f64,
+    y: &[f64],
+    yp: &[f64],
+    f: impl FnOnce(&dyn Model, f64, &[f64], &[f64]) -> Result<R, ModelError>,
+) -> Result<R, ModelError> {
     let spins = m.description().is_some_and(|d| {
         d.bodies.iter().any(|b| {
             let (l, w) = (b.unknowns.orientation(), b.unknowns.rates());
@@ -49,14 +112,182 @@ pub fn eigenvalues<M: Model + ?Sized>(
         let co_rotating = crate::CoRotating::described_at(m, None, y)?;
         let (mut yt, mut ypt) = (y.to_vec(), yp.to_vec());
         co_rotating.inner_to_own(t, &mut yt, &mut ypt);
-        return pencil_eigenvalues(&co_rotating, t, &yt, &ypt, shift, bound);
+        return f(&co_rotating, t, &yt, &ypt);
     }
-    pencil_eigenvalues(m, t, y, yp, shift, bound)
+    f(&m, t, y, yp)
+}
+
+/// T = (F_y + σ E)⁻¹ E with E = F_y', applied through a sparse LU.
+#[derive(Debug)]
+struct ShiftInvert {
+    n: usize,
+    lu: Lu<usize, f64>,
+    pattern: SymbolicSparseColMat<usize>,
+    e: Vec<f64>,
+}
+
+impl ShiftInvert {
+    /// `out = T x` for one column.
+    fn apply_col(&self, out: &mut [f64], x: &[f64]) {
+        out.fill(0.0);
+        let (col_ptr, row_idx) = (self.pattern.col_ptr(), self.pattern.row_idx());
+        for (j, &xj) in x.iter().enumerate() {
+            for k in col_ptr[j]..col_ptr[j + 1] {
+                out[row_idx[k]] += self.e[k] * xj;
+            }
+        }
+        self.lu.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(out, self.n, 1),
+        );
+    }
+}
+
+impl LinOp<f64> for ShiftInvert {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> faer::dyn_stack::StackReq {
+        faer::dyn_stack::StackReq::EMPTY
+    }
+    fn nrows(&self) -> usize {
+        self.n
+    }
+    fn ncols(&self) -> usize {
+        self.n
+    }
+    fn apply(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _: &mut MemStack) {
+        let (mut x, mut y) = (vec![0.0; self.n], vec![0.0; self.n]);
+        for c in 0..rhs.ncols() {
+            for (i, v) in x.iter_mut().enumerate() {
+                *v = rhs[(i, c)];
+            }
+            self.apply_col(&mut y, &x);
+            for (i, v) in y.iter().enumerate() {
+                out[(i, c)] = *v;
+            }
+        }
+    }
+    fn conj_apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, par: Par, s: &mut MemStack) {
+        self.apply(out, rhs, par, s)
+    }
+}
+
+/// [`nearest`] of the model as it is.
+fn pencil_nearest(
+    m: &dyn Model,
+    t: f64,
+    y: &[f64],
+    yp: &[f64],
+    shift: f64,
+    count: usize,
+) -> Result<Nearest, ModelError> {
+    let n = m.n_unknowns();
+    let p = m.pattern();
+    let (mut fy, mut e) = (vec![0.0; p.nnz()], vec![0.0; p.nnz()]);
+    m.jacobian(t, y, yp, 0.0, &mut fy);
+    m.jacobian(t, y, yp, 1.0, &mut e);
+    // As the dense pencil: E = (F_y + F_y') − F_y, then F_y + σ E.
+    for (e, fy) in e.iter_mut().zip(&fy) {
+        *e -= fy;
+    }
+    let shifted: Vec<f64> = fy.iter().zip(&e).map(|(a, b)| a + b * shift).collect();
+    let zero = zero_resolution(m, &fy, &e);
+    let singular = || {
+        ModelError::new(format!(
+            "the linearised model is singular at the shift {shift} (choose another)"
+        ))
+    };
+    let pattern =
+        SymbolicSparseColMat::new_checked(n, n, p.col_ptr().to_vec(), None, p.row_idx().to_vec());
+    let lu = SparseColMatRef::new(pattern.as_ref(), &shifted)
+        .sp_lu()
+        .map_err(|_| singular())?;
+    let op = ShiftInvert { n, lu, pattern, e };
+    // A start in T's range, three times over: without the components of the infinite
+    // eigenvalues' chains (Jordan blocks of up to three), which the iteration would otherwise
+    // spend its first vectors on.
+    let mut rng = crate::Lcg(0x5eed);
+    let mut v: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+    let mut w = vec![0.0; n];
+    let mut scale = 0.0;
+    for _ in 0..3 {
+        let before = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        op.apply_col(&mut w, &v);
+        let after = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !(after.is_finite() && before > 0.0) {
+            return Err(singular());
+        }
+        scale = after / before;
+        std::mem::swap(&mut v, &mut w);
+    }
+    let k = count.clamp(1, n.max(1));
+    if n == 0 || scale == 0.0 {
+        return Ok(Nearest {
+            eigenvalues: Vec::new(),
+            radius: f64::INFINITY,
+            zero,
+        });
+    }
+    let params = PartialEigenParams {
+        max_restarts: 300,
+        ..PartialEigenParams::default()
+    };
+    let mut vectors = Mat::<Complex>::zeros(n, k);
+    let mut mu = vec![Complex::new(0.0, 0.0); k];
+    let mut memory = MemBuffer::new(partial_eigen_scratch(&op, k, Par::Seq, params));
+    let info = partial_eigen(
+        vectors.as_mut(),
+        &mut mu,
+        &op,
+        faer::ColRef::from_slice(&v),
+        1e-12 * scale,
+        Par::Seq,
+        MemStack::new(&mut memory),
+        params,
+    );
+    let mut mu: Vec<Complex> = mu[..info.n_converged_eigen.min(k)]
+        .iter()
+        .copied()
+        .filter(|z| z.norm() > 0.0)
+        .collect();
+    mu.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
+    let radius = if mu.len() == n {
+        f64::INFINITY
+    } else {
+        mu.last().map_or(0.0, |z| 1.0 / z.norm())
+    };
+    Ok(Nearest {
+        eigenvalues: mu
+            .iter()
+            .map(|z| Complex::new(shift, 0.0) - z.inv())
+            .collect(),
+        radius,
+        zero,
+    })
+}
+
+/// [`Nearest::zero`] of a model whose Jacobian parts in its pattern are `fy` and `e`.
+fn zero_resolution(m: &dyn Model, fy: &[f64], e: &[f64]) -> f64 {
+    let p = m.pattern();
+    let n = m.n_unknowns();
+    let (mut stiffness, mut mass) = (vec![0.0f64; n], vec![0.0f64; n]);
+    for col in 0..p.n_cols() {
+        for k in p.col_range(col) {
+            let row = p.row_idx()[k];
+            stiffness[row] = stiffness[row].max(fy[k].abs());
+            mass[row] = mass[row].max(e[k].abs());
+        }
+    }
+    let fastest_squared = m
+        .kinematic_pairs()
+        .iter()
+        .filter(|&&(_, w)| w < n && mass[w] > 0.0)
+        .map(|&(_, w)| stiffness[w] / mass[w])
+        .fold(0.0, f64::max);
+    (f64::EPSILON * fastest_squared).sqrt()
 }
 
 /// The eigenvalues of the pencil of `m` as it is (no change of unknowns).
-fn pencil_eigenvalues<M: Model + ?Sized>(
-    m: &M,
+fn pencil_eigenvalues(
+    m: &dyn Model,
     t: f64,
     y: &[f64],
     yp: &[f64],
