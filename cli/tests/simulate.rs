@@ -889,3 +889,28 @@ output z = position(rotor @ 0.4).z
         "{stderr}"
     );
 }
+
+/// A closed loop of three revolute joints with parallel axes fixes the planar motion twice:
+/// the initial projection's A Aᵀ is singular, and the error names the joints of the loop (the
+/// commit before said only "the constraint projection is singular").
+#[test]
+fn redundant_constraints_are_named_by_their_joints() {
+    let dir = Scratch::new("redundant");
+    dir.write(
+        "loop.mbd",
+        "model triangle
+body a { mass = 1, inertia = diag(0.1, 0.1, 0.1), position = [0.5, 0, 0] }
+body b { mass = 1, inertia = diag(0.1, 0.1, 0.1), position = [0.5, 0.5, 0] }
+joint ga = revolute(ground, a @ [-0.5, 0, 0], axis = [0, 0, 1])
+joint ab = revolute(a @ [0.5, 0, 0], b @ [0, -0.5, 0], axis = [0, 0, 1])
+joint bg = revolute(b @ [-0.5, 0.5, 0], ground @ [0, 1, 0], axis = [0, 0, 1])
+output x = position(a).x
+",
+    );
+    let (code, _, stderr) = mbd(dir.0.as_path(), &["simulate", "loop.mbd", "--t-end", "0.1"]);
+    assert_eq!(code, 1, "{stderr}");
+    for joint in ["ga", "ab", "bg"] {
+        assert!(stderr.contains(&format!("`{joint}`")), "{joint}: {stderr}");
+    }
+    assert!(stderr.contains("fix some motion twice"), "{stderr}");
+}

@@ -5,6 +5,7 @@
 
 use std::cell::RefCell;
 
+use mbd_contract::description::ConstraintKind;
 use mbd_contract::{Description, InstanceLayout, Kernels, Layout, LayoutError, Src};
 
 use crate::linear::{LinearSolver, SparseLu};
@@ -576,7 +577,8 @@ fn consistent_initial<K: Kernels>(
             }
             m.jacobian(t0, &y, &yp, 0.0, &mut values);
             let a = ConstraintRows::new(&layout.pattern, &values, &q_cols, layout.mu, c);
-            for (&col, d) in q_cols.iter().zip(a.correct(&phi)?) {
+            let dq = a.correct(&phi).map_err(|e| redundancy(layout, &a, e))?;
+            for (&col, d) in q_cols.iter().zip(dq) {
                 y[col] += d;
             }
         }
@@ -586,7 +588,8 @@ fn consistent_initial<K: Kernels>(
             let g = r[eta..eta + c].to_vec();
             m.jacobian(t0, &y, &yp, 0.0, &mut values);
             let a = ConstraintRows::new(&layout.pattern, &values, &w_cols, eta, c);
-            for (&col, d) in w_cols.iter().zip(a.correct(&g)?) {
+            let dw = a.correct(&g).map_err(|e| redundancy(layout, &a, e))?;
+            for (&col, d) in w_cols.iter().zip(dw) {
                 y[col] += d;
             }
         }
@@ -668,6 +671,45 @@ impl ConstraintRows {
         ConstraintRows { c, cols }
     }
 
+    /// The first row that is, to round-off, a combination of the rows before it, and the
+    /// rows that combination uses: modified Gram–Schmidt over sparse rows, for an error
+    /// message (A Aᵀ was singular), so its cost does not matter.
+    fn dependent(&self) -> Option<(usize, Vec<usize>)> {
+        use std::collections::{BTreeMap, BTreeSet};
+        let mut rows: Vec<BTreeMap<usize, f64>> = vec![BTreeMap::new(); self.c];
+        for (j, col) in self.cols.iter().enumerate() {
+            for &(i, a) in col {
+                *rows[i].entry(j).or_insert(0.0) += a;
+            }
+        }
+        // Orthonormal basis vectors, each with the rows it was made of.
+        let mut basis: Vec<(BTreeMap<usize, f64>, BTreeSet<usize>)> = Vec::new();
+        for (i, row) in rows.into_iter().enumerate() {
+            let norm0 = row.values().map(|x| x * x).sum::<f64>().sqrt();
+            let (mut v, mut made_of) = (row, BTreeSet::from([i]));
+            for (q, from) in &basis {
+                let dot: f64 = q
+                    .iter()
+                    .map(|(j, x)| x * v.get(j).copied().unwrap_or(0.0))
+                    .sum();
+                if dot.abs() > 1e-12 * norm0 {
+                    for (j, x) in q {
+                        *v.entry(*j).or_insert(0.0) -= dot * x;
+                    }
+                    made_of.extend(from);
+                }
+            }
+            let norm = v.values().map(|x| x * x).sum::<f64>().sqrt();
+            if norm <= 1e-9 * norm0 || norm0 == 0.0 {
+                made_of.remove(&i);
+                return Some((i, made_of.into_iter().collect()));
+            }
+            v.values_mut().for_each(|x| *x /= norm);
+            basis.push((v, made_of));
+        }
+        None
+    }
+
     /// The minimal-norm x with A x = −b, x = −Aᵀ (A Aᵀ)⁻¹ b, by a sparse LU of A Aᵀ (its
     /// entries summed over the columns in order, as a dense product would).
     fn correct(&self, b: &[f64]) -> Result<Vec<f64>, ModelError> {
@@ -703,6 +745,41 @@ impl ConstraintRows {
             .map(|col| -col.iter().map(|&(i, a)| a * z[i]).sum::<f64>())
             .collect())
     }
+}
+
+/// `error` of a constraint projection, with the constraints that are redundant named when
+/// the rows of Φ_q show which: "joint `lower` repeats what joint `upper` already fixes".
+fn redundancy(layout: &Layout, rows: &ConstraintRows, error: ModelError) -> ModelError {
+    let Some((redundant, others)) = rows.dependent() else {
+        return error;
+    };
+    let constraints = &layout.description.constraints;
+    let name = |k: usize| {
+        let mu = layout.mu + k;
+        match constraints.iter().find(|c| c.mu.contains(&mu)) {
+            Some(c) => match c.kind {
+                ConstraintKind::Joint(_) => format!("joint `{}`", c.name),
+                ConstraintKind::UnitQuaternion(_) => format!("the unit quaternion of `{}`", c.name),
+            },
+            None => format!("constraint {k}"),
+        }
+    };
+    let mut names: Vec<String> = others.into_iter().map(name).collect();
+    names.dedup();
+    let this = name(redundant);
+    names.retain(|n| *n != this);
+    let with = match names.split_last() {
+        None => format!("{this} fixes some motion twice by itself"),
+        Some((last, [])) => format!("{this} and {last} fix some motion twice"),
+        Some((last, rest)) => format!(
+            "{this}, {} and {last} fix some motion twice",
+            rest.join(", ")
+        ),
+    };
+    ModelError::new(format!(
+        "{}: {with}; remove one, or make it a joint that leaves that motion free",
+        error.message
+    ))
 }
 
 /// The structure of the acceleration-level system of [`consistent_initial`]: its unknowns
