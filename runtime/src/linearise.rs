@@ -21,7 +21,7 @@
 //! equations still depend on the angle, and the eigenvalues are those of the instant.)
 //!
 //! [`eigenvalues`] computes the whole spectrum of T, dense: its cost grows with the cube of the
-//! number of unknowns (a 200-element shaft, 3 226 unknowns: 39 s and 600 MB). [`nearest`]
+//! number of unknowns (a 200-element shaft, 3 226 unknowns: about 30 s and 630 MB). [`nearest`]
 //! computes only the eigenvalues nearest the shift, from a sparse LU of F_y + σ F_y' and faer's
 //! Krylov–Schur iteration for the largest |μ| of T (shift and invert), in time and memory
 //! linear in the model's size for a fixed number of eigenvalues.
@@ -69,8 +69,8 @@ pub struct Nearest {
     /// The entries of F_y carry relative round-off ε, which moves a Jordan block's zero
     /// eigenvalues by about √ε times its scale: eigenvalues smaller than this are zero as far
     /// as the computation can tell. A 2000-element shaft's free spin comes out as ±0.014 i
-    /// rad/s, below its 0.2 (the maglev pump's: about 6e-4 i, its 2e-3). Zero for a model
-    /// without kinematic pairs.
+    /// rad/s, below its 0.2 (200 elements: ±6e-4 i, below 0.02). Zero for a model without
+    /// kinematic pairs.
     pub zero: f64,
 }
 
