@@ -528,7 +528,7 @@ fn consistent_initial<K: Kernels>(
             yp[k] = -r[k];
         }
     }
-    let system = AccelSystem::new(layout, &w_cols);
+    let system = AccelSystem::new(layout, &w_cols)?;
     let mut acc = vec![0.0; c];
     let mut eval = |y: &[f64], yp: &[f64]| -> Vec<f64> {
         m.residual(t0, y, yp, &mut r);
@@ -646,7 +646,7 @@ struct AccelSystem {
 }
 
 impl AccelSystem {
-    fn new(layout: &Layout, w_cols: &[usize]) -> Self {
+    fn new(layout: &Layout, w_cols: &[usize]) -> Result<Self, ModelError> {
         let n = layout.n_unknowns();
         let nw = w_cols.len();
         let nz = nw + layout.constraints;
@@ -700,8 +700,8 @@ impl AccelSystem {
             .enumerate()
             .flat_map(|(j, rows)| rows.iter().map(move |&i| (i, j)));
         let pattern = CscPattern::from_entries(nz, entries)
-            .expect("rows and columns within the acceleration-level system");
-        AccelSystem { pattern, groups }
+            .map_err(|e| ModelError::new(format!("the acceleration-level system: {e}")))?;
+        Ok(AccelSystem { pattern, groups })
     }
 }
 
