@@ -44,7 +44,7 @@ pub(crate) struct Bdf<M: Model> {
     rows: Rows,
     lin: Box<dyn LinearSolver>,
     jac_values: Vec<f64>,
-    /// The round-off of the algebraic unknowns' Newton corrections at the last
+    /// The round-off of each unknown's Newton correction at the last
     /// factorisation ([`RoundOff`]).
     round_off: RoundOff,
     /// Polishing is on and the model has algebraic unknowns.

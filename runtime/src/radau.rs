@@ -200,7 +200,7 @@ pub(crate) struct Radau<M: Model> {
     jacobian_fresh: bool,
     /// The step size `E₁`, `E₂` are factorised for (NaN: none).
     factored_h: f64,
-    /// The round-off of the algebraic unknowns' Newton corrections at the last
+    /// The round-off of each unknown's Newton correction at the last
     /// factorisation ([`RoundOff`]).
     round_off: RoundOff,
 
