@@ -256,8 +256,8 @@ impl<M: Model> Bdf<M> {
         (s / self.n.max(1) as f64).sqrt()
     }
 
-    /// The Newton convergence norm of a correction `v`: [`Bdf::wrms`], but a correction of an
-    /// algebraic unknown counts only by how far it exceeds its round-off ([`RoundOff`]), which no
+    /// The Newton convergence norm of a correction `v`: [`Bdf::wrms`], but each unknown's
+    /// correction counts only by how far it exceeds its round-off ([`RoundOff`]), which no
     /// iteration can reduce.
     fn newton_norm(&self, v: &[f64]) -> f64 {
         let alg = self.hh.abs().min(1.0);

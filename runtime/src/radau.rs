@@ -389,8 +389,9 @@ impl<M: Model> Radau<M> {
     }
 
     /// The Newton convergence norm of the corrections `v` of one stage (`v.len() == 1`) or of
-    /// all three: WRMS, the algebraic unknowns weighted by `min(1, h)` and counted only by how
-    /// far they exceed their round-off ([`RoundOff`]), which no iteration can reduce.
+    /// all three: WRMS, each correction counted only by how far it exceeds its round-off
+    /// ([`RoundOff`]), which no iteration can reduce, and the algebraic unknowns' weighted by
+    /// `min(1, h)`.
     fn newton_norm(&self, v: &[Vec<f64>]) -> f64 {
         let alg = self.h.abs().min(1.0);
         let mut s = 0.0;
