@@ -2,46 +2,12 @@
 //! analytic solution, a compiled model by name, params set from the command line, clear errors,
 //! and a failing run that keeps its rows.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-/// A fresh empty directory for one test (removed by [`Scratch`]'s drop).
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(test: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("mbd-cli-{}-{test}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("a temporary directory");
-        Scratch(dir)
-    }
-
-    fn write(&self, name: &str, text: &str) -> PathBuf {
-        let path = self.0.join(name);
-        std::fs::write(&path, text).expect("the test file is written");
-        path
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-/// Runs `mbd` in `dir`: exit code, stdout, stderr.
-fn mbd(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_mbd"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the mbd binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+#[path = "common/scratch.rs"]
+mod scratch;
+use scratch::{Scratch, mbd};
 
 /// The header and the rows of numbers of a CSV file.
 fn read_csv(path: &Path) -> (String, Vec<Vec<f64>>) {

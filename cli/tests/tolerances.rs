@@ -2,8 +2,11 @@
 //! atol 1e-14 with both methods and agrees with looser runs, and a relative tolerance below what
 //! double precision can reach is refused up front with the reason.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
+
+#[path = "common/scratch.rs"]
+mod scratch;
+use scratch::{Scratch, mbd};
 
 /// A Jeffcott rotor: a 10 kg disk at the middle of a steel shaft (4 elements) pinned at both
 /// ends, spinning at 150 rad/s (below its critical speed, about 184 rad/s, so `mbd simulate`
@@ -27,39 +30,6 @@ unbalance u on wheel { amount = 1e-4 }
 output y = position(wheel).y
 output z = position(wheel).z
 ";
-
-/// A fresh empty directory for one test, removed on drop.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(test: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("mbd-tol-{}-{test}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("a temporary directory");
-        std::fs::write(dir.join("jeffcott.mbd"), JEFFCOTT).expect("the model is written");
-        Scratch(dir)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-/// Runs `mbd` in `dir`: exit code, stdout, stderr.
-fn mbd(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_mbd"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the mbd binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 /// The disk's `(y, z)` rows of a run of the Jeffcott rotor over 20 ms (a row every ms) by
 /// `method` at `rtol`, `atol`.
@@ -119,6 +89,7 @@ fn largest_difference(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
 #[test]
 fn a_jeffcott_rotor_runs_at_tolerances_near_round_off_with_both_methods() {
     let dir = Scratch::new("jeffcott");
+    dir.write("jeffcott.mbd", JEFFCOTT);
     let tight_bdf = whirl(&dir.0, "bdf", "1e-9", "1e-14");
     let tight_radau = whirl(&dir.0, "radau", "1e-9", "1e-14");
     let loose_bdf = whirl(&dir.0, "bdf", "1e-7", "1e-12");
@@ -171,6 +142,7 @@ fn a_jeffcott_rotor_runs_at_tolerances_near_round_off_with_both_methods() {
 #[test]
 fn a_relative_tolerance_below_round_off_is_refused_with_the_reason() {
     let dir = Scratch::new("refused");
+    dir.write("jeffcott.mbd", JEFFCOTT);
     for rtol in ["1e-15", "2e-14", "1e-17"] {
         let (code, stdout, stderr) = mbd(
             &dir.0,
