@@ -61,7 +61,7 @@ pub enum IntegrateError {
         t: f64,
         /// The first equation with a non-finite value.
         index: usize,
-        /// The model's item that computed it, when the model can tell ([`Model::culprit`]).
+        /// The model's item that computed it, when the model can tell ([`crate::Model::culprit`]).
         culprit: Option<String>,
     },
     /// The Jacobian returned a NaN or an infinity.
@@ -72,7 +72,7 @@ pub enum IntegrateError {
         row: usize,
         /// Column of the first non-finite entry.
         col: usize,
-        /// The model's item that computed it, when the model can tell ([`Model::culprit`]).
+        /// The model's item that computed it, when the model can tell ([`crate::Model::culprit`]).
         culprit: Option<String>,
     },
     /// The iteration matrix `∂F/∂y + c_j ∂F/∂y'` is singular.
