@@ -6,7 +6,8 @@
 //! to a limit ([`read_text`]): a character device (`/dev/zero`), a FIFO that never closes or a
 //! file that grows for ever gets a clear error, never a hang or unbounded memory.
 
-use std::io::{Read, Write};
+pub use mbd_compiler::read::{MODEL_LIMIT, read_text};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -35,84 +36,12 @@ pub fn write_whole(path: &Path, contents: &[u8]) -> std::io::Result<()> {
     result
 }
 
-/// The largest model file the commands read: 64 MiB (the largest reference model is 6 kB).
-pub const MODEL_LIMIT: u64 = 64 << 20;
-
 /// The largest CSV file `mbd plot` (and `mbd simulate --plot`) reads: 1 GiB, which it holds
 /// in memory as text and as numbers; thin a larger file first.
 pub const CSV_LIMIT: u64 = 1 << 30;
 
 /// The largest units file read beside a CSV file: 1 MiB.
 pub const UNITS_LIMIT: u64 = 1 << 20;
-
-/// The text of the regular file at `path`, at most `limit` bytes. Anything else is refused
-/// before it is opened, with the reason: a directory, a FIFO (opening one waits for a writer,
-/// reading it waits for its end), a character or block device (`/dev/zero` never ends), a
-/// socket; so is a file larger than `limit`, or one that grows past it while it is read.
-pub fn read_text(path: &Path, limit: u64) -> std::io::Result<String> {
-    use std::io::{Error, ErrorKind};
-    let metadata = std::fs::metadata(path)?;
-    if !metadata.is_file() {
-        return Err(Error::new(
-            ErrorKind::InvalidInput,
-            format!(
-                "it is {}, not a regular file (mbd reads models and CSV files from regular \
-                 files only)",
-                kind(&metadata.file_type())
-            ),
-        ));
-    }
-    let too_large = || {
-        Error::new(
-            ErrorKind::InvalidData,
-            format!("it is larger than the {} limit for this file", size(limit)),
-        )
-    };
-    if metadata.len() > limit {
-        return Err(too_large());
-    }
-    let mut text = String::new();
-    std::fs::File::open(path)?
-        .take(limit + 1)
-        .read_to_string(&mut text)?;
-    if text.len() as u64 > limit {
-        return Err(too_large());
-    }
-    Ok(text)
-}
-
-/// What a file that is not a regular file is, for [`read_text`]'s error.
-fn kind(file_type: &std::fs::FileType) -> &'static str {
-    if file_type.is_dir() {
-        return "a directory";
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::FileTypeExt;
-        if file_type.is_fifo() {
-            return "a FIFO (named pipe)";
-        }
-        if file_type.is_char_device() {
-            return "a character device";
-        }
-        if file_type.is_block_device() {
-            return "a block device";
-        }
-        if file_type.is_socket() {
-            return "a socket";
-        }
-    }
-    "a special file"
-}
-
-/// `64 MiB`, `1 GiB`.
-fn size(bytes: u64) -> String {
-    match bytes {
-        b if b >= 1 << 30 && b % (1 << 30) == 0 => format!("{} GiB", b >> 30),
-        b if b >= 1 << 20 && b % (1 << 20) == 0 => format!("{} MiB", b >> 20),
-        b => format!("{b} bytes"),
-    }
-}
 
 #[cfg(test)]
 mod tests {

@@ -114,9 +114,11 @@ impl Builder {
         let mut written = Vec::new();
         for path in &self.models {
             println!("cargo:rerun-if-changed={}", path.display());
-            let text = std::fs::read_to_string(path).map_err(|error| CompileError::Io {
-                path: path.clone(),
-                error,
+            let text = crate::read::read_text(path, crate::read::MODEL_LIMIT).map_err(|error| {
+                CompileError::Io {
+                    path: path.clone(),
+                    error,
+                }
             })?;
             let name = display(path);
             let code = compile(&Source::new(name, text), Style::Plain, &self.target)?;

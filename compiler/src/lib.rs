@@ -30,6 +30,7 @@ pub mod emit;
 pub mod interp;
 pub mod lower;
 pub mod model;
+pub mod read;
 pub mod resolve;
 
 use mbd_dsl::Diagnostic;
@@ -63,7 +64,7 @@ impl Source {
     pub fn read(path: &std::path::Path) -> std::io::Result<Self> {
         Ok(Source::new(
             path.display().to_string(),
-            std::fs::read_to_string(path)?,
+            read::read_text(path, read::MODEL_LIMIT)?,
         ))
     }
 }

@@ -42,8 +42,8 @@ fn expand(lit: &syn::LitStr, runtime: &str) -> Result<proc_macro2::TokenStream, 
     let dir = std::env::var("CARGO_MANIFEST_DIR")
         .map_err(|_| "CARGO_MANIFEST_DIR is not set".to_string())?;
     let path = std::path::Path::new(&dir).join(&relative);
-    let text =
-        std::fs::read_to_string(&path).map_err(|e| format!("cannot read {relative}: {e}"))?;
+    let text = mbd_compiler::read::read_text(&path, mbd_compiler::read::MODEL_LIMIT)
+        .map_err(|e| format!("cannot read {relative}: {e}"))?;
     let code = mbd_compiler::compile(
         &mbd_compiler::Source::new(relative.clone(), text),
         mbd_compiler::Style::Plain,
