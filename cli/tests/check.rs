@@ -1,20 +1,13 @@
 //! `mbd check` as a user runs it: exit codes, the summary line, rendered diagnostics.
 
 use std::path::Path;
-use std::process::Command;
 
+#[path = "common/scratch.rs"]
+mod scratch;
+
+/// Runs `mbd` at the repository's root, where the reference models' paths start.
 fn mbd(args: &[&str]) -> (i32, String, String) {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let out = Command::new(env!("CARGO_BIN_EXE_mbd"))
-        .args(args)
-        .current_dir(root)
-        .output()
-        .expect("the mbd binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    scratch::mbd(&Path::new(env!("CARGO_MANIFEST_DIR")).join(".."), args)
 }
 
 #[test]

@@ -419,6 +419,9 @@ impl<K: Kernels> Model for Assembled<K> {
             ))
         };
         match consistent_initial(self, t0) {
+            // Finite values need no search (the integrators check the residual and name
+            // its culprit themselves), so a sound model's start costs no extra evaluation.
+            Ok((y, yp)) if y.iter().chain(&yp).all(|v| v.is_finite()) => Ok((y, yp)),
             Ok((y, yp)) => match not_finite(&y, &yp) {
                 Some(why) => Err(ModelError::new(why)),
                 None => Ok((y, yp)),
