@@ -50,6 +50,7 @@ run() {
 run pump_study cargo bench -q -p mbd-cli --bench pump_study
 run pump_tolerances cargo bench -q -p mbd-cli --bench pump_tolerances
 run scaling cargo bench -q -p mbd-cli --bench scaling
+run campbell cargo bench -q -p mbd-cli --bench campbell
 # criterion's lines of estimates, the benchmark's name before each.
 FILTER='^[a-z0-9]|^ +time:' run kernels cargo bench -q -p mbd-models --bench kernels
 FILTER='^[a-z0-9]|^ +time:' run check cargo bench -q -p mbd-compiler --bench check

@@ -1,5 +1,6 @@
 //! Linear analyses of an mbd model: the operating point of a rotor at steady spin, the model
-//! linearised there and reduced to a minimal state space, and its modes.
+//! linearised there and reduced to a minimal state space, its modes, and their Campbell
+//! diagram over a range of speeds.
 //!
 //! The pipeline, one step per module:
 //!
@@ -9,20 +10,28 @@
 //!           equilibrium by Newton)                eigenvalues from multipliers)
 //! ```
 //!
+//! [`mod@campbell`] repeats the pipeline over a range of speeds, in parallel, and follows the
+//! modes from speed to speed: the Campbell diagram, its critical speeds and its stability
+//! threshold.
+//!
 //! Everything reads the model through [`mbd_runtime::Model`] and its
 //! [`mbd_runtime::Description`]: a compiled and an interpreted model give the same results.
 //! Matrices are dense ([`faer::Mat`]) over the reduced states; the reduction itself works on
 //! the constraints block by block (each body's unit quaternion, each joint), so its cost grows
 //! linearly with the model, while an eigenvalue problem over k states costs O(k³).
 
+pub mod campbell;
 pub mod export;
 pub mod modes;
 pub mod operating;
 pub mod reduce;
 pub mod statespace;
 
+pub use campbell::{
+    Campbell, Critical, Line, LinePoint, Settings, Speeds, Threshold, Timing, campbell,
+};
 pub use modes::{Mode, Part, Whirl, lowest_modes, modes};
-pub use operating::{OperatingPoint, SpeedParam, equation_name};
+pub use operating::{OperatingPoint, SpeedParam, Steadiness, equation_name};
 pub use reduce::{Input, Reduction};
 pub use statespace::StateSpace;
 

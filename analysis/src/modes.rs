@@ -164,9 +164,11 @@ pub(crate) enum Select {
 pub(crate) struct Analysed {
     /// The modes selected, by natural frequency, then by damped frequency.
     pub modes: Vec<Mode>,
+    /// Every eigenvalue that is not a free motion (of a pair, the one with ω ≥ 0).
+    pub eigenvalues: Vec<Complex>,
 }
 
-/// The modes `select` asks for (module docs).
+/// The modes `select` asks for, and every eigenvalue (module docs).
 pub(crate) fn analyse<M: Model>(
     op: &OperatingPoint<M>,
     reduction: &Reduction,
@@ -174,7 +176,10 @@ pub(crate) fn analyse<M: Model>(
 ) -> Result<Analysed, Error> {
     let k = reduction.states();
     if k == 0 {
-        return Ok(Analysed { modes: Vec::new() });
+        return Ok(Analysed {
+            modes: Vec::new(),
+            eigenvalues: Vec::new(),
+        });
     }
     let d = op
         .model
@@ -201,6 +206,11 @@ pub(crate) fn analyse<M: Model>(
             .total_cmp(&lambda[b].norm())
             .then(lambda[a].im.total_cmp(&lambda[b].im))
     });
+    let eigenvalues: Vec<Complex> = order
+        .iter()
+        .map(|&m| lambda[m])
+        .filter(|l| l.norm() >= free_below)
+        .collect();
     let selected: Vec<usize> = match select {
         Select::All => order,
         Select::Lowest(count) => order
@@ -296,7 +306,7 @@ pub(crate) fn analyse<M: Model>(
             shape,
         });
     }
-    Ok(Analysed { modes })
+    Ok(Analysed { modes, eigenvalues })
 }
 
 /// The balancing of a matrix before its eigenvalues (Parlett and Reinsch; LAPACK's `dgebal`

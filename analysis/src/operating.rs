@@ -42,6 +42,7 @@ use mbd_runtime::{CoRotating, Description, Model};
 
 use faer::Mat;
 use faer::linalg::solvers::{SolveCore, SolveLstsq};
+use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::{SparseColMat, Triplet};
 
 use crate::Error;
@@ -145,6 +146,15 @@ pub struct OperatingPoint<M: Model> {
     pub notes: Vec<String>,
 }
 
+/// Whether the search for an operating point checks that it stays one (module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Steadiness {
+    /// At two later instants: an error for a point that moves, notes for the rest.
+    Check,
+    /// Not at all: the caller has checked it at another speed.
+    Assume,
+}
+
 /// Iterations before the search for the operating point gives up.
 const MAX_ITERATIONS: usize = 100;
 /// The relative tolerance of the operating point's unknowns.
@@ -155,6 +165,14 @@ impl<M: Model> OperatingPoint<M> {
     /// unbalances should be switched off first (`Model::switch_unbalances`): they are
     /// inputs of the linear model, not part of its equilibrium.
     pub fn find(model: M) -> Result<Self, Error> {
+        Self::find_with(model, Steadiness::Check)
+    }
+
+    /// [`OperatingPoint::find`], its steadiness checked or assumed: a sweep over speeds checks
+    /// it at its ends only, since what makes a point unsteady (a moving frame, loads in time, a
+    /// rotor that is not axisymmetric) does not depend on the speed, and the check costs half
+    /// the search's Jacobians.
+    pub fn find_with(model: M, steadiness: Steadiness) -> Result<Self, Error> {
         let (y0, _) = model.initial(0.0)?;
         let spins = spins_of(&model, &y0);
         let spin = spins
@@ -179,20 +197,17 @@ impl<M: Model> OperatingPoint<M> {
         };
         let drives = Drives::of(&co, &y, &spins);
         let p = co.pattern();
-        let (mut fy, mut full) = (vec![0.0; p.nnz()], vec![0.0; p.nnz()]);
         let mut torque = vec![0.0; drives.len()];
+        // The bordered matrix's pattern is the same at every iteration: its symbolic LU once.
+        let mut symbolic: Option<SymbolicLu<usize>> = None;
         let mut iterations = 0;
         let mut converged = size(&r) == 0.0;
         while !converged && iterations < MAX_ITERATIONS {
             iterations += 1;
-            co.jacobian(0.0, &y, &zero, 0.0, &mut fy);
-            co.jacobian(0.0, &y, &zero, 1.0, &mut full);
-            // F̃_y' = (F̃_y + F̃_y') − F̃_y, for the drives' loads E v.
-            for (f, j) in full.iter_mut().zip(&fy) {
-                *f -= j;
-            }
+            // F̃_y, and F̃_y' for the drives' loads E v.
+            let (fy, e) = parts(&co, 0.0, &y);
             let m = drives.len();
-            let loads = drives.loads(p, &full);
+            let loads = drives.loads(p, &e);
             let mut triplets = Vec::with_capacity(p.nnz() + 2 * m * 8);
             for col in 0..n {
                 for k in p.col_range(col) {
@@ -214,7 +229,14 @@ impl<M: Model> OperatingPoint<M> {
             };
             let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(n + m, n + m, &triplets)
                 .map_err(|_| singular())?;
-            let lu = matrix.sp_lu().map_err(|_| singular())?;
+            let symbolic = match &symbolic {
+                Some(s) => s.clone(),
+                None => symbolic
+                    .insert(SymbolicLu::try_new(matrix.symbolic()).map_err(|_| singular())?)
+                    .clone(),
+            };
+            let lu =
+                Lu::try_new_with_symbolic(symbolic, matrix.as_ref()).map_err(|_| singular())?;
             // The drives' torques enter the residual as −(their loads): F̃ + Σ τ_b E v_b.
             let mut rhs: Vec<f64> = r.iter().map(|x| -x).collect();
             for (load, t) in loads.iter().zip(&torque) {
@@ -275,7 +297,10 @@ impl<M: Model> OperatingPoint<M> {
                 shown(r[worst])
             )));
         }
-        let mut notes = steady(&co, &y, &scale, spin)?;
+        let mut notes = match steadiness {
+            Steadiness::Check => steady(&co, &y, &scale, spin)?,
+            Steadiness::Assume => Vec::new(),
+        };
         let drag = drives.torque(p, &full_rates(&co, &y), &torque);
         if drag != 0.0 {
             notes.push(format!(
@@ -301,32 +326,20 @@ impl<M: Model> OperatingPoint<M> {
     /// The Jacobian parts at the operating point in the model's pattern: (pattern, F̃_y,
     /// F̃_y'), the values by the pattern's entries.
     pub fn jacobian_values(&self) -> (&mbd_runtime::CscPattern, Vec<f64>, Vec<f64>) {
-        let zero = vec![0.0; self.n()];
-        let p = self.model.pattern();
-        let (mut fy, mut fp) = (vec![0.0; p.nnz()], vec![0.0; p.nnz()]);
-        self.model.jacobian(0.0, &self.y, &zero, 0.0, &mut fy);
-        self.model.jacobian(0.0, &self.y, &zero, 1.0, &mut fp);
-        // F̃_y' = (F̃_y + F̃_y') − F̃_y.
-        for (e, a) in fp.iter_mut().zip(&fy) {
-            *e -= a;
-        }
-        (p, fy, fp)
+        let (fy, fp) = parts(&self.model, 0.0, &self.y);
+        (self.model.pattern(), fy, fp)
     }
 
     /// The Jacobian parts at the operating point, dense: (F̃_y, F̃_y').
     pub fn jacobians(&self) -> (Mat<f64>, Mat<f64>) {
         let n = self.n();
-        let zero = vec![0.0; n];
-        let p = self.model.pattern();
-        let (mut fy, mut full) = (vec![0.0; p.nnz()], vec![0.0; p.nnz()]);
-        self.model.jacobian(0.0, &self.y, &zero, 0.0, &mut fy);
-        self.model.jacobian(0.0, &self.y, &zero, 1.0, &mut full);
+        let (p, fy, fp) = self.jacobian_values();
         let (mut a, mut e) = (Mat::<f64>::zeros(n, n), Mat::<f64>::zeros(n, n));
         for col in 0..n {
             for k in p.col_range(col) {
                 let row = p.row_idx()[k];
                 a[(row, col)] = fy[k];
-                e[(row, col)] = full[k] - fy[k];
+                e[(row, col)] = fp[k];
             }
         }
         (a, e)
@@ -438,13 +451,23 @@ impl Drives {
 
 /// F̃_y' of the model at (0, y, 0) in its pattern.
 fn full_rates(model: &impl Model, y: &[f64]) -> Vec<f64> {
-    let n = y.len();
-    let zero = vec![0.0; n];
-    let p = model.pattern();
-    let (mut fy, mut full) = (vec![0.0; p.nnz()], vec![0.0; p.nnz()]);
-    model.jacobian(0.0, y, &zero, 0.0, &mut fy);
-    model.jacobian(0.0, y, &zero, 1.0, &mut full);
-    full.iter().zip(&fy).map(|(a, b)| a - b).collect()
+    parts(model, 0.0, y).1
+}
+
+/// F̃_y and F̃_y' at (t, y, 0) in the model's pattern: from one evaluation where the model
+/// gives the two parts, else from two Jacobians ((F̃_y + F̃_y') − F̃_y).
+fn parts(model: &impl Model, t: f64, y: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let zero = vec![0.0; y.len()];
+    let nnz = model.pattern().nnz();
+    let (mut fy, mut fp) = (vec![0.0; nnz], vec![0.0; nnz]);
+    if !model.jacobian_parts(t, y, &zero, &mut fy, &mut fp) {
+        model.jacobian(t, y, &zero, 0.0, &mut fy);
+        model.jacobian(t, y, &zero, 1.0, &mut fp);
+        for (e, a) in fp.iter_mut().zip(&fy) {
+            *e -= a;
+        }
+    }
+    (fy, fp)
 }
 
 /// The Hamilton product p ⊗ q.
@@ -522,18 +545,18 @@ fn steady(model: &impl Model, y: &[f64], scale: &[f64], spin: f64) -> Result<Vec
         0.25
     };
     let p = model.pattern();
+    // F̃_y at t (the later instants need no F̃_y').
     let jacobian = |t: f64, y: &[f64]| {
-        let (mut fy, mut full) = (vec![0.0; p.nnz()], vec![0.0; p.nnz()]);
+        let mut fy = vec![0.0; p.nnz()];
         model.jacobian(t, y, &zero, 0.0, &mut fy);
-        model.jacobian(t, y, &zero, 1.0, &mut full);
-        (fy, full)
+        fy
     };
-    let (j0, full0) = jacobian(0.0, y);
+    let (j0, e0) = parts(model, 0.0, y);
     // Differential columns and rows: those with an entry of F̃_y'.
     let (mut d_col, mut d_row) = (vec![false; n], vec![false; n]);
     for (col, differential) in d_col.iter_mut().enumerate() {
         for k in p.col_range(col) {
-            if full0[k] != j0[k] {
+            if e0[k] != 0.0 {
                 *differential = true;
                 d_row[p.row_idx()[k]] = true;
             }
@@ -554,7 +577,7 @@ fn steady(model: &impl Model, y: &[f64], scale: &[f64], spin: f64) -> Result<Vec
         // The algebraic unknowns at t: y + δz with F̃_z δz = −(F̃(t) − F̃(0)) least squares.
         let mut r = vec![0.0; n];
         model.residual(t, y, &zero, &mut r);
-        let (jt, _) = jacobian(t, y);
+        let jt = jacobian(t, y);
         let mut y_t = y.to_vec();
         if !algebraic.is_empty() {
             let mut fz = Mat::<f64>::zeros(n, algebraic.len());
@@ -577,7 +600,7 @@ fn steady(model: &impl Model, y: &[f64], scale: &[f64], spin: f64) -> Result<Vec
         if (change[worst] / scale[worst]).abs() > 1e-8 || !change[worst].is_finite() {
             loaded.get_or_insert((t, worst, change[worst]));
         }
-        let (j1, _) = jacobian(t, &y_t);
+        let j1 = jacobian(t, &y_t);
         for col in (0..n).filter(|&c| d_col[c]) {
             for k in p.col_range(col) {
                 let row = p.row_idx()[k];

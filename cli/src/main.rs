@@ -66,6 +66,15 @@ enum Command {
     /// eigenvalues from its constraints.
     #[command(after_help = rotordynamics::modes::EXAMPLES)]
     Modes(rotordynamics::modes::Args),
+    /// The Campbell diagram of a model over a range of speeds: its lowest modes' damped
+    /// frequencies against the speed, its critical speeds and its stability threshold.
+    ///
+    /// At each speed the model is linearised at its operating point as for `mbd modes`;
+    /// the modes are followed from speed to speed by their shapes (the modal assurance
+    /// criterion), so that each line is one mode. Critical speeds (a line meeting n × Ω) and
+    /// thresholds (a line's σ through zero) are refined on the speed to --tolerance.
+    #[command(after_help = rotordynamics::campbell::EXAMPLES)]
+    Campbell(rotordynamics::campbell::Args),
     /// The state space (A, B, C, D) of a model at a speed, between named inputs and its
     /// outputs, as a MAT-file (MATLAB, scipy, python-control) and CSV matrices (numpy).
     #[command(after_help = rotordynamics::linear::EXAMPLES)]
@@ -121,6 +130,7 @@ fn run(command: Command) -> ExitCode {
         Command::BearingCoefficients(args) => report(coefficients::run(&args)),
         Command::Modes(args) => report(rotordynamics::modes::run(&args)),
         Command::Linear(args) => report(rotordynamics::linear::run(&args)),
+        Command::Campbell(args) => report(rotordynamics::campbell::run(&args)),
         Command::Study(args) => report(studies::run(&args)),
         Command::Pump(args) => report(studies::pump::command(&args)),
     }

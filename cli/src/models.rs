@@ -12,28 +12,77 @@ use crate::error::Error;
 /// The model behind MODEL: a file if one exists at that path, otherwise a compiled model of
 /// that name. Returns the name for the default output file too.
 pub fn load(model: &str) -> Result<(String, Box<dyn Model>), Error> {
-    let path = Path::new(model);
-    // A path that exists but is no regular file (a device, a FIFO) is refused by `read`,
-    // with the reason, unless a compiled model has that name.
-    if path.is_file() || (path.exists() && mbd_models::source(model).is_none()) {
-        let name = path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "model".into());
-        return Ok((name, interpreted(path)?));
-    }
-    match compiled(model) {
-        Some(m) => Ok((model.to_owned(), m?)),
-        None if model.ends_with(".mbd") || model.contains(std::path::MAIN_SEPARATOR) => {
-            Err(Error::read(
-                model,
-                std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
-            ))
+    let (name, recipe) = Recipe::of(model)?;
+    Ok((name, recipe.build()?))
+}
+
+/// How to build the model behind MODEL ([`load`]) again and again, one per thread of a sweep:
+/// a compiled model by its name, or a file read and checked once (its warnings printed once)
+/// and lowered at each build.
+pub enum Recipe {
+    /// A model compiled into mbd.
+    Compiled(String),
+    /// A `.mbd` file, checked.
+    Checked {
+        /// The source's name (its path), for errors.
+        source: String,
+        /// The checked model.
+        model: Box<mbd_compiler::CheckedModel>,
+    },
+}
+
+impl Recipe {
+    /// The recipe of MODEL, as [`load`] resolves it, and the name for output files.
+    pub fn of(model: &str) -> Result<(String, Recipe), Error> {
+        let path = Path::new(model);
+        // A path that exists but is no regular file (a device, a FIFO) is refused by `read`,
+        // with the reason, unless a compiled model has that name.
+        if path.is_file() || (path.exists() && mbd_models::source(model).is_none()) {
+            let name = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "model".into());
+            let source = read(path)?;
+            let checked = check(&source)?;
+            return Ok((
+                name,
+                Recipe::Checked {
+                    source: source.name,
+                    model: Box::new(checked),
+                },
+            ));
         }
-        None => Err(Error::Usage(format!(
-            "`{model}` is neither a file nor a compiled model; the compiled models are: {}",
-            mbd_models::COMPILED.join(", ")
-        ))),
+        match compiled(model) {
+            Some(m) => {
+                m?;
+                Ok((model.to_owned(), Recipe::Compiled(model.to_owned())))
+            }
+            None if model.ends_with(".mbd") || model.contains(std::path::MAIN_SEPARATOR) => {
+                Err(Error::read(
+                    model,
+                    std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+                ))
+            }
+            None => Err(Error::Usage(format!(
+                "`{model}` is neither a file nor a compiled model; the compiled models are: {}",
+                mbd_models::COMPILED.join(", ")
+            ))),
+        }
+    }
+
+    /// A new model, with its default params.
+    pub fn build(&self) -> Result<Box<dyn Model>, Error> {
+        match self {
+            Recipe::Compiled(name) => compiled(name)
+                .unwrap_or_else(|| Err(Error::Model(format!("no compiled model is named {name}")))),
+            Recipe::Checked { source, model } => {
+                let built = |e: &dyn std::fmt::Display| Error::Model(format!("{source}: {e}"));
+                let i = mbd_compiler::interpretable(model).map_err(|e| built(&e))?;
+                let model =
+                    mbd_runtime::Assembled::new(i.layout, i.kernels).map_err(|e| built(&e))?;
+                Ok(Box::new(model))
+            }
+        }
     }
 }
 

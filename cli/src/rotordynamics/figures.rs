@@ -1,8 +1,10 @@
 //! The linear analyses' figures, drawn in memory as SVG.
 
-use mbd_analysis::{Complex, Mode, modes::across};
+use mbd_analysis::campbell::Campbell;
+use mbd_analysis::{Complex, Mode, Whirl, modes::across};
 use mbd_runtime::Description;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 /// The colours of the two planes and of further lines (matplotlib's "tab10").
 const COLOURS: [RGBColor; 4] = [
@@ -149,4 +151,164 @@ fn axis_name(e: [f64; 3]) -> String {
         }
     }
     format!("[{:.3}, {:.3}, {:.3}]", e[0], e[1], e[2])
+}
+
+/// The colours of the forward, backward and other (mixed, no whirl) lines of a Campbell
+/// diagram, and of its excitation lines, unstable points and critical speeds.
+const FORWARD: RGBColor = RGBColor(31, 119, 180);
+const BACKWARD: RGBColor = RGBColor(255, 127, 14);
+const OTHER: RGBColor = RGBColor(127, 127, 127);
+const UNSTABLE: RGBColor = RGBColor(214, 39, 40);
+
+/// The Campbell diagram: each line's damped frequency (Hz) against the speed (rpm), forward
+/// whirls solid blue, backward whirls dashed orange, the others (mixed, no whirl) grey; the
+/// points where a line grows (σ > 0) as red dots, the excitation lines n × Ω black, the
+/// critical speeds as black circles and the speed where a line becomes unstable as a red
+/// vertical line. A line is drawn by the whirl it has at most of its points. `None` for a
+/// diagram without lines.
+pub fn campbell(c: &Campbell, title: &str) -> Option<String> {
+    let (from, to) = (*c.speeds.first()?, *c.speeds.last()?);
+    let top = c
+        .lines
+        .iter()
+        .flat_map(|l| &l.points)
+        .map(|p| p.hz())
+        .fold(0.0, f64::max);
+    // f64::max skips NaN: top is a number.
+    if c.lines.is_empty() || top <= 0.0 {
+        return None;
+    }
+    let top = 1.08 * top;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1000, 700)).into_drawing_area();
+        root.fill(&WHITE).ok()?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(16)
+            .x_label_area_size(44)
+            .y_label_area_size(60)
+            .build_cartesian_2d(from..to, 0.0..top)
+            .ok()?;
+        chart
+            .configure_mesh()
+            .x_desc("speed [rpm]")
+            .y_desc("damped frequency [Hz]")
+            .label_style(("sans-serif", 13))
+            .max_light_lines(2)
+            .draw()
+            .ok()?;
+        // Forward lines first, so that the backward ones' dashes show over them where they
+        // coincide (at rest), and each kind's legend once, on its first series.
+        let group_of = |w: Whirl| match w {
+            Whirl::Forward => 0,
+            Whirl::Backward => 1,
+            Whirl::Mixed | Whirl::None => 2,
+        };
+        let mut order: Vec<&mbd_analysis::campbell::Line> = c.lines.iter().collect();
+        order.sort_by_key(|l| group_of(l.whirl()));
+        let mut labelled = [false; 3];
+        for line in order {
+            let points: Vec<(f64, f64)> = line.points.iter().map(|p| (p.rpm, p.hz())).collect();
+            let group = group_of(line.whirl());
+            let (colour, name) = [
+                (FORWARD, "forward whirl"),
+                (BACKWARD, "backward whirl"),
+                (OTHER, "mixed or no whirl"),
+            ][group];
+            let style = colour.stroke_width(2);
+            let drawn = if group == 1 {
+                chart.draw_series(DashedLineSeries::new(points, 8, 5, style))
+            } else {
+                chart.draw_series(LineSeries::new(points, style))
+            }
+            .ok()?;
+            if !labelled[group] {
+                labelled[group] = true;
+                drawn.label(name).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+            }
+        }
+        for (i, &n) in c.harmonics.iter().enumerate() {
+            // n × Ω in Hz, to where it leaves the chart.
+            let end = to.min(top * 60.0 / n);
+            let series = chart
+                .draw_series(LineSeries::new(
+                    [(from, n * from / 60.0), (end, n * end / 60.0)],
+                    BLACK.stroke_width(1),
+                ))
+                .ok()?;
+            if i == 0 {
+                series
+                    .label("excitation n × Ω")
+                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+            }
+            // Its label inside the chart, left of and above where it leaves.
+            let style = ("sans-serif", 13)
+                .into_font()
+                .into_text_style(chart.plotting_area())
+                .pos(Pos::new(HPos::Right, VPos::Bottom));
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    format!("{}×", mbd_runtime::contract::rules::shown(n)),
+                    (end, n * end / 60.0),
+                    style,
+                )))
+                .ok()?;
+        }
+        let unstable: Vec<(f64, f64)> = c
+            .lines
+            .iter()
+            .flat_map(|l| &l.points)
+            .filter(|p| p.eigenvalue.re > 0.0)
+            .map(|p| (p.rpm, p.hz()))
+            .collect();
+        if !unstable.is_empty() {
+            chart
+                .draw_series(
+                    unstable
+                        .iter()
+                        .map(|p| Circle::new(*p, 3, UNSTABLE.filled())),
+                )
+                .ok()?
+                .label("unstable (σ > 0)")
+                .legend(|(x, y)| Circle::new((x + 10, y), 3, UNSTABLE.filled()));
+        }
+        if !c.criticals.is_empty() {
+            chart
+                .draw_series(
+                    c.criticals
+                        .iter()
+                        .map(|x| Circle::new((x.rpm, x.hz), 6, BLACK.stroke_width(2))),
+                )
+                .ok()?
+                .label("critical speed")
+                .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.stroke_width(2)));
+        }
+        if let Some(onset) = c.onset() {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(onset.rpm, 0.0), (onset.rpm, top)],
+                    6,
+                    4,
+                    UNSTABLE.stroke_width(2),
+                ))
+                .ok()?
+                .label(format!("stability threshold {:.1} rpm", onset.rpm))
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], UNSTABLE.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 13))
+            .draw()
+            .ok()?;
+        root.present().ok()?;
+    }
+    Some(svg)
 }

@@ -1,8 +1,9 @@
 //! The linear analyses' commands: `mbd modes` and `mbd linear` (the state space), on a model at
-//! a speed. Each loads the model (a file or a compiled one), sets its params and speed, finds
+//! a speed, and `mbd campbell`, over a range of speeds. Each loads the model (a file or a compiled one), sets its params and speed, finds
 //! the operating point and reduces the linearised model there ([`mbd_analysis`]), then prints a
 //! table and writes CSV and SVG files.
 
+pub mod campbell;
 pub mod figures;
 pub mod linear;
 pub mod modes;
