@@ -278,12 +278,12 @@ fn unbalance_responds_per_speed_and_refuses_bad_ranges() {
         (
             &["unbalance", "maglev_pump", "--speeds", "3000:1000:10"],
             2,
-            "the range is empty",
+            "is empty",
         ),
         (
             &["unbalance", "maglev_pump", "--speeds", "1000:3000:1"],
             2,
-            "at least 2",
+            "at least two",
         ),
         (
             &[
