@@ -33,7 +33,7 @@ pub use campbell::{
     Campbell, Critical, Line, LinePoint, Settings, Speeds, Threshold, Timing, campbell,
 };
 pub use modes::{Mode, Part, Whirl, lowest_modes, modes};
-pub use operating::{OperatingPoint, SpeedParam, Steadiness, equation_name};
+pub use operating::{Guess, OperatingPoint, SpeedParam, Steadiness, equation_name};
 pub use reduce::{Input, Reduction};
 pub use statespace::StateSpace;
 

@@ -38,12 +38,11 @@
 use mbd_runtime::contract::description::{
     BodyKind, BodyPart, Level, STAGES, SpinParam, UnknownOf, body_angular_velocity,
 };
-use mbd_runtime::{CoRotating, Description, Model};
+use mbd_runtime::{CoRotating, CscPattern, Description, LinearSolver, Model, SparseLu};
 
 use faer::Mat;
-use faer::linalg::solvers::{SolveCore, SolveLstsq};
-use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
-use faer::sparse::{SparseColMat, Triplet};
+use faer::linalg::solvers::SolveLstsq;
+use faer::sparse::Triplet;
 
 use crate::Error;
 
@@ -134,6 +133,8 @@ pub struct OperatingPoint<M: Model> {
     pub model: CoRotating<M>,
     /// ỹ at the operating point (ỹ' = 0), at t = 0.
     pub y: Vec<f64>,
+    /// ỹ₀, the model's initial values the search started from.
+    pub initial: Vec<f64>,
     /// The fastest spin of a body, rad/s (0 when nothing spins).
     pub spin: f64,
     /// Each body's angular velocity in its own frame at the operating point (the
@@ -145,6 +146,11 @@ pub struct OperatingPoint<M: Model> {
     /// rotor (one that is not axisymmetric), loads that change in time.
     pub notes: Vec<String>,
 }
+
+/// A start for the search for an operating point: a neighbouring point's correction of its
+/// model's initial values ([`OperatingPoint::guess`]).
+#[derive(Clone, Debug)]
+pub struct Guess(Vec<f64>);
 
 /// Whether the search for an operating point checks that it stays one (module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -173,6 +179,19 @@ impl<M: Model> OperatingPoint<M> {
     /// rotor that is not axisymmetric) does not depend on the speed, and the check costs half
     /// the search's Jacobians.
     pub fn find_with(model: M, steadiness: Steadiness) -> Result<Self, Error> {
+        Self::find_from(model, steadiness, None)
+    }
+
+    /// [`OperatingPoint::find_with`], Newton started from the model's initial values moved by
+    /// a previous point's correction ([`OperatingPoint::guess`]): a sweep's neighbouring
+    /// speed, whose deflections under the loads differ little, so that Newton takes one or two
+    /// iterations instead of four or five. A guess of the wrong size is ignored; a search from
+    /// it that fails is tried again from the initial values.
+    pub fn find_from(
+        model: M,
+        steadiness: Steadiness,
+        guess: Option<&Guess>,
+    ) -> Result<Self, Error> {
         let (y0, _) = model.initial(0.0)?;
         let spins = spins_of(&model, &y0);
         let spin = spins
@@ -181,141 +200,210 @@ impl<M: Model> OperatingPoint<M> {
             .fold(0.0, f64::max);
         let co = CoRotating::described_at(model, None, &y0)?;
         let n = co.n_unknowns();
-        let (mut y, mut yp) = (y0, vec![0.0; n]);
-        co.inner_to_own(0.0, &mut y, &mut yp);
-        let zero = vec![0.0; n];
-        let atol = tolerances(&co);
-        let mut r = vec![0.0; n];
-        co.residual(0.0, &y, &zero, &mut r);
-        let scale = row_scales(&co, &y, &r);
-        let size = |r: &[f64]| {
-            r.iter()
-                .zip(&scale)
-                .map(|(r, s)| (r / s).powi(2))
-                .sum::<f64>()
-                .sqrt()
-        };
-        let drives = Drives::of(&co, &y, &spins);
-        let p = co.pattern();
-        let mut torque = vec![0.0; drives.len()];
-        // The bordered matrix's pattern is the same at every iteration: its symbolic LU once.
-        let mut symbolic: Option<SymbolicLu<usize>> = None;
-        let mut iterations = 0;
-        let mut converged = size(&r) == 0.0;
-        while !converged && iterations < MAX_ITERATIONS {
-            iterations += 1;
-            // F̃_y, and F̃_y' for the drives' loads E v.
-            let (fy, e) = parts(&co, 0.0, &y);
-            let m = drives.len();
-            let loads = drives.loads(p, &e);
-            let mut triplets = Vec::with_capacity(p.nnz() + 2 * m * 8);
-            for col in 0..n {
-                for k in p.col_range(col) {
-                    triplets.push(Triplet::new(p.row_idx()[k], col, fy[k]));
-                }
+        let (mut initial, mut yp) = (y0, vec![0.0; n]);
+        co.inner_to_own(0.0, &mut initial, &mut yp);
+        // The rows' scales from the initial values, whatever the start.
+        let scale = row_scales(&co, &initial, &residual_at(&co, &initial));
+        let cold = initial.clone();
+        let found = match guess.filter(|g| g.0.len() == n) {
+            Some(g) => {
+                let start = initial.iter().zip(&g.0).map(|(y, d)| y + d).collect();
+                search(&co, start, &scale, &spins).or_else(|_| search(&co, cold, &scale, &spins))
             }
-            for (b, (load, gauge)) in loads.iter().zip(&drives.gauges).enumerate() {
-                for &(i, x) in load {
-                    triplets.push(Triplet::new(i, n + b, x));
-                }
-                for &(i, x) in gauge {
-                    triplets.push(Triplet::new(n + b, i, x));
-                }
-            }
-            let singular = || {
-                Error::new(
-                    "the search for the operating point met a singular Jacobian: the model has no unique static equilibrium (a body nothing holds, a motion no spring or bearing resists)",
-                )
-            };
-            let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(n + m, n + m, &triplets)
-                .map_err(|_| singular())?;
-            let symbolic = match &symbolic {
-                Some(s) => s.clone(),
-                None => symbolic
-                    .insert(SymbolicLu::try_new(matrix.symbolic()).map_err(|_| singular())?)
-                    .clone(),
-            };
-            let lu =
-                Lu::try_new_with_symbolic(symbolic, matrix.as_ref()).map_err(|_| singular())?;
-            // The drives' torques enter the residual as −(their loads): F̃ + Σ τ_b E v_b.
-            let mut rhs: Vec<f64> = r.iter().map(|x| -x).collect();
-            for (load, t) in loads.iter().zip(&torque) {
-                for &(i, x) in load {
-                    rhs[i] -= x * t;
-                }
-            }
-            rhs.extend(std::iter::repeat_n(0.0, m));
-            lu.solve_in_place_with_conj(
-                faer::Conj::No,
-                faer::MatMut::from_column_major_slice_mut(&mut rhs, n + m, 1),
-            );
-            let (step, torque_step) = rhs.split_at(n);
-            let weighted = {
-                let d = co.differential();
-                let (mut sum, mut count) = (0.0, 0usize);
-                for i in (0..n).filter(|&i| d[i]) {
-                    let w = RTOL * y[i].abs() + atol[i];
-                    sum += (step[i] / w).powi(2);
-                    count += 1;
-                }
-                (sum / count.max(1) as f64).sqrt()
-            };
-            if !weighted.is_finite() {
-                return Err(singular());
-            }
-            // A step that leaves the model's domain (a rotor through its air gap) is halved,
-            // up to 30 times.
-            let mut alpha = 1.0;
-            let start = y.clone();
-            let mut finite = false;
-            for _ in 0..30 {
-                for ((y, s), y0) in y.iter_mut().zip(step).zip(&start) {
-                    *y = y0 + alpha * s;
-                }
-                co.residual(0.0, &y, &zero, &mut r);
-                finite = size(&r).is_finite();
-                if finite {
-                    break;
-                }
-                alpha *= 0.5;
-            }
-            if !finite {
-                break;
-            }
-            for (t, d) in torque.iter_mut().zip(torque_step) {
-                *t += alpha * d;
-            }
-            converged = weighted <= 1.0 && alpha == 1.0;
-        }
-        if !converged {
-            let worst = worst_row(&r, &scale);
-            let described = co
-                .description()
-                .map_or_else(|| format!("row {worst}"), |d| equation_name(d, worst));
-            return Err(Error::new(format!(
-                "the operating point did not converge in {iterations} Newton iterations: the worst residual is {} in {described} (is the model statically stable at this speed? a bearing loop that cannot carry the load?)",
-                shown(r[worst])
-            )));
-        }
-        let mut notes = match steadiness {
-            Steadiness::Check => steady(&co, &y, &scale, spin)?,
-            Steadiness::Assume => Vec::new(),
-        };
-        let drag = drives.torque(p, &full_rates(&co, &y), &torque);
-        if drag != 0.0 {
-            notes.push(format!(
-                "the rotor's spin is held by a drive torque of {} N m against its drag at this speed (the material damping of a shaft bent by its loads): no steady spin without it",
-                shown(drag)
-            ));
+            None => search(&co, cold, &scale, &spins),
+        }?;
+        let Found {
+            y,
+            iterations,
+            mut notes,
+        } = found;
+        if steadiness == Steadiness::Check {
+            let mut checked = steady(&co, &y, &scale, spin)?;
+            checked.append(&mut notes);
+            notes = checked;
         }
         Ok(OperatingPoint {
             model: co,
             y,
+            initial,
             spin,
             spins,
             iterations,
             notes,
         })
+    }
+}
+
+/// What [`search`] finds: the point, its iterations and its notes (the drive's torque).
+struct Found {
+    y: Vec<f64>,
+    iterations: usize,
+    notes: Vec<String>,
+}
+
+/// F̃(0, ỹ, 0).
+fn residual_at<M: Model>(co: &CoRotating<M>, y: &[f64]) -> Vec<f64> {
+    let n = co.n_unknowns();
+    let mut r = vec![0.0; n];
+    co.residual(0.0, y, &vec![0.0; n], &mut r);
+    r
+}
+
+/// Newton's search for the operating point from `start` (module docs).
+fn search<M: Model>(
+    co: &CoRotating<M>,
+    start: Vec<f64>,
+    scale: &[f64],
+    spins: &[[f64; 3]],
+) -> Result<Found, Error> {
+    let n = co.n_unknowns();
+    let mut y = start;
+    let zero = vec![0.0; n];
+    let atol = tolerances(co);
+    let mut r = vec![0.0; n];
+    co.residual(0.0, &y, &zero, &mut r);
+    let size = |r: &[f64]| {
+        r.iter()
+            .zip(scale)
+            .map(|(r, s)| (r / s).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let drives = Drives::of(co, &y, spins);
+    let p = co.pattern();
+    let mut torque = vec![0.0; drives.len()];
+    let mut solver: Option<(CscPattern, SparseLu)> = None;
+    let mut iterations = 0;
+    let mut converged = size(&r) == 0.0;
+    while !converged && iterations < MAX_ITERATIONS {
+        iterations += 1;
+        // F̃_y, and F̃_y' for the drives' loads E v.
+        let (fy, e) = parts(&co, 0.0, &y);
+        let m = drives.len();
+        let loads = drives.loads(p, &e);
+        let mut triplets = Vec::with_capacity(p.nnz() + 2 * m * 8);
+        for col in 0..n {
+            for k in p.col_range(col) {
+                triplets.push(Triplet::new(p.row_idx()[k], col, fy[k]));
+            }
+        }
+        for (b, (load, gauge)) in loads.iter().zip(&drives.gauges).enumerate() {
+            for &(i, x) in load {
+                triplets.push(Triplet::new(i, n + b, x));
+            }
+            for &(i, x) in gauge {
+                triplets.push(Triplet::new(n + b, i, x));
+            }
+        }
+        let singular = || {
+            Error::new(
+                "the search for the operating point met a singular Jacobian: the model has no unique static equilibrium (a body nothing holds, a motion no spring or bearing resists)",
+            )
+        };
+        // The bordered matrix's pattern and its symbolic LU once (the runtime's simplicial LU,
+        // as the integrator's), again only if an entry falls outside it.
+        let fits = |lu: &(CscPattern, SparseLu)| {
+            triplets.iter().all(|t| lu.0.find(t.row, t.col).is_some())
+        };
+        if !solver.as_ref().is_some_and(fits) {
+            let pattern = CscPattern::from_entries(n + m, triplets.iter().map(|t| (t.row, t.col)))
+                .map_err(|_| singular())?;
+            let lu = SparseLu::new(&pattern).map_err(|_| singular())?;
+            solver = Some((pattern, lu));
+        }
+        let Some((pattern, lu)) = solver.as_mut() else {
+            return Err(singular());
+        };
+        let mut values = vec![0.0; pattern.nnz()];
+        for t in &triplets {
+            if let Some(k) = pattern.find(t.row, t.col) {
+                values[k] += t.val;
+            }
+        }
+        lu.factor(&values).map_err(|_| singular())?;
+        // The drives' torques enter the residual as −(their loads): F̃ + Σ τ_b E v_b.
+        let mut rhs: Vec<f64> = r.iter().map(|x| -x).collect();
+        for (load, t) in loads.iter().zip(&torque) {
+            for &(i, x) in load {
+                rhs[i] -= x * t;
+            }
+        }
+        rhs.extend(std::iter::repeat_n(0.0, m));
+        lu.solve(&mut rhs).map_err(|_| singular())?;
+        let (step, torque_step) = rhs.split_at(n);
+        let weighted = {
+            let d = co.differential();
+            let (mut sum, mut count) = (0.0, 0usize);
+            for i in (0..n).filter(|&i| d[i]) {
+                let w = RTOL * y[i].abs() + atol[i];
+                sum += (step[i] / w).powi(2);
+                count += 1;
+            }
+            (sum / count.max(1) as f64).sqrt()
+        };
+        if !weighted.is_finite() {
+            return Err(singular());
+        }
+        // A step that leaves the model's domain (a rotor through its air gap) is halved,
+        // up to 30 times.
+        let mut alpha = 1.0;
+        let start = y.clone();
+        let mut finite = false;
+        for _ in 0..30 {
+            for ((y, s), y0) in y.iter_mut().zip(step).zip(&start) {
+                *y = y0 + alpha * s;
+            }
+            co.residual(0.0, &y, &zero, &mut r);
+            finite = size(&r).is_finite();
+            if finite {
+                break;
+            }
+            alpha *= 0.5;
+        }
+        if !finite {
+            break;
+        }
+        for (t, d) in torque.iter_mut().zip(torque_step) {
+            *t += alpha * d;
+        }
+        converged = weighted <= 1.0 && alpha == 1.0;
+    }
+    if !converged {
+        let worst = worst_row(&r, scale);
+        let described = co
+            .description()
+            .map_or_else(|| format!("row {worst}"), |d| equation_name(d, worst));
+        return Err(Error::new(format!(
+            "the operating point did not converge in {iterations} Newton iterations: the worst residual is {} in {described} (is the model statically stable at this speed? a bearing loop that cannot carry the load?)",
+            shown(r[worst])
+        )));
+    }
+    let mut notes = Vec::new();
+    let drag = drives.torque(p, &full_rates(co, &y), &torque);
+    if drag != 0.0 {
+        notes.push(format!(
+                "the rotor's spin is held by a drive torque of {} N m against its drag at this speed (the material damping of a shaft bent by its loads): no steady spin without it",
+                shown(drag)
+            ));
+    }
+    Ok(Found {
+        y,
+        iterations,
+        notes,
+    })
+}
+
+impl<M: Model> OperatingPoint<M> {
+    /// This point's correction of the model's initial values, ỹ − ỹ₀: a start for the search
+    /// at a neighbouring speed ([`OperatingPoint::find_from`]).
+    pub fn guess(&self) -> Guess {
+        Guess(
+            self.y
+                .iter()
+                .zip(&self.initial)
+                .map(|(y, y0)| y - y0)
+                .collect(),
+        )
     }
 
     /// The number of unknowns.

@@ -4,7 +4,8 @@
 //! A and B come from the reduction ([`crate::reduce`]). The outputs are the model's output
 //! functions g(t, y, y'); the model gives no derivatives of them, so C and D are their
 //! directional derivatives along each state's and each input's direction in (x, ẋ), by
-//! fourth-order central differences with a step of 1e-6 (an error of about 1e-10 of an
+//! fourth-order central differences with a step of 1e-6 of the direction scaled to a largest
+//! unknown of one (an error of about 1e-10 of an
 //! output's size over the step, far below any tolerance of the analyses).
 
 use faer::Mat;
@@ -57,20 +58,7 @@ impl StateSpace {
         let mut output_values = vec![0.0; p_out];
         op.model
             .outputs(0.0, &op.y, &vec![0.0; n], &mut output_values);
-        // The directional derivative of the outputs along (dx, dxp).
-        let derivative = |dx: &[f64], dxp: &[f64]| -> Vec<f64> {
-            let at = |s: f64| {
-                let y: Vec<f64> = op.y.iter().zip(dx).map(|(y, d)| y + s * d).collect();
-                let yp: Vec<f64> = dxp.iter().map(|d| s * d).collect();
-                let mut out = vec![0.0; p_out];
-                op.model.outputs(0.0, &y, &yp, &mut out);
-                out
-            };
-            let (p1, m1, p2, m2) = (at(STEP), at(-STEP), at(2.0 * STEP), at(-2.0 * STEP));
-            (0..p_out)
-                .map(|i| (8.0 * (p1[i] - m1[i]) - (p2[i] - m2[i])) / (12.0 * STEP))
-                .collect()
-        };
+        let derivative = |dx: &[f64], dxp: &[f64]| output_derivative(op, dx, dxp);
         let mut c = Mat::<f64>::zeros(p_out, k);
         let rates = reduction.state_rates();
         for j in 0..k {
@@ -136,6 +124,40 @@ impl StateSpace {
             })
             .collect())
     }
+}
+
+/// The directional derivative of the outputs at the operating point along (dx, dxp), by
+/// fourth-order central differences (module docs).
+pub(crate) fn output_derivative<M: Model>(
+    op: &OperatingPoint<M>,
+    dx: &[f64],
+    dxp: &[f64],
+) -> Vec<f64> {
+    let p_out = op.model.n_outputs();
+    // Linear in the direction: differenced along it scaled to a largest unknown of one (or
+    // rate, without unknowns), so that the step is 1e-6 of the unknowns, not of a direction
+    // that may be microns long.
+    let largest = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let size = match largest(dx) {
+        0.0 => largest(dxp),
+        size => size,
+    };
+    if size == 0.0 || !size.is_finite() {
+        return vec![0.0; p_out];
+    }
+    let dx: Vec<f64> = dx.iter().map(|x| x / size).collect();
+    let dxp: Vec<f64> = dxp.iter().map(|x| x / size).collect();
+    let at = |s: f64| {
+        let y: Vec<f64> = op.y.iter().zip(&dx).map(|(y, d)| y + s * d).collect();
+        let yp: Vec<f64> = dxp.iter().map(|d| s * d).collect();
+        let mut out = vec![0.0; p_out];
+        op.model.outputs(0.0, &y, &yp, &mut out);
+        out
+    };
+    let (p1, m1, p2, m2) = (at(STEP), at(-STEP), at(2.0 * STEP), at(-2.0 * STEP));
+    (0..p_out)
+        .map(|i| size * (8.0 * (p1[i] - m1[i]) - (p2[i] - m2[i])) / (12.0 * STEP))
+        .collect()
 }
 
 /// The column of B (−∂F̃/∂u, full space) of an input.

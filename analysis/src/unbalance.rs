@@ -30,9 +30,9 @@
 
 use mbd_runtime::Model;
 
+use mbd_runtime::{ComplexSparseLu, SparseLuKind};
+
 use crate::operating::OperatingPoint;
-use crate::reduce::{Input, Reduction};
-use crate::statespace::StateSpace;
 use crate::{Complex, Error};
 
 /// The complex load q̂ of the model's unbalances at its operating point (module docs), in
@@ -79,25 +79,62 @@ pub fn load<M: Model>(op: &mut OperatingPoint<M>) -> Result<Vec<Complex>, Error>
 }
 
 /// The synchronous response ŷ of every output at the operating point's speed to the load
-/// `q` (module docs), with the state space it used.
-pub fn response<M: Model>(
-    op: &OperatingPoint<M>,
-    reduction: &Reduction,
-    q: &[Complex],
-) -> Result<Vec<Complex>, Error> {
-    let inputs = [
-        Input::Load {
-            vector: q.iter().map(|z| z.re).collect(),
-            name: "unbalance cos".into(),
-        },
-        Input::Load {
-            vector: q.iter().map(|z| -z.im).collect(),
-            name: "unbalance sin".into(),
-        },
-    ];
-    let ss = StateSpace::new(op, reduction, &inputs)?;
-    let u = [Complex::new(1.0, 0.0), Complex::new(0.0, -1.0)];
-    ss.frequency_response(op.spin, &u)
+/// `q` (module docs), from the linearised DAE itself: its steady solution at Ω,
+///
+/// ```text
+/// (iΩ E + A) x̂ = q̂,   ŷ = g_y x̂ + g_y' iΩ x̂_d,
+/// ```
+///
+/// solved by the integrator's complex sparse LU of A + iΩE (the pencil of an index-2 DAE is regular, so this is singular only where iΩ is one of its
+/// eigenvalues: a mode without damping at the speed). It is the state space's
+/// C (iΩI − A_r)⁻¹ B + D of the module docs without forming it: the multipliers and control
+/// signals are solved with the motion, and the output's derivatives g_y, g_y' are two
+/// directional ones (along Re and Im of (x̂, iΩ x̂_d), the algebraic unknowns' rates zero as in
+/// [`crate::Reduction::rates`]) by fourth-order central differences, where C takes one per
+/// state. Its cost is that of one complex sparse LU of the model's size.
+pub fn response<M: Model>(op: &OperatingPoint<M>, q: &[Complex]) -> Result<Vec<Complex>, Error> {
+    let n = op.n();
+    if q.len() != n {
+        return Err(Error::new(format!(
+            "a load has {} values for the model's {n} rows",
+            q.len()
+        )));
+    }
+    let omega = op.spin;
+    let (pattern, fy, fp) = op.jacobian_values();
+    let unbounded = |_| {
+        Error::new(format!(
+            "the linear model has an eigenvalue at iΩ = {}i: its response there is unbounded",
+            crate::operating::shown(omega)
+        ))
+    };
+    // The integrator's complex LU, condensed by the kinematic rows as in its steps.
+    let mut lu = ComplexSparseLu::condensed(
+        pattern,
+        &op.model.kinematic_pairs(),
+        SparseLuKind::default(),
+    )
+    .map_err(|e| Error::new(format!("the frequency response's LU: {e}")))?;
+    let omega_e: Vec<f64> = fp.iter().map(|e| omega * e).collect();
+    lu.factor(&fy, &omega_e).map_err(unbounded)?;
+    let mut re: Vec<f64> = q.iter().map(|z| z.re).collect();
+    let mut im: Vec<f64> = q.iter().map(|z| z.im).collect();
+    lu.solve(&mut re, &mut im).map_err(unbounded)?;
+    let differential = op.model.differential();
+    let rate = |v: &[f64], factor: f64| -> Vec<f64> {
+        v.iter()
+            .zip(differential)
+            .map(|(v, d)| if *d { factor * v } else { 0.0 })
+            .collect()
+    };
+    // ẋ̂ = iΩ x̂: Re ẋ̂ = −Ω Im x̂, Im ẋ̂ = Ω Re x̂.
+    let real = crate::statespace::output_derivative(op, &re, &rate(&im, -omega));
+    let imaginary = crate::statespace::output_derivative(op, &im, &rate(&re, omega));
+    Ok(real
+        .into_iter()
+        .zip(imaginary)
+        .map(|(a, b)| Complex::new(a, b))
+        .collect())
 }
 
 /// A peak of an output's amplitude over the speeds, with API 617's assessment (module docs).
@@ -119,8 +156,8 @@ pub struct Peak {
     pub actual_margin: Option<f64>,
 }
 
-/// The peaks of `amplitude` over `speeds` (rpm, ascending): the interior local maxima that
-/// stand above both ends of the sweep's amplitudes around them by 1/√2 at least on one side,
+/// The peaks of `amplitude` over `speeds` (rpm, ascending): the interior local maxima whose
+/// amplitude falls to 1/√2 of theirs on one flank at least before it rises above theirs,
 /// each with its half-power points and, given the operating range (rpm), the margins.
 pub fn peaks(speeds: &[f64], amplitude: &[f64], operating: Option<(f64, f64)>) -> Vec<Peak> {
     let n = speeds.len().min(amplitude.len());
@@ -149,16 +186,30 @@ pub fn peaks(speeds: &[f64], amplitude: &[f64], operating: Option<(f64, f64)>) -
             }
         }
         let half = top / std::f64::consts::SQRT_2;
-        let below = (0..i).rev().find(|&j| amplitude[j] <= half).map(|j| {
+        // The half-power points on the peak's own flanks: the first speed each way where the
+        // amplitude falls to half power before it rises above the peak (past which the
+        // curve belongs to a larger peak).
+        let flank = |mut j: usize, step: isize| -> Option<usize> {
+            loop {
+                if amplitude[j] > top {
+                    return None;
+                }
+                if amplitude[j] <= half {
+                    return Some(j);
+                }
+                j = j.checked_add_signed(step).filter(|&j| j < n)?;
+            }
+        };
+        let below = flank(i - 1, -1).map(|j| {
             let (xa, xb, ya, yb) = (speeds[j], speeds[j + 1], amplitude[j], amplitude[j + 1]);
             xa + (half - ya) * (xb - xa) / (yb - ya)
         });
-        let above = (i + 1..n).find(|&j| amplitude[j] <= half).map(|j| {
+        let above = flank(i + 1, 1).map(|j| {
             let (xa, xb, ya, yb) = (speeds[j - 1], speeds[j], amplitude[j - 1], amplitude[j]);
             xa + (half - ya) * (xb - xa) / (yb - ya)
         });
-        // A local maximum that never falls to half power on either side is a shoulder, not
-        // a resonance.
+        // A local maximum that falls to half power on neither of its flanks is a shoulder
+        // (or a ripple on another peak's flank), not a resonance.
         if below.is_none() && above.is_none() {
             continue;
         }
@@ -197,4 +248,38 @@ pub fn peaks(speeds: &[f64], amplitude: &[f64], operating: Option<(f64, f64)>) -
         });
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::peaks;
+
+    /// |1/(1 − r² + 2iζr)| for r = N/1000: one resonance at 1000 rpm of AF ≈ 1/(2ζ) = 10,
+    /// its half-power points where the amplitude is 1/√2 of the peak's.
+    fn resonance(rpm: f64) -> f64 {
+        let r = rpm / 1000.0;
+        1.0 / ((1.0 - r * r).powi(2) + (0.1 * r).powi(2)).sqrt()
+    }
+
+    #[test]
+    fn a_resonance_is_one_peak_and_a_ripple_on_its_flank_none() {
+        let speeds: Vec<f64> = (0..=400).map(|i| 200.0 + 5.0 * i as f64).collect();
+        // A ripple of 1e-3 far out on the falling flank: local maxima that never fall to
+        // half power before the curve rises above them (towards the resonance on one side).
+        let amplitude: Vec<f64> = speeds
+            .iter()
+            .map(|&s| resonance(s) * (1.0 + 1e-3 * (s / 7.0).sin()))
+            .collect();
+        let found = peaks(&speeds, &amplitude, Some((1500.0, 1800.0)));
+        assert_eq!(found.len(), 1, "{found:?}");
+        let p = &found[0];
+        assert!((p.speed - 1000.0).abs() < 5.0, "{}", p.speed);
+        // AF = N_c/(N₂ − N₁) ≈ 1/(2ζ) = 10 for ζ = 0.05 (to O(ζ) and the 5 rpm sampling).
+        let af = p.amplification.unwrap();
+        assert!((af - 10.0).abs() < 0.6, "AF {af}");
+        // Below the operating range: SM = min(16, 17(1 − 1/(AF − 1.5))) %.
+        let required = 17.0 * (1.0 - 1.0 / (af - 1.5));
+        assert!((p.required_margin.unwrap() - required.min(16.0)).abs() < 1e-12);
+        assert!((p.actual_margin.unwrap() - 100.0 * (1500.0 - p.speed) / 1500.0).abs() < 1e-9);
+    }
 }

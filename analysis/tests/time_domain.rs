@@ -43,7 +43,7 @@ fn linear(text: &str, rpm: f64) -> (Vec<Complex>, f64) {
     let mut op = OperatingPoint::find(m).unwrap();
     let r = Reduction::new(&op).unwrap();
     let q = load(&mut op).unwrap();
-    let y = response(&op, &r, &q).unwrap();
+    let y = response(&op, &q).unwrap();
     let slowest = modes(&op, &r)
         .unwrap()
         .iter()
@@ -272,7 +272,7 @@ fn the_pumps_run_shows_its_linear_unbalance_response() {
     let r = Reduction::new(&op).unwrap();
     let found = modes(&op, &r).unwrap();
     let q = load(&mut op).unwrap();
-    let linear = response(&op, &r, &q).unwrap();
+    let linear = response(&op, &q).unwrap();
     let names = op.model.inner().output_names();
     let index = |name: &str| names.iter().position(|n| n == name).unwrap();
     for mode in found.iter().filter(|m| !m.free && m.hz() < 60.0) {

@@ -3,7 +3,7 @@
 mod common;
 
 use mbd_analysis::unbalance::{load, peaks, response};
-use mbd_analysis::{OperatingPoint, Reduction};
+use mbd_analysis::{Complex, Input, OperatingPoint, Reduction, StateSpace};
 use mbd_runtime::Model;
 
 /// A model from its text, interpreted.
@@ -44,9 +44,8 @@ fn a_rigid_rotors_synchronous_orbit_is_the_single_mass_response() {
         model.set_params(&[("speed", rpm)]).unwrap();
         assert!(model.switch_unbalances(false));
         let mut op = OperatingPoint::find(model).unwrap();
-        let r = Reduction::new(&op).unwrap();
         let q = load(&mut op).unwrap();
-        let y = response(&op, &r, &q).unwrap();
+        let y = response(&op, &q).unwrap();
         let omega = rpm * std::f64::consts::PI / 30.0;
         let denominator = mbd_analysis::Complex::new(2.0 * k - m * omega * omega, 2.0 * c * omega);
         let expected = u * omega * omega / denominator.norm();
@@ -94,4 +93,56 @@ fn a_rigid_rotors_synchronous_orbit_is_the_single_mass_response() {
     let required: f64 = (10.0 + 17.0 * (1.0 - 1.0 / (af - 1.5))).min(26.0);
     assert!((peak.required_margin.unwrap() - required).abs() < 1e-12);
     assert!((peak.actual_margin.unwrap() - 100.0 * (peak.speed - 3500.0) / 3500.0).abs() < 1e-9);
+}
+
+/// `response` solves the linearised DAE at iΩ directly; the state space of the reduction
+/// gives the same response as C (iΩI − A_r)⁻¹ B u + D u, with the load's cos and sin parts
+/// as its two inputs and u = [1, −i] (module docs of `unbalance`). The two share only the
+/// Jacobians and the output differences, so their agreement (to the differences' 1e-10 and
+/// the two LUs' round-off) checks the reduction's elimination of the multipliers and control
+/// signals and the direct solve against each other. On the pump at 3000 rpm: every output
+/// responding more than 1e-6 of the largest, to 1e-7 of it.
+#[test]
+fn the_direct_response_is_the_state_spaces() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../generated/models/maglev_pump.mbd"
+    ))
+    .unwrap();
+    let mut pump = model(&text);
+    pump.set_params(&[("speed_rpm", 3000.0)]).unwrap();
+    assert!(pump.switch_unbalances(false));
+    let mut op = OperatingPoint::find(pump).unwrap();
+    let r = Reduction::new(&op).unwrap();
+    let q = load(&mut op).unwrap();
+    let direct = response(&op, &q).unwrap();
+    let inputs = [
+        Input::Load {
+            vector: q.iter().map(|z| z.re).collect(),
+            name: "cos".into(),
+        },
+        Input::Load {
+            vector: q.iter().map(|z| -z.im).collect(),
+            name: "sin".into(),
+        },
+    ];
+    let ss = StateSpace::new(&op, &r, &inputs).unwrap();
+    let reduced = ss
+        .frequency_response(op.spin, &[Complex::new(1.0, 0.0), Complex::new(0.0, -1.0)])
+        .unwrap();
+    let largest = direct.iter().map(|z| z.norm()).fold(0.0, f64::max);
+    assert!(largest > 0.0);
+    let mut compared = 0;
+    for (i, (a, b)) in direct.iter().zip(&reduced).enumerate() {
+        if a.norm().max(b.norm()) > 1e-6 * largest {
+            compared += 1;
+            assert!(
+                (a - b).norm() < 1e-7 * largest,
+                "output {} ({}): {a} directly, {b} from the state space",
+                i,
+                ss.outputs[i]
+            );
+        }
+    }
+    assert!(compared >= 4, "{compared} outputs respond");
 }

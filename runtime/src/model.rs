@@ -256,6 +256,14 @@ forward!(
     |_this, _on| false
 );
 
+forward!(
+    /// A model borrowed mutably is a model, params and unbalances included, so that an
+    /// analysis can wrap the same model speed after speed.
+    &mut M,
+    |this, values| (**this).set_params(values),
+    |this, on| (**this).switch_unbalances(on)
+);
+
 /// An error a model reports from [`Model::initial`] (for instance: the constraint projection
 /// did not converge).
 #[derive(Debug, Clone, PartialEq)]

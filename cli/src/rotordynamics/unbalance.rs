@@ -7,11 +7,12 @@ use std::fmt::Write as _;
 
 use clap::Args as ClapArgs;
 use mbd_analysis::unbalance::{Peak, load, peaks, response};
-use mbd_analysis::{Complex, OperatingPoint, Reduction};
+use mbd_analysis::{Complex, Guess, OperatingPoint, Steadiness};
 
 use super::{At, Speeds, output_dir, prepare, write};
 use crate::error::Error;
 use crate::say;
+use mbd_runtime::Model as _;
 
 /// `mbd unbalance`'s arguments.
 #[derive(ClapArgs, Debug, Clone)]
@@ -61,6 +62,8 @@ fn parse_range(text: &str) -> Result<(f64, f64), String> {
 struct AtSpeed {
     rpm: f64,
     outputs: Vec<Complex>,
+    /// The outputs' values at the operating point.
+    operating: Vec<f64>,
 }
 
 /// `mbd unbalance`.
@@ -71,10 +74,6 @@ pub fn run(args: &Args) -> Result<(), Error> {
         ));
     }
     let speeds = args.speeds.values();
-    // One model per thread, each taking every other speed.
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(speeds.len());
     let first = prepare(&args.at, Some(speeds[0]))?;
     let names = first.model.output_names();
     let selected: Vec<usize> = if args.outputs.is_empty() {
@@ -93,25 +92,26 @@ pub fn run(args: &Args) -> Result<(), Error> {
             .collect::<Result<_, _>>()?
     };
     drop(first);
+    // One model per thread, each taking a run of neighbouring speeds, so that each speed's
+    // operating point starts from the last one's.
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(speeds.len());
+    let chunk = speeds.len().div_ceil(threads);
+    let all = &speeds;
     let results: Vec<Result<AtSpeed, Error>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..threads)
-            .map(|t| {
-                let speeds = &speeds;
-                scope.spawn(move || {
-                    let mut out = Vec::new();
-                    for &rpm in speeds.iter().skip(t).step_by(threads) {
-                        out.push((rpm, at_speed(args, rpm)));
-                    }
-                    out
+        let handles: Vec<_> = all
+            .chunks(chunk)
+            .map(|run| scope.spawn(move || sweep(args, run, all)))
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    vec![Err(Error::Run("a thread of the sweep panicked".into()))]
                 })
             })
-            .collect();
-        let mut all: Vec<(f64, Result<AtSpeed, Error>)> = handles
-            .into_iter()
-            .flat_map(|h| h.join().unwrap_or_default())
-            .collect();
-        all.sort_by(|a, b| a.0.total_cmp(&b.0));
-        all.into_iter().map(|(_, r)| r).collect()
+            .collect()
     });
     let results: Vec<AtSpeed> = results.into_iter().collect::<Result<_, _>>()?;
     output_dir(&args.at.out)?;
@@ -134,6 +134,17 @@ pub fn run(args: &Args) -> Result<(), Error> {
         args.at.out.join(format!("{name}_unbalance.csv")),
         csv.as_bytes(),
     )?;
+    // An output whose response stays below 1e-8 of its own size at the operating point (a
+    // rotor's spin rate, moved by its lateral motion at round-off) has only the round-off of
+    // the linearisation to show: no peaks are sought in it.
+    let floor: Vec<f64> = (0..names.len())
+        .map(|o| {
+            1e-8 * results
+                .iter()
+                .map(|r| r.operating[o].abs())
+                .fold(0.0, f64::max)
+        })
+        .collect();
     let curves: Vec<(String, Vec<Complex>)> = selected
         .iter()
         .map(|&o| {
@@ -161,28 +172,78 @@ pub fn run(args: &Args) -> Result<(), Error> {
         rpm[0],
         rpm[rpm.len() - 1]
     );
-    say!("{}", peaks_table(&rpm, &curves, args.operating));
+    let at_round_off: Vec<bool> = selected
+        .iter()
+        .map(|&o| results.iter().all(|r| r.outputs[o].norm() <= floor[o]))
+        .collect();
+    say!(
+        "{}",
+        peaks_table(&rpm, &curves, &at_round_off, args.operating)
+    );
     for path in [csv_path, bode, polar] {
         say!("wrote {}", path.display());
     }
     Ok(())
 }
 
-/// The response at one speed.
-fn at_speed(args: &Args, rpm: f64) -> Result<AtSpeed, Error> {
-    let prepared = prepare(&args.at, Some(rpm))?;
-    let at = |e: mbd_analysis::Error| Error::Run(format!("at {rpm} rpm: {e}"));
-    let mut op = OperatingPoint::find(prepared.model).map_err(at)?;
-    let reduction = Reduction::new(&op).map_err(at)?;
-    let q = load(&mut op).map_err(at)?;
-    let outputs = response(&op, &reduction, &q).map_err(at)?;
-    Ok(AtSpeed { rpm, outputs })
+/// The responses at `run`, a run of neighbouring speeds of `all`, on one model: each
+/// operating point searched from the last one's ([`OperatingPoint::find_from`]), its
+/// steadiness checked at the sweep's first and last speeds (what makes a point unsteady does
+/// not depend on the speed). It stops at the first speed that fails.
+fn sweep(args: &Args, run: &[f64], all: &[f64]) -> Vec<Result<AtSpeed, Error>> {
+    let mut out = Vec::with_capacity(run.len());
+    let mut prepared = match prepare(&args.at, run.first().copied()) {
+        Ok(p) => p,
+        Err(e) => return vec![Err(e)],
+    };
+    let Some(speed) = prepared.speed.take() else {
+        return vec![Err(Error::Usage(
+            "--speeds: the model has no speed param".into(),
+        ))];
+    };
+    let mut guess: Option<Guess> = None;
+    for &rpm in run {
+        let at = |e: mbd_analysis::Error| Error::Run(format!("at {rpm} rpm: {e}"));
+        let result = (|| {
+            prepared
+                .model
+                .set_param(&speed.name, speed.value_for_rpm(rpm))
+                .map_err(|e| Error::Usage(format!("--speeds: {e}")))?;
+            let ends = rpm == all[0] || rpm == all[all.len() - 1];
+            let steadiness = if ends {
+                Steadiness::Check
+            } else {
+                Steadiness::Assume
+            };
+            let mut op =
+                OperatingPoint::find_from(&mut *prepared.model, steadiness, guess.as_ref())
+                    .map_err(at)?;
+            guess = Some(op.guess());
+            let q = load(&mut op).map_err(at)?;
+            let outputs = response(&op, &q).map_err(at)?;
+            let mut operating = vec![0.0; outputs.len()];
+            op.model
+                .outputs(0.0, &op.y, &vec![0.0; op.n()], &mut operating);
+            Ok(AtSpeed {
+                rpm,
+                outputs,
+                operating,
+            })
+        })();
+        let failed = result.is_err();
+        out.push(result);
+        if failed {
+            break;
+        }
+    }
+    out
 }
 
 /// Each output's peaks as a table (module docs).
 fn peaks_table(
     rpm: &[f64],
     curves: &[(String, Vec<Complex>)],
+    at_round_off: &[bool],
     operating: Option<(f64, f64)>,
 ) -> String {
     let mut s = String::new();
@@ -193,7 +254,14 @@ fn peaks_table(
     );
     let opt =
         |x: Option<f64>, digits: usize| x.map_or_else(|| "-".into(), |v| format!("{v:.digits$}"));
-    for (name, values) in curves {
+    for ((name, values), &round_off) in curves.iter().zip(at_round_off) {
+        if round_off {
+            let _ = writeln!(
+                s,
+                "{name:<16} no response above round-off (below 1e-8 of its value)"
+            );
+            continue;
+        }
         let amplitude: Vec<f64> = values.iter().map(|z| z.norm()).collect();
         let found: Vec<Peak> = peaks(rpm, &amplitude, operating);
         if found.is_empty() {
