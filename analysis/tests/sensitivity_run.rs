@@ -76,10 +76,7 @@ mod common;
 
 use mbd_analysis::sensitivity::sensitivity;
 use mbd_analysis::{Complex, OperatingPoint, Reduction, modes};
-use mbd_runtime::{
-    CoRotating, CscPattern, Description, Integrator, Method, Model, ModelError, Options,
-    ParamError, Solution, Tolerance,
-};
+use mbd_runtime::{CoRotating, Integrator, Method, Model, Options, Solution, Tolerance};
 
 /// A model with the disturbance d(t) = `amplitude` sin(`omega` t) injected at the row `row` of a
 /// bearing's control signal (module docs): the row u − y_c becomes u − y_c − d. Everything
@@ -92,15 +89,9 @@ struct Injected<M: Model> {
 }
 
 impl<M: Model> Model for Injected<M> {
-    fn n_unknowns(&self) -> usize {
-        self.inner.n_unknowns()
-    }
     fn residual(&self, t: f64, y: &[f64], yp: &[f64], r: &mut [f64]) {
         self.inner.residual(t, y, yp, r);
         r[self.row] -= self.amplitude * (self.omega * t).sin();
-    }
-    fn pattern(&self) -> &CscPattern {
-        self.inner.pattern()
     }
     fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], cj: f64, values: &mut [f64]) {
         self.inner.jacobian(t, y, yp, cj, values)
@@ -115,54 +106,7 @@ impl<M: Model> Model for Injected<M> {
     ) -> bool {
         self.inner.jacobian_parts(t, y, yp, jy, jp)
     }
-    fn differential(&self) -> &[bool] {
-        self.inner.differential()
-    }
-    fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
-        self.inner.norm_groups()
-    }
-    fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
-        self.inner.kinematic_pairs()
-    }
-    fn frame_names(&self) -> Vec<String> {
-        self.inner.frame_names()
-    }
-    fn frame_motion(&self, t: f64, motion: &mut [f64]) {
-        self.inner.frame_motion(t, motion)
-    }
-    fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
-        self.inner.initial(t0)
-    }
-    fn n_outputs(&self) -> usize {
-        self.inner.n_outputs()
-    }
-    fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
-        self.inner.outputs(t, y, yp, out)
-    }
-    fn unknown_names(&self) -> Vec<String> {
-        self.inner.unknown_names()
-    }
-    fn output_names(&self) -> Vec<String> {
-        self.inner.output_names()
-    }
-    fn param_names(&self) -> Vec<String> {
-        self.inner.param_names()
-    }
-    fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
-        self.inner.set_param(name, value)
-    }
-    fn set_params(&mut self, values: &[(&str, f64)]) -> Result<(), ParamError> {
-        self.inner.set_params(values)
-    }
-    fn culprit(&self, t: f64, y: &[f64], yp: &[f64]) -> Option<String> {
-        self.inner.culprit(t, y, yp)
-    }
-    fn switch_unbalances(&mut self, on: bool) -> bool {
-        self.inner.switch_unbalances(on)
-    }
-    fn description(&self) -> Option<&Description> {
-        self.inner.description()
-    }
+    common::forward_all_but_equations!(inner);
 }
 
 /// The text of reference model `name` (`generated/models/NAME.mbd`).

@@ -2,7 +2,7 @@
 //! start a run from a state of one's choosing. Each test binary includes this module
 //! (`mod common;`).
 
-#![allow(dead_code, reason = "each test binary uses a part")]
+#![allow(dead_code, unused_macros, reason = "each test binary uses a part")]
 
 use mbd_runtime::Model;
 
@@ -56,3 +56,68 @@ pub fn consistent_rates(model: &impl Model, t: f64, y: &[f64]) -> Vec<f64> {
     }
     yp
 }
+
+/// Inside `impl Model for Wrapper`, every method of [`Model`] but `residual`, `jacobian` and
+/// `jacobian_parts`, forwarded to the field `$inner`: the rest of a test's wrapper that changes
+/// a model's equations and nothing else (unknowns, outputs, params, description).
+macro_rules! forward_all_but_equations {
+    ($inner:ident) => {
+        fn n_unknowns(&self) -> usize {
+            self.$inner.n_unknowns()
+        }
+        fn pattern(&self) -> &mbd_runtime::CscPattern {
+            self.$inner.pattern()
+        }
+        fn differential(&self) -> &[bool] {
+            self.$inner.differential()
+        }
+        fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
+            self.$inner.norm_groups()
+        }
+        fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
+            self.$inner.kinematic_pairs()
+        }
+        fn frame_names(&self) -> Vec<String> {
+            self.$inner.frame_names()
+        }
+        fn frame_motion(&self, t: f64, motion: &mut [f64]) {
+            self.$inner.frame_motion(t, motion)
+        }
+        fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), mbd_runtime::ModelError> {
+            self.$inner.initial(t0)
+        }
+        fn n_outputs(&self) -> usize {
+            self.$inner.n_outputs()
+        }
+        fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+            self.$inner.outputs(t, y, yp, out)
+        }
+        fn unknown_names(&self) -> Vec<String> {
+            self.$inner.unknown_names()
+        }
+        fn output_names(&self) -> Vec<String> {
+            self.$inner.output_names()
+        }
+        fn param_names(&self) -> Vec<String> {
+            self.$inner.param_names()
+        }
+        fn set_param(&mut self, name: &str, value: f64) -> Result<(), mbd_runtime::ParamError> {
+            self.$inner.set_param(name, value)
+        }
+        fn set_params(&mut self, values: &[(&str, f64)]) -> Result<(), mbd_runtime::ParamError> {
+            self.$inner.set_params(values)
+        }
+        fn culprit(&self, t: f64, y: &[f64], yp: &[f64]) -> Option<String> {
+            self.$inner.culprit(t, y, yp)
+        }
+        fn switch_unbalances(&mut self, on: bool) -> bool {
+            self.$inner.switch_unbalances(on)
+        }
+        fn description(&self) -> Option<&mbd_runtime::Description> {
+            self.$inner.description()
+        }
+    };
+}
+
+#[allow(unused_imports, reason = "each test binary uses a part")]
+pub(crate) use forward_all_but_equations;
