@@ -43,8 +43,8 @@
 //! (among the fitted exponents: the six casing pairs and the thrust bearing's 8.28 Hz mode,
 //! −25.693 ± 52.019i against the linear −25.692 ± 52.013i /s), two more near 1e-5, then a floor
 //! near 1e-6 (the integrator's error); M = 30 exponents fit it all, those beyond the signal
-//! taking up the floor (with M = 14 the 18.94 Hz mode's decay rate was off by 1.3e-4, with 20
-//! or 30 by some 1e-6). Each linear casing mode is then paired with the fitted exponent nearest
+//! taking up the floor (with M = 14 and atol 1e-13 the 18.94 Hz mode's decay rate was off by
+//! 1.3e-4, with 20 or 30 by some 3e-6). Each linear casing mode is then paired with the fitted exponent nearest
 //! it, a different one for each.
 //!
 //! # What limits the agreement
@@ -56,14 +56,16 @@
 //!   instead of 3.3e-6.
 //! - The integrator: rtol 1e-9, positions to 1e-14 m, rates to 1e-12 (through RADAU5's
 //!   mapping of the tolerances, `sensitivity_run.rs`): with 1e-13 the floor rose to 2e-6 and
-//!   the decay rates were off by up to 4e-5; with a knock four times as weak, by up to 7e-5.
+//!   the decay rates were off by up to 4e-5; with a knock four times as weak (and 1e-13), by up
+//!   to 7e-5.
 //! - The fit adds the floor's effect, largest for the modes that decay fastest (the least
 //!   samples above the floor).
 //!
 //! Measured: the frequencies agree to 3.9e-8 (8.24 Hz), 2.1e-8, 2.7e-7, 5.0e-7, 1.8e-6 and
 //! 3.3e-6 (27.47 Hz), the decay rates to 5.0e-8, 9.0e-7, 4.3e-7, 6.9e-7, 1.9e-5 and 5.7e-6.
 //! Asked: 1e-4 for the frequencies (the 1e-3 for a ring-down, tightened to what this
-//! measures with a margin) and 1e-3 for the decay rates (a margin of 50 over the worst).
+//! measures with a margin) and 1e-3 for the decay rates (a margin of 50 over the worst). The run
+//! takes 1599 steps, 1.2 s of the test's 2 s in a debug build.
 //!
 //! # Stability and margins
 //!
@@ -83,7 +85,8 @@
 //! 8.006 Hz), 0.262 (front z, 8.935 Hz), 0.209 (back y, 8.153 Hz), 0.239 (back z, 8.943 Hz) and
 //! 0.822 (the thrust bearing, 8.905 Hz: its loop may lose only 18 % of its gain). None of the
 //! loops has an upper gain margin between 1 and 2000 Hz (its phase crosses −180° nowhere with
-//! |L| < 1 there).
+//! |L| < 1 there). The test takes 12 s in a debug build (six operating points, reductions and
+//! modal analyses, five sensitivities over 400 frequencies).
 
 mod common;
 

@@ -61,7 +61,9 @@
 //!   atol' = atol rtol'/rtol), so that the absolute tolerance decides for the small motions
 //!   here: positions of 1e-16 m (the SDOF bearing's) and 1e-14 m (the pump's) against gaps
 //!   that swing by nanometres to a tenth of a micrometre, rates 1000 times those (motions at about 1000 rad/s). On the SDOF
-//!   bearing, atol 1e-13 left differences of 3e-7 to 3e-6 and 1e-15 of 6e-9 to 3e-8.
+//!   bearing, rtol 1e-9 with atol 1e-13 left differences of 1e-7 to 3e-6, rtol 1e-8 with atol
+//!   1e-15 6e-9 to 3e-8; and since atol' grows as rtol^{−1/3}, a tighter rtol alone loosens
+//!   them (rtol 1e-11 with atol 1e-13: 1.5e-5 at 250 Hz).
 //!
 //! Measured (|S_run − S|/|S|, which bounds the relative error of the amplitude and, in radians,
 //! of the phase): the SDOF bearing's 2.8e-10 at 10 Hz, 1.6e-9 at 40 Hz, 9.8e-10 at its peak
@@ -71,6 +73,9 @@
 //! nonlinearity's estimate, with a margin over what it measures), both well inside the issue's
 //! 1e-3. A sign of the injection other than `sensitivity`'s would measure −S, a difference
 //! of 2.
+//!
+//! In a debug build: the SDOF test 1 s; the pump's 6 s (20 Hz: 3726 steps), 18 s (the peak:
+//! 16837 steps, 15 s of them integrating 3.55 s) and 18 s (300 Hz: 19782 steps).
 
 mod common;
 
@@ -273,14 +278,16 @@ impl Loop {
         let relative = |s: Complex| (s - linear).norm() / linear.norm();
         eprintln!(
             "{} at {hz:.4} Hz, A = {amplitude:e}: S {:.9} arg {:+.9} (run, settled {:.2} s) \
-             against {:.9} arg {:+.9} (linear): difference {:.2e} (halves {:.2e}, {:.2e}); \
-             {} steps, {:.1} s",
+             against {:.9} arg {:+.9} (linear): amplitude {:+.1e}, phase {:+.1e} rad, \
+             difference {:.2e} (halves {:.2e}, {:.2e}); {} steps, {:.1} s",
             self.bearing,
             measured.run.norm(),
             measured.run.arg(),
             times[0],
             linear.norm(),
             linear.arg(),
+            measured.run.norm() / linear.norm() - 1.0,
+            (measured.run / linear).arg(),
             measured.difference(),
             relative(measured.halves[0]),
             relative(measured.halves[1]),
