@@ -30,8 +30,8 @@
 //! algorithm (Juang and Pappa 1985; Prony's method, `ring_down.rs`'s, is its one-channel case):
 //! the block Hankel matrix H with L = 40 block rows, H_{l,j} = s_{l+j} = C Φ^l Φ^j x₀, is the
 //! product of the observability matrix O = [C; C Φ; …; C Φ^{L−1}] and [x₀, Φ x₀, …], so that
-//! its leading M left singular vectors U span O's columns, U = O T (M the number of modes in the
-//! signal). O without its first block row is O without its last times Φ, O↓ = O↑ Φ, so
+//! its leading M left singular vectors U span O's columns, U = O T (M the number of exponents in
+//! the signal). O without its first block row is O without its last times Φ, O↓ = O↑ Φ, so
 //! U↓ = U↑ T⁻¹ Φ T, and the eigenvalues of
 //!
 //! ```text
@@ -44,8 +44,8 @@
 //! −25.693 ± 52.019i against the linear −25.692 ± 52.013i /s), two more near 1e-5, then a floor
 //! near 1e-6 (the integrator's error); M = 30 exponents fit it all, those beyond the signal
 //! taking up the floor (with M = 14 and atol 1e-13 the 18.94 Hz mode's decay rate was off by
-//! 1.3e-4, with 20 or 30 by some 3e-6). Each linear casing mode is then paired with the fitted exponent nearest
-//! it, a different one for each.
+//! 1.3e-4, with 20 or 30 by some 3e-6). Each linear casing mode is then paired with the fitted
+//! exponent nearest it, a different one for each.
 //!
 //! # What limits the agreement
 //!
