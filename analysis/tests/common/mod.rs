@@ -1,7 +1,8 @@
-//! What the analysis tests share: a model from its text, interpreted. Each test binary includes
-//! this module (`mod common;`).
+//! What the analysis tests share: a model from its text, interpreted, and consistent rates to
+//! start a run from a state of one's choosing. Each test binary includes this module
+//! (`mod common;`).
 
-#![allow(dead_code, reason = "each test binary uses a part")]
+#![allow(dead_code, unused_macros, reason = "each test binary uses a part")]
 
 use mbd_runtime::Model;
 
@@ -13,3 +14,110 @@ pub fn interpreted(text: &str) -> Box<dyn Model> {
     let i = mbd_compiler::interpretable(&checked).expect("lowered");
     Box::new(mbd_runtime::Assembled::new(i.layout, i.kernels).expect("assembled"))
 }
+
+/// The rates y' that make `model` consistent at (t, y): the models' residuals are affine in y'
+/// (a multibody DAE's M(q) v̇ and q̇ − v, a loop's ẋ), F(t, y, y') = F(t, y, 0) + E y' with
+/// E = ∂F/∂y', so y' solves E y' = −F(t, y, 0). E is singular (the algebraic unknowns have
+/// no rate, and a quaternion's inertia has none along the quaternion), so y' is its
+/// minimum-norm least-squares solution over the columns E has, by the pseudo-inverse. Whether
+/// that makes (y, y') consistent (a y that breaks an algebraic row or a constraint has no such
+/// y') is for the integrator's check of its initial values to say ([`mbd_runtime::Options`]'s
+/// `check_initial`, on by default).
+pub fn consistent_rates(model: &impl Model, t: f64, y: &[f64]) -> Vec<f64> {
+    let n = model.n_unknowns();
+    let zero = vec![0.0; n];
+    let mut r = vec![0.0; n];
+    model.residual(t, y, &zero, &mut r);
+    // E in the pattern: from the model's parts, or (∂F/∂y + ∂F/∂y') − ∂F/∂y.
+    let p = model.pattern();
+    let (mut a, mut rates) = (vec![0.0; p.nnz()], vec![0.0; p.nnz()]);
+    if !model.jacobian_parts(t, y, &zero, &mut a, &mut rates) {
+        model.jacobian(t, y, &zero, 0.0, &mut a);
+        model.jacobian(t, y, &zero, 1.0, &mut rates);
+        for (e, a) in rates.iter_mut().zip(&a) {
+            *e -= a;
+        }
+    }
+    let mut e = faer::Mat::<f64>::zeros(n, n);
+    for col in 0..n {
+        for k in p.col_range(col) {
+            e[(p.row_idx()[k], col)] = rates[k];
+        }
+    }
+    let cols: Vec<usize> = (0..n)
+        .filter(|&j| (0..n).any(|i| e[(i, j)] != 0.0))
+        .collect();
+    let sub = faer::Mat::<f64>::from_fn(n, cols.len(), |i, c| e[(i, cols[c])]);
+    let rhs = faer::Mat::<f64>::from_fn(n, 1, |i, _| -r[i]);
+    let x = sub.svd().expect("an SVD of E").pseudoinverse() * &rhs;
+    let mut yp = vec![0.0; n];
+    for (c, &j) in cols.iter().enumerate() {
+        yp[j] = x[(c, 0)];
+    }
+    yp
+}
+
+/// Inside `impl Model for Wrapper`, every method of [`Model`] but `residual`, `jacobian` and
+/// `jacobian_parts`, forwarded to the field `$inner`: the rest of a test's wrapper that changes
+/// a model's equations and nothing else (unknowns, outputs, params, description).
+macro_rules! forward_all_but_equations {
+    ($inner:ident) => {
+        fn n_unknowns(&self) -> usize {
+            self.$inner.n_unknowns()
+        }
+        fn pattern(&self) -> &mbd_runtime::CscPattern {
+            self.$inner.pattern()
+        }
+        fn differential(&self) -> &[bool] {
+            self.$inner.differential()
+        }
+        fn norm_groups(&self) -> Vec<std::ops::Range<usize>> {
+            self.$inner.norm_groups()
+        }
+        fn kinematic_pairs(&self) -> Vec<(usize, usize)> {
+            self.$inner.kinematic_pairs()
+        }
+        fn frame_names(&self) -> Vec<String> {
+            self.$inner.frame_names()
+        }
+        fn frame_motion(&self, t: f64, motion: &mut [f64]) {
+            self.$inner.frame_motion(t, motion)
+        }
+        fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), mbd_runtime::ModelError> {
+            self.$inner.initial(t0)
+        }
+        fn n_outputs(&self) -> usize {
+            self.$inner.n_outputs()
+        }
+        fn outputs(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+            self.$inner.outputs(t, y, yp, out)
+        }
+        fn unknown_names(&self) -> Vec<String> {
+            self.$inner.unknown_names()
+        }
+        fn output_names(&self) -> Vec<String> {
+            self.$inner.output_names()
+        }
+        fn param_names(&self) -> Vec<String> {
+            self.$inner.param_names()
+        }
+        fn set_param(&mut self, name: &str, value: f64) -> Result<(), mbd_runtime::ParamError> {
+            self.$inner.set_param(name, value)
+        }
+        fn set_params(&mut self, values: &[(&str, f64)]) -> Result<(), mbd_runtime::ParamError> {
+            self.$inner.set_params(values)
+        }
+        fn culprit(&self, t: f64, y: &[f64], yp: &[f64]) -> Option<String> {
+            self.$inner.culprit(t, y, yp)
+        }
+        fn switch_unbalances(&mut self, on: bool) -> bool {
+            self.$inner.switch_unbalances(on)
+        }
+        fn description(&self) -> Option<&mbd_runtime::Description> {
+            self.$inner.description()
+        }
+    };
+}
+
+#[allow(unused_imports, reason = "each test binary uses a part")]
+pub(crate) use forward_all_but_equations;
