@@ -660,7 +660,16 @@ fn steady(model: &impl Model, y: &[f64], scale: &[f64], spin: f64) -> Result<Vec
             }
         }
     }
-    let algebraic: Vec<usize> = (0..n).filter(|&j| !d_col[j]).collect();
+    // The multipliers, re-solved at the later instants (their rows turn with a rotating
+    // frame's constraints); not the bearings' control signals, which would absorb a changing
+    // load on the rotor into a change of the signal and name its row instead of the load's.
+    let controls: Vec<usize> = model
+        .description()
+        .map(|d| d.bearings.iter().map(|b| b.control).collect())
+        .unwrap_or_default();
+    let algebraic: Vec<usize> = (0..n)
+        .filter(|&j| !d_col[j] && !controls.contains(&j))
+        .collect();
     let mut row_max = vec![0.0f64; n];
     for col in 0..n {
         for k in p.col_range(col) {

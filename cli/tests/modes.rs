@@ -210,6 +210,12 @@ fn loads_that_change_in_time_are_noted() {
         out.contains("note: the model's loads change in time"),
         "{out}"
     );
+    // The shaker's force along x changes (three sines of 100 N): named in the force balance
+    // where it acts, not in the bearing's control signal, which would take it up.
+    assert!(
+        out.contains("in the force balance of `rotor` along x"),
+        "{out}"
+    );
     assert!(out.contains("4 states"), "{out}");
 }
 
