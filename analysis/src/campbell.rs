@@ -57,7 +57,7 @@ use std::time::{Duration, Instant};
 use mbd_runtime::Model;
 
 use crate::modes::{Select, Whirl, analyse};
-use crate::operating::{OperatingPoint, SpeedParam, Steadiness};
+use crate::operating::{Guess, OperatingPoint, SpeedParam, Steadiness};
 use crate::reduce::Reduction;
 use crate::{Complex, Error};
 
@@ -534,13 +534,20 @@ where
 
 use mbd_runtime::contract::rules::shown;
 
+/// A thread's model, and the correction of its last operating point: the start of the next
+/// search, a speed or two away ([`OperatingPoint::find_from`]).
+struct Worker<M> {
+    model: M,
+    guess: Option<Guess>,
+}
+
 /// `f` of each item, in `threads` threads that each take the next item not yet taken, with a
 /// model of their own. The first error by item wins; the others stop at their next item.
 fn parallel<M, F, I, T>(
     threads: usize,
     items: &[I],
     factory: &F,
-    f: impl Fn(&mut M, &I) -> Result<T, Error> + Sync,
+    f: impl Fn(&mut Worker<M>, &I) -> Result<T, Error> + Sync,
 ) -> Result<Vec<T>, Error>
 where
     M: Model,
@@ -564,8 +571,8 @@ where
                         all[i] = Some(r);
                     }
                 };
-                let mut model = match factory() {
-                    Ok(m) => m,
+                let mut worker = match factory() {
+                    Ok(model) => Worker { model, guess: None },
                     Err(e) => {
                         failed.store(true, Ordering::Relaxed);
                         let i = next.fetch_add(1, Ordering::Relaxed);
@@ -580,7 +587,7 @@ where
                     let Some(item) = items.get(i) else {
                         break;
                     };
-                    store(i, f(&mut model, item));
+                    store(i, f(&mut worker, item));
                 }
             });
         }
@@ -607,17 +614,20 @@ where
 
 /// The modes of the model at `rpm`: its band (module docs) and the eigenvalues that grow.
 fn point<M: Model>(
-    model: &mut M,
+    worker: &mut Worker<M>,
     speed: &SpeedParam,
     rpm: f64,
     band: usize,
     steadiness: Steadiness,
 ) -> Result<Point, Error> {
     let at = |e: Error| Error::new(format!("at {} rpm: {e}", shown(rpm)));
-    model
+    worker
+        .model
         .set_param(&speed.name, speed.value_for_rpm(rpm))
         .map_err(|e| at(Error::new(e.to_string())))?;
-    let op = OperatingPoint::find_with(&*model, steadiness).map_err(at)?;
+    let op =
+        OperatingPoint::find_from(&worker.model, steadiness, worker.guess.as_ref()).map_err(at)?;
+    worker.guess = Some(op.guess());
     let reduction = Reduction::new(&op).map_err(at)?;
     let analysed = analyse(&op, &reduction, Select::Lowest(band)).map_err(at)?;
     let differential = op.model.differential();
@@ -882,7 +892,7 @@ struct Refined {
 
 /// The crossing of `task` refined to a bracket narrower than `tolerance` (module docs).
 fn refine<M: Model>(
-    model: &mut M,
+    model: &mut Worker<M>,
     speed: &SpeedParam,
     band: usize,
     task: &Task,
