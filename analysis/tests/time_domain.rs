@@ -256,8 +256,8 @@ fn spectrum(t: &[f64], y: &[f64], f: f64) -> Complex {
 /// window's line response is flat to 1e-3 within 0.05 bins, so what is left is the slow modes'
 /// sidelobes, the transient's and the integrator's error (rtol 1e-6, atol 1e-9 m). (The
 /// casing-on-mount modes, 8.24 to 27.47 Hz, do not show in this run: the switch-on leaves no
-/// transient above 1e-7 m in these outputs, so comparing its lines with the modes needs an
-/// excitation the model does not have, a knock or a start away from its equilibrium.)
+/// transient above 1e-7 m in these outputs; `pump_modes.rs` knocks the casing and fits its
+/// ring-down to them.)
 ///
 /// 4.25 s simulated with Radau IIA in co-rotating unknowns: 4204 steps, 13 s of integration
 /// and 38 s in all in a debug build.

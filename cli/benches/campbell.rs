@@ -6,8 +6,8 @@
 //! wall time; the whole call's wall and CPU time (the CPU time over the wall time says how
 //! many cores the run had: the machine is shared).
 //!
-//! `cargo bench -p mbd-cli --bench campbell`; `-- --sizes 10,50` for other shaft sizes (0:
-//! none), `-- --no-pump` without the pump.
+//! `cargo bench -p mbd-cli --bench campbell` (shafts of 10, 50 and 100 elements); `-- --sizes
+//! 10,200` for other shaft sizes (0: none), `-- --no-pump` without the pump.
 
 #[path = "../tests/common/shaft.rs"]
 mod shaft;
@@ -78,7 +78,7 @@ fn main() {
             .map(|s| s.parse().expect("a number of elements"))
             .filter(|&n| n > 0)
             .collect(),
-        None => vec![10, 50, 100, 200],
+        None => vec![10, 50, 100],
     };
     let threads = Settings::new(Speeds::new(0.0, 1.0, 2).unwrap()).threads;
     println!("Campbell diagrams, 12 lines, on {threads} threads; times in s (per speed: ms)");
