@@ -1,6 +1,8 @@
 //! Campbell diagrams of rotors with closed-form critical speeds and stability thresholds:
 //! each expected value is derived beside it.
 
+mod common;
+
 use mbd_analysis::campbell::{Campbell, Settings, Speeds};
 use mbd_analysis::{Error, SpeedParam, Whirl, campbell};
 use mbd_runtime::Model;
@@ -209,22 +211,14 @@ fn a_jeffcott_rotor_loses_stability_where_its_damping_says() {
     );
 }
 
-/// The rigid rotor of closed_forms.rs: m = 10 kg, I_p = 0.05, I_d = 0.1 kg m², supports of
-/// k = 1e6 N/m at ±a = ±0.2 m, undamped. Its conical whirls obey I_d ω² ∓ I_p Ω ω − k_θ = 0
-/// with k_θ = 2 k a² (forward with −, the magnitude of the backward root with +). A whirl
-/// meets the 1× line where ω = Ω: forward (I_d − I_p) Ω² = k_θ, Ω_c = √(k_θ/(I_d − I_p)) =
-/// 1264.9 rad/s = 12079 rpm (a root since I_d > I_p); backward Ω = √(k_θ/(I_d + I_p)) =
-/// 730.3 rad/s = 6974 rpm. The bounce and axial modes, √(2k/m) = 447.2 rad/s at any speed,
-/// meet it at 4270.4 rpm. Undamped, no mode's σ leaves round-off: no threshold.
-const RIGID_ROTOR: &str = "
-model rigid_rotor
-param speed = 0 { unit = \"rpm\" }
-gravity [0, 0, 0]
-body rotor { mass = 10, inertia = diag(0.05, 0.1, 0.1), angular_velocity = [speed*2*pi/60, 0, 0] }
-mount front = bushing(rotor @ [0.2, 0, 0], ground @ [0.2, 0, 0]) { stiffness = [1e6, 1e6, 1e6] }
-mount back = bushing(rotor @ [-0.2, 0, 0], ground @ [-0.2, 0, 0]) { stiffness = [1e6, 1e6, 1e6] }
-output y = position(rotor).y
-";
+// The rigid rotor of closed_forms.rs: m = 10 kg, I_p = 0.05, I_d = 0.1 kg m², supports of
+// k = 1e6 N/m at ±a = ±0.2 m, undamped. Its conical whirls obey I_d ω² ∓ I_p Ω ω − k_θ = 0
+// with k_θ = 2 k a² (forward with −, the magnitude of the backward root with +). A whirl
+// meets the 1× line where ω = Ω: forward (I_d − I_p) Ω² = k_θ, Ω_c = √(k_θ/(I_d − I_p)) =
+// 1264.9 rad/s = 12079 rpm (a root since I_d > I_p); backward Ω = √(k_θ/(I_d + I_p)) =
+// 730.3 rad/s = 6974 rpm. The bounce and axial modes, √(2k/m) = 447.2 rad/s at any speed,
+// meet it at 4270.4 rpm. Undamped, no mode's σ leaves round-off: no threshold.
+use common::RIGID_ROTOR;
 
 #[test]
 fn a_rigid_rotors_forward_conical_whirl_meets_1x_where_its_inertia_says() {

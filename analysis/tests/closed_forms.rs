@@ -30,26 +30,18 @@ fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * b.abs()
 }
 
-/// A rigid rotor (m, I_p about its axis x, I_d across it) on two isotropic spring supports of
-/// stiffness k at x = ±a, without damping or gravity, spinning at Ω.
-///
-/// - The cylindrical (bounce) mode: both supports move alike, m ω² = 2k, ω_c = √(2k/m) in either
-///   plane and at any speed (a forward and a backward whirl of one frequency).
-/// - The axial mode: ω_a = √(2k/m) as well (the supports are isotropic springs).
-/// - The conical modes: the tilt θ = θ_y + i θ_z obeys I_d θ̈ − i I_p Ω θ̇ + k_θ θ = 0 with
-///   k_θ = 2 k a², so θ = e^{iωt} gives I_d ω² − I_p Ω ω − k_θ = 0 and
-///   ω = (I_p Ω ± √(I_p² Ω² + 4 I_d k_θ)) / (2 I_d): the root with + is the forward whirl, the
-///   magnitude of the other the backward one. At Ω = 0 both are √(k_θ/I_d).
-/// - The spin angle is free (no torque about x): a double zero eigenvalue, marked free.
-const RIGID_ROTOR: &str = "
-model rigid_rotor
-param speed = 0 { unit = \"rpm\" }
-gravity [0, 0, 0]
-body rotor { mass = 10, inertia = diag(0.05, 0.1, 0.1), angular_velocity = [speed*2*pi/60, 0, 0] }
-mount front = bushing(rotor @ [0.2, 0, 0], ground @ [0.2, 0, 0]) { stiffness = [1e6, 1e6, 1e6] }
-mount back = bushing(rotor @ [-0.2, 0, 0], ground @ [-0.2, 0, 0]) { stiffness = [1e6, 1e6, 1e6] }
-output y = position(rotor).y
-";
+// A rigid rotor (m, I_p about its axis x, I_d across it) on two isotropic spring supports of
+// stiffness k at x = ±a, without damping or gravity, spinning at Ω.
+//
+// - The cylindrical (bounce) mode: both supports move alike, m ω² = 2k, ω_c = √(2k/m) in either
+//   plane and at any speed (a forward and a backward whirl of one frequency).
+// - The axial mode: ω_a = √(2k/m) as well (the supports are isotropic springs).
+// - The conical modes: the tilt θ = θ_y + i θ_z obeys I_d θ̈ − i I_p Ω θ̇ + k_θ θ = 0 with
+//   k_θ = 2 k a², so θ = e^{iωt} gives I_d ω² − I_p Ω ω − k_θ = 0 and
+//   ω = (I_p Ω ± √(I_p² Ω² + 4 I_d k_θ)) / (2 I_d): the root with + is the forward whirl, the
+//   magnitude of the other the backward one. At Ω = 0 both are √(k_θ/I_d).
+// - The spin angle is free (no torque about x): a double zero eigenvalue, marked free.
+use common::RIGID_ROTOR;
 
 #[test]
 fn a_rigid_rotor_splits_its_conical_modes_by_its_gyroscopic_moment() {

@@ -121,3 +121,16 @@ macro_rules! forward_all_but_equations {
 
 #[allow(unused_imports, reason = "each test binary uses a part")]
 pub(crate) use forward_all_but_equations;
+
+/// A rigid rotor (m = 10 kg, I_p = 0.05, I_d = 0.1 kg m²) on two undamped isotropic supports
+/// (k = 1e6 N/m at x = ±0.2 m), spinning at its param `speed` (rpm), no gravity: the closed
+/// forms' rotor (each test derives what it expects of it beside the test).
+pub const RIGID_ROTOR: &str = "
+model rigid_rotor
+param speed = 0 { unit = \"rpm\" }
+gravity [0, 0, 0]
+body rotor { mass = 10, inertia = diag(0.05, 0.1, 0.1), angular_velocity = [speed*2*pi/60, 0, 0] }
+mount front = bushing(rotor @ [0.2, 0, 0], ground @ [0.2, 0, 0]) { stiffness = [1e6, 1e6, 1e6] }
+mount back = bushing(rotor @ [-0.2, 0, 0], ground @ [-0.2, 0, 0]) { stiffness = [1e6, 1e6, 1e6] }
+output y = position(rotor).y
+";
