@@ -322,8 +322,7 @@ fn pencil_eigenvalues(
     {
         return Err(singular());
     }
-    let mu = t_matrix
-        .eigenvalues()
+    let mu = unblocked_eigenvalues(t_matrix.as_ref())
         .map_err(|e| ModelError::new(format!("the eigenvalues did not converge: {e:?}")))?;
     let mut lambda: Vec<Complex> = mu
         .iter()
@@ -333,4 +332,39 @@ fn pencil_eigenvalues(
         .collect();
     lambda.sort_by(|a, b| a.im.total_cmp(&b.im).then(a.re.total_cmp(&b.re)));
     Ok(lambda)
+}
+
+/// The eigenvalues of a dense real matrix by faer's unblocked QR iteration (LAPACK's `dlahqr`),
+/// which has an iteration limit. Not its multishift QR (`Mat::eigenvalues` from 75 rows on),
+/// whose aggressive early deflation was seen to loop without end on rotors' matrices, with
+/// their double eigenvalues (two isotropic planes) and defective zeros (free motions; here
+/// also the pencil's infinite eigenvalues, zeros of T): see `mbd_analysis::modes`.
+fn unblocked_eigenvalues(a: MatRef<'_, f64>) -> Result<Vec<Complex>, faer::linalg::evd::EvdError> {
+    use faer::linalg::evd;
+    let n = a.nrows();
+    let mut params: evd::EvdParams = faer::Auto::<f64>::auto();
+    params.schur.blocking_threshold = usize::MAX;
+    let params = faer::Spec::new(params);
+    let (mut re, mut im) = (
+        faer::diag::Diag::<f64>::zeros(n),
+        faer::diag::Diag::<f64>::zeros(n),
+    );
+    let scratch = evd::evd_scratch::<f64>(
+        n,
+        evd::ComputeEigenvectors::No,
+        evd::ComputeEigenvectors::No,
+        Par::Seq,
+        params,
+    );
+    evd::evd_real(
+        a,
+        re.as_mut(),
+        im.as_mut(),
+        None,
+        None,
+        Par::Seq,
+        MemStack::new(&mut MemBuffer::new(scratch)),
+        params,
+    )?;
+    Ok((0..n).map(|i| Complex::new(re[i], im[i])).collect())
 }
