@@ -135,6 +135,8 @@ pub struct OperatingPoint<M: Model> {
     pub y: Vec<f64>,
     /// ỹ₀, the model's initial values the search started from.
     pub initial: Vec<f64>,
+    /// The rows' scales its residuals were judged by.
+    scale: Vec<f64>,
     /// The fastest spin of a body, rad/s (0 when nothing spins).
     pub spin: f64,
     /// Each body's angular velocity in its own frame at the operating point (the
@@ -150,7 +152,13 @@ pub struct OperatingPoint<M: Model> {
 /// A start for the search for an operating point: a neighbouring point's correction of its
 /// model's initial values ([`OperatingPoint::guess`]).
 #[derive(Clone, Debug)]
-pub struct Guess(Vec<f64>);
+pub struct Guess {
+    /// ỹ − ỹ₀.
+    correction: Vec<f64>,
+    /// The rows' scales the point's residuals were judged by: a neighbouring speed's are as
+    /// good, and reusing them saves a Jacobian.
+    scale: Vec<f64>,
+}
 
 /// Whether the search for an operating point checks that it stays one (module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -202,12 +210,21 @@ impl<M: Model> OperatingPoint<M> {
         let n = co.n_unknowns();
         let (mut initial, mut yp) = (y0, vec![0.0; n]);
         co.inner_to_own(0.0, &mut initial, &mut yp);
-        // The rows' scales from the initial values, whatever the start.
-        let scale = row_scales(&co, &initial, &residual_at(&co, &initial));
+        let guess = guess.filter(|g| g.correction.len() == n && g.scale.len() == n);
+        // The rows' scales from the initial values (or the guess's, from its own), whatever
+        // the start.
+        let scale = match guess {
+            Some(g) => g.scale.clone(),
+            None => row_scales(&co, &initial, &residual_at(&co, &initial)),
+        };
         let cold = initial.clone();
-        let found = match guess.filter(|g| g.0.len() == n) {
+        let found = match guess {
             Some(g) => {
-                let start = initial.iter().zip(&g.0).map(|(y, d)| y + d).collect();
+                let start = initial
+                    .iter()
+                    .zip(&g.correction)
+                    .map(|(y, d)| y + d)
+                    .collect();
                 search(&co, start, &scale, &spins).or_else(|_| search(&co, cold, &scale, &spins))
             }
             None => search(&co, cold, &scale, &spins),
@@ -226,6 +243,7 @@ impl<M: Model> OperatingPoint<M> {
             model: co,
             y,
             initial,
+            scale,
             spin,
             spins,
             iterations,
@@ -397,13 +415,15 @@ impl<M: Model> OperatingPoint<M> {
     /// This point's correction of the model's initial values, ỹ − ỹ₀: a start for the search
     /// at a neighbouring speed ([`OperatingPoint::find_from`]).
     pub fn guess(&self) -> Guess {
-        Guess(
-            self.y
+        Guess {
+            correction: self
+                .y
                 .iter()
                 .zip(&self.initial)
                 .map(|(y, y0)| y - y0)
                 .collect(),
-        )
+            scale: self.scale.clone(),
+        }
     }
 
     /// The number of unknowns.

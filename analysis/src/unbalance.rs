@@ -30,7 +30,7 @@
 
 use mbd_runtime::Model;
 
-use mbd_runtime::{ComplexSparseLu, SparseLuKind};
+use mbd_runtime::{ComplexSparseLu, LinearError, SparseLuKind};
 
 use crate::operating::OperatingPoint;
 use crate::{Complex, Error};
@@ -93,6 +93,32 @@ pub fn load<M: Model>(op: &mut OperatingPoint<M>) -> Result<Vec<Complex>, Error>
 /// [`crate::Reduction::rates`]) by fourth-order central differences, where C takes one per
 /// state. Its cost is that of one complex sparse LU of the model's size.
 pub fn response<M: Model>(op: &OperatingPoint<M>, q: &[Complex]) -> Result<Vec<Complex>, Error> {
+    Sweep::default().response(op, q)
+}
+
+/// [`response`] speed after speed on one model, its LU's ordering and symbolic analysis kept
+/// from the first speed (the pattern is the model's at every speed).
+#[derive(Default)]
+pub struct Sweep {
+    lu: Option<ComplexSparseLu>,
+}
+
+impl Sweep {
+    /// [`response`] at `op`, whose model is the sweep's.
+    pub fn response<M: Model>(
+        &mut self,
+        op: &OperatingPoint<M>,
+        q: &[Complex],
+    ) -> Result<Vec<Complex>, Error> {
+        respond(&mut self.lu, op, q)
+    }
+}
+
+fn respond<M: Model>(
+    kept: &mut Option<ComplexSparseLu>,
+    op: &OperatingPoint<M>,
+    q: &[Complex],
+) -> Result<Vec<Complex>, Error> {
     let n = op.n();
     if q.len() != n {
         return Err(Error::new(format!(
@@ -102,19 +128,25 @@ pub fn response<M: Model>(op: &OperatingPoint<M>, q: &[Complex]) -> Result<Vec<C
     }
     let omega = op.spin;
     let (pattern, fy, fp) = op.jacobian_values();
-    let unbounded = |_| {
-        Error::new(format!(
+    let unbounded = |e: LinearError| match e {
+        LinearError::Singular => Error::new(format!(
             "the linear model has an eigenvalue at iΩ = {}i: its response there is unbounded",
             crate::operating::shown(omega)
-        ))
+        )),
+        other => Error::new(format!("the frequency response's LU: {other}")),
     };
     // The integrator's complex LU, condensed by the kinematic rows as in its steps.
-    let mut lu = ComplexSparseLu::condensed(
-        pattern,
-        &op.model.kinematic_pairs(),
-        SparseLuKind::default(),
-    )
-    .map_err(|e| Error::new(format!("the frequency response's LU: {e}")))?;
+    let lu = match kept {
+        Some(lu) => lu,
+        None => kept.insert(
+            ComplexSparseLu::condensed(
+                pattern,
+                &op.model.kinematic_pairs(),
+                SparseLuKind::default(),
+            )
+            .map_err(|e| Error::new(format!("the frequency response's LU: {e}")))?,
+        ),
+    };
     let omega_e: Vec<f64> = fp.iter().map(|e| omega * e).collect();
     lu.factor(&fy, &omega_e).map_err(unbounded)?;
     let mut re: Vec<f64> = q.iter().map(|z| z.re).collect();

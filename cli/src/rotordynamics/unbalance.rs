@@ -6,7 +6,7 @@
 use std::fmt::Write as _;
 
 use clap::Args as ClapArgs;
-use mbd_analysis::unbalance::{Peak, load, peaks, response};
+use mbd_analysis::unbalance::{Peak, Sweep, load, peaks};
 use mbd_analysis::{Complex, Guess, OperatingPoint, Steadiness};
 
 use super::{At, Speeds, output_dir, prepare, write};
@@ -202,6 +202,7 @@ fn sweep(args: &Args, run: &[f64], all: &[f64]) -> Vec<Result<AtSpeed, Error>> {
         ))];
     };
     let mut guess: Option<Guess> = None;
+    let mut solver = Sweep::default();
     for &rpm in run {
         let at = |e: mbd_analysis::Error| Error::Run(format!("at {rpm} rpm: {e}"));
         let result = (|| {
@@ -220,7 +221,7 @@ fn sweep(args: &Args, run: &[f64], all: &[f64]) -> Vec<Result<AtSpeed, Error>> {
                     .map_err(at)?;
             guess = Some(op.guess());
             let q = load(&mut op).map_err(at)?;
-            let outputs = response(&op, &q).map_err(at)?;
+            let outputs = solver.response(&op, &q).map_err(at)?;
             let mut operating = vec![0.0; outputs.len()];
             op.model
                 .outputs(0.0, &op.y, &vec![0.0; op.n()], &mut operating);
