@@ -22,6 +22,7 @@
 
 pub mod campbell;
 pub mod export;
+mod harmonic;
 pub mod modes;
 pub mod operating;
 pub mod reduce;

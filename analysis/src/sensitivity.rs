@@ -10,8 +10,10 @@
 //! S(iω) = u/d = 1/(1 + L(iω)),   L = 1/S − 1,
 //! ```
 //!
-//! from the linear model: S(iω) = p_u (iωI − A)⁻¹ b + q_u, with b the injection mapped into the
-//! states and p_u, q_u the row of u in x = P ξ + q d ([`crate::Reduction`]). ISO 14839-3 grades
+//! from the linear model: S(iω) = û for d = 1 in the linearised DAE's harmonic response
+//! (iωE + A) x̂ = e_u (the injection at u's row), one sparse LU per frequency; the reduced
+//! state space gives the same as p_u (iωI − A_r)⁻¹ b + q_u ([`crate::Reduction`]) at the cost
+//! of a dense k × k solve. ISO 14839-3 grades
 //! a loop by the peak of |S| over frequency: zone A below 3 (9.5 dB), B to 4 (12 dB), C to 5
 //! (14 dB), D above: a newly commissioned machine should be in A or B. The gain margins are
 //! 1/|L| where the phase of L crosses −180°: above one, the factor by which the loop's gain may
@@ -25,6 +27,7 @@
 use mbd_runtime::Model;
 use mbd_runtime::contract::description::BearingId;
 
+use crate::harmonic::Harmonic;
 use crate::modes::modes;
 use crate::operating::{OperatingPoint, shown};
 use crate::reduce::Reduction;
@@ -122,16 +125,16 @@ pub fn sensitivity<M: Model>(
         )));
     }
     let row = b.control;
-    let mut injection = vec![0.0; op.n()];
-    injection[row] = 1.0;
-    let mapped = reduction.map_input(&injection)?;
-    let k = reduction.states();
-    let p_row: Vec<f64> = (0..k).map(|j| reduction.p[(row, j)]).collect();
+    let n = op.n();
+    // u at the control unknown for d = e^{iωt} injected at its row (−∂F/∂d = 1 there).
+    let harmonic = std::cell::RefCell::new(Harmonic::at(op, None));
     let at = |f: f64| -> Result<Complex, Error> {
-        let x = solve(&reduction.a, std::f64::consts::TAU * f, &mapped.b)?;
-        Ok(x.iter()
-            .zip(&p_row)
-            .fold(Complex::new(mapped.q[row], 0.0), |acc, (x, p)| acc + x * p))
+        let (mut re, mut im) = (vec![0.0; n], vec![0.0; n]);
+        re[row] = 1.0;
+        harmonic
+            .borrow_mut()
+            .solve(op, std::f64::consts::TAU * f, &mut re, &mut im)?;
+        Ok(Complex::new(re[row], im[row]))
     };
     let values: Vec<Complex> = hz.iter().map(|&f| at(f)).collect::<Result<_, _>>()?;
     let (peak_at, peak) = hz
@@ -200,28 +203,4 @@ pub fn sensitivity<M: Model>(
         lower_gain_margin,
         phase_margin,
     })
-}
-
-/// (iωI − A)⁻¹ b.
-fn solve(a: &faer::Mat<f64>, omega: f64, b: &[f64]) -> Result<Vec<Complex>, Error> {
-    use faer::linalg::solvers::Solve;
-    let k = a.nrows();
-    let m = faer::Mat::<Complex>::from_fn(k, k, |i, j| {
-        let diagonal = if i == j {
-            Complex::new(0.0, omega)
-        } else {
-            Complex::new(0.0, 0.0)
-        };
-        diagonal - Complex::new(a[(i, j)], 0.0)
-    });
-    let rhs = faer::Mat::<Complex>::from_fn(k, 1, |i, _| Complex::new(b[i], 0.0));
-    let x = m.partial_piv_lu().solve(&rhs);
-    let x: Vec<Complex> = (0..k).map(|i| x[(i, 0)]).collect();
-    if x.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
-        return Err(Error::new(format!(
-            "the linear model has an eigenvalue at iω = {}i",
-            shown(omega)
-        )));
-    }
-    Ok(x)
 }

@@ -30,7 +30,9 @@
 
 use mbd_runtime::Model;
 
-use mbd_runtime::{ComplexSparseLu, LinearError, SparseLuKind};
+use mbd_runtime::ComplexSparseLu;
+
+use crate::harmonic::Harmonic;
 
 use crate::operating::OperatingPoint;
 use crate::{Complex, Error};
@@ -85,9 +87,8 @@ pub fn load<M: Model>(op: &mut OperatingPoint<M>) -> Result<Vec<Complex>, Error>
 /// (iΩ E + A) x̂ = q̂,   ŷ = g_y x̂ + g_y' iΩ x̂_d,
 /// ```
 ///
-/// solved by the integrator's complex sparse LU of A + iΩE (the pencil of an index-2 DAE is regular, so this is singular only where iΩ is one of its
-/// eigenvalues: a mode without damping at the speed). It is the state space's
-/// C (iΩI − A_r)⁻¹ B + D of the module docs without forming it: the multipliers and control
+/// solved by a complex sparse LU of the model's size (the crate's `harmonic` module). It is the
+/// state space's C (iΩI − A_r)⁻¹ B + D of the module docs without forming it: the multipliers and control
 /// signals are solved with the motion, and the output's derivatives g_y, g_y' are two
 /// directional ones (along Re and Im of (x̂, iΩ x̂_d), the algebraic unknowns' rates zero as in
 /// [`crate::Reduction::rates`]) by fourth-order central differences, where C takes one per
@@ -127,31 +128,12 @@ fn respond<M: Model>(
         )));
     }
     let omega = op.spin;
-    let (pattern, fy, fp) = op.jacobian_values();
-    let unbounded = |e: LinearError| match e {
-        LinearError::Singular => Error::new(format!(
-            "the linear model has an eigenvalue at iΩ = {}i: its response there is unbounded",
-            crate::operating::shown(omega)
-        )),
-        other => Error::new(format!("the frequency response's LU: {other}")),
-    };
-    // The integrator's complex LU, condensed by the kinematic rows as in its steps.
-    let lu = match kept {
-        Some(lu) => lu,
-        None => kept.insert(
-            ComplexSparseLu::condensed(
-                pattern,
-                &op.model.kinematic_pairs(),
-                SparseLuKind::default(),
-            )
-            .map_err(|e| Error::new(format!("the frequency response's LU: {e}")))?,
-        ),
-    };
-    let omega_e: Vec<f64> = fp.iter().map(|e| omega * e).collect();
-    lu.factor(&fy, &omega_e).map_err(unbounded)?;
+    let mut harmonic = Harmonic::at(op, kept.take());
     let mut re: Vec<f64> = q.iter().map(|z| z.re).collect();
     let mut im: Vec<f64> = q.iter().map(|z| z.im).collect();
-    lu.solve(&mut re, &mut im).map_err(unbounded)?;
+    let solved = harmonic.solve(op, omega, &mut re, &mut im);
+    *kept = harmonic.into_lu();
+    solved?;
     let differential = op.model.differential();
     let rate = |v: &[f64], factor: f64| -> Vec<f64> {
         v.iter()
