@@ -133,8 +133,8 @@ pub struct OperatingPoint<M: Model> {
     pub model: CoRotating<M>,
     /// ỹ at the operating point (ỹ' = 0), at t = 0.
     pub y: Vec<f64>,
-    /// ỹ₀, the model's initial values the search started from.
-    pub initial: Vec<f64>,
+    /// ỹ₀, the model's initial values the search started from (for [`OperatingPoint::guess`]).
+    initial: Vec<f64>,
     /// The rows' scales its residuals were judged by.
     scale: Vec<f64>,
     /// The fastest spin of a body, rad/s (0 when nothing spins).

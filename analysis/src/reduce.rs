@@ -139,6 +139,20 @@ impl Columns {
         self.cols.len()
     }
 
+    /// The columns `which`, in that order, each with only its entries in the rows `keep`.
+    fn restricted(&self, which: &[usize], keep: &[bool]) -> Vec<Vec<(usize, f64)>> {
+        which
+            .iter()
+            .map(|&c| {
+                self.cols[c]
+                    .iter()
+                    .copied()
+                    .filter(|&(i, _)| keep[i])
+                    .collect()
+            })
+            .collect()
+    }
+
     /// The column `j`'s entries.
     pub(crate) fn col(&self, j: usize) -> &[(usize, f64)] {
         &self.cols[j]
@@ -449,29 +463,11 @@ impl Reduction {
             inverse
         };
         // V: null(C) over the differential unknowns, C = A_{Z₂d}.
-        let constraints: Vec<Vec<(usize, f64)>> = z2_rows
-            .iter()
-            .map(|&i| {
-                a_rows.cols[i]
-                    .iter()
-                    .copied()
-                    .filter(|&(j, _)| d_col[j])
-                    .collect()
-            })
-            .collect();
+        let constraints = a_rows.restricted(&z2_rows, &d_col);
         let v = blocks_null(n, &constraints, &d_col, false)?;
         // W: null(Gᵀ) over the differential rows, G = A_{Dz₂}: the same with rows and columns
         // exchanged.
-        let g: Vec<Vec<(usize, f64)>> = z2
-            .iter()
-            .map(|&j| {
-                a.cols[j]
-                    .iter()
-                    .copied()
-                    .filter(|&(i, _)| d_row[i])
-                    .collect()
-            })
-            .collect();
+        let g = a.restricted(&z2, &d_row);
         let w = blocks_null(n, &g, &d_row, true)?;
         if v.ncols() != w.ncols() {
             return Err(Error::new(format!(
@@ -483,16 +479,7 @@ impl Reduction {
         let k = v.ncols();
         let ev = e.mul_rows(&v, None);
         // Ā V = A_{Dd} V − A_{Dz₁} S (A_{Z₁d} V).
-        let a_dz1: Vec<Vec<(usize, f64)>> = z1
-            .iter()
-            .map(|&j| {
-                a.cols[j]
-                    .iter()
-                    .copied()
-                    .filter(|&(i, _)| d_row[i])
-                    .collect()
-            })
-            .collect();
+        let a_dz1 = a.restricted(&z1, &d_row);
         let s_t = if z1.is_empty() {
             Mat::<f64>::zeros(0, k)
         } else {

@@ -92,21 +92,11 @@ fn difference(measured: Complex, linear: Complex) -> f64 {
     (measured - linear).norm() / linear.norm()
 }
 
-/// The rigid rotor of `tests/unbalance.rs`: 10 kg on two isotropic supports (k = 1e6 N/m,
-/// c = 200 N s/m each, at x = ±0.2 m), an unbalance U = 1e-4 kg m at its centre, no gravity.
-/// Linear: a circle of radius U Ω²/|2k − mΩ² + 2icΩ| (1.13e-4 m at the peak near 4270 rpm,
-/// 9.7e-6 m at 3000 rpm, 2.2e-5 m at 6000 rpm).
-const ROTOR: &str = "
-model unbalanced
-param speed = 3000 { unit = \"rpm\" }
-gravity [0, 0, 0]
-body rotor { mass = 10, inertia = diag(0.05, 0.1, 0.1), angular_velocity = [speed*2*pi/60, 0, 0] }
-mount front = bushing(rotor @ [0.2, 0, 0], ground @ [0.2, 0, 0]) { stiffness = [1e6, 1e6, 1e6], damping = [200, 200, 200] }
-mount back = bushing(rotor @ [-0.2, 0, 0], ground @ [-0.2, 0, 0]) { stiffness = [1e6, 1e6, 1e6], damping = [200, 200, 200] }
-unbalance u on rotor { amount = 1e-4, axis = [1, 0, 0] }
-output y = position(rotor).y
-output z = position(rotor).z
-";
+// The rigid rotor of `tests/unbalance.rs`: 10 kg on two isotropic supports (k = 1e6 N/m,
+// c = 200 N s/m each, at x = ±0.2 m), an unbalance U = 1e-4 kg m at its centre, no gravity.
+// Linear: a circle of radius U Ω²/|2k − mΩ² + 2icΩ| (1.13e-4 m at the peak near 4270 rpm,
+// 9.7e-6 m at 3000 rpm, 2.2e-5 m at 6000 rpm).
+use common::UNBALANCED_ROTOR as ROTOR;
 
 /// The rigid rotor's steady orbit from a run is its linear synchronous response, in amplitude
 /// and phase, to 1 % (issue 22's criterion; measured: |ŷ_run − ŷ_lin|/|ŷ_lin| = 6e-8..9e-8 at

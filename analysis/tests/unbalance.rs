@@ -11,28 +11,18 @@ fn model(text: &str) -> Box<dyn Model> {
     common::interpreted(text)
 }
 
-/// A rigid rotor (m = 10 kg) on two isotropic supports (k = 1e6 N/m, c = 200 N s/m each, at
-/// x = ±0.2 m), an unbalance U = 1e-4 kg m at its centre of mass, no gravity. The unbalance's
-/// force U Ω² turns with the rotor; at the centre it drives the cylindrical mode alone (no
-/// moment), so the centre's orbit is a circle of radius
-///
-/// ```text
-/// |y| = U Ω² / |2k − m Ω² + 2i c Ω|,
-/// ```
-///
-/// peaking near Ω = √(2k/m) = 447.2 rad/s (4270.6 rpm); its phase lags the force by
-/// atan2(2cΩ, 2k − mΩ²): arg ŷ = −that for the unbalance along y at t = 0.
-const ROTOR: &str = "
-model unbalanced
-param speed = 3000 { unit = \"rpm\" }
-gravity [0, 0, 0]
-body rotor { mass = 10, inertia = diag(0.05, 0.1, 0.1), angular_velocity = [speed*2*pi/60, 0, 0] }
-mount front = bushing(rotor @ [0.2, 0, 0], ground @ [0.2, 0, 0]) { stiffness = [1e6, 1e6, 1e6], damping = [200, 200, 200] }
-mount back = bushing(rotor @ [-0.2, 0, 0], ground @ [-0.2, 0, 0]) { stiffness = [1e6, 1e6, 1e6], damping = [200, 200, 200] }
-unbalance u on rotor { amount = 1e-4, axis = [1, 0, 0] }
-output y = position(rotor).y
-output z = position(rotor).z
-";
+// A rigid rotor (m = 10 kg) on two isotropic supports (k = 1e6 N/m, c = 200 N s/m each, at
+// x = ±0.2 m), an unbalance U = 1e-4 kg m at its centre of mass, no gravity. The unbalance's
+// force U Ω² turns with the rotor; at the centre it drives the cylindrical mode alone (no
+// moment), so the centre's orbit is a circle of radius
+//
+// ```text
+// |y| = U Ω² / |2k − m Ω² + 2i c Ω|,
+// ```
+//
+// peaking near Ω = √(2k/m) = 447.2 rad/s (4270.6 rpm); its phase lags the force by
+// atan2(2cΩ, 2k − mΩ²): arg ŷ = −that for the unbalance along y at t = 0.
+use common::UNBALANCED_ROTOR as ROTOR;
 
 #[test]
 fn a_rigid_rotors_synchronous_orbit_is_the_single_mass_response() {

@@ -134,3 +134,19 @@ mount front = bushing(rotor @ [0.2, 0, 0], ground @ [0.2, 0, 0]) { stiffness = [
 mount back = bushing(rotor @ [-0.2, 0, 0], ground @ [-0.2, 0, 0]) { stiffness = [1e6, 1e6, 1e6] }
 output y = position(rotor).y
 ";
+
+/// A rigid rotor (m = 10 kg, I_p = 0.05, I_d = 0.1 kg m²) on two damped isotropic supports
+/// (k = 1e6 N/m, c = 200 N s/m each, at x = ±0.2 m) with an unbalance U = 1e-4 kg m at its
+/// centre of mass, spinning at its param `speed` (rpm), no gravity; outputs its centre's y and
+/// z. The unbalance tests' rotor (each derives what it expects of it beside the test).
+pub const UNBALANCED_ROTOR: &str = "
+model unbalanced
+param speed = 3000 { unit = \"rpm\" }
+gravity [0, 0, 0]
+body rotor { mass = 10, inertia = diag(0.05, 0.1, 0.1), angular_velocity = [speed*2*pi/60, 0, 0] }
+mount front = bushing(rotor @ [0.2, 0, 0], ground @ [0.2, 0, 0]) { stiffness = [1e6, 1e6, 1e6], damping = [200, 200, 200] }
+mount back = bushing(rotor @ [-0.2, 0, 0], ground @ [-0.2, 0, 0]) { stiffness = [1e6, 1e6, 1e6], damping = [200, 200, 200] }
+unbalance u on rotor { amount = 1e-4, axis = [1, 0, 0] }
+output y = position(rotor).y
+output z = position(rotor).z
+";
