@@ -24,6 +24,8 @@
 //! is reported. They presume a stable closed loop (margins of an unstable one mean nothing),
 //! which is checked first.
 
+use std::cell::RefCell;
+
 use mbd_runtime::Model;
 use mbd_runtime::contract::description::BearingId;
 
@@ -105,14 +107,18 @@ pub fn sensitivity<M: Model>(
     bearing: BearingId,
     hz: &[f64],
 ) -> Result<Sensitivity, Error> {
-    let d = op
-        .model
-        .description()
-        .ok_or_else(|| Error::new("the model has no description to find its bearings in"))?;
-    let b = d
-        .bearings
-        .get(bearing.index())
-        .ok_or_else(|| Error::new("no such bearing"))?;
+    let mut found = sensitivities(op, reduction, &[bearing], hz)?;
+    Ok(found.remove(0))
+}
+
+/// [`sensitivity`] of each of `bearings`, the closed loop's stability checked and the
+/// Jacobians and the LU's symbolic analysis taken once for all of them.
+pub fn sensitivities<M: Model>(
+    op: &OperatingPoint<M>,
+    reduction: &Reduction,
+    bearings: &[BearingId],
+    hz: &[f64],
+) -> Result<Vec<Sensitivity>, Error> {
     if let Some(m) = modes(op, reduction)?
         .iter()
         .find(|m| m.unstable() && !m.free)
@@ -124,10 +130,31 @@ pub fn sensitivity<M: Model>(
             m.dominant
         )));
     }
+    let harmonic = RefCell::new(Harmonic::at(op, None));
+    bearings
+        .iter()
+        .map(|&b| of_loop(op, &harmonic, b, hz))
+        .collect()
+}
+
+/// One loop's sensitivity, the closed loop known to be stable.
+fn of_loop<M: Model>(
+    op: &OperatingPoint<M>,
+    harmonic: &RefCell<Harmonic>,
+    bearing: BearingId,
+    hz: &[f64],
+) -> Result<Sensitivity, Error> {
+    let d = op
+        .model
+        .description()
+        .ok_or_else(|| Error::new("the model has no description to find its bearings in"))?;
+    let b = d
+        .bearings
+        .get(bearing.index())
+        .ok_or_else(|| Error::new("no such bearing"))?;
     let row = b.control;
     let n = op.n();
     // u at the control unknown for d = e^{iωt} injected at its row (−∂F/∂d = 1 there).
-    let harmonic = std::cell::RefCell::new(Harmonic::at(op, None));
     let at = |f: f64| -> Result<Complex, Error> {
         let (mut re, mut im) = (vec![0.0; n], vec![0.0; n]);
         re[row] = 1.0;

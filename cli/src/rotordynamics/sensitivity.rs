@@ -5,7 +5,7 @@
 use std::fmt::Write as _;
 
 use clap::Args as ClapArgs;
-use mbd_analysis::sensitivity::{Sensitivity, sensitivity};
+use mbd_analysis::sensitivity::{Sensitivity, sensitivities};
 use mbd_runtime::Model;
 use mbd_runtime::contract::description::BearingId;
 
@@ -133,10 +133,8 @@ pub fn run(args: &Args) -> Result<(), Error> {
     };
     let (op, reduction) = linearised(&*prepared.model)?;
     let hz = args.freqs.values();
-    let found: Vec<Sensitivity> = bearings
-        .iter()
-        .map(|&b| sensitivity(&op, &reduction, b, &hz).map_err(|e| Error::Run(e.to_string())))
-        .collect::<Result<_, _>>()?;
+    let found: Vec<Sensitivity> =
+        sensitivities(&op, &reduction, &bearings, &hz).map_err(|e| Error::Run(e.to_string()))?;
     output_dir(&args.at.out)?;
     let mut csv = String::from("frequency_hz");
     for s in &found {
