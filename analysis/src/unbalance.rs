@@ -111,44 +111,36 @@ impl Sweep {
         op: &OperatingPoint<M>,
         q: &[Complex],
     ) -> Result<Vec<Complex>, Error> {
-        respond(&mut self.lu, op, q)
+        let n = op.n();
+        if q.len() != n {
+            return Err(Error::new(format!(
+                "a load has {} values for the model's {n} rows",
+                q.len()
+            )));
+        }
+        let omega = op.spin;
+        let mut harmonic = Harmonic::at(op, self.lu.take());
+        let mut re: Vec<f64> = q.iter().map(|z| z.re).collect();
+        let mut im: Vec<f64> = q.iter().map(|z| z.im).collect();
+        let solved = harmonic.solve(op, omega, &mut re, &mut im);
+        self.lu = harmonic.into_lu();
+        solved?;
+        let differential = op.model.differential();
+        let rate = |v: &[f64], factor: f64| -> Vec<f64> {
+            v.iter()
+                .zip(differential)
+                .map(|(v, d)| if *d { factor * v } else { 0.0 })
+                .collect()
+        };
+        // ẋ̂ = iΩ x̂: Re ẋ̂ = −Ω Im x̂, Im ẋ̂ = Ω Re x̂.
+        let real = crate::statespace::output_derivative(op, &re, &rate(&im, -omega));
+        let imaginary = crate::statespace::output_derivative(op, &im, &rate(&re, omega));
+        Ok(real
+            .into_iter()
+            .zip(imaginary)
+            .map(|(a, b)| Complex::new(a, b))
+            .collect())
     }
-}
-
-fn respond<M: Model>(
-    kept: &mut Option<ComplexSparseLu>,
-    op: &OperatingPoint<M>,
-    q: &[Complex],
-) -> Result<Vec<Complex>, Error> {
-    let n = op.n();
-    if q.len() != n {
-        return Err(Error::new(format!(
-            "a load has {} values for the model's {n} rows",
-            q.len()
-        )));
-    }
-    let omega = op.spin;
-    let mut harmonic = Harmonic::at(op, kept.take());
-    let mut re: Vec<f64> = q.iter().map(|z| z.re).collect();
-    let mut im: Vec<f64> = q.iter().map(|z| z.im).collect();
-    let solved = harmonic.solve(op, omega, &mut re, &mut im);
-    *kept = harmonic.into_lu();
-    solved?;
-    let differential = op.model.differential();
-    let rate = |v: &[f64], factor: f64| -> Vec<f64> {
-        v.iter()
-            .zip(differential)
-            .map(|(v, d)| if *d { factor * v } else { 0.0 })
-            .collect()
-    };
-    // ẋ̂ = iΩ x̂: Re ẋ̂ = −Ω Im x̂, Im ẋ̂ = Ω Re x̂.
-    let real = crate::statespace::output_derivative(op, &re, &rate(&im, -omega));
-    let imaginary = crate::statespace::output_derivative(op, &im, &rate(&re, omega));
-    Ok(real
-        .into_iter()
-        .zip(imaginary)
-        .map(|(a, b)| Complex::new(a, b))
-        .collect())
 }
 
 /// A peak of an output's amplitude over the speeds, with API 617's assessment (module docs).
