@@ -21,6 +21,7 @@
 //! linearly with the model, while an eigenvalue problem over k states costs O(k³).
 
 pub mod campbell;
+mod eigen;
 pub mod export;
 mod harmonic;
 pub mod modes;

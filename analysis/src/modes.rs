@@ -24,10 +24,10 @@
 //!   below 10 times that are marked `free`.
 
 use faer::Mat;
-use faer::linalg::solvers::Solve;
 use mbd_runtime::Model;
 use mbd_runtime::contract::description::{Attachment, BodyKind, Description, UnknownOf};
 
+use crate::eigen::{self, balance};
 use crate::operating::OperatingPoint;
 use crate::reduce::Reduction;
 use crate::{Complex, Error};
@@ -185,10 +185,9 @@ pub(crate) fn analyse<M: Model>(
         .model
         .description()
         .ok_or_else(|| Error::new("the model has no description to read its modes by"))?;
-    // The eigenvectors of the balanced D⁻¹ A_r D: u = D u' (module docs), by the QR
-    // iteration that has an iteration limit (`eigen`).
+    // The eigenvalues of the balanced D⁻¹ A_r D and the chosen ones' vectors (right u = D u',
+    // module docs): every vector for every mode, by inverse iteration for a few.
     let (balanced, scale) = balance(&reduction.a);
-    let (u, lambda) = eigen(balanced.as_ref())?;
     let largest = reduction
         .a
         .col_iter()
@@ -197,39 +196,39 @@ pub(crate) fn analyse<M: Model>(
     let free_below = 10.0 * (f64::EPSILON * largest).sqrt();
     // One of each pair (ω ≥ 0), by |λ|, then ω; a stable sort keeps the solver's order of
     // equals.
-    let mut order: Vec<usize> = (0..k).filter(|&m| lambda[m].im >= 0.0).collect();
-    order.sort_by(|&a, &b| {
-        (lambda[a].norm())
-            .total_cmp(&lambda[b].norm())
-            .then(lambda[a].im.total_cmp(&lambda[b].im))
-    });
-    let eigenvalues: Vec<Complex> = order
+    let by_size = |lambda: &[Complex]| {
+        let mut order: Vec<usize> = (0..k).filter(|&m| lambda[m].im >= 0.0).collect();
+        order.sort_by(|&a, &b| {
+            (lambda[a].norm())
+                .total_cmp(&lambda[b].norm())
+                .then(lambda[a].im.total_cmp(&lambda[b].im))
+        });
+        order
+    };
+    let pick = |lambda: &[Complex]| -> Vec<usize> {
+        let order = by_size(lambda);
+        match select {
+            Select::All => order,
+            Select::Lowest(count) => order
+                .into_iter()
+                .filter(|&m| lambda[m].im > 0.0 && lambda[m].norm() >= free_below)
+                .take(count)
+                .collect(),
+        }
+    };
+    let few = matches!(select, Select::Lowest(_));
+    let (lambda, selected, vectors) = eigen::eigenpairs(balanced.as_ref(), few, pick)?;
+    let eigenvalues: Vec<Complex> = by_size(&lambda)
         .iter()
         .map(|&m| lambda[m])
         .filter(|l| l.norm() >= free_below)
         .collect();
-    let selected: Vec<usize> = match select {
-        Select::All => order,
-        Select::Lowest(count) => order
-            .into_iter()
-            .filter(|&m| lambda[m].im > 0.0 && lambda[m].norm() >= free_below)
-            .take(count)
-            .collect(),
-    };
     let chosen = selected.len();
-    // The left eigenvectors of the chosen modes, rows m of U⁻¹: Uᵀ x = e_m. With U = D U',
-    // the participation u_jm (U⁻¹)_mj = u'_jm (U'⁻¹)_mj needs no D.
-    let left = {
-        let mut unit = Mat::<Complex>::zeros(k, chosen);
-        for (t, &m) in selected.iter().enumerate() {
-            unit[(m, t)] = Complex::new(1.0, 0.0);
-        }
-        u.to_owned().partial_piv_lu().solve_transpose(&unit)
-    };
+    let (u, left) = (&vectors.right, &vectors.left);
     // The chosen modes' unknowns x = P v, real and imaginary parts by two real products.
     let (shapes_re, shapes_im) = {
-        let re = Mat::<f64>::from_fn(k, chosen, |j, t| scale[j] * u[(j, selected[t])].re);
-        let im = Mat::<f64>::from_fn(k, chosen, |j, t| scale[j] * u[(j, selected[t])].im);
+        let re = Mat::<f64>::from_fn(k, chosen, |j, t| scale[j] * u[(j, t)].re);
+        let im = Mat::<f64>::from_fn(k, chosen, |j, t| scale[j] * u[(j, t)].im);
         (&reduction.p * &re, &reduction.p * &im)
     };
     let parts = unknown_parts(d, &op.spins);
@@ -242,7 +241,7 @@ pub(crate) fn analyse<M: Model>(
         // Participation by state, then by unknown through the basis.
         let mut by_unknown = vec![0.0; n];
         for j in 0..k {
-            let p = (u[(j, m)] * left[(j, t)]).norm();
+            let p = (u[(j, t)] * left[(j, t)]).norm();
             for (i, share) in reduction.basis(j) {
                 by_unknown[i] += p * share;
             }
@@ -304,127 +303,6 @@ pub(crate) fn analyse<M: Model>(
         });
     }
     Ok(Analysed { modes, eigenvalues })
-}
-
-/// The balancing of a matrix before its eigenvalues (Parlett and Reinsch; LAPACK's `dgebal`
-/// without permutations): D⁻¹ A D with D diagonal in powers of two, chosen so that each row
-/// and column of the off-diagonal part have about equal 1-norms. Exact (a power of two scales
-/// without rounding), and it leaves the eigenvalues alone, but the solver's backward error
-/// ε‖D⁻¹AD‖ is then far smaller than ε‖A‖ when the states' units spread widely, as a rotor's
-/// do (stiff beams on light nodes: ‖A_r‖ ~ 1e12 for the pump): a perturbation of one ulp of
-/// A_r moves the pump's lowest eigenvalues by 1e-6 of their size, of the balanced matrix by
-/// 1e-8. Returns D⁻¹AD and D's diagonal.
-pub fn balance(a: &Mat<f64>) -> (Mat<f64>, Vec<f64>) {
-    let k = a.nrows();
-    let mut m = a.clone();
-    let mut d = vec![1.0; k];
-    // LAPACK's bounds on a scale, far inside the range of f64.
-    const LIMIT: f64 = 1e100;
-    let mut converged = false;
-    while !converged {
-        converged = true;
-        for i in 0..k {
-            let (mut c, mut r) = (0.0, 0.0);
-            for j in (0..k).filter(|&j| j != i) {
-                c += m[(j, i)].abs();
-                r += m[(i, j)].abs();
-            }
-            if c == 0.0 || r == 0.0 || !(c + r).is_finite() {
-                continue;
-            }
-            let total = c + r;
-            let (mut f, mut c2, mut r2) = (1.0, c, r);
-            while c2 < r2 / 2.0 && d[i] * f < LIMIT {
-                c2 *= 2.0;
-                r2 /= 2.0;
-                f *= 2.0;
-            }
-            while c2 >= 2.0 * r2 && d[i] * f > 1.0 / LIMIT {
-                c2 /= 2.0;
-                r2 *= 2.0;
-                f /= 2.0;
-            }
-            if c2 + r2 < 0.95 * total {
-                converged = false;
-                d[i] *= f;
-                for j in 0..k {
-                    m[(i, j)] /= f;
-                    m[(j, i)] *= f;
-                }
-            }
-        }
-    }
-    (m, d)
-}
-
-/// The eigenvalues of `a` and its right eigenvectors (column j for eigenvalue j; a complex
-/// pair's as conjugate columns), by the double-shift QR iteration on the whole Hessenberg form
-/// (faer's unblocked `lahqr`, with its exceptional shifts and iteration limit).
-///
-/// Not faer's multishift QR (its default above 75 states): faer 0.24.4's looped without end on
-/// the Friswell rotor (`tests/rotors/friswell_5_9_1.mbd`) at rest with 12 elements (156 states)
-/// and at 4000 rpm with 36 (444 states), swapping blocks over and over in the bubble sort of
-/// its aggressive early deflation (seen in a debugger). That sort's window need not shrink when
-/// its last swap ends at the window's edge, and a rotor's state matrix has double eigenvalues
-/// (an isotropic rotor's two planes) and a defective zero (its free motions), whose computed
-/// values each swap perturbs by round-off. The unblocked iteration costs more for large
-/// models: 2.3 s against 0.6 s at 300 states, 18 s against 2.6 s at 588 (a debug build of the
-/// tests, faer at opt-level 2).
-fn eigen(a: faer::MatRef<'_, f64>) -> Result<(faer::Mat<Complex>, Vec<Complex>), Error> {
-    use faer::dyn_stack::{MemBuffer, MemStack};
-    use faer::linalg::evd;
-    let n = a.nrows();
-    let mut params: evd::EvdParams = faer::Auto::<f64>::auto();
-    params.schur.blocking_threshold = usize::MAX;
-    let params = faer::Spec::new(params);
-    let par = faer::Par::Seq;
-    let (mut re, mut im) = (
-        faer::diag::Diag::<f64>::zeros(n),
-        faer::diag::Diag::<f64>::zeros(n),
-    );
-    let mut vectors = faer::Mat::<f64>::zeros(n, n);
-    let scratch = evd::evd_scratch::<f64>(
-        n,
-        evd::ComputeEigenvectors::No,
-        evd::ComputeEigenvectors::Yes,
-        par,
-        params,
-    );
-    evd::evd_real(
-        a,
-        re.as_mut(),
-        im.as_mut(),
-        None,
-        Some(vectors.as_mut()),
-        par,
-        MemStack::new(&mut MemBuffer::new(scratch)),
-        params,
-    )
-    .map_err(|e| Error::new(format!("the eigenvalues did not converge: {e:?}")))?;
-    // A real eigenvalue's vector is a real column; a pair a ± ib has the columns x ± iy from
-    // the real columns x, y.
-    let mut u = faer::Mat::<Complex>::zeros(n, n);
-    let mut s = vec![Complex::new(0.0, 0.0); n];
-    let mut j = 0;
-    while j < n {
-        if im[j] == 0.0 || j + 1 == n {
-            s[j] = Complex::new(re[j], 0.0);
-            for i in 0..n {
-                u[(i, j)] = Complex::new(vectors[(i, j)], 0.0);
-            }
-            j += 1;
-        } else {
-            s[j] = Complex::new(re[j], im[j]);
-            s[j + 1] = Complex::new(re[j], -im[j]);
-            for i in 0..n {
-                let (x, y) = (vectors[(i, j)], vectors[(i, j + 1)]);
-                u[(i, j)] = Complex::new(x, y);
-                u[(i, j + 1)] = Complex::new(x, -y);
-            }
-            j += 2;
-        }
-    }
-    Ok((u, s))
 }
 
 /// The part each unknown belongs to (none for multipliers).
