@@ -263,6 +263,8 @@ impl Spectrum {
         let t = chosen.len();
         let (mut right, mut left) = (Mat::<Complex>::zeros(n, t), Mat::<Complex>::zeros(n, t));
         let mut done = vec![false; t];
+        // One LU's storage for every shift.
+        let mut lu: Option<ShiftedLu> = None;
         let near = CLUSTER * self.norm;
         let tolerance = RESIDUAL * n as f64 * f64::EPSILON * self.norm;
         for first in 0..t {
@@ -281,8 +283,12 @@ impl Spectrum {
                 .iter()
                 .fold(Complex::new(0.0, 0.0), |s, &j| s + self.eigenvalues[j])
                 / cluster.len() as f64;
-            let lu = ShiftedLu::new(self.h.as_ref(), mean, self.norm);
-            let (u, z) = self.block(&lu, &cluster, tolerance)?;
+            match lu.as_mut() {
+                Some(lu) => lu.factor(self.h.as_ref(), mean, self.norm),
+                None => lu = Some(ShiftedLu::new(self.h.as_ref(), mean, self.norm)),
+            }
+            let lu = lu.as_ref()?;
+            let (u, z) = self.block(lu, &cluster, tolerance)?;
             for (c, &j) in cluster.iter().enumerate() {
                 for (s, _) in chosen.iter().enumerate().filter(|&(_, &m)| m == j) {
                     for i in 0..n {
@@ -416,7 +422,21 @@ struct ShiftedLu {
 impl ShiftedLu {
     fn new(h: MatRef<'_, f64>, sigma: Complex, norm: f64) -> ShiftedLu {
         let n = h.nrows();
-        let mut u = vec![Complex::new(0.0, 0.0); n * n];
+        let mut lu = ShiftedLu {
+            n,
+            u: vec![Complex::new(0.0, 0.0); n * n],
+            steps: Vec::with_capacity(n),
+        };
+        lu.factor(h, sigma, norm);
+        lu
+    }
+
+    /// The factors for another shift, in the same storage. Row i of U is nonzero from column
+    /// i only, and the eliminations write nothing left of column i − 1, so that the rows'
+    /// parts from i − 1 on are all there is to fill.
+    fn factor(&mut self, h: MatRef<'_, f64>, sigma: Complex, norm: f64) {
+        let n = self.n;
+        let u = &mut self.u;
         for i in 0..n {
             for j in i.saturating_sub(1)..n {
                 u[i * n + j] = Complex::new(h[(i, j)], 0.0);
@@ -424,7 +444,8 @@ impl ShiftedLu {
             u[i * n + i] -= sigma;
         }
         let tiny = f64::EPSILON * norm.max(f64::MIN_POSITIVE);
-        let mut steps = Vec::with_capacity(n.saturating_sub(1));
+        let steps = &mut self.steps;
+        steps.clear();
         for j in 0..n.saturating_sub(1) {
             let swap = u[(j + 1) * n + j].norm() > u[j * n + j].norm();
             if swap {
@@ -446,7 +467,6 @@ impl ShiftedLu {
         if n > 0 && u[(n - 1) * n + n - 1].norm() == 0.0 {
             u[(n - 1) * n + n - 1] = Complex::new(tiny, 0.0);
         }
-        ShiftedLu { n, u, steps }
     }
 
     /// Each column x of `x` becomes (H − σI)⁻¹ x, or (H − σI)⁻ᵀ x when `transpose`.
@@ -727,5 +747,12 @@ mod tests {
                 );
             }
         }
+        // Factorised again for another shift, in the same storage, as afresh.
+        let other = Complex::new(-2.0, 0.25);
+        let mut again = lu;
+        again.factor(h.as_ref(), other, h.norm_l2());
+        let fresh = ShiftedLu::new(h.as_ref(), other, h.norm_l2());
+        assert_eq!(again.u, fresh.u);
+        assert_eq!(again.steps, fresh.steps);
     }
 }

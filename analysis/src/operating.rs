@@ -38,11 +38,11 @@
 use mbd_runtime::contract::description::{
     BodyKind, BodyPart, Level, STAGES, SpinParam, UnknownOf, body_angular_velocity,
 };
-use mbd_runtime::{CoRotating, CscPattern, Description, LinearSolver, Model, SparseLu};
+use mbd_runtime::{CoRotating, CscPattern, Description, Expansion, LinearSolver, Model, SparseLu};
+use std::sync::Arc;
 
 use faer::Mat;
 use faer::linalg::solvers::SolveLstsq;
-use faer::sparse::Triplet;
 
 use crate::Error;
 
@@ -158,6 +158,8 @@ pub struct Guess {
     /// The rows' scales the point's residuals were judged by: a neighbouring speed's are as
     /// good, and reusing them saves a Jacobian.
     scale: Vec<f64>,
+    /// The co-rotating Jacobian's pattern, which does not depend on the speed.
+    expansion: Arc<Expansion>,
 }
 
 /// Whether the search for an operating point checks that it stays one (module docs).
@@ -206,7 +208,7 @@ impl<M: Model> OperatingPoint<M> {
             .iter()
             .map(|w| (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt())
             .fold(0.0, f64::max);
-        let co = CoRotating::described_at(model, None, &y0)?;
+        let co = CoRotating::described_reusing(model, None, &y0, guess.map(|g| &g.expansion))?;
         let n = co.n_unknowns();
         let (mut initial, mut yp) = (y0, vec![0.0; n]);
         co.inner_to_own(0.0, &mut initial, &mut yp);
@@ -290,55 +292,52 @@ fn search<M: Model>(
     let drives = Drives::of(co, &y, spins);
     let p = co.pattern();
     let mut torque = vec![0.0; drives.len()];
-    let mut solver: Option<(CscPattern, SparseLu)> = None;
+    let mut solver: Option<Newton> = None;
+    // Whether the last step kept the factors of an earlier iterate's matrix (a chord step),
+    // and the step's size before it.
+    let mut reuse = false;
+    let mut previous = f64::INFINITY;
     let mut iterations = 0;
     let mut converged = size(&r) == 0.0;
     while !converged && iterations < MAX_ITERATIONS {
         iterations += 1;
-        // F̃_y, and F̃_y' for the drives' loads E v.
+        // F̃_y, and F̃_y' for the drives' loads E v (which the residual takes at every
+        // iterate, whatever the matrix).
         let (fy, e) = parts(&co, 0.0, &y);
         let m = drives.len();
         let loads = drives.loads(p, &e);
-        let mut triplets = Vec::with_capacity(p.nnz() + 2 * m * 8);
-        for col in 0..n {
-            for k in p.col_range(col) {
-                triplets.push(Triplet::new(p.row_idx()[k], col, fy[k]));
-            }
-        }
-        for (b, (load, gauge)) in loads.iter().zip(&drives.gauges).enumerate() {
-            for &(i, x) in load {
-                triplets.push(Triplet::new(i, n + b, x));
-            }
-            for &(i, x) in gauge {
-                triplets.push(Triplet::new(n + b, i, x));
-            }
-        }
         let singular = || {
             Error::new(
                 "the search for the operating point met a singular Jacobian: the model has no unique static equilibrium (a body nothing holds, a motion no spring or bearing resists)",
             )
         };
-        // The bordered matrix's pattern and its symbolic LU once (the runtime's simplicial LU,
-        // as the integrator's), again only if an entry falls outside it.
-        let fits = |lu: &(CscPattern, SparseLu)| {
-            triplets.iter().all(|t| lu.0.find(t.row, t.col).is_some())
-        };
-        if !solver.as_ref().is_some_and(fits) {
-            let pattern = CscPattern::from_entries(n + m, triplets.iter().map(|t| (t.row, t.col)))
-                .map_err(|_| singular())?;
-            let lu = SparseLu::new(&pattern).map_err(|_| singular())?;
-            solver = Some((pattern, lu));
+        let chord = reuse && solver.is_some();
+        if !chord {
+            let mut triplets = Vec::with_capacity(p.nnz() + 2 * m * 8);
+            for col in 0..n {
+                for k in p.col_range(col) {
+                    triplets.push((p.row_idx()[k], col, fy[k]));
+                }
+            }
+            for (b, (load, gauge)) in loads.iter().zip(&drives.gauges).enumerate() {
+                for &(i, x) in load {
+                    triplets.push((i, n + b, x));
+                }
+                for &(i, x) in gauge {
+                    triplets.push((n + b, i, x));
+                }
+            }
+            let newton = match solver.take() {
+                Some(newton) if newton.fits(&triplets) => newton,
+                _ => Newton::new(n + m, &triplets).map_err(|_| singular())?,
+            };
+            let newton = solver.insert(newton);
+            newton.factor(&triplets).map_err(|_| singular())?;
         }
-        let Some((pattern, lu)) = solver.as_mut() else {
+        let Some(newton) = solver.as_mut() else {
             return Err(singular());
         };
-        let mut values = vec![0.0; pattern.nnz()];
-        for t in &triplets {
-            if let Some(k) = pattern.find(t.row, t.col) {
-                values[k] += t.val;
-            }
-        }
-        lu.factor(&values).map_err(|_| singular())?;
+        let lu = &mut newton.lu;
         // The drives' torques enter the residual as −(their loads): F̃ + Σ τ_b E v_b.
         let mut rhs: Vec<f64> = r.iter().map(|x| -x).collect();
         for (load, t) in loads.iter().zip(&torque) {
@@ -384,7 +383,15 @@ fn search<M: Model>(
         for (t, d) in torque.iter_mut().zip(torque_step) {
             *t += alpha * d;
         }
-        converged = weighted <= 1.0 && alpha == 1.0;
+        // A chord step's size against the step before it is the iteration's contraction ρ,
+        // and the error left after it about ρ times the step: the factors are kept while
+        // ρ ≤ 0.1 (a tenth of the tolerance left) and taken afresh otherwise, or after a
+        // halved step.
+        let contraction = weighted / previous;
+        let contracting = !chord || contraction <= 0.1;
+        converged = weighted <= 1.0 && alpha == 1.0 && contracting;
+        reuse = alpha == 1.0 && contracting;
+        previous = weighted;
     }
     if !converged {
         let worst = worst_row(&r, scale);
@@ -411,6 +418,66 @@ fn search<M: Model>(
     })
 }
 
+/// The bordered Newton matrix's pattern and LU (the runtime's simplicial LU, as the
+/// integrator's), kept over the iterations: its symbolic analysis once, and each entry's slot
+/// once for a sequence of entries that repeats.
+struct Newton {
+    pattern: CscPattern,
+    lu: SparseLu,
+    /// The (row, column) of each entry of the last sequence factorised, and its slot.
+    keys: Vec<(usize, usize)>,
+    slots: Vec<usize>,
+}
+
+impl Newton {
+    /// The pattern of `entries` (row, column, value; repeats summed) and its symbolic LU.
+    fn new(n: usize, entries: &[(usize, usize, f64)]) -> Result<Newton, ()> {
+        let pattern =
+            CscPattern::from_entries(n, entries.iter().map(|t| (t.0, t.1))).map_err(|_| ())?;
+        let lu = SparseLu::new(&pattern).map_err(|_| ())?;
+        Ok(Newton {
+            pattern,
+            lu,
+            keys: Vec::new(),
+            slots: Vec::new(),
+        })
+    }
+
+    /// Whether `entries` are the last sequence factorised, place by place.
+    fn repeats(&self, entries: &[(usize, usize, f64)]) -> bool {
+        self.keys.len() == entries.len()
+            && self
+                .keys
+                .iter()
+                .zip(entries)
+                .all(|(k, t)| k.0 == t.0 && k.1 == t.1)
+    }
+
+    /// Whether every entry falls inside the pattern.
+    fn fits(&self, entries: &[(usize, usize, f64)]) -> bool {
+        self.repeats(entries)
+            || entries
+                .iter()
+                .all(|t| self.pattern.find(t.0, t.1).is_some())
+    }
+
+    /// Factorises the matrix of `entries`, which [`Newton::fits`].
+    fn factor(&mut self, entries: &[(usize, usize, f64)]) -> Result<(), ()> {
+        if !self.repeats(entries) {
+            self.keys = entries.iter().map(|t| (t.0, t.1)).collect();
+            self.slots = entries
+                .iter()
+                .map(|t| self.pattern.find(t.0, t.1).ok_or(()))
+                .collect::<Result<_, _>>()?;
+        }
+        let mut values = vec![0.0; self.pattern.nnz()];
+        for (t, &k) in entries.iter().zip(&self.slots) {
+            values[k] += t.2;
+        }
+        self.lu.factor(&values).map_err(|_| ())
+    }
+}
+
 impl<M: Model> OperatingPoint<M> {
     /// This point's correction of the model's initial values, ỹ − ỹ₀: a start for the search
     /// at a neighbouring speed ([`OperatingPoint::find_from`]).
@@ -423,6 +490,7 @@ impl<M: Model> OperatingPoint<M> {
                 .map(|(y, y0)| y - y0)
                 .collect(),
             scale: self.scale.clone(),
+            expansion: self.model.expansion(),
         }
     }
 

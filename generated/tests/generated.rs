@@ -296,3 +296,43 @@ fn unbalances_switched_off_are_unbalances_of_zero_amount() {
     assert!(sdof.description().is_some_and(|d| d.unbalances.is_empty()));
     assert!(!sdof.switch_unbalances(false));
 }
+
+/// A co-rotating wrapper at another speed that takes its Jacobian's pattern from one at the
+/// first (`CoRotating::described_reusing`, the sweeps' operating points) shares it and
+/// evaluates as a wrapper made afresh; a model at rest, whose rotor does not spin, has another
+/// pattern and gets its own.
+#[test]
+fn a_wrapper_at_another_speed_reuses_the_pattern_and_evaluates_alike() {
+    use mbd_runtime::CoRotating;
+    let residual = |m: &dyn Model, y: &[f64], yp: &[f64]| {
+        let mut r = vec![0.0; m.n_unknowns()];
+        m.residual(0.0, y, yp, &mut r);
+        r
+    };
+    let at = |rpm: f64| {
+        let mut m = compiled("maglev_pump");
+        m.set_params(&[("speed_rpm", rpm)]).expect("speed");
+        let (y, _) = m.initial(0.0).expect("initial");
+        (m, y)
+    };
+    let (m, y) = at(3000.0);
+    let first = CoRotating::described_at(m, None, &y).expect("described");
+    let (m, y) = at(4000.0);
+    let fresh = CoRotating::described_at(m, None, &y).expect("described");
+    let (m, y) = at(4000.0);
+    let shared = first.expansion();
+    let reused = CoRotating::described_reusing(m, None, &y, Some(&shared)).expect("described");
+    assert!(std::sync::Arc::ptr_eq(&reused.expansion(), &shared));
+    assert!(!std::sync::Arc::ptr_eq(&fresh.expansion(), &shared));
+    let (yc, ypc) = fresh.initial(0.0).expect("initial");
+    assert_eq!(residual(&reused, &yc, &ypc), residual(&fresh, &yc, &ypc));
+    let nnz = fresh.pattern().nnz();
+    assert_eq!(reused.pattern(), fresh.pattern());
+    let (mut a, mut b) = (vec![0.0; nnz], vec![0.0; nnz]);
+    fresh.jacobian(0.1, &yc, &ypc, 3.0, &mut a);
+    reused.jacobian(0.1, &yc, &ypc, 3.0, &mut b);
+    assert_eq!(a, b);
+    let (m, y) = at(0.0);
+    let rest = CoRotating::described_reusing(m, None, &y, Some(&shared)).expect("described");
+    assert!(!std::sync::Arc::ptr_eq(&rest.expansion(), &shared));
+}

@@ -61,6 +61,7 @@
 //! cross zero, and component weights hold them to atol there (tighter, not looser).
 
 use std::cell::RefCell;
+use std::sync::Arc;
 
 use mbd_contract::description;
 
@@ -242,6 +243,11 @@ impl Turn {
         }
     }
 
+    /// [`Turn::always_zero`] of each entry.
+    fn zeros(&self) -> [[bool; 4]; 4] {
+        std::array::from_fn(|k| std::array::from_fn(|j| self.always_zero(k, j)))
+    }
+
     /// Q, Q̇, Q̈ (a position's A in the leading 3 × 3, zero around it) and o, ȯ, ö at `t`,
     /// with the carrier's pose `q` = [p, d] and its rates (`motion`, 21 values; unused by a
     /// spin alone).
@@ -360,6 +366,27 @@ struct Terms {
     of_rates: Vec<Term>,
 }
 
+/// A wrapper's Jacobian pattern and terms ([`CoRotating::expansion`]), with what they were
+/// expanded from: the model's pattern, the unknowns' roles and blocks, which entries of each
+/// turn are always zero, and the kinematic pairs. Not the spin rates, which only the values
+/// depend on.
+#[derive(Debug)]
+pub struct Expansion {
+    source: Source,
+    pattern: CscPattern,
+    terms: Terms,
+}
+
+/// What an [`Expansion`] is made from.
+#[derive(Debug, PartialEq)]
+struct Source {
+    inner: CscPattern,
+    roles: Vec<Role>,
+    blocks: Vec<Block>,
+    zeros: Vec<[[bool; 4]; 4]>,
+    pairs: Vec<(usize, usize)>,
+}
+
 #[derive(Debug)]
 struct Work {
     y: Vec<f64>,
@@ -395,8 +422,7 @@ pub struct CoRotating<M> {
     roles: Vec<Role>,
     /// The carrier's frame: its index and name.
     carrier: Option<(usize, String)>,
-    pattern: CscPattern,
-    terms: Terms,
+    expansion: Arc<Expansion>,
     work: RefCell<Work>,
     at: RefCell<TurnsAt>,
 }
@@ -419,6 +445,18 @@ impl<M: Model> CoRotating<M> {
     /// [`CoRotating::described`] with the bodies that spin at the state `y` of the wrapped
     /// model (their spin rates and axes are `y`'s; the spins' reference time is 0).
     pub fn described_at(inner: M, carrier: Option<&str>, y: &[f64]) -> Result<Self, ModelError> {
+        Self::described_reusing(inner, carrier, y, None)
+    }
+
+    /// [`CoRotating::described_at`], its Jacobian's pattern taken from `previous` (another
+    /// wrapper's [`CoRotating::expansion`]) when it was made from the same model, unknowns and
+    /// turns' structure (a sweep over spin rates: the pattern does not depend on the rates).
+    pub fn described_reusing(
+        inner: M,
+        carrier: Option<&str>,
+        y: &[f64],
+        previous: Option<&Arc<Expansion>>,
+    ) -> Result<Self, ModelError> {
         let Some(description) = inner.description() else {
             return Err(ModelError::new(
                 "the model has no description to find its bodies in",
@@ -449,7 +487,7 @@ impl<M: Model> CoRotating<M> {
             .iter()
             .filter_map(|b| Spin::from_initial(y, b.lambda, b.rate))
             .collect();
-        Self::with_carrier(inner, spins, carrier)
+        Self::build(inner, spins, carrier, previous)
     }
 
     /// The wrapper of `inner` with `spins` and the bodies of `carrier` taken relative to its
@@ -458,6 +496,22 @@ impl<M: Model> CoRotating<M> {
         inner: M,
         spins: Vec<Spin>,
         carrier: Option<Carrier>,
+    ) -> Result<Self, ModelError> {
+        Self::build(inner, spins, carrier, None)
+    }
+
+    /// The pattern and terms of this wrapper's Jacobian, to share with another wrapper of the
+    /// same model at other rates ([`CoRotating::described_reusing`]).
+    pub fn expansion(&self) -> Arc<Expansion> {
+        Arc::clone(&self.expansion)
+    }
+
+    /// [`CoRotating::with_carrier`], reusing `previous` where it fits.
+    fn build(
+        inner: M,
+        spins: Vec<Spin>,
+        carrier: Option<Carrier>,
+        previous: Option<&Arc<Expansion>>,
     ) -> Result<Self, ModelError> {
         let n = inner.n_unknowns();
         let pattern = inner.pattern();
@@ -552,8 +606,33 @@ impl<M: Model> CoRotating<M> {
             }
         }
         let pairs = inner.kinematic_pairs();
-        let (pattern, terms) = expand(inner.pattern(), &roles, &blocks, &turns, &pairs)
-            .map_err(|e| ModelError::new(format!("the co-rotating pattern: {e}")))?;
+        let source = Source {
+            inner: inner.pattern().clone(),
+            roles,
+            blocks: blocks.clone(),
+            zeros: turns.iter().map(Turn::zeros).collect(),
+            pairs,
+        };
+        let expansion = match previous.filter(|p| p.source == source) {
+            Some(p) => Arc::clone(p),
+            None => {
+                let Source {
+                    inner: from,
+                    roles,
+                    blocks,
+                    pairs,
+                    ..
+                } = &source;
+                let (pattern, terms) = expand(from, roles, blocks, &turns, pairs)
+                    .map_err(|e| ModelError::new(format!("the co-rotating pattern: {e}")))?;
+                Arc::new(Expansion {
+                    source,
+                    pattern,
+                    terms,
+                })
+            }
+        };
+        let roles = expansion.source.roles.clone();
         let nnz = inner.pattern().nnz();
         let work = RefCell::new(Work {
             y: vec![0.0; n],
@@ -575,8 +654,7 @@ impl<M: Model> CoRotating<M> {
             blocks,
             roles,
             carrier: carrier_frame,
-            pattern,
-            terms,
+            expansion,
             work,
             at,
         })
@@ -633,11 +711,12 @@ impl<M: Model> CoRotating<M> {
     /// (`rates` none: `S A T`), with the turns' matrices in `coefs`.
     fn turn(&self, coefs: &[f64], a: &[f64], rates: Option<&[f64]>, values: &mut [f64]) {
         values.fill(0.0);
-        for &(from, into) in &self.terms.copies {
+        let terms = &self.expansion.terms;
+        for &(from, into) in &terms.copies {
             values[into as usize] = a[from as usize];
         }
-        let of_rates = rates.map(|r| (&self.terms.of_rates, r));
-        for (list, source) in std::iter::once((&self.terms.of_a, a)).chain(of_rates) {
+        let of_rates = rates.map(|r| (&terms.of_rates, r));
+        for (list, source) in std::iter::once((&terms.of_a, a)).chain(of_rates) {
             for term in list {
                 let factor = coefs[term.row as usize] * coefs[term.col as usize];
                 values[term.into as usize] += factor * source[term.from as usize];
@@ -1026,7 +1105,7 @@ impl<M: Model> Model for CoRotating<M> {
     }
 
     fn pattern(&self) -> &CscPattern {
-        &self.pattern
+        &self.expansion.pattern
     }
 
     fn jacobian(&self, t: f64, y: &[f64], yp: &[f64], cj: f64, values: &mut [f64]) {

@@ -60,7 +60,7 @@ mod output;
 mod radau;
 
 pub use assembly::Assembled;
-pub use corotating::{BodyUnknowns, Carrier, CoRotating, Spin};
+pub use corotating::{BodyUnknowns, Carrier, CoRotating, Expansion, Spin};
 pub use error::{IntegrateError, Unknown};
 pub use fd::{FiniteDifference, JacobianCheck, Lcg, check_jacobian};
 pub use integrator::{Integrator, Statistics};
