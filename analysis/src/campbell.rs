@@ -9,10 +9,10 @@
 //! [`Reduction::new`], [`crate::lowest_modes`]): the speeds are
 //! independent, so threads share them (each with a model of its own from the caller's
 //! factory, taking the next speed not yet taken). At each speed the modes kept are the `2N`
-//! of lowest natural frequency |λ| that oscillate (ω > 0: a real mode has no frequency to
-//! draw and crosses no excitation line) and are not free motions: a band twice the `N` lines
-//! asked for, so that a mode that enters the lowest `N` at some speed is followed from the
-//! speeds where it is above them.
+//! of lowest natural frequency |λ| that oscillate (ω above round-off: a real mode has no
+//! frequency to draw and crosses no excitation line) and are not free motions: a band twice
+//! the `N` lines asked for, so that a mode that enters the lowest `N` at some speed is
+//! followed from the speeds where it is above them.
 //!
 //! # Tracking
 //!

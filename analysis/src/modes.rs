@@ -21,7 +21,9 @@
 //!   spread units is orders of magnitude below A_r's.
 //! - A pair of eigenvalues of a free motion (a rotor's spin angle with no torque about its
 //!   axis) is defective, and round-off of size ε splits its zero by about √(ε ‖A_r‖): modes
-//!   below 10 times that are marked `free`.
+//!   below 10 times that are marked `free`. A real pair that is defective or nearly (identical
+//!   loops' filters, coupled) splits alike into a complex pair with a frequency of round-off:
+//!   [`lowest_modes`] takes a mode to oscillate only when its ω is above that bound.
 
 use faer::Mat;
 use mbd_runtime::Model;
@@ -140,9 +142,10 @@ pub fn modes<M: Model>(op: &OperatingPoint<M>, reduction: &Reduction) -> Result<
     analyse(op, reduction, Select::All).map(|a| a.modes)
 }
 
-/// The `count` modes of lowest natural frequency that oscillate (ω > 0) and are not free, as
-/// [`modes`] gives them: the lines of a Campbell diagram. Only their eigenvectors are taken
-/// further (participation, shapes), so this costs the eigenvalue problem and O(count · n k).
+/// The `count` modes of lowest natural frequency that oscillate (ω above round-off, module
+/// docs) and are not free, as [`modes`] gives them: the lines of a Campbell diagram. Only
+/// their eigenvectors are taken further (participation, shapes), so this costs the
+/// eigenvalue problem and O(count · n k).
 pub fn lowest_modes<M: Model>(
     op: &OperatingPoint<M>,
     reduction: &Reduction,
@@ -211,7 +214,7 @@ pub(crate) fn analyse<M: Model>(
             Select::All => order,
             Select::Lowest(count) => order
                 .into_iter()
-                .filter(|&m| lambda[m].im > 0.0 && lambda[m].norm() >= free_below)
+                .filter(|&m| oscillates(lambda[m], free_below))
                 .take(count)
                 .collect(),
         }
@@ -303,6 +306,12 @@ pub(crate) fn analyse<M: Model>(
         });
     }
     Ok(Analysed { modes, eigenvalues })
+}
+
+/// Whether an eigenvalue (of a pair, the one with ω ≥ 0) is a mode that oscillates and is not
+/// a free motion: |λ| and ω both above the round-off bound `free_below` (module docs).
+fn oscillates(lambda: Complex, free_below: f64) -> bool {
+    lambda.im >= free_below && lambda.norm() >= free_below
 }
 
 /// The part each unknown belongs to (none for multipliers).
@@ -569,4 +578,29 @@ pub fn across(a: [f64; 3]) -> ([f64; 3], [f64; 3]) {
         a[0] * e1[1] - a[1] * e1[0],
     ];
     (e1, e2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A critically damped motion's defective double real eigenvalue, split by round-off into a
+    /// complex pair of a frequency of round-off (the shafts of the Campbell bench, their
+    /// bearings' identical loops coupled, gave −17.9 /s ± 3.5e-9i at rest), is no line; a
+    /// lightly damped mode is, and so is one that is nearly critically damped (ζ = 0.995).
+    #[test]
+    fn a_pair_split_by_round_off_does_not_oscillate() {
+        // ‖A_r‖'s largest entry 1e12 (a stiff beam on a light node): the bound is 0.1 /s.
+        let free_below = 10.0 * (f64::EPSILON * 1e12).sqrt();
+        assert!(!oscillates(Complex::new(-17.9, 3.5e-9), free_below));
+        assert!(!oscillates(Complex::new(-147.0, 2.2e-4), free_below));
+        assert!(
+            !oscillates(Complex::new(0.0, 1e-3), free_below),
+            "a free motion"
+        );
+        assert!(oscillates(Complex::new(-25.3, 381.7), free_below));
+        let (zeta, wn) = (0.995f64, 100.0);
+        let nearly = Complex::new(-zeta * wn, wn * (1.0 - zeta * zeta).sqrt());
+        assert!(oscillates(nearly, free_below));
+    }
 }

@@ -25,7 +25,11 @@
 //! motion is the pair of zero eigenvalues the modes mark as free). A step that leaves the
 //! model's domain (a rotor pushed through its air gap) is halved. The convergence test is the
 //! integrators': the weighted norm of the step over the differential unknowns below one, with
-//! a relative tolerance of 1e-10.
+//! a relative tolerance of 1e-10. The Newton matrix's factors are kept for the next step
+//! (a chord step, on the residual at the new iterate) while each step is at most a tenth of
+//! the one before: the error a chord step leaves is about that ratio times the step, so a
+//! converged chord step is within a tenth of the tolerance. A step that contracts less, or
+//! is halved, takes the matrix afresh.
 //!
 //! The point must be steady. It is checked at two more instants (a quarter turn of the fastest
 //! spin and one second later): a moving frame (a deck at sea, a hub that does not turn with the
