@@ -45,7 +45,9 @@
 //! the root lies (which closes the bracket to half the tolerance when the interpolation was
 //! that good), and a bisection whenever two steps have not halved the bracket; at each new
 //! speed the model is taken to its operating point again and the line's mode is the one
-//! whose shape is nearest (MAC) the bracket's ends'. It stops when the bracket is narrower
+//! whose shape is nearest (MAC) the bracket's ends': first the one eigenvalue nearest the
+//! ends' interpolated (Rayleigh-quotient iteration, no other eigenvalue computed), taken if
+//! its MAC with an end is at least 0.9, else the band's nearest. It stops when the bracket is narrower
 //! than the tolerance, and the speed reported is the interpolation's root in the last
 //! bracket, so that the crossing lies in the bracket reported and within the tolerance of
 //! the speed.
@@ -620,6 +622,18 @@ fn point<M: Model>(
     band: usize,
     steadiness: Steadiness,
 ) -> Result<Point, Error> {
+    let (op, reduction) = linearised(worker, speed, rpm, steadiness)?;
+    described(&op, &reduction, rpm, Select::Lowest(band))
+}
+
+/// The model at `rpm` at its operating point, and reduced; the point's correction kept as the
+/// worker's next guess.
+fn linearised<'m, M: Model>(
+    worker: &'m mut Worker<M>,
+    speed: &SpeedParam,
+    rpm: f64,
+    steadiness: Steadiness,
+) -> Result<(OperatingPoint<&'m M>, Reduction), Error> {
     let at = |e: Error| Error::new(format!("at {} rpm: {e}", shown(rpm)));
     worker
         .model
@@ -629,7 +643,18 @@ fn point<M: Model>(
         OperatingPoint::find_from(&worker.model, steadiness, worker.guess.as_ref()).map_err(at)?;
     worker.guess = Some(op.guess());
     let reduction = Reduction::new(&op).map_err(at)?;
-    let analysed = analyse(&op, &reduction, Select::Lowest(band)).map_err(at)?;
+    Ok((op, reduction))
+}
+
+/// The modes `select` asks for at an operating point, as a [`Point`].
+fn described<M: Model>(
+    op: &OperatingPoint<M>,
+    reduction: &Reduction,
+    rpm: f64,
+    select: Select,
+) -> Result<Point, Error> {
+    let at = |e: Error| Error::new(format!("at {} rpm: {e}", shown(rpm)));
+    let analysed = analyse(op, reduction, select).map_err(at)?;
     let differential = op.model.differential();
     let band = analysed
         .modes
@@ -923,9 +948,18 @@ fn refine<M: Model>(
             root.clamp(lo.rpm + 0.25 * tolerance, hi.rpm - 0.25 * tolerance)
         };
         widths = [widths[1], width];
-        let p = point(model, speed, x, band, Steadiness::Assume)?;
+        let (op, reduction) = linearised(model, speed, x, Steadiness::Assume)?;
         evaluations += 1;
-        // The line's mode: the shape nearest the ends'.
+        // The line's mode: first the one eigenvalue nearest the ends' interpolated, taken if
+        // its shape is the ends' (MAC ≥ 0.9 with one: no other eigenvalue is computed); else
+        // the band's shape nearest the ends'.
+        let s = (x - lo.rpm) / (hi.rpm - lo.rpm);
+        let estimate = lo.mode.eigenvalue + (hi.mode.eigenvalue - lo.mode.eigenvalue) * s;
+        let near = described(&op, &reduction, x, Select::Near(estimate))?;
+        let p = match near.band.first() {
+            Some(m) if mac(m, &lo.mode).max(mac(m, &hi.mode)) >= 0.9 => near,
+            _ => described(&op, &reduction, x, Select::Lowest(band))?,
+        };
         let best = p
             .band
             .iter()

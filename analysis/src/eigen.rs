@@ -218,7 +218,15 @@ impl Spectrum {
             params,
         )
         .map_err(|e| Error::new(format!("the eigenvalues did not converge: {e:?}")))?;
-        let eigenvalues = (0..n).map(|j| Complex::new(re[j], im[j])).collect();
+        let mut spectrum = Spectrum::hessenberg(a);
+        spectrum.eigenvalues = (0..n).map(|j| Complex::new(re[j], im[j])).collect();
+        Ok(spectrum)
+    }
+
+    /// The Hessenberg form of `a` alone, without its eigenvalues ([`nearest_to`]).
+    fn hessenberg(a: MatRef<'_, f64>) -> Spectrum {
+        let n = a.nrows();
+        let par = faer::Par::Seq;
         let block = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(
             n.saturating_sub(1),
             n.saturating_sub(1),
@@ -246,13 +254,13 @@ impl Spectrum {
             },
         );
         let norm = h.norm_l2();
-        Ok(Spectrum {
-            eigenvalues,
+        Spectrum {
+            eigenvalues: Vec::new(),
             h,
             reflectors,
             factors,
             norm,
-        })
+        }
     }
 
     /// The right and left vectors of the eigenvalues `chosen` (indices into
@@ -340,7 +348,7 @@ impl Spectrum {
             orthonormalise(&mut x)?;
             let (theta, u) = ritz(h, &x, tolerance)?;
             // Each eigenvalue of the cluster with the nearest Ritz value not yet taken.
-            let order = nearest(&theta, cluster.iter().map(|&j| self.eigenvalues[j]));
+            let order = matching(&theta, cluster.iter().map(|&j| self.eigenvalues[j]));
             let u = Mat::<Complex>::from_fn(n, m, |i, c| u[(i, order[c])]);
             if (0..m).all(|c| residual(h, &u, c, self.eigenvalues[cluster[c]], false) <= tolerance)
             {
@@ -639,7 +647,7 @@ fn times(h: MatRef<'_, f64>, x: &Mat<Complex>) -> Mat<Complex> {
 }
 
 /// For each target in turn, the index of the nearest value not yet taken.
-fn nearest(values: &[Complex], targets: impl Iterator<Item = Complex>) -> Vec<usize> {
+fn matching(values: &[Complex], targets: impl Iterator<Item = Complex>) -> Vec<usize> {
     let mut taken = vec![false; values.len()];
     targets
         .map(|t| {
@@ -677,6 +685,78 @@ fn residual(
     } else {
         f64::INFINITY
     }
+}
+
+/// The eigenvalue of `a` nearest `estimate` (of a pair, the one with ω ≥ 0) and its right and
+/// left vectors (wᵀu = 1), by Rayleigh-quotient iteration on the Hessenberg form: x ←
+/// (H − μI)⁻¹ x, μ ← xᴴHx, until ‖Hx − μx‖ passes the residual test of [`Spectrum`]. No other
+/// eigenvalue is computed (a Campbell sweep's refinement of one line's crossing, the QR
+/// iteration's cost saved); `None` where it does not converge. It finds the eigenvalue the
+/// iteration is drawn to, which from a poor estimate may not be the nearest: the caller checks
+/// the mode it gets.
+pub(crate) fn nearest_to(a: MatRef<'_, f64>, estimate: Complex) -> Option<(Complex, Vectors)> {
+    let spectrum = Spectrum::hessenberg(a);
+    let n = a.nrows();
+    if n == 0 {
+        return None;
+    }
+    let h = spectrum.h.as_ref();
+    let tolerance = RESIDUAL * n as f64 * f64::EPSILON * spectrum.norm;
+    let mut mu = estimate;
+    let mut lu = ShiftedLu::new(h, mu, spectrum.norm);
+    let mut x: Vec<Complex> = start(n, 1, 0).col(0).iter().copied().collect();
+    let mut found = None;
+    for _ in 0..2 * ITERATIONS {
+        lu.solve_in_place(&mut x, false);
+        let norm = x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
+        if !(norm.is_finite() && norm > 0.0) {
+            return None;
+        }
+        x.iter_mut().for_each(|v| *v /= norm);
+        let column = Mat::<Complex>::from_fn(n, 1, |i, _| x[i]);
+        let hx = times(h, &column);
+        let quotient = (0..n).fold(Complex::new(0.0, 0.0), |s, i| s + x[i].conj() * hx[(i, 0)]);
+        let r: f64 = (0..n)
+            .map(|i| (hx[(i, 0)] - quotient * x[i]).norm_sqr())
+            .sum::<f64>()
+            .sqrt();
+        if r <= tolerance {
+            found = Some(quotient);
+            break;
+        }
+        mu = quotient;
+        lu.factor(h, mu, spectrum.norm);
+    }
+    let mut lambda = found?;
+    // The left vector at the converged shift.
+    lu.factor(h, lambda, spectrum.norm);
+    let z = lu.iterate(
+        start(n, 1, 1).col(0).iter().copied().collect(),
+        true,
+        tolerance,
+    )?;
+    let s = z
+        .iter()
+        .zip(&x)
+        .fold(Complex::new(0.0, 0.0), |s, (a, b)| s + a * b);
+    if !(s.norm().is_finite() && s.norm() != 0.0) {
+        return None;
+    }
+    let mut right = Mat::<Complex>::from_fn(n, 1, |i, _| x[i]);
+    let mut left = Mat::<Complex>::from_fn(n, 1, |i, _| z[i] / s);
+    if lambda.im < 0.0 {
+        // The pair's other member: conjugates throughout (H is real).
+        lambda = lambda.conj();
+        right = Mat::from_fn(n, 1, |i, _| right[(i, 0)].conj());
+        left = Mat::from_fn(n, 1, |i, _| left[(i, 0)].conj());
+    }
+    Some((
+        lambda,
+        Vectors {
+            right: spectrum.back(right),
+            left: spectrum.back(left),
+        },
+    ))
 }
 
 /// The eigenvalues of `a` and the right and left vectors (wᵀu = 1) of those `pick` chooses
@@ -754,5 +834,59 @@ mod tests {
         let fresh = ShiftedLu::new(h.as_ref(), other, h.norm_l2());
         assert_eq!(again.u, fresh.u);
         assert_eq!(again.steps, fresh.steps);
+    }
+
+    /// A = T D T⁻¹ with D of 2 × 2 blocks [σ ω; −ω σ] (eigenvalues σ ± iω) and a dense T:
+    /// the Rayleigh-quotient iteration from near one eigenvalue finds it with its right and
+    /// left vectors, and from below the real axis the member of its pair with ω > 0.
+    #[test]
+    fn the_eigenvalue_nearest_an_estimate_is_found_with_its_vectors() {
+        let pairs = [(-1.0, 10.0), (-0.5, 25.0), (-3.0, 40.0), (-0.1, 55.0)];
+        let n = 2 * pairs.len();
+        let mut d = Mat::<f64>::zeros(n, n);
+        for (b, &(sigma, omega)) in pairs.iter().enumerate() {
+            let k = 2 * b;
+            d[(k, k)] = sigma;
+            d[(k + 1, k + 1)] = sigma;
+            d[(k, k + 1)] = omega;
+            d[(k + 1, k)] = -omega;
+        }
+        let t = Mat::<f64>::from_fn(n, n, |i, j| {
+            if i == j {
+                2.0
+            } else {
+                ((3 * i + 5 * j) % 7) as f64 / 7.0 - 0.4
+            }
+        });
+        let a = {
+            use faer::linalg::solvers::Solve;
+            let td = &t * &d;
+            // A = T D T⁻¹: Aᵀ = T⁻ᵀ (T D)ᵀ solved from Tᵀ Aᵀ = (T D)ᵀ.
+            t.transpose()
+                .partial_piv_lu()
+                .solve(td.transpose().to_owned())
+                .transpose()
+                .to_owned()
+        };
+        for estimate in [Complex::new(-2.0, 38.0), Complex::new(-2.0, -38.0)] {
+            let (lambda, v) = nearest_to(a.as_ref(), estimate).expect("converged");
+            assert!(
+                (lambda - Complex::new(-3.0, 40.0)).norm() < 1e-10,
+                "{lambda}"
+            );
+            let (u, w) = (v.right, v.left);
+            let mut wu = Complex::new(0.0, 0.0);
+            for i in 0..n {
+                let (mut au, mut wa) = (Complex::new(0.0, 0.0), Complex::new(0.0, 0.0));
+                for j in 0..n {
+                    au += u[(j, 0)] * a[(i, j)];
+                    wa += w[(j, 0)] * a[(j, i)];
+                }
+                assert!((au - lambda * u[(i, 0)]).norm() < 1e-10);
+                assert!((wa - lambda * w[(i, 0)]).norm() < 1e-10);
+                wu += w[(i, 0)] * u[(i, 0)];
+            }
+            assert!((wu - Complex::new(1.0, 0.0)).norm() < 1e-12, "wᵀu = {wu}");
+        }
     }
 }

@@ -161,13 +161,17 @@ pub(crate) enum Select {
     All,
     /// The lowest that oscillate and are not free ([`lowest_modes`]).
     Lowest(usize),
+    /// The one nearest an estimate of its eigenvalue, and no other eigenvalue
+    /// ([`crate::eigen::nearest_to`]; none where that does not converge).
+    Near(Complex),
 }
 
 /// What [`analyse`] finds.
 pub(crate) struct Analysed {
     /// The modes selected, by natural frequency, then by damped frequency.
     pub modes: Vec<Mode>,
-    /// Every eigenvalue that is not a free motion (of a pair, the one with ω ≥ 0).
+    /// Every eigenvalue that is not a free motion (of a pair, the one with ω ≥ 0); none for
+    /// [`Select::Near`].
     pub eigenvalues: Vec<Complex>,
 }
 
@@ -211,21 +215,35 @@ pub(crate) fn analyse<M: Model>(
     let pick = |lambda: &[Complex]| -> Vec<usize> {
         let order = by_size(lambda);
         match select {
-            Select::All => order,
             Select::Lowest(count) => order
                 .into_iter()
                 .filter(|&m| oscillates(lambda[m], free_below))
                 .take(count)
                 .collect(),
+            _ => order,
         }
     };
-    let few = matches!(select, Select::Lowest(_));
-    let (lambda, selected, vectors) = eigen::eigenpairs(balanced.as_ref(), few, pick)?;
-    let eigenvalues: Vec<Complex> = by_size(&lambda)
-        .iter()
-        .map(|&m| lambda[m])
-        .filter(|l| l.norm() >= free_below)
-        .collect();
+    let (lambda, selected, vectors, eigenvalues) = match select {
+        Select::Near(estimate) => match eigen::nearest_to(balanced.as_ref(), estimate) {
+            Some((lambda, vectors)) => (vec![lambda], vec![0], vectors, Vec::new()),
+            None => {
+                return Ok(Analysed {
+                    modes: Vec::new(),
+                    eigenvalues: Vec::new(),
+                });
+            }
+        },
+        _ => {
+            let few = matches!(select, Select::Lowest(_));
+            let (lambda, selected, vectors) = eigen::eigenpairs(balanced.as_ref(), few, pick)?;
+            let eigenvalues: Vec<Complex> = by_size(&lambda)
+                .iter()
+                .map(|&m| lambda[m])
+                .filter(|l| l.norm() >= free_below)
+                .collect();
+            (lambda, selected, vectors, eigenvalues)
+        }
+    };
     let chosen = selected.len();
     let (u, left) = (&vectors.right, &vectors.left);
     // The chosen modes' unknowns x = P v, real and imaginary parts by two real products.
