@@ -27,6 +27,8 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::evd;
 use faer::{Mat, MatRef};
 
+use mbd_runtime::linearise::unblocked_eigen;
+
 use crate::{Complex, Error};
 
 /// The balancing of a matrix before its eigenvalues (Parlett and Reinsch; LAPACK's `dgebal`
@@ -95,31 +97,10 @@ pub fn balance(a: &Mat<f64>) -> (Mat<f64>, Vec<f64>) {
 /// tests, faer at opt-level 2).
 pub(crate) fn all(a: MatRef<'_, f64>) -> Result<(Mat<Complex>, Vec<Complex>), Error> {
     let n = a.nrows();
-    let params = unblocked();
-    let par = faer::Par::Seq;
-    let (mut re, mut im) = (
-        faer::diag::Diag::<f64>::zeros(n),
-        faer::diag::Diag::<f64>::zeros(n),
-    );
     let mut vectors = faer::Mat::<f64>::zeros(n, n);
-    let scratch = evd::evd_scratch::<f64>(
-        n,
-        evd::ComputeEigenvectors::No,
-        evd::ComputeEigenvectors::Yes,
-        par,
-        params,
-    );
-    evd::evd_real(
-        a,
-        re.as_mut(),
-        im.as_mut(),
-        None,
-        Some(vectors.as_mut()),
-        par,
-        MemStack::new(&mut MemBuffer::new(scratch)),
-        params,
-    )
-    .map_err(|e| Error::new(format!("the eigenvalues did not converge: {e:?}")))?;
+    let lambda = unblocked_eigen(a, Some(vectors.as_mut()))
+        .map_err(|e| Error::new(format!("the eigenvalues did not converge: {e:?}")))?;
+    let (re, im): (Vec<f64>, Vec<f64>) = lambda.iter().map(|l| (l.re, l.im)).unzip();
     // A real eigenvalue's vector is a real column; a pair a ± ib has the columns x ± iy from
     // the real columns x, y.
     let mut u = faer::Mat::<Complex>::zeros(n, n);
@@ -144,13 +125,6 @@ pub(crate) fn all(a: MatRef<'_, f64>) -> Result<(Mat<Complex>, Vec<Complex>), Er
         }
     }
     Ok((u, s))
-}
-
-/// faer's eigenvalue parameters with its multishift QR turned off ([`all`]).
-fn unblocked() -> faer::Spec<evd::EvdParams, f64> {
-    let mut params: evd::EvdParams = faer::Auto::<f64>::auto();
-    params.schur.blocking_threshold = usize::MAX;
-    faer::Spec::new(params)
 }
 
 /// The distance, relative to ‖H‖_F, within which eigenvalues are one cluster (module docs).
@@ -193,33 +167,10 @@ impl Spectrum {
     /// The eigenvalues of `a` (the QR iteration without Schur vectors) and its Hessenberg
     /// form.
     pub fn of(a: MatRef<'_, f64>) -> Result<Spectrum, Error> {
-        let n = a.nrows();
-        let par = faer::Par::Seq;
-        let params = unblocked();
-        let (mut re, mut im) = (
-            faer::diag::Diag::<f64>::zeros(n),
-            faer::diag::Diag::<f64>::zeros(n),
-        );
-        let scratch = evd::evd_scratch::<f64>(
-            n,
-            evd::ComputeEigenvectors::No,
-            evd::ComputeEigenvectors::No,
-            par,
-            params,
-        );
-        evd::evd_real(
-            a,
-            re.as_mut(),
-            im.as_mut(),
-            None,
-            None,
-            par,
-            MemStack::new(&mut MemBuffer::new(scratch)),
-            params,
-        )
-        .map_err(|e| Error::new(format!("the eigenvalues did not converge: {e:?}")))?;
+        let eigenvalues = unblocked_eigen(a, None)
+            .map_err(|e| Error::new(format!("the eigenvalues did not converge: {e:?}")))?;
         let mut spectrum = Spectrum::hessenberg(a);
-        spectrum.eigenvalues = (0..n).map(|j| Complex::new(re[j], im[j])).collect();
+        spectrum.eigenvalues = eigenvalues;
         Ok(spectrum)
     }
 

@@ -99,21 +99,10 @@ fn compare(model: &dyn Model, count: usize) -> usize {
     paired
 }
 
-fn pump() -> Box<dyn Model> {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../generated/models/maglev_pump.mbd"
-    ))
-    .unwrap();
-    let mut m = common::interpreted(&text);
-    assert!(m.switch_unbalances(false));
-    m
-}
-
 #[test]
 fn the_pumps_lines_are_its_modes_at_rest_and_at_speed() {
     for rpm in [0.0, 3000.0] {
-        let mut m = pump();
+        let mut m = common::pump_without_unbalances();
         m.set_params(&[("speed_rpm", rpm)]).unwrap();
         let paired = compare(&*m, 24);
         eprintln!("pump at {rpm} rpm: {paired} modes in double eigenvalues");

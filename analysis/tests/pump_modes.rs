@@ -95,18 +95,6 @@ use mbd_analysis::{Complex, Mode, OperatingPoint, Reduction, modes};
 use mbd_runtime::contract::description::BearingId;
 use mbd_runtime::{CoRotating, Integrator, Method, Model, Options, Solution, Tolerance};
 
-/// The pump at its text's defaults (3000 rpm, the fixed deck), interpreted, unbalances off.
-fn pump() -> Box<dyn Model> {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../generated/models/maglev_pump.mbd"
-    ))
-    .unwrap();
-    let mut m = common::interpreted(&text);
-    assert!(m.switch_unbalances(false));
-    m
-}
-
 /// The casing's modes as `mbd modes maglev_pump --speed 3000` lists them: frequency, Hz (to
 /// the four decimals it prints), and damping ratio (to its five).
 const CASING: [(f64, f64); 6] = [
@@ -155,7 +143,7 @@ fn realisation(s: &[Vec<f64>], dt: f64, rows: usize, order: usize) -> (Vec<Compl
 #[test]
 fn the_pumps_casing_rings_at_its_linear_modes_on_the_mounts() {
     // The linear side: the six modes the casing dominates, one of each pair.
-    let op = OperatingPoint::find(pump()).unwrap();
+    let op = OperatingPoint::find(common::pump_without_unbalances()).unwrap();
     let r = Reduction::new(&op).unwrap();
     let found = modes(&op, &r).unwrap();
     let casing: Vec<&Mode> = found
@@ -193,7 +181,7 @@ fn the_pumps_casing_rings_at_its_linear_modes_on_the_mounts() {
     }
     // The run, in the operating point's co-rotating unknowns (the same spins, from the initial
     // values).
-    let model = CoRotating::described(pump(), None).unwrap();
+    let model = CoRotating::described(common::pump_without_unbalances(), None).unwrap();
     assert_eq!(model.unknown_names(), op.model.unknown_names());
     let yp = common::consistent_rates(&model, 0.0, &y);
     let options = Options {
@@ -327,7 +315,7 @@ impl<M: Model> Model for Scaled<M> {
 /// docs).
 #[test]
 fn the_pumps_closed_loop_is_stable_with_the_margins_sensitivity_reports() {
-    let op = OperatingPoint::find(pump()).unwrap();
+    let op = OperatingPoint::find(common::pump_without_unbalances()).unwrap();
     let r = Reduction::new(&op).unwrap();
     let found = modes(&op, &r).unwrap();
     let slowest = found
@@ -367,7 +355,7 @@ fn the_pumps_closed_loop_is_stable_with_the_margins_sensitivity_reports() {
         assert!(gain < 1.0);
         // The loop scaled by its lower gain margin: on the edge of stability at f_m.
         let row = bearing.control;
-        let scaled = Scaled::new(pump(), row, gain, op.y[row]);
+        let scaled = Scaled::new(common::pump_without_unbalances(), row, gain, op.y[row]);
         let edge = OperatingPoint::find(scaled).unwrap();
         let moved = edge
             .y

@@ -194,12 +194,7 @@ fn a_flexible_rotors_steady_orbit_is_its_linear_unbalance_response() {
 /// The maglev pump (`generated/models/maglev_pump.mbd`), interpreted, at its text's defaults:
 /// 3000 rpm on the fixed deck.
 fn pump() -> Box<dyn Model> {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../generated/models/maglev_pump.mbd"
-    ))
-    .unwrap();
-    model(&text)
+    model(common::PUMP)
 }
 
 /// `y` less its least-squares line over `t`.

@@ -94,12 +94,7 @@ fn a_rigid_rotors_synchronous_orbit_is_the_single_mass_response() {
 /// responding more than 1e-6 of the largest, to 1e-7 of it.
 #[test]
 fn the_direct_response_is_the_state_spaces() {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../generated/models/maglev_pump.mbd"
-    ))
-    .unwrap();
-    let mut pump = model(&text);
+    let mut pump = model(common::PUMP);
     pump.set_params(&[("speed_rpm", 3000.0)]).unwrap();
     assert!(pump.switch_unbalances(false));
     let mut op = OperatingPoint::find(pump).unwrap();

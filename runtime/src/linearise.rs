@@ -322,7 +322,7 @@ fn pencil_eigenvalues(
     {
         return Err(singular());
     }
-    let mu = unblocked_eigenvalues(t_matrix.as_ref())
+    let mu = unblocked_eigen(t_matrix.as_ref(), None)
         .map_err(|e| ModelError::new(format!("the eigenvalues did not converge: {e:?}")))?;
     let mut lambda: Vec<Complex> = mu
         .iter()
@@ -335,11 +335,16 @@ fn pencil_eigenvalues(
 }
 
 /// The eigenvalues of a dense real matrix by faer's unblocked QR iteration (LAPACK's `dlahqr`),
-/// which has an iteration limit. Not its multishift QR (`Mat::eigenvalues` from 75 rows on),
-/// whose aggressive early deflation was seen to loop without end on rotors' matrices, with
-/// their double eigenvalues (two isotropic planes) and defective zeros (free motions; here
-/// also the pencil's infinite eigenvalues, zeros of T): see `mbd_analysis::modes`.
-fn unblocked_eigenvalues(a: MatRef<'_, f64>) -> Result<Vec<Complex>, faer::linalg::evd::EvdError> {
+/// which has an iteration limit, and with `vectors` its right eigenvectors in faer's real form
+/// (a real eigenvalue's column real; a pair a ± ib the columns x, y of x ± iy). Not its
+/// multishift QR (`Mat::eigenvalues` from 75 rows on), whose aggressive early deflation was
+/// seen to loop without end on rotors' matrices, with their double eigenvalues (two isotropic
+/// planes) and defective zeros (free motions; here also the pencil's infinite eigenvalues,
+/// zeros of T): see `mbd_analysis::eigen`.
+pub fn unblocked_eigen(
+    a: MatRef<'_, f64>,
+    vectors: Option<faer::MatMut<'_, f64>>,
+) -> Result<Vec<Complex>, faer::linalg::evd::EvdError> {
     use faer::linalg::evd;
     let n = a.nrows();
     let mut params: evd::EvdParams = faer::Auto::<f64>::auto();
@@ -349,19 +354,19 @@ fn unblocked_eigenvalues(a: MatRef<'_, f64>) -> Result<Vec<Complex>, faer::linal
         faer::diag::Diag::<f64>::zeros(n),
         faer::diag::Diag::<f64>::zeros(n),
     );
-    let scratch = evd::evd_scratch::<f64>(
-        n,
-        evd::ComputeEigenvectors::No,
-        evd::ComputeEigenvectors::No,
-        Par::Seq,
-        params,
-    );
+    let wanted = if vectors.is_some() {
+        evd::ComputeEigenvectors::Yes
+    } else {
+        evd::ComputeEigenvectors::No
+    };
+    let scratch =
+        evd::evd_scratch::<f64>(n, evd::ComputeEigenvectors::No, wanted, Par::Seq, params);
     evd::evd_real(
         a,
         re.as_mut(),
         im.as_mut(),
         None,
-        None,
+        vectors,
         Par::Seq,
         MemStack::new(&mut MemBuffer::new(scratch)),
         params,

@@ -6,6 +6,18 @@
 
 use mbd_runtime::Model;
 
+/// The maglev pump's model text (`generated/models/maglev_pump.mbd`): 3000 rpm on the fixed
+/// deck at its defaults.
+pub const PUMP: &str = include_str!("../../../generated/models/maglev_pump.mbd");
+
+/// The pump at its text's defaults, interpreted, its unbalances off (the linear analyses'
+/// model: unbalances are their inputs, not part of the equilibrium).
+pub fn pump_without_unbalances() -> Box<dyn Model> {
+    let mut m = interpreted(PUMP);
+    assert!(m.switch_unbalances(false));
+    m
+}
+
 /// A model from its text (named `test.mbd` in diagnostics), checked, lowered and interpreted.
 pub fn interpreted(text: &str) -> Box<dyn Model> {
     let source = mbd_compiler::Source::new("test.mbd", text);
