@@ -47,7 +47,8 @@
 //! speed the model is taken to its operating point again and the line's mode is the one
 //! whose shape is nearest (MAC) the bracket's ends': first the one eigenvalue nearest the
 //! ends' interpolated (Rayleigh-quotient iteration, no other eigenvalue computed), taken if
-//! its MAC with an end is at least 0.9, else the band's nearest. It stops when the bracket is narrower
+//! its MAC with an end is at least 0.9 and it lies no farther from the estimate than the
+//! ends' eigenvalues from each other, else the band's nearest. It stops when the bracket is narrower
 //! than the tolerance, and the speed reported is the interpolation's root in the last
 //! bracket, so that the crossing lies in the bracket reported and within the tolerance of
 //! the speed.
@@ -956,8 +957,19 @@ fn refine<M: Model>(
         let s = (x - lo.rpm) / (hi.rpm - lo.rpm);
         let estimate = lo.mode.eigenvalue + (hi.mode.eigenvalue - lo.mode.eigenvalue) * s;
         let near = described(&op, &reduction, x, Select::Near(estimate))?;
+        // Taken only as the ends' mode: their shape, and an eigenvalue no farther from the
+        // estimate than the ends' are from each other (or 1e-3 of its size).
+        let reach = (hi.mode.eigenvalue - lo.mode.eigenvalue)
+            .norm()
+            .max(1e-3 * estimate.norm());
         let p = match near.band.first() {
-            Some(m) if mac(m, &lo.mode).max(mac(m, &hi.mode)) >= 0.9 => near,
+            Some(m)
+                if m.eigenvalue.im > 0.0
+                    && (m.eigenvalue - estimate).norm() <= reach
+                    && mac(m, &lo.mode).max(mac(m, &hi.mode)) >= 0.9 =>
+            {
+                near
+            }
             _ => described(&op, &reduction, x, Select::Lowest(band))?,
         };
         let best = p

@@ -29,7 +29,8 @@ use faer::Mat;
 use mbd_runtime::Model;
 use mbd_runtime::contract::description::{Attachment, BodyKind, Description, UnknownOf};
 
-use crate::eigen::{self, balance};
+use crate::eigen;
+pub use crate::eigen::balance;
 use crate::operating::OperatingPoint;
 use crate::reduce::Reduction;
 use crate::{Complex, Error};
@@ -326,10 +327,10 @@ pub(crate) fn analyse<M: Model>(
     Ok(Analysed { modes, eigenvalues })
 }
 
-/// Whether an eigenvalue (of a pair, the one with ω ≥ 0) is a mode that oscillates and is not
-/// a free motion: |λ| and ω both above the round-off bound `free_below` (module docs).
-fn oscillates(lambda: Complex, free_below: f64) -> bool {
-    lambda.im >= free_below && lambda.norm() >= free_below
+/// Whether an eigenvalue (of a pair, the one with ω ≥ 0) is a mode that oscillates: ω above
+/// the round-off bound `free_below` (module docs), and so |λ| too (not a free motion).
+pub(crate) fn oscillates(lambda: Complex, free_below: f64) -> bool {
+    lambda.im >= free_below
 }
 
 /// The part each unknown belongs to (none for multipliers).

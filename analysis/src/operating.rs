@@ -25,11 +25,12 @@
 //! motion is the pair of zero eigenvalues the modes mark as free). A step that leaves the
 //! model's domain (a rotor pushed through its air gap) is halved. The convergence test is the
 //! integrators': the weighted norm of the step over the differential unknowns below one, with
-//! a relative tolerance of 1e-10. The Newton matrix's factors are kept for the next step
-//! (a chord step, on the residual at the new iterate) while each step is at most a tenth of
-//! the one before: the error a chord step leaves is about that ratio times the step, so a
-//! converged chord step is within a tenth of the tolerance. A step that contracts less, or
-//! is halved, takes the matrix afresh.
+//! a relative tolerance of 1e-10. After a full Newton step the matrix's factors are kept for
+//! the next (a chord step, on the residual at the new iterate), and kept on while each chord
+//! step is at most a tenth of the one before: the error a chord step leaves is about that
+//! ratio times the step, so a converged chord step is within a tenth of the tolerance. A
+//! chord step that contracts less, or a halved step, takes the matrix afresh next; one that
+//! grows is undone and taken again as a Newton step.
 //!
 //! The point must be steady. It is checked at two more instants (a quarter turn of the fastest
 //! spin and one second later): a moving frame (a deck at sea, a hub that does not turn with the
@@ -155,7 +156,7 @@ pub struct OperatingPoint<M: Model> {
 
 /// A start for the search for an operating point: a neighbouring point's correction of its
 /// model's initial values ([`OperatingPoint::guess`]).
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct Guess {
     /// ỹ − ỹ₀.
     correction: Vec<f64>,
@@ -164,6 +165,15 @@ pub struct Guess {
     scale: Vec<f64>,
     /// The co-rotating Jacobian's pattern, which does not depend on the speed.
     expansion: Arc<Expansion>,
+}
+
+impl std::fmt::Debug for Guess {
+    /// The correction's size, not the pattern it carries (megabytes for a large model).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Guess")
+            .field("unknowns", &self.correction.len())
+            .finish_non_exhaustive()
+    }
 }
 
 /// Whether the search for an operating point checks that it stays one (module docs).
@@ -305,17 +315,22 @@ fn search<M: Model>(
     let mut converged = size(&r) == 0.0;
     while !converged && iterations < MAX_ITERATIONS {
         iterations += 1;
-        // F̃_y, and F̃_y' for the drives' loads E v (which the residual takes at every
-        // iterate, whatever the matrix).
-        let (fy, e) = parts(&co, 0.0, &y);
         let m = drives.len();
+        let chord = reuse && solver.is_some();
+        // F̃_y for a fresh matrix, and F̃_y' for the drives' loads E v (which the residual
+        // takes at every iterate, whatever the matrix): neither for a chord step without
+        // drives.
+        let (fy, e) = if chord && m == 0 {
+            (Vec::new(), Vec::new())
+        } else {
+            parts(&co, 0.0, &y)
+        };
         let loads = drives.loads(p, &e);
         let singular = || {
             Error::new(
                 "the search for the operating point met a singular Jacobian: the model has no unique static equilibrium (a body nothing holds, a motion no spring or bearing resists)",
             )
         };
-        let chord = reuse && solver.is_some();
         if !chord {
             let mut triplets = Vec::with_capacity(p.nnz() + 2 * m * 8);
             for col in 0..n {
@@ -390,8 +405,18 @@ fn search<M: Model>(
         // A chord step's size against the step before it is the iteration's contraction ρ,
         // and the error left after it about ρ times the step: the factors are kept while
         // ρ ≤ 0.1 (a tenth of the tolerance left) and taken afresh otherwise, or after a
-        // halved step.
+        // halved step. A chord step that grows (ρ > 1) is undone, and taken again as a
+        // Newton step.
         let contraction = weighted / previous;
+        if chord && contraction > 1.0 {
+            y.copy_from_slice(&start);
+            for (t, d) in torque.iter_mut().zip(torque_step) {
+                *t -= alpha * d;
+            }
+            co.residual(0.0, &y, &zero, &mut r);
+            reuse = false;
+            continue;
+        }
         let contracting = !chord || contraction <= 0.1;
         converged = weighted <= 1.0 && alpha == 1.0 && contracting;
         reuse = alpha == 1.0 && contracting;
