@@ -995,6 +995,12 @@ impl<M: Model> Stepping for Bdf<M> {
     fn outputs(&self, t: f64, y: &[f64], yp: &[f64], g: &mut [f64]) {
         self.model.outputs(t, y, yp, g);
     }
+    fn n_roots(&self) -> usize {
+        self.model.n_roots()
+    }
+    fn roots(&self, t: f64, y: &[f64], yp: &[f64], g: &mut [f64]) {
+        self.model.roots(t, y, yp, g);
+    }
     fn rows(&self) -> &Rows {
         &self.rows
     }

@@ -1214,6 +1214,22 @@ impl<M: Model> Model for CoRotating<M> {
         Ok((y, yp))
     }
 
+    fn n_roots(&self) -> usize {
+        self.inner.n_roots()
+    }
+
+    /// The wrapped model's roots at the state turned back.
+    fn roots(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        let mut work = self.work.borrow_mut();
+        let Work { y: yi, yp: ypi, .. } = &mut *work;
+        self.to_inner(t, y, yp, yi, ypi);
+        self.inner.roots(t, yi, ypi, out);
+    }
+
+    fn root_names(&self) -> Vec<String> {
+        self.inner.root_names()
+    }
+
     fn n_outputs(&self) -> usize {
         self.inner.n_outputs()
     }

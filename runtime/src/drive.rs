@@ -7,6 +7,7 @@ use std::ops::Range;
 use mbd_contract::CscPattern;
 
 use crate::error::{IntegrateError, Unknown};
+use crate::events::Roots;
 use crate::linear::LinearSolver;
 use crate::model::Model;
 use crate::options::{Options, Tolerance};
@@ -318,6 +319,8 @@ pub(crate) struct Rows {
     y: Vec<f64>,
     yp: Vec<f64>,
     g: Vec<f64>,
+    /// The model's roots and the events found, from the first run on (none without roots).
+    pub(crate) roots: Option<Roots>,
 }
 
 impl Rows {
@@ -329,6 +332,7 @@ impl Rows {
             y: vec![0.0; n],
             yp: vec![0.0; n],
             g: vec![0.0; model.n_outputs()],
+            roots: None,
         }
     }
 }
@@ -356,6 +360,10 @@ pub(crate) trait Stepping {
     fn interpolate(&self, t: f64, y: &mut [f64], yp: &mut [f64]) -> Result<(), IntegrateError>;
     /// The model's outputs at `(t, y, y')`.
     fn outputs(&self, t: f64, y: &[f64], yp: &[f64], g: &mut [f64]);
+    /// The model's number of root functions.
+    fn n_roots(&self) -> usize;
+    /// The model's roots at `(t, y, y')`.
+    fn roots(&self, t: f64, y: &[f64], yp: &[f64], g: &mut [f64]);
     fn rows(&self) -> &Rows;
     fn rows_mut(&mut self) -> &mut Rows;
 
@@ -383,6 +391,34 @@ pub(crate) trait Stepping {
         (rows.y, rows.yp, rows.g) = (y, yp, g);
         result
     }
+}
+
+/// Scans the last step for events ([`crate::events`]), starting the roots at the last step's
+/// end on the first call; nothing for a model without roots.
+pub(crate) fn scan_events<I: Stepping + ?Sized>(integrator: &mut I) -> Result<(), IntegrateError> {
+    let n = integrator.n_roots();
+    if n == 0 {
+        return Ok(());
+    }
+    let tolerance = integrator.options().event_tolerance;
+    let tn = integrator.tn();
+    let unknowns = integrator.rows().unknown_names.len();
+    let mut roots = integrator.rows_mut().roots.take();
+    let result = {
+        let this = &*integrator;
+        let (mut y, mut yp) = (vec![0.0; unknowns], vec![0.0; unknowns]);
+        let mut eval = |t: f64, out: &mut [f64]| -> Result<(), IntegrateError> {
+            this.interpolate(t, &mut y, &mut yp)?;
+            this.roots(t, &y, &yp, out);
+            Ok(())
+        };
+        match roots.as_mut() {
+            Some(r) => r.scan(tn, tolerance, &mut eval),
+            None => Roots::start(n, tn, &mut eval).map(|r| roots = Some(r)),
+        }
+    };
+    integrator.rows_mut().roots = roots;
+    result
 }
 
 /// Whether another step is needed to reach `tout`; errors when `tout` lies beyond `t_stop`
@@ -465,12 +501,15 @@ fn run_inner<I: Stepping + ?Sized, S: Sink + ?Sized>(
     let t_begin = integrator.tn();
     let span = times.last().copied().unwrap_or(t_begin) - t_begin;
     *integrator.run_steps() = 0;
+    // The roots at the start (the last step's end, or t₀).
+    scan_events(integrator)?;
     for &tout in times {
         while needs_step(integrator, tout)? {
             if sink.stop_requested() {
                 return Err(IntegrateError::Stopped { t: integrator.tn() });
             }
             let tn = integrator.step(tout)?;
+            scan_events(integrator)?;
             if let Some(p) = progress.as_mut() {
                 let fraction = if span > 0.0 {
                     ((tn - t_begin) / span).clamp(0.0, 1.0)

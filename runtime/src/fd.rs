@@ -212,6 +212,18 @@ impl<M: Model> Model for FiniteDifference<M> {
         self.inner.initial(t0)
     }
 
+    fn n_roots(&self) -> usize {
+        self.inner.n_roots()
+    }
+
+    fn roots(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        self.inner.roots(t, y, yp, out)
+    }
+
+    fn root_names(&self) -> Vec<String> {
+        self.inner.root_names()
+    }
+
     fn n_outputs(&self) -> usize {
         self.inner.n_outputs()
     }

@@ -167,6 +167,13 @@ impl<M: Model> Integrator<M> {
         on!(&self.engine, e => e.stats())
     }
 
+    /// The events located so far, in time order: where a root function of the model changed
+    /// sign ([`crate::Model::roots`], located to [`Options::event_tolerance`] on the dense
+    /// output, from the first [`Integrator::run`] or [`Integrator::advance_to`] on).
+    pub fn events(&self) -> &[crate::Event] {
+        on!(&self.engine, e => Stepping::rows(&**e).roots.as_ref().map_or(&[][..], |r| &r.events[..]))
+    }
+
     /// The linear solver of the real iteration matrix (`"dense"` or `"sparse"`).
     pub fn solver_name(&self) -> &'static str {
         on!(&self.engine, e => e.solver_name())
@@ -199,8 +206,10 @@ impl<M: Model> Integrator<M> {
     /// start of the last [`Integrator::run`]).
     pub fn advance_to(&mut self, tout: f64) -> Result<(), IntegrateError> {
         on!(&mut self.engine, e => {
+            drive::scan_events(&mut **e)?;
             while drive::needs_step(&mut **e, tout)? {
                 Stepping::step(&mut **e, tout)?;
+                drive::scan_events(&mut **e)?;
             }
             Ok(())
         })

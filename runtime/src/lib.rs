@@ -50,6 +50,7 @@ mod bdf;
 mod corotating;
 mod drive;
 mod error;
+mod events;
 mod fd;
 mod integrator;
 pub mod linear;
@@ -62,6 +63,7 @@ mod radau;
 pub use assembly::Assembled;
 pub use corotating::{BodyUnknowns, Carrier, CoRotating, Expansion, Spin};
 pub use error::{IntegrateError, Unknown};
+pub use events::Event;
 pub use fd::{FiniteDifference, JacobianCheck, Lcg, check_jacobian};
 pub use integrator::{Integrator, Statistics};
 pub use linear::{

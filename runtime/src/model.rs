@@ -100,6 +100,18 @@ pub trait Model {
     fn frame_motion(&self, _t: f64, _motion: &mut [f64]) {}
     /// Consistent initial values `(y₀, y'₀)` at `t0`.
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError>;
+    /// The number of the model's root functions: where one changes sign is an event (a
+    /// contact's onset or end, a switch of a law), which the integrators locate on their dense
+    /// output ([`crate::Event`]). None by default.
+    fn n_roots(&self) -> usize {
+        0
+    }
+    /// The root functions at `(t, y, y')` into `out` (length [`Model::n_roots`]).
+    fn roots(&self, _t: f64, _y: &[f64], _yp: &[f64], _out: &mut [f64]) {}
+    /// Names of the root functions, in order (for the event log).
+    fn root_names(&self) -> Vec<String> {
+        (0..self.n_roots()).map(|i| format!("root {i}")).collect()
+    }
     /// The number of outputs.
     fn n_outputs(&self) -> usize;
     /// The outputs `g(t, y, y')` into `out` (length [`Model::n_outputs`]).
@@ -198,6 +210,15 @@ macro_rules! forward {
             }
             fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
                 (**self).initial(t0)
+            }
+            fn n_roots(&self) -> usize {
+                (**self).n_roots()
+            }
+            fn roots(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+                (**self).roots(t, y, yp, out)
+            }
+            fn root_names(&self) -> Vec<String> {
+                (**self).root_names()
             }
             fn n_outputs(&self) -> usize {
                 (**self).n_outputs()

@@ -403,6 +403,9 @@ pub struct Options {
     pub max_convergence_failures: usize,
     /// Error test failures allowed in one step (IDA's `maxnef`, default 10).
     pub max_error_test_failures: usize,
+    /// The width in time, s, to which an event (a sign change of a model's root function) is
+    /// located on the dense output (default 1e-10; `crate::Event`). Must be positive.
+    pub event_tolerance: f64,
 }
 
 /// What renewing Radau IIA's iteration matrices costs, in Newton iterations of the model
@@ -439,6 +442,7 @@ impl Default for Options {
             check_initial: true,
             max_convergence_failures: 10,
             max_error_test_failures: 10,
+            event_tolerance: 1e-10,
         }
     }
 }
@@ -456,6 +460,12 @@ impl Options {
     /// Checks the options against a model of `n` unknowns.
     pub(crate) fn validate(&self, n: usize) -> Result<(), String> {
         check_rtol(self.rtol)?;
+        if !(self.event_tolerance.is_finite() && self.event_tolerance > 0.0) {
+            return Err(format!(
+                "event_tolerance must be finite and > 0, got {}",
+                self.event_tolerance
+            ));
+        }
         match &self.atol {
             Tolerance::Scalar(a) if !(a.is_finite() && *a > 0.0) => {
                 return Err(format!("atol must be finite and > 0, got {a}"));

@@ -27,6 +27,8 @@ pub struct Simple {
     pub param_names: Vec<String>,
     pub params: Vec<f64>,
     pub pattern: CscPattern,
+    /// Root functions `g(p, t, y, y', out)` and their number.
+    pub roots: (usize, OutputFn),
 }
 
 fn no_outputs(_: &[f64], _: f64, _: &[f64], _: &[f64], _: &mut [f64]) {}
@@ -52,7 +54,13 @@ impl Simple {
             param_names: vec![],
             params: vec![],
             pattern: CscPattern::dense(n),
+            roots: (0, no_outputs),
         }
+    }
+
+    pub fn roots(mut self, n: usize, f: OutputFn) -> Self {
+        self.roots = (n, f);
+        self
     }
 
     pub fn algebraic(mut self, indices: &[usize]) -> Self {
@@ -98,6 +106,12 @@ impl Model for Simple {
     }
     fn initial(&self, _t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
         Ok((self.y0.clone(), self.yp0.clone()))
+    }
+    fn n_roots(&self) -> usize {
+        self.roots.0
+    }
+    fn roots(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        (self.roots.1)(&self.params, t, y, yp, out)
     }
     fn n_outputs(&self) -> usize {
         self.output_names.len()
