@@ -190,9 +190,15 @@ impl<M: Model> Integrator<M> {
     }
 
     /// Takes one step towards `tout` (which also sets the first step size, on the first
-    /// call). Returns the time reached. Does not step past `Options::t_stop`.
+    /// call). Returns the time reached. Does not step past `Options::t_stop`. The step is
+    /// scanned for events ([`Integrator::events`]) as a run's are.
     pub fn step(&mut self, tout: f64) -> Result<f64, IntegrateError> {
-        on!(&mut self.engine, e => Stepping::step(&mut **e, tout))
+        on!(&mut self.engine, e => {
+            drive::scan_events(&mut **e)?;
+            let tn = Stepping::step(&mut **e, tout)?;
+            drive::scan_events(&mut **e)?;
+            Ok(tn)
+        })
     }
 
     /// The interpolated solution at `t`, which must lie within the last step

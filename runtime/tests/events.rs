@@ -103,3 +103,23 @@ fn a_bad_event_tolerance_is_refused() {
     let err = Integrator::new(common::oscillator(), 0.0, options).unwrap_err();
     assert!(err.to_string().contains("event_tolerance"), "{err}");
 }
+
+/// Stepping by hand scans each step as a run does: the same events.
+#[test]
+fn steps_taken_one_by_one_are_scanned_too() {
+    let model = common::oscillator().roots(2, roots);
+    let mut integrator =
+        Integrator::new(model, 0.0, Options::with_tolerances(1e-10, 1e-12)).expect("integrator");
+    while integrator.step(3.5).expect("step") < 3.5 {}
+    let by_steps = integrator.events().to_vec();
+    let by_run = run(Method::bdf(), 0.5);
+    assert_eq!(
+        by_steps.len(),
+        by_run.len(),
+        "{by_steps:?} against {by_run:?}"
+    );
+    for (a, b) in by_steps.iter().zip(&by_run) {
+        assert_eq!((a.root, a.rising), (b.root, b.rising));
+        assert!((a.t - b.t).abs() < 1e-8);
+    }
+}
