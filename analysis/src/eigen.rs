@@ -100,22 +100,22 @@ pub(crate) fn all(a: MatRef<'_, f64>) -> Result<(Mat<Complex>, Vec<Complex>), Er
     let mut vectors = faer::Mat::<f64>::zeros(n, n);
     let lambda = unblocked_eigen(a, Some(vectors.as_mut()))
         .map_err(|e| Error::new(format!("the eigenvalues did not converge: {e:?}")))?;
-    let (re, im): (Vec<f64>, Vec<f64>) = lambda.iter().map(|l| (l.re, l.im)).unzip();
     // A real eigenvalue's vector is a real column; a pair a ± ib has the columns x ± iy from
     // the real columns x, y.
     let mut u = faer::Mat::<Complex>::zeros(n, n);
     let mut s = vec![Complex::new(0.0, 0.0); n];
     let mut j = 0;
     while j < n {
-        if im[j] == 0.0 || j + 1 == n {
-            s[j] = Complex::new(re[j], 0.0);
+        let (re, im) = (lambda[j].re, lambda[j].im);
+        if im == 0.0 || j + 1 == n {
+            s[j] = Complex::new(re, 0.0);
             for i in 0..n {
                 u[(i, j)] = Complex::new(vectors[(i, j)], 0.0);
             }
             j += 1;
         } else {
-            s[j] = Complex::new(re[j], im[j]);
-            s[j + 1] = Complex::new(re[j], -im[j]);
+            s[j] = Complex::new(re, im);
+            s[j + 1] = Complex::new(re, -im);
             for i in 0..n {
                 let (x, y) = (vectors[(i, j)], vectors[(i, j + 1)]);
                 u[(i, j)] = Complex::new(x, y);
@@ -276,20 +276,9 @@ impl Spectrum {
         let h = self.h.as_ref();
         if m == 1 {
             // σ is the eigenvalue: no Ritz step, and the residual from the growth.
-            let column = |x: Mat<Complex>| x.col(0).iter().copied().collect::<Vec<_>>();
-            let u = lu.iterate(column(start(n, 1, 2 * cluster[0])), false, tolerance)?;
-            let z = lu.iterate(column(start(n, 1, 2 * cluster[0] + 1)), true, tolerance)?;
-            let s = z
-                .iter()
-                .zip(&u)
-                .fold(Complex::new(0.0, 0.0), |s, (a, b)| s + a * b);
-            if !(s.norm().is_finite() && s.norm() != 0.0) {
-                return None;
-            }
-            return Some((
-                Mat::from_fn(n, 1, |i, _| u[i]),
-                Mat::from_fn(n, 1, |i, _| z[i] / s),
-            ));
+            let u = lu.iterate(start_vector(n, 2 * cluster[0]), false, tolerance)?;
+            let z = lu.iterate(start_vector(n, 2 * cluster[0] + 1), true, tolerance)?;
+            return paired(&u, &z);
         }
         // Right: X ← (H − σI)⁻¹ X until its Ritz vectors' residuals pass.
         let mut x = start(n, m, 2 * cluster[0]);
@@ -492,15 +481,6 @@ impl ShiftedLu {
         transpose: bool,
         tolerance: f64,
     ) -> Option<Vec<Complex>> {
-        let unit = |x: &mut [Complex]| {
-            let norm = x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
-            if norm.is_finite() && norm > 0.0 {
-                x.iter_mut().for_each(|v| *v /= norm);
-                Some(norm)
-            } else {
-                None
-            }
-        };
         unit(&mut x)?;
         for _ in 0..ITERATIONS {
             self.solve_in_place(&mut x, transpose);
@@ -511,6 +491,38 @@ impl ShiftedLu {
         }
         None
     }
+}
+
+/// Scales `x` to unit length; its length before, or `None` for a zero or non-finite one.
+fn unit(x: &mut [Complex]) -> Option<f64> {
+    let norm = x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
+    if norm.is_finite() && norm > 0.0 {
+        x.iter_mut().for_each(|v| *v /= norm);
+        Some(norm)
+    } else {
+        None
+    }
+}
+
+/// [`start`]'s one vector.
+fn start_vector(n: usize, seed: usize) -> Vec<Complex> {
+    start(n, 1, seed).col(0).iter().copied().collect()
+}
+
+/// A right vector u and a left one z of one eigenvalue as columns, z scaled so that zᵀu = 1;
+/// `None` when zᵀu vanishes (or is not finite).
+fn paired(u: &[Complex], z: &[Complex]) -> Option<(Mat<Complex>, Mat<Complex>)> {
+    let s = z
+        .iter()
+        .zip(u)
+        .fold(Complex::new(0.0, 0.0), |s, (a, b)| s + a * b);
+    if !(s.norm().is_finite() && s.norm() != 0.0) {
+        return None;
+    }
+    Some((
+        Mat::from_fn(u.len(), 1, |i, _| u[i]),
+        Mat::from_fn(z.len(), 1, |i, _| z[i] / s),
+    ))
 }
 
 /// `m` start vectors in general position (the columns of a fixed pseudo-random sequence from
@@ -655,15 +667,11 @@ pub(crate) fn nearest_to(a: MatRef<'_, f64>, estimate: Complex) -> Option<(Compl
     let tolerance = RESIDUAL * n as f64 * f64::EPSILON * spectrum.norm;
     let mut mu = estimate;
     let mut lu = ShiftedLu::new(h, mu, spectrum.norm);
-    let mut x: Vec<Complex> = start(n, 1, 0).col(0).iter().copied().collect();
+    let mut x = start_vector(n, 0);
     let mut found = None;
     for _ in 0..2 * ITERATIONS {
         lu.solve_in_place(&mut x, false);
-        let norm = x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
-        if !(norm.is_finite() && norm > 0.0) {
-            return None;
-        }
-        x.iter_mut().for_each(|v| *v /= norm);
+        unit(&mut x)?;
         let column = Mat::<Complex>::from_fn(n, 1, |i, _| x[i]);
         let hx = times(h, &column);
         let quotient = (0..n).fold(Complex::new(0.0, 0.0), |s, i| s + x[i].conj() * hx[(i, 0)]);
@@ -681,20 +689,8 @@ pub(crate) fn nearest_to(a: MatRef<'_, f64>, estimate: Complex) -> Option<(Compl
     let mut lambda = found?;
     // The left vector at the converged shift.
     lu.factor(h, lambda, spectrum.norm);
-    let z = lu.iterate(
-        start(n, 1, 1).col(0).iter().copied().collect(),
-        true,
-        tolerance,
-    )?;
-    let s = z
-        .iter()
-        .zip(&x)
-        .fold(Complex::new(0.0, 0.0), |s, (a, b)| s + a * b);
-    if !(s.norm().is_finite() && s.norm() != 0.0) {
-        return None;
-    }
-    let mut right = Mat::<Complex>::from_fn(n, 1, |i, _| x[i]);
-    let mut left = Mat::<Complex>::from_fn(n, 1, |i, _| z[i] / s);
+    let z = lu.iterate(start_vector(n, 1), true, tolerance)?;
+    let (mut right, mut left) = paired(&x, &z)?;
     if lambda.im < 0.0 {
         // The pair's other member: conjugates throughout (H is real).
         lambda = lambda.conj();
