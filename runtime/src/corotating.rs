@@ -419,7 +419,6 @@ pub struct CoRotating<M> {
     inner: M,
     turns: Vec<Turn>,
     blocks: Vec<Block>,
-    roles: Vec<Role>,
     /// The carrier's frame: its index and name.
     carrier: Option<(usize, String)>,
     expansion: Arc<Expansion>,
@@ -632,7 +631,6 @@ impl<M: Model> CoRotating<M> {
                 })
             }
         };
-        let roles = expansion.source.roles.clone();
         let nnz = inner.pattern().nnz();
         let work = RefCell::new(Work {
             y: vec![0.0; n],
@@ -652,7 +650,6 @@ impl<M: Model> CoRotating<M> {
             inner,
             turns,
             blocks,
-            roles,
             carrier: carrier_frame,
             expansion,
             work,
@@ -1243,7 +1240,7 @@ impl<M: Model> Model for CoRotating<M> {
 
     fn unknown_names(&self) -> Vec<String> {
         let mut names = self.inner.unknown_names();
-        for (name, role) in names.iter_mut().zip(&self.roles) {
+        for (name, role) in names.iter_mut().zip(&self.expansion.source.roles) {
             if let Role::Value(b, _) | Role::Rate(b, _) = *role {
                 name.push_str(&self.suffix(self.turns[self.blocks[b].turn]));
             }
