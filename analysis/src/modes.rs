@@ -357,6 +357,7 @@ fn unknown_parts(d: &Description, spins: &[[f64; 3]]) -> Vec<Option<Part>> {
             UnknownOf::BearingState { .. } | UnknownOf::BearingControl { .. } => {
                 Some(Part::Controller)
             }
+            UnknownOf::RaceSpeed { .. } => Some(Part::Structure),
             UnknownOf::Multiplier { .. } => None,
         })
         .collect()
@@ -378,6 +379,7 @@ fn unknown_owners(d: &Description) -> (Vec<Option<usize>>, Vec<String>) {
                     },
                     UnknownOf::BearingState { bearing, .. }
                     | UnknownOf::BearingControl { bearing } => &d.bearings[bearing.index()].name,
+                    UnknownOf::RaceSpeed { touchdown } => &d.touchdowns[touchdown.index()].name,
                     UnknownOf::Multiplier { .. } => return None,
                 };
                 Some(*index.entry(&**name).or_insert_with(|| {

@@ -133,6 +133,8 @@ pub enum Row {
     State(usize),
     /// Output column `k` of the element (outputs only).
     Output(usize),
+    /// Root function `k` of the element (root kernels only).
+    Root(usize),
 }
 
 /// One element kind's equations.
@@ -241,6 +243,8 @@ pub struct Instance {
     pub state: usize,
     /// First output column.
     pub output: usize,
+    /// First root function ([`Description::roots`](mbd_contract::Description)).
+    pub root: usize,
     /// The item it comes from.
     pub span: mbd_dsl::Span,
 }

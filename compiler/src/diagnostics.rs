@@ -58,6 +58,7 @@ pub mod codes {
         NEGATIVE = "E0415", "negative value where none is possible";
         BEARING_GAIN = "E0416", "impossible bearing coefficient";
         REDUNDANT_JOINTS = "E0417", "redundant joints";
+        CONTACT = "E0418", "impossible touchdown bearing value";
         UNUSED_PARAM = "W0001", "param never used";
         UNUSED_ITEM = "W0002", "const or transfer function never used";
     }

@@ -20,8 +20,11 @@ pub fn differentiate(lowered: Lowered) -> Dae {
 }
 
 fn jacobian(kernel: &mut Kernel) {
-    if matches!(kernel.residual.first(), Some((Row::Output(_), _))) {
-        return; // outputs have no Jacobian
+    if matches!(
+        kernel.residual.first(),
+        Some((Row::Output(_) | Row::Root(_), _))
+    ) {
+        return; // outputs and roots have no Jacobian
     }
     let outputs: Vec<ExprId> = kernel.residual.iter().map(|r| r.1).collect();
     let one = kernel.dag.constant(1.0);

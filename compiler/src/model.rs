@@ -8,6 +8,7 @@
 use std::fmt;
 
 use mbd_contract::Rule;
+pub use mbd_contract::description::TouchdownKind;
 use mbd_dsl::ast::{self, File};
 use mbd_dsl::{Diagnostic, Span};
 
@@ -101,6 +102,21 @@ pub struct Bearing {
     pub states: usize,
 }
 
+/// A touchdown (auxiliary) bearing.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Touchdown {
+    /// Its name.
+    pub name: String,
+    /// Which motion closes its clearance.
+    pub kind: TouchdownKind,
+    /// Marker on the rotor.
+    pub rotor: Marker,
+    /// Marker on the stator.
+    pub stator: Marker,
+    /// Whether its race is a body of its own (`race_inertia` given): one more unknown.
+    pub race: bool,
+}
+
 /// A two-marker element (beam or mount).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Link {
@@ -139,7 +155,7 @@ pub struct Summary {
     /// Scalar constraint equations: one per body (its quaternion) plus the joints'.
     pub constraints: usize,
     /// Unknowns of the DAE: 14 per body (q, w), 2 per constraint (μ, η), the states, one
-    /// control signal per bearing.
+    /// control signal per bearing, one spin per touchdown bearing's race.
     pub unknowns: usize,
 }
 
@@ -172,6 +188,8 @@ pub struct CheckedModel {
     pub links: Vec<Link>,
     /// Magnetic bearings, in source order.
     pub bearings: Vec<Bearing>,
+    /// Touchdown bearings, in source order.
+    pub touchdowns: Vec<Touchdown>,
     /// Forces, torques and unbalances, in source order.
     pub loads: Vec<Load>,
     /// Counts for the summary line.

@@ -79,6 +79,7 @@ fn scales(m: &dyn Model) -> Vec<f64> {
                 BodyPart::Velocity | BodyPart::Rate => 1.0,
             },
             UnknownOf::BearingState { .. } | UnknownOf::BearingControl { .. } => 1e-5,
+            UnknownOf::RaceSpeed { .. } => 1.0,
         })
         .collect()
 }
@@ -132,10 +133,34 @@ output i = current(non)
 output f = force(non)
 ";
 
+/// Touchdown bearings of every kind, each in contact at the initial state (the displaced
+/// states of the test stay in contact: penetrations of 3e-5 to 7e-5 m against displacements
+/// of up to 5e-5 m), on a stator that moves with a moving base, the rotor spinning.
+const CONTACTS: &str = "model contacts
+frame base { orientation = rot_z(0.3 * t), origin = [0, 0.01 * sin(t), 0] }
+body r {
+  mass = 2, inertia = diag(0.02, 0.01, 0.01)
+  position = [2e-4, 8e-5, -6e-5], velocity = [0.01, 0.1, -0.05], angular_velocity = [300, 1, 0]
+}
+body st { mass = 5, inertia = diag(0.1, 0.12, 0.14), orientation = rot_y(0.1) }
+mount m = bushing(st, base) { stiffness = [1e5, 1e5, 1e5], rot_stiffness = [1e3, 1e3, 1e3] }
+touchdown ring = annular(r, st, axis = [1, 0, 0]) {
+  clearance = 3e-5, stiffness = 1e9, restitution = 0.9, impact_speed = 1
+  friction = 0.2, radius = 0.02, slip_speed = 0.5, race_inertia = 1e-4, race_drag = 1e-5
+}
+touchdown faces = axial(r @ [0.1, 0, 0], st @ [0.1, 0, 0], axis = [1, 0, 0]) {
+  clearance = 1e-4, stiffness = 1e9, exponent = 1.2, friction = 0.1, radius = 0.03, slip_speed = 0.5
+}
+touchdown stop = radial(r @ [-0.1, 0, 0], st @ [-0.1, 0, 0], axis = [0, 1, 0]) {
+  clearance = 2e-5, stiffness = 1e8, exponent = 1, restitution = 0.8, impact_speed = 1
+}
+";
+
 #[test]
 fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_states() {
     let models = [
         ("elements", ELEMENTS.to_string()),
+        ("contacts", CONTACTS.to_string()),
         ("sdof_amb", reference_model("sdof_amb")),
         (
             "rotating_cantilever",
@@ -165,6 +190,17 @@ fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_state
                 .map(|(s, quaternion)| if quaternion { 1e-5 } else { 3e-3 * s })
                 .collect();
             let t = 0.3 + trial as f64;
+            if *name == "contacts" {
+                // Every contact of the three bearings pushes: the check covers the laws.
+                let mut out = vec![0.0; m.n_outputs()];
+                m.outputs(t, &y, &yp, &mut out);
+                let names = m.output_names();
+                for (column, value) in names.iter().zip(&out) {
+                    if column.ends_with(".normal_force") {
+                        assert!(*value > 0.0, "{column} = {value} at trial {trial}");
+                    }
+                }
+            }
             let check = check_jacobian(&m, t, &y, &yp, 40.0, &h, 1e-9);
             assert!(
                 check.missing.is_empty(),

@@ -43,6 +43,7 @@ id!(BodyId, Body, bodies, "body");
 id!(ShaftId, Shaft, shafts, "shaft");
 id!(BearingId, Bearing, bearings, "magnetic bearing axis");
 id!(ConstraintId, Constraint, constraints, "constraint");
+id!(TouchdownId, Touchdown, touchdowns, "touchdown bearing");
 
 /// A model's description (module docs). The default describes nothing, for models written
 /// by hand and tests.
@@ -65,8 +66,13 @@ pub struct Description {
     pub unbalances: List<Unbalance>,
     /// The constraints, each with its multipliers.
     pub constraints: List<Constraint>,
+    /// The touchdown (auxiliary) bearings.
+    pub touchdowns: List<Touchdown>,
     /// The output columns, in order (a vector output gives three).
     pub outputs: List<Output>,
+    /// The root functions, in order (the runtime's `Model::roots`): where an integrator
+    /// locates events and restarts its step.
+    pub roots: List<Root>,
     /// Every unknown: its name and what it belongs to.
     pub unknowns: List<Unknown>,
 }
@@ -370,6 +376,72 @@ pub struct Output {
     pub unit: Text,
 }
 
+/// A root function: a quantity whose sign changes mark a switch of the model's equations
+/// (a contact's onset and separation, a fault's time).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Root {
+    /// Its name (`td_front.contact`).
+    pub name: Text,
+    /// The item it belongs to.
+    pub item: Text,
+}
+
+/// The kind of a touchdown bearing: which motion of the rotor marker closes its clearance.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TouchdownKind {
+    /// A stop on both sides along the axis: contact where |x| reaches the clearance, x the
+    /// rotor marker's displacement along it (one axis of a radial bearing's clearance).
+    Radial,
+    /// A ring about the axis: contact where the rotor marker's radial eccentricity in the
+    /// plane normal to the axis reaches the clearance (a landing bearing's inner race).
+    Annular,
+    /// Two thrust faces normal to the axis: contact where the axial displacement reaches
+    /// the clearance on either side.
+    Axial,
+}
+
+/// A touchdown (auxiliary, landing) bearing: a contact between a rotor marker and a stator
+/// marker across a clearance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Touchdown {
+    /// Its name.
+    pub name: Text,
+    /// Which motion closes the clearance.
+    pub kind: TouchdownKind,
+    /// The marker on the rotor.
+    pub rotor: Port,
+    /// The marker on the stator.
+    pub stator: Port,
+    /// The axis, a unit vector in the stator's frame.
+    pub axis: [f64; 3],
+    /// The clearance c, m (at the params' defaults).
+    pub clearance: f64,
+    /// The contact radius on the rotor, m: the friction's lever arm about the axis.
+    pub radius: f64,
+    /// Its root functions ([`Description::roots`]): the penetration of each contact
+    /// (one for an annular bearing, one per side for the others), positive in contact.
+    pub roots: Range<usize>,
+    /// Its output columns ([`Description::outputs`]), [`TOUCHDOWN_OUTPUTS`] in order.
+    pub outputs: Range<usize>,
+    /// The race's spin unknown, when the bearing has a race with inertia.
+    pub race: Option<usize>,
+}
+
+/// The outputs of every touchdown bearing, in the order of [`Touchdown::outputs`], with
+/// their units.
+/// The rotor marker's displacement from the stator marker is measured in the stator's frame
+/// along `y` and `z`, the bearing's transverse axes (y: the stator axis least aligned with the
+/// bearing's axis, made orthogonal to it; z = axis × y), and along the axis (`axial`).
+pub const TOUCHDOWN_OUTPUTS: [(&str, &str); 7] = [
+    ("penetration", "m"),
+    ("normal_force", "N"),
+    ("friction_force", "N"),
+    ("race_speed", "rad/s"),
+    ("y", "m"),
+    ("z", "m"),
+    ("axial", "m"),
+];
+
 /// An unknown of the DAE.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Unknown {
@@ -405,6 +477,11 @@ pub enum UnknownOf {
     BearingControl {
         /// The bearing.
         bearing: BearingId,
+    },
+    /// The spin of a touchdown bearing's race ([`Touchdown::race`]).
+    RaceSpeed {
+        /// The touchdown bearing.
+        touchdown: TouchdownId,
     },
     /// The multiplier of equation `k` of a constraint.
     Multiplier {

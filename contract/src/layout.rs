@@ -50,6 +50,9 @@ pub struct InstanceLayout {
     pub rows: List<Option<usize>>,
     /// For output kernels: the output column of each residual output.
     pub output_cols: List<usize>,
+    /// For root kernels: the root function ([`crate::description::Description::roots`]) of
+    /// each residual output.
+    pub roots: List<usize>,
     /// For each Jacobian output: its value slot in the pattern and whether it is a
     /// derivative with respect to a rate (scaled by `c_j`).
     pub jac: List<Option<(usize, bool)>>,
@@ -81,13 +84,14 @@ pub struct Layout {
     pub constraints: usize,
     /// Index of μ_0 (η_0 is `mu + constraints`).
     pub mu: usize,
-    /// The bearings' loop unknowns, bearing by bearing: its transfer-function states
-    /// (differential, initially zero; each one's residual row is ẋ − (A x + B u), linear in ẋ
-    /// with coefficient one), then its control signal ([`crate::description::Bearing::control`]:
-    /// algebraic; its row is u − y_c(x_c, e), linear in u with coefficient one and free of
-    /// every other algebraic unknown of the range). Every unknown of the range belongs to a
-    /// bearing of the description, and the algebraic ones are exactly the control signals
-    /// (checked by [`Layout::validate`]).
+    /// The elements' own unknowns: the bearings' loop unknowns, bearing by bearing (its
+    /// transfer-function states, differential, initially zero, each one's residual row
+    /// ẋ − (A x + B u), linear in ẋ with coefficient one; then its control signal,
+    /// [`crate::description::Bearing::control`]: algebraic, its row u − y_c(x_c, e), linear in
+    /// u with coefficient one and free of every other algebraic unknown of the range), then
+    /// the touchdown bearings' race speeds (differential, initially zero, each row
+    /// ω̇ − M/I with coefficient one on ω̇). The algebraic unknowns of the range are exactly
+    /// the control signals (checked by [`Layout::validate`]).
     pub states: Range<usize>,
     /// The instance of each unbalance of the description, in its order (what
     /// `Model::switch_unbalances` in the runtime leaves out).
@@ -378,6 +382,19 @@ impl Layout {
             for &col in inst.output_cols.iter() {
                 within("output columns", col, d.outputs.len())?;
             }
+            if !inst.roots.is_empty() {
+                length("roots", inst.roots.len(), inst.rows.len())?;
+                if !inst.output_cols.is_empty() || inst.rows.iter().any(Option::is_some) {
+                    return Err(LayoutError::Length {
+                        table: "a root kernel's rows and output columns",
+                        expected: 0,
+                        found: inst.output_cols.len() + inst.rows.iter().flatten().count(),
+                    });
+                }
+            }
+            for &root in inst.roots.iter() {
+                within("roots", root, d.roots.len())?;
+            }
             for &(slot, _) in inst.jac.iter().flatten() {
                 within("Jacobian slots", slot, self.pattern.nnz())?;
             }
@@ -422,6 +439,10 @@ impl Layout {
             }
             inside(bearing.control)?;
             flag(bearing.control, false)?;
+        }
+        for race in self.description.touchdowns.iter().filter_map(|t| t.race) {
+            inside(race)?;
+            flag(race, true)?;
         }
         let mut controls: Vec<usize> = self
             .description

@@ -25,6 +25,10 @@ pub enum Rule {
     Normal,
     /// low < x < high (Poisson's ratio: −1 < ν < ½).
     Between(f64, f64),
+    /// 0 < x ≤ 1 (a coefficient of restitution).
+    Fraction,
+    /// x ≥ low (a contact law's exponent: at least 1).
+    AtLeast(f64),
     /// Two values, a < b (an inner diameter less than the outer, a clearance less than the air
     /// gap).
     Less,
@@ -55,6 +59,8 @@ impl Rule {
             | Rule::NonNegative
             | Rule::Normal
             | Rule::Between(..)
+            | Rule::Fraction
+            | Rule::AtLeast(..)
             | Rule::LeadingCoefficient => 1,
         }
     }
@@ -77,6 +83,12 @@ impl Rule {
             Rule::Between(low, high) => unless(x > low && x < high, || {
                 format!("`{a}` must be between {low} and {high}, but it is {}", shown(x))
             }),
+            Rule::Fraction => unless(x > 0.0 && x <= 1.0, || {
+                format!("`{a}` must be in (0, 1], but it is {}", shown(x))
+            }),
+            Rule::AtLeast(low) => {
+                unless(x >= low, || format!("`{a}` must be at least {low}, but it is {}", shown(x)))
+            }
             Rule::Less => {
                 let y = value(1);
                 unless(x < y, || format!("`{a}` = {} must be less than `{}` = {}", shown(x), name(1), shown(y)))

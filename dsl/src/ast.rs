@@ -42,6 +42,8 @@ pub enum ItemKind {
     Bearing,
     /// `mount NAME = KIND(ARGS) { .. }`
     Mount,
+    /// `touchdown NAME = KIND(ARGS) { .. }`
+    Touchdown,
     /// `force NAME on MARKER = EXPR`
     Force,
     /// `torque NAME on MARKER = EXPR`
@@ -54,7 +56,7 @@ pub enum ItemKind {
 
 impl ItemKind {
     /// Every kind, in the order of the language reference.
-    pub const ALL: [ItemKind; 17] = [
+    pub const ALL: [ItemKind; 18] = [
         ItemKind::Model,
         ItemKind::Param,
         ItemKind::Const,
@@ -68,6 +70,7 @@ impl ItemKind {
         ItemKind::Transfer,
         ItemKind::Bearing,
         ItemKind::Mount,
+        ItemKind::Touchdown,
         ItemKind::Force,
         ItemKind::Torque,
         ItemKind::Unbalance,
@@ -90,6 +93,7 @@ impl ItemKind {
             ItemKind::Transfer => "transfer",
             ItemKind::Bearing => "bearing",
             ItemKind::Mount => "mount",
+            ItemKind::Touchdown => "touchdown",
             ItemKind::Force => "force",
             ItemKind::Torque => "torque",
             ItemKind::Unbalance => "unbalance",
@@ -113,7 +117,7 @@ impl ItemKind {
 /// | gravity | | | | yes | |
 /// | material, body, frame, shaft | yes | | | | yes |
 /// | joint | yes | | | yes (a call) | |
-/// | bearing, mount | yes | | | yes (a call) | optional |
+/// | bearing, mount, touchdown | yes | | | yes (a call) | optional |
 /// | beam | yes | yes | | | yes |
 /// | force, torque | yes | | yes | yes | |
 /// | unbalance | yes | | yes | | yes |

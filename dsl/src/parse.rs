@@ -400,6 +400,7 @@ impl Builder<'_> {
             Rule::transfer_item => ItemKind::Transfer,
             Rule::bearing_item => ItemKind::Bearing,
             Rule::mount_item => ItemKind::Mount,
+            Rule::touchdown_item => ItemKind::Touchdown,
             Rule::force_item => ItemKind::Force,
             Rule::torque_item => ItemKind::Torque,
             Rule::unbalance_item => ItemKind::Unbalance,

@@ -136,6 +136,7 @@ pub static LAYOUT: c::Layout = c::Layout {
                 },
             ],
         ),
+        touchdowns: Cow::Borrowed(&[]),
         outputs: Cow::Borrowed(
             &[
                 d::Output {
@@ -148,6 +149,7 @@ pub static LAYOUT: c::Layout = c::Layout {
                 },
             ],
         ),
+        roots: Cow::Borrowed(&[]),
         unknowns: Cow::Borrowed(
             &[
                 d::Unknown {
@@ -662,6 +664,7 @@ pub static LAYOUT: c::Layout = c::Layout {
                     ],
                 ),
                 output_cols: Cow::Borrowed(&[]),
+                roots: Cow::Borrowed(&[]),
                 jac: Cow::Borrowed(
                     &[
                         Some((13, false)),
@@ -842,6 +845,7 @@ pub static LAYOUT: c::Layout = c::Layout {
                     ],
                 ),
                 output_cols: Cow::Borrowed(&[]),
+                roots: Cow::Borrowed(&[]),
                 jac: Cow::Borrowed(
                     &[
                         Some((255, false)),
@@ -1080,6 +1084,7 @@ pub static LAYOUT: c::Layout = c::Layout {
                     ],
                 ),
                 output_cols: Cow::Borrowed(&[]),
+                roots: Cow::Borrowed(&[]),
                 jac: Cow::Borrowed(
                     &[
                         None,
@@ -1577,6 +1582,7 @@ pub static LAYOUT: c::Layout = c::Layout {
                     ],
                 ),
                 output_cols: Cow::Borrowed(&[]),
+                roots: Cow::Borrowed(&[]),
                 jac: Cow::Borrowed(
                     &[
                         Some((2, false)),
@@ -1971,6 +1977,7 @@ pub static LAYOUT: c::Layout = c::Layout {
                 ),
                 rows: Cow::Borrowed(&[None]),
                 output_cols: Cow::Borrowed(&[0]),
+                roots: Cow::Borrowed(&[]),
                 jac: Cow::Borrowed(&[]),
                 accel: Cow::Borrowed(&[]),
             },
@@ -2010,6 +2017,7 @@ pub static LAYOUT: c::Layout = c::Layout {
                 ),
                 rows: Cow::Borrowed(&[None]),
                 output_cols: Cow::Borrowed(&[1]),
+                roots: Cow::Borrowed(&[]),
                 jac: Cow::Borrowed(&[]),
                 accel: Cow::Borrowed(&[]),
             },

@@ -87,7 +87,7 @@ pub struct Assembled<K> {
     /// Per [`Which`]: the instances that contribute to it, so that an evaluation skips the
     /// others' gathers and kernels (the residual, the pump's output kernels; the outputs,
     /// its beams and bodies), and the unbalances while they are switched off.
-    active: [Vec<usize>; 4],
+    active: [Vec<usize>; 5],
     scratch: RefCell<Scratch>,
 }
 
@@ -102,14 +102,17 @@ enum Which {
     Jacobian,
     /// The acceleration-level constraints (acceleration kernels).
     Accel,
+    /// The root functions (residual kernels).
+    Roots,
 }
 
 impl Which {
-    const ALL: [Which; 4] = [
+    const ALL: [Which; 5] = [
         Which::Residual,
         Which::Outputs,
         Which::Jacobian,
         Which::Accel,
+        Which::Roots,
     ];
 
     /// Whether the instance contributes to this evaluation.
@@ -119,12 +122,13 @@ impl Which {
             Which::Outputs => !inst.output_cols.is_empty(),
             Which::Jacobian => inst.jac.iter().any(Option::is_some),
             Which::Accel => !inst.accel.is_empty(),
+            Which::Roots => !inst.roots.is_empty(),
         }
     }
 }
 
 /// Per [`Which`], the instances that contribute to it, but those in `left_out`.
-fn active(layout: &Layout, left_out: &[usize]) -> [Vec<usize>; 4] {
+fn active(layout: &Layout, left_out: &[usize]) -> [Vec<usize>; 5] {
     Which::ALL.map(|which| {
         let instances = layout.instances.iter().enumerate();
         instances
@@ -284,13 +288,15 @@ impl<K: Kernels> Assembled<K> {
                 inputs[slot as usize] = sources[i as usize];
             }
             let n_out = match which {
-                Which::Residual | Which::Outputs => inst.rows.len(),
+                Which::Residual | Which::Outputs | Which::Roots => inst.rows.len(),
                 Which::Jacobian => inst.jac.len(),
                 Which::Accel => inst.accel.len(),
             };
             let out = &mut all_out[..n_out];
             match which {
-                Which::Residual | Which::Outputs => self.kernels.residual(inst.kernel, inputs, out),
+                Which::Residual | Which::Outputs | Which::Roots => {
+                    self.kernels.residual(inst.kernel, inputs, out)
+                }
                 Which::Jacobian => self.kernels.jacobian(inst.kernel, inputs, out),
                 Which::Accel => self.kernels.accel(inst.kernel, inputs, out),
             }
@@ -454,6 +460,23 @@ impl<K: Kernels> Model for Assembled<K> {
                 out[*col] = *x;
             }
         });
+    }
+
+    fn n_roots(&self) -> usize {
+        self.layout.description.roots.len()
+    }
+
+    fn roots(&self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        self.each(t, y, yp, Which::Roots, |_, inst, v| {
+            for (root, x) in inst.roots.iter().zip(v) {
+                out[*root] = *x;
+            }
+        });
+    }
+
+    fn root_names(&self) -> Vec<String> {
+        let roots = self.layout.description.roots.iter();
+        roots.map(|r| r.name.to_string()).collect()
     }
 
     fn unknown_names(&self) -> Vec<String> {
@@ -912,6 +935,7 @@ mod tests {
             inputs: inputs.into(),
             rows: rows.into(),
             output_cols: output_cols.into(),
+            roots: vec![].into(),
             jac: jac.into(),
             accel: vec![].into(),
         }

@@ -437,6 +437,88 @@ pub(super) const MOUNT: &[FieldSpec] = &[
         "rotational damping; default [0, 0, 0]",
     ),
 ];
+pub(super) const TOUCHDOWN: &[FieldSpec] = &[
+    f(
+        "clearance",
+        S,
+        P,
+        true,
+        "m",
+        "clearance c between the rotor and the bearing at rest, > 0",
+    ),
+    f(
+        "stiffness",
+        S,
+        P,
+        true,
+        "N/m^n",
+        "contact stiffness k of the normal law k delta^n, > 0",
+    ),
+    f(
+        "exponent",
+        S,
+        P,
+        false,
+        "",
+        "exponent n of the normal law, >= 1: 1.5 for Hertzian point contact (the default), 1 for a linear law",
+    ),
+    f(
+        "restitution",
+        S,
+        Constant,
+        false,
+        "",
+        "coefficient of restitution e in (0, 1] of an impact at `impact_speed`, which fixes the Hunt-Crossley damping; default 1 (no damping)",
+    ),
+    f(
+        "impact_speed",
+        S,
+        P,
+        false,
+        "m/s",
+        "the normal approach speed at which an impact rebounds with `restitution`, > 0 (required with restitution < 1)",
+    ),
+    f(
+        "friction",
+        S,
+        P,
+        false,
+        "",
+        "Coulomb friction coefficient mu, >= 0; default 0 (annular and axial only)",
+    ),
+    f(
+        "slip_speed",
+        S,
+        P,
+        false,
+        "m/s",
+        "the friction's regularisation v_eps: mu F_n v/sqrt(v^2 + v_eps^2), > 0; default 1e-3",
+    ),
+    f(
+        "radius",
+        S,
+        P,
+        false,
+        "m",
+        "the rotor's contact radius (annular: the journal's; axial: the thrust face's mean), > 0; required with friction",
+    ),
+    f(
+        "race_inertia",
+        S,
+        P,
+        false,
+        "kg m^2",
+        "the polar moment of inertia of the bearing's race, which then spins freely, > 0; default: no race (the contact is against the stator)",
+    ),
+    f(
+        "race_drag",
+        S,
+        P,
+        false,
+        "N m s/rad",
+        "viscous drag of the race's spin, >= 0; default 0",
+    ),
+];
 pub(super) const UNBALANCE: &[FieldSpec] = &[
     f("amount", S, P, true, "kg m", "unbalance m e"),
     f(
@@ -469,12 +551,14 @@ pub fn fields_of(kind: ItemKind) -> &'static [FieldSpec] {
         ItemKind::Shaft => SHAFT,
         ItemKind::Bearing => BEARING,
         ItemKind::Mount => MOUNT,
+        ItemKind::Touchdown => TOUCHDOWN,
         ItemKind::Unbalance => UNBALANCE,
         _ => &[],
     }
 }
 
-/// The element kinds that follow `joint NAME =`, `bearing NAME =` and `mount NAME =`.
+/// The element kinds that follow `joint NAME =`, `bearing NAME =`, `mount NAME =` and
+/// `touchdown NAME =`.
 pub const ELEMENT_KINDS: &[(ItemKind, &str)] = &[
     (ItemKind::Joint, "fixed"),
     (ItemKind::Joint, "revolute"),
@@ -482,4 +566,7 @@ pub const ELEMENT_KINDS: &[(ItemKind, &str)] = &[
     (ItemKind::Joint, "spherical"),
     (ItemKind::Bearing, "magnetic"),
     (ItemKind::Mount, "bushing"),
+    (ItemKind::Touchdown, "annular"),
+    (ItemKind::Touchdown, "radial"),
+    (ItemKind::Touchdown, "axial"),
 ];

@@ -5,7 +5,7 @@ use mbd_dsl::{Diagnostic, Span};
 
 use super::fields::{
     BEAM, BEARING, BODY, DISK, ELEMENT_KINDS, FRAME, FieldSpec, MATERIAL, MOUNT, OUTPUT, PARAM, S,
-    SECTION, SHAFT, TF, UNBALANCE, V,
+    SECTION, SHAFT, TF, TOUCHDOWN, UNBALANCE, V,
 };
 use super::rules::{self, RuledBlock};
 use super::value::{
@@ -14,7 +14,8 @@ use super::value::{
 use super::{Checker, Lazy, Output};
 use crate::diagnostics::codes;
 use crate::model::{
-    Bearing, BodyRef, Joint, JointKind, Law, Link, Load, Marker, Owner, Param, Shaft,
+    Bearing, BodyRef, Joint, JointKind, Law, Link, Load, Marker, Owner, Param, Shaft, Touchdown,
+    TouchdownKind,
 };
 use crate::resolve::Symbol;
 
@@ -100,6 +101,11 @@ impl<'a> Checker<'a> {
             ItemKind::Mount => {
                 if let Some(m) = self.mount(item, name, at) {
                     out.links.push(m);
+                }
+            }
+            ItemKind::Touchdown => {
+                if let Some(t) = self.touchdown(item, name, at) {
+                    out.touchdowns.push(t);
                 }
             }
             ItemKind::Force | ItemKind::Torque => {
@@ -636,6 +642,22 @@ impl<'a> Checker<'a> {
         v
     }
 
+    /// A field's number at the params' defaults, when known, reporting nothing (its rules
+    /// have reported what is wrong with it).
+    fn known_scalar(
+        &mut self,
+        specs: &'static [FieldSpec],
+        fields: &[&Field],
+        name: &str,
+    ) -> Option<f64> {
+        let f = fields.iter().find(|f| f.name.text == name)?;
+        let spec = specs.iter().find(|s| s.name == name)?;
+        let mark = self.diagnostics.len();
+        let v = self.expect(&f.value, spec.tys, spec.var, &format!("`{name}`"));
+        self.diagnostics.truncate(mark);
+        v?.as_scalar()
+    }
+
     /// Reports a missing or invalid field (already reported if invalid). Returns false.
     fn report_field(
         &mut self,
@@ -928,6 +950,86 @@ impl<'a> Checker<'a> {
             kind: ItemKind::Mount,
             a,
             b,
+        })
+    }
+
+    fn touchdown(&mut self, item: &Item, name: String, at: Span) -> Option<Touchdown> {
+        let fields = self.fields("touchdown", TOUCHDOWN, item.block.as_ref(), false);
+        let block = Self::ruled("touchdown", TOUCHDOWN, &fields, at, item);
+        self.apply_rules(&block, rules::TOUCHDOWN);
+        let has = |n: &str| fields.iter().any(|f| f.name.text == n);
+        let damped = self
+            .known_scalar(TOUCHDOWN, &fields, "restitution")
+            .is_some_and(|e| e < 1.0);
+        if damped && !has("impact_speed") {
+            let span = field_span(&fields, "restitution").unwrap_or(at);
+            self.diagnostics.push(
+                Diagnostic::error(
+                    codes::MISSING_FIELD,
+                    "a restitution below 1 needs the `impact_speed` it holds at",
+                    span,
+                    "at which speed?",
+                )
+                .with_hint("the Hunt-Crossley damping gives this restitution at one approach speed, less at faster impacts; add `impact_speed = ...` (m/s), e.g. the speed of a drop across the clearance, sqrt(2 g c)"),
+            );
+        }
+        if has("race_drag") && !has("race_inertia") {
+            let span = field_span(&fields, "race_drag").unwrap_or(at);
+            self.diagnostics.push(
+                Diagnostic::error(
+                    codes::MISSING_FIELD,
+                    "`race_drag` drags a race, which needs its `race_inertia`",
+                    span,
+                    "no race",
+                )
+                .with_hint("add `race_inertia = ...` (kg m^2), or remove `race_drag`"),
+            );
+        }
+        let (kind, rotor, stator, named) = self.element_call(item, &["axis"])?;
+        let kind = match kind {
+            "radial" => TouchdownKind::Radial,
+            "axial" => TouchdownKind::Axial,
+            _ => TouchdownKind::Annular,
+        };
+        if kind == TouchdownKind::Radial {
+            for field in ["friction", "radius", "race_inertia"] {
+                if let Some(span) = field_span(&fields, field) {
+                    self.diagnostics.push(
+                        Diagnostic::error(
+                            codes::CONFLICTING_FIELDS,
+                            format!("a radial touchdown bearing takes no `{field}`"),
+                            span,
+                            "not for a radial stop",
+                        )
+                        .with_hint("a radial stop acts along its axis alone; an `annular` bearing (a ring about the axis) has friction, a contact radius and a race"),
+                    );
+                }
+            }
+        }
+        let rubs = self
+            .known_scalar(TOUCHDOWN, &fields, "friction")
+            .is_some_and(|mu| mu != 0.0);
+        if (rubs || has("race_inertia")) && !has("radius") && kind != TouchdownKind::Radial {
+            let span = field_span(&fields, "friction")
+                .or(field_span(&fields, "race_inertia"))
+                .unwrap_or(at);
+            self.diagnostics.push(
+                Diagnostic::error(
+                    codes::MISSING_FIELD,
+                    "friction and a race need the contact `radius`",
+                    span,
+                    "no lever arm",
+                )
+                .with_hint("add `radius = ...` (m): the journal's radius for an annular bearing, the thrust face's mean radius for an axial one"),
+            );
+        }
+        self.axis_arg(item, &named, true)?;
+        Some(Touchdown {
+            name,
+            kind,
+            rotor,
+            stator,
+            race: has("race_inertia"),
         })
     }
 

@@ -17,7 +17,7 @@ use mbd_dsl::ast::{Block, Entry, Field, File, Ident, Item, ItemKind};
 use mbd_dsl::{Diagnostic, Span};
 
 use crate::diagnostics::codes;
-use crate::model::{Bearing, CheckedModel, Joint, Link, Load, Param, Shaft, Summary};
+use crate::model::{Bearing, CheckedModel, Joint, Link, Load, Param, Shaft, Summary, Touchdown};
 use crate::resolve::{Symbol, Symbols};
 pub use fields::{DISK, ELEMENT_KINDS, FieldSpec, SECTION, fields_of};
 pub use functions::{FUNCTIONS, Function};
@@ -68,6 +68,7 @@ pub fn check(
         joints: out.joints,
         links: out.links,
         bearings: out.bearings,
+        touchdowns: out.touchdowns,
         loads: out.loads,
         summary,
         warnings: diagnostics.clone(),
@@ -84,6 +85,7 @@ struct Output {
     joints: Vec<Joint>,
     links: Vec<Link>,
     bearings: Vec<Bearing>,
+    touchdowns: Vec<Touchdown>,
     loads: Vec<Load>,
 }
 
@@ -110,8 +112,12 @@ fn summarise(file: &File, shafts: &[Shaft], out: &Output) -> Summary {
         bearings: out.bearings.len(),
         tf_states,
         constraints,
-        // Each bearing adds its control signal to its loop's states.
-        unknowns: 14 * bodies + 2 * constraints + tf_states + out.bearings.len(),
+        // Each bearing adds its control signal to its loop's states, each race its spin.
+        unknowns: 14 * bodies
+            + 2 * constraints
+            + tf_states
+            + out.bearings.len()
+            + out.touchdowns.iter().filter(|t| t.race).count(),
     }
 }
 

@@ -46,8 +46,8 @@ const fn rule(
 }
 
 use Rule::{
-    AtMostTwice, Between, Less, NonNegative, NonNegativeComponents, Positive, PositiveDefinite,
-    Triangle,
+    AtLeast, AtMostTwice, Between, Fraction, Less, NonNegative, NonNegativeComponents, Positive,
+    PositiveDefinite, Triangle,
 };
 
 pub(super) const MATERIAL: &[FieldRule] = &[
@@ -151,6 +151,28 @@ pub(super) const MOUNT: &[FieldRule] = &[
         codes::NEGATIVE,
         PASSIVE,
     ),
+];
+pub(super) const TOUCHDOWN: &[FieldRule] = &[
+    rule(&["clearance"], Positive, codes::CONTACT, ""),
+    rule(&["stiffness"], Positive, codes::CONTACT, ""),
+    rule(
+        &["exponent"],
+        AtLeast(1.0),
+        codes::CONTACT,
+        "below 1 the law's stiffness k n delta^(n-1) is infinite at first contact",
+    ),
+    rule(
+        &["restitution"],
+        Fraction,
+        codes::CONTACT,
+        "e = 1 is an elastic impact; above 1 an impact would gain energy, and a dead stop (e = 0) has no finite Hunt-Crossley damping",
+    ),
+    rule(&["impact_speed"], Positive, codes::CONTACT, ""),
+    rule(&["friction"], NonNegative, codes::NEGATIVE, ""),
+    rule(&["slip_speed"], Positive, codes::CONTACT, ""),
+    rule(&["radius"], Positive, codes::CONTACT, ""),
+    rule(&["race_inertia"], Positive, codes::CONTACT, ""),
+    rule(&["race_drag"], NonNegative, codes::NEGATIVE, ""),
 ];
 pub(super) const UNBALANCE: &[FieldRule] = &[rule(&["amount"], NonNegative, codes::NEGATIVE, "")];
 

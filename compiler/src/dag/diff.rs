@@ -77,17 +77,22 @@ impl Dag {
                 Some(self.mul(kp, da))
             }
             Node::Pow(a, b) => {
-                // d(a^b) = a^b (db ln a + b da / a)
+                // d(a^b) = a^b ln a db + b a^(b−1) da: the second term written without
+                // dividing by a, so that it is 0, not 0/0, at a = 0 when b > 1 (a contact
+                // law k max(δ, 0)^n out of contact).
                 let l = t(b).map(|db| {
                     let ln = self.call(Func::Ln, a);
-                    self.mul(db, ln)
+                    let p = self.mul(e, ln);
+                    self.mul(p, db)
                 });
                 let r = t(a).map(|da| {
-                    let q = self.div(da, a);
-                    self.mul(b, q)
+                    let one = self.constant(1.0);
+                    let b1 = self.sub(b, one);
+                    let p = self.pow(a, b1);
+                    let bp = self.mul(b, p);
+                    self.mul(bp, da)
                 });
-                let s = self.add_opt(l, r)?;
-                Some(self.mul(e, s))
+                self.add_opt(l, r)
             }
             Node::Call(f, a) => {
                 let da = t(a)?;

@@ -11,7 +11,7 @@ use quote::quote;
 
 use mbd_contract::description::{
     self as d, Attachment, BearingLaw, BodyKind, BodyPart, ConstraintKind, JointKind, Level,
-    UnknownOf,
+    TouchdownKind, UnknownOf,
 };
 use mbd_contract::{Check, CscPattern, InstanceLayout, Layout, List, Rule, Src, Text};
 
@@ -126,7 +126,15 @@ macro_rules! index {
     )*};
 }
 
-index!(ParamId, FrameId, BodyId, ShaftId, BearingId, ConstraintId);
+index!(
+    ParamId,
+    FrameId,
+    BodyId,
+    ShaftId,
+    BearingId,
+    ConstraintId,
+    TouchdownId
+);
 
 struct_literal!(d::Param {
     name,
@@ -184,6 +192,19 @@ struct_literal!(d::Bearing {
     states,
     control
 });
+struct_literal!(d::Touchdown {
+    name,
+    kind,
+    rotor,
+    stator,
+    axis,
+    clearance,
+    radius,
+    roots,
+    outputs,
+    race
+});
+struct_literal!(d::Root { name, item });
 struct_literal!(d::Unbalance { name, body });
 struct_literal!(d::Constraint {
     name,
@@ -202,7 +223,9 @@ struct_literal!(d::Description {
     bearings,
     unbalances,
     constraints,
+    touchdowns,
     outputs,
+    roots,
     unknowns
 });
 struct_literal!(c::InstanceLayout {
@@ -210,6 +233,7 @@ struct_literal!(c::InstanceLayout {
     inputs,
     rows,
     output_cols,
+    roots,
     jac,
     accel
 });
@@ -251,6 +275,11 @@ impl Static for Rule {
             Rule::Between(low, high) => {
                 let (low, high) = (low.tokens(), high.tokens());
                 quote!(c::Rule::Between(#low, #high))
+            }
+            Rule::Fraction => quote!(c::Rule::Fraction),
+            Rule::AtLeast(low) => {
+                let low = low.tokens();
+                quote!(c::Rule::AtLeast(#low))
             }
             Rule::Less => quote!(c::Rule::Less),
             Rule::AtMostTwice => quote!(c::Rule::AtMostTwice),
@@ -294,6 +323,16 @@ impl Static for BearingLaw {
         match self {
             BearingLaw::Linear => quote!(d::BearingLaw::Linear),
             BearingLaw::Nonlinear => quote!(d::BearingLaw::Nonlinear),
+        }
+    }
+}
+
+impl Static for TouchdownKind {
+    fn tokens(&self) -> TokenStream {
+        match self {
+            TouchdownKind::Radial => quote!(d::TouchdownKind::Radial),
+            TouchdownKind::Annular => quote!(d::TouchdownKind::Annular),
+            TouchdownKind::Axial => quote!(d::TouchdownKind::Axial),
         }
     }
 }
@@ -358,6 +397,10 @@ impl Static for UnknownOf {
             UnknownOf::BearingControl { bearing } => {
                 let bearing = bearing.tokens();
                 quote!(d::UnknownOf::BearingControl { bearing: #bearing })
+            }
+            UnknownOf::RaceSpeed { touchdown } => {
+                let touchdown = touchdown.tokens();
+                quote!(d::UnknownOf::RaceSpeed { touchdown: #touchdown })
             }
             UnknownOf::Multiplier {
                 constraint,

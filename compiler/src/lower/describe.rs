@@ -31,6 +31,25 @@ pub(super) struct Notes {
     pub constraints: Vec<(usize, ConstraintKind)>,
     /// The output columns.
     pub outputs: Vec<d::Output>,
+    /// The root functions.
+    pub roots: Vec<d::Root>,
+    /// The touchdown bearings, in source order.
+    pub touchdowns: Vec<TouchdownNotes>,
+}
+
+/// A touchdown bearing, its geometry as data expressions.
+pub(super) struct TouchdownNotes {
+    pub name: String,
+    pub kind: d::TouchdownKind,
+    pub rotor: Marker,
+    pub stator: Marker,
+    pub axis: V3,
+    pub clearance: ExprId,
+    pub radius: ExprId,
+    pub roots: std::ops::Range<usize>,
+    pub outputs: std::ops::Range<usize>,
+    /// Its forces' instance (whose own unknown is the race's spin, if it has a race).
+    pub instance: usize,
 }
 
 /// A shaft's geometry and spin, as data expressions.
@@ -297,6 +316,23 @@ impl Builder<'_> {
                 }
             })
             .collect();
+        let touchdowns = self.notes.touchdowns.iter().map(|t| {
+            let inst = &self.instances[t.instance];
+            let kernel = &self.kernels[inst.kernel.index()];
+            Ok(d::Touchdown {
+                name: t.name.clone().into(),
+                kind: t.kind,
+                rotor: self.attachment(&t.rotor)?,
+                stator: self.attachment(&t.stator)?,
+                axis: self.vector(t.axis),
+                clearance: self.value_at_defaults(t.clearance),
+                radius: self.value_at_defaults(t.radius),
+                roots: t.roots.clone(),
+                outputs: t.outputs.clone(),
+                race: (kernel.states > 0).then_some(states + inst.state),
+            })
+        });
+        let touchdowns: Result<Vec<d::Touchdown>, LowerError> = touchdowns.collect();
         let description = Description {
             model: model.name.clone().into(),
             params: params.collect(),
@@ -306,7 +342,9 @@ impl Builder<'_> {
             bearings: bearings?.into(),
             unbalances: self.notes.unbalances.clone().into(),
             constraints: constraints.into(),
+            touchdowns: touchdowns?.into(),
             outputs: self.notes.outputs.clone().into(),
+            roots: self.notes.roots.clone().into(),
             unknowns: Vec::new().into(),
         };
         let unknowns = unknowns(&description);
@@ -363,6 +401,15 @@ fn unknowns(description: &Description) -> Vec<Unknown> {
             states.chain([(bearing.control, control)])
         })
         .collect();
+    let races = description.touchdowns.iter().enumerate();
+    states.extend(races.filter_map(|(t, td)| {
+        let at = td.race?;
+        let of = UnknownOf::RaceSpeed {
+            touchdown: d::TouchdownId(id(t)),
+        };
+        let name = format!("{}.race_speed", td.name).into();
+        Some((at, Unknown { name, of }))
+    }));
     states.sort_by_key(|(at, _)| *at);
     let multipliers = |level: Level, prefix: &'static str| {
         let mut all: Vec<(usize, Unknown)> = description

@@ -7,11 +7,12 @@ use mbd_contract::{CscPattern, InstanceLayout, Layout, Src};
 use super::{Dae, Input, LowerError, Part, Row, Side, SideRef};
 
 /// One instance's tables before the pattern is known: its kernel, inputs, rows, output
-/// columns, Jacobian cells (row, column, whether by a rate) and acceleration rows.
+/// columns, roots, Jacobian cells (row, column, whether by a rate) and acceleration rows.
 type Draft = (
     usize,
     Vec<Src>,
     Vec<Option<usize>>,
+    Vec<usize>,
     Vec<usize>,
     Vec<Option<(usize, usize, bool)>>,
     Vec<usize>,
@@ -59,6 +60,7 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
             SideRef::Frame(_) => None,
         };
         let mut output_cols = Vec::new();
+        let mut roots = Vec::new();
         let rows: Vec<Option<usize>> = k
             .residual
             .iter()
@@ -70,6 +72,10 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
                 Row::State(x) => Some(inst.own[2 * k.constraints() + x]),
                 Row::Output(c) => {
                     output_cols.push(inst.output + c);
+                    None
+                }
+                Row::Root(c) => {
+                    roots.push(inst.root + c);
                     None
                 }
             })
@@ -88,18 +94,27 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
             .collect();
         entries.extend(cells.iter().flatten().map(|&(r, c, _)| (r, c)));
         let accel = k.accel.iter().map(|(c, _)| inst.constraint + c).collect();
-        draft.push((inst.kernel.index(), inputs, rows, output_cols, cells, accel));
+        draft.push((
+            inst.kernel.index(),
+            inputs,
+            rows,
+            output_cols,
+            roots,
+            cells,
+            accel,
+        ));
     }
     let pattern = CscPattern::from_entries(n, entries)
         .map_err(|e| LowerError::Internal(format!("the Jacobian pattern: {e}")))?;
     let instances = draft
         .into_iter()
         .map(
-            |(kernel, inputs, rows, output_cols, cells, accel): Draft| InstanceLayout {
+            |(kernel, inputs, rows, output_cols, roots, cells, accel): Draft| InstanceLayout {
                 kernel,
                 inputs: inputs.into(),
                 rows: rows.into(),
                 output_cols: output_cols.into(),
+                roots: roots.into(),
                 jac: cells
                     .into_iter()
                     .map(|c| {

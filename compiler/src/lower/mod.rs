@@ -10,6 +10,7 @@
 //! (`lower::describe`). The kernels' Jacobians are the next stage's work
 //! ([`crate::differentiate`]).
 
+mod contact;
 mod describe;
 pub mod expr;
 mod layout;
@@ -275,6 +276,10 @@ impl<'m> Builder<'m> {
         for (i, item) in items(self.model, ItemKind::Bearing).enumerate() {
             self.begin(self.label(item));
             self.bearing(i, item)?;
+        }
+        for (i, item) in items(self.model, ItemKind::Touchdown).enumerate() {
+            self.begin(self.label(item));
+            self.touchdown(i, item)?;
         }
         for load in &self.model.loads {
             if load.kind == ItemKind::Unbalance {
@@ -585,6 +590,7 @@ impl<'m> Builder<'m> {
             constraint,
             state: 0,
             output: 0,
+            root: 0,
             span,
         });
     }
@@ -708,6 +714,7 @@ impl<'m> Builder<'m> {
             constraint,
             state: 0,
             output: 0,
+            root: 0,
             span: item.map_or_else(mbd_dsl::Span::default, |i| i.span),
         });
         Ok(())
@@ -857,6 +864,7 @@ impl<'m> Builder<'m> {
             constraint: 0,
             state: 0,
             output,
+            root: 0,
             span: item.span,
         });
         Ok(())

@@ -51,7 +51,7 @@ use crate::dae::{InstanceId, Side, SideRef};
 use crate::dag::{Dag, ExprId, VarId};
 use crate::model::{BodyRef, Law, Link, Load, Marker, Owner};
 
-type R<T> = Result<T, LowerError>;
+pub(super) type R<T> = Result<T, LowerError>;
 
 pub(super) fn internal(what: &str) -> LowerError {
     LowerError::Internal(format!(
@@ -407,7 +407,7 @@ pub(crate) fn bearing_coefs(
 }
 
 /// A named argument of an element call (`axis = ..` of `magnetic(..)`).
-fn element_arg<'i>(item: &'i Item, name: &str) -> Option<&'i Expr> {
+pub(super) fn element_arg<'i>(item: &'i Item, name: &str) -> Option<&'i Expr> {
     match &item.value.as_ref()?.kind {
         ExprKind::Call { args, .. } => args
             .iter()
@@ -417,14 +417,14 @@ fn element_arg<'i>(item: &'i Item, name: &str) -> Option<&'i Expr> {
     }
 }
 
-fn unit(dag: &mut Dag, v: V3) -> V3 {
+pub(super) fn unit(dag: &mut Dag, v: V3) -> V3 {
     let mut s = Sym { dag };
     let n = s.norm(v);
     v.map(|c| s.dag.div(c, n))
 }
 
 /// The quaternion of the body's rotation and the rotation matrix of a side.
-fn pose(s: &mut Sym<'_>, side: &SideSyms) -> (V3, Quat, M3) {
+pub(super) fn pose(s: &mut Sym<'_>, side: &SideSyms) -> (V3, Quat, M3) {
     let lambda = [side.q[3], side.q[4], side.q[5], side.q[6]];
     let a = s.body_rotation(lambda);
     ([side.q[0], side.q[1], side.q[2]], lambda, a)
@@ -454,7 +454,12 @@ pub(super) fn generalised_force(
 }
 
 /// Pushes −P of a side into the residual's dynamic rows.
-fn push_load(residual: &mut Vec<(Row, ExprId)>, dag: &mut Dag, side: Side, p: [ExprId; 7]) {
+pub(super) fn push_load(
+    residual: &mut Vec<(Row, ExprId)>,
+    dag: &mut Dag,
+    side: Side,
+    p: [ExprId; 7],
+) {
     for (k, x) in p.into_iter().enumerate() {
         residual.push((Row::Dyn { side, k }, dag.neg(x)));
     }
@@ -747,7 +752,7 @@ impl Builder<'_> {
         self.data.dag.eval(e, &values)
     }
 
-    fn scalar_of(&mut self, fields: &[&Field], name: &str) -> R<Option<ExprId>> {
+    pub(super) fn scalar_of(&mut self, fields: &[&Field], name: &str) -> R<Option<ExprId>> {
         match fields.iter().find(|f| f.name.text == name) {
             Some(f) => match self.data_value(&f.value)? {
                 SymVal::Scalar(x) => Ok(Some(x)),
@@ -987,6 +992,7 @@ impl Builder<'_> {
             constraint: 0,
             state: 0,
             output: 0,
+            root: 0,
             span,
         });
         Ok(())
@@ -1104,7 +1110,7 @@ impl Builder<'_> {
 
     /// A frame [x, y, z] (as the columns of the returned matrix) with x the unit `x` and y the
     /// coordinate axis least aligned with it (at the params' defaults), made orthogonal.
-    fn triad(&mut self, x: V3) -> M3 {
+    pub(super) fn triad(&mut self, x: V3) -> M3 {
         let values = x.map(|c| self.value_at_defaults(c).abs());
         let least = (0..3)
             .min_by(|&a, &b| values[a].total_cmp(&values[b]))
@@ -1416,6 +1422,7 @@ impl Builder<'_> {
             constraint: 0,
             state: self.states,
             output: 0,
+            root: 0,
             span: item.span,
         });
         self.states += states;
@@ -1478,6 +1485,7 @@ impl Builder<'_> {
             constraint: 0,
             state: 0,
             output: 0,
+            root: 0,
             span: item.span,
         });
         Ok(())
