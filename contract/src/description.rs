@@ -431,8 +431,11 @@ pub struct Touchdown {
 /// their units.
 /// The rotor marker's displacement from the stator marker is measured in the stator's frame
 /// along `y` and `z`, the bearing's transverse axes (y: the stator axis least aligned with the
-/// bearing's axis, made orthogonal to it; z = axis × y), and along the axis (`axial`).
-pub const TOUCHDOWN_OUTPUTS: [(&str, &str); 7] = [
+/// bearing's axis, made orthogonal to it; z = axis × y), and along the axis (`axial`); `whirl`
+/// is the angular velocity of the (y, z) displacement about the axis, (y ż − z ẏ)/(y² + z²),
+/// and `spin` the rotor's angular velocity about the axis relative to the stator: a whirl of
+/// the spin's sign is forward, of the other sign backward.
+pub const TOUCHDOWN_OUTPUTS: [(&str, &str); 9] = [
     ("penetration", "m"),
     ("normal_force", "N"),
     ("friction_force", "N"),
@@ -440,6 +443,8 @@ pub const TOUCHDOWN_OUTPUTS: [(&str, &str); 7] = [
     ("y", "m"),
     ("z", "m"),
     ("axial", "m"),
+    ("whirl", "rad/s"),
+    ("spin", "rad/s"),
 ];
 
 /// An unknown of the DAE.

@@ -381,7 +381,28 @@ fn watch_kernel(kind: TouchdownKind, race: bool, roots: bool) -> Kernel {
             [a, b, ..] => d.dag.call2(Func2::Max, a, b),
             [] => d.dag.constant(0.0),
         };
-        let values = [penetration, c.normal, c.friction, omega, k.y, k.z, k.x];
+        let whirl = {
+            let dag = &mut d.dag;
+            let a = dag.mul(k.y, k.zdot);
+            let b = dag.mul(k.z, k.ydot);
+            let num = dag.sub(a, b);
+            let y2 = dag.mul(k.y, k.y);
+            let z2 = dag.mul(k.z, k.z);
+            let eps2 = dag.mul(law.eps, law.eps);
+            let den = dag.sum([y2, z2, eps2]);
+            dag.div(num, den)
+        };
+        let values = [
+            penetration,
+            c.normal,
+            c.friction,
+            omega,
+            k.y,
+            k.z,
+            k.x,
+            whirl,
+            k.spin,
+        ];
         values
             .into_iter()
             .enumerate()
