@@ -91,6 +91,8 @@ pub(crate) struct Bdf<M: Model> {
     err_k: f64,
     err_km1: f64,
     started: bool,
+    /// Accepted steps since the start or the last restart (IDA's `nst`).
+    nst: usize,
     run_steps: usize,
     stats: Statistics,
 }
@@ -179,6 +181,7 @@ impl<M: Model> Bdf<M> {
             err_k: 0.0,
             err_km1: 0.0,
             started: false,
+            nst: 0,
             run_steps: 0,
             options,
             bdf,
@@ -401,6 +404,46 @@ impl<M: Model> Bdf<M> {
         Ok(())
     }
 
+    /// Restarts at `t` from `(y, y')` (an event, where the model's equations may switch), as
+    /// a fresh start there: the history is dropped, the next step is a first step of order 1
+    /// from `(y, y')` (IDA's `IDAReInit`; no consistency check, since the interpolated `y'`
+    /// need not satisfy switched equations, and the corrector makes it), its size from
+    /// [`drive::restart_step`], and the iteration matrix is re-evaluated on it.
+    pub(crate) fn restart(&mut self, t: f64, y: &[f64], yp: &[f64]) {
+        self.tn = t;
+        self.t0 = t;
+        self.phi[0].copy_from_slice(y);
+        self.set_weights();
+        let h = drive::restart_step(
+            self.hused,
+            &self.options,
+            t,
+            yp,
+            &self.weights.ewt,
+            &self.differential,
+        );
+        // phi[1] = h y', as after `start`; the higher differences are not used until the
+        // steps after the restart have set them, and are cleared.
+        for (p, v) in self.phi[1].iter_mut().zip(yp) {
+            *p = h * v;
+        }
+        for phi in &mut self.phi[2..] {
+            phi.fill(0.0);
+        }
+        self.hh = h;
+        self.psi[0] = h;
+        self.cj = 1.0 / h;
+        self.cjlast = self.cj;
+        self.kk = 1;
+        self.knew = 1;
+        self.ns = 0;
+        self.phase = 0;
+        self.nst = 0;
+        // A fresh iteration matrix on the first attempt.
+        self.cjold = f64::NAN;
+        self.stats.restarts += 1;
+    }
+
     fn h_floor(&self) -> f64 {
         drive::h_floor(&self.options, self.tn)
     }
@@ -421,7 +464,7 @@ impl<M: Model> Bdf<M> {
         let saved_t = self.tn;
         let mut ncf = 0;
         let mut nef = 0;
-        if self.stats.steps == 0 {
+        if self.nst == 0 {
             self.kk = 1;
             self.kused = 0;
             self.hused = 0.0;
@@ -515,7 +558,7 @@ impl<M: Model> Bdf<M> {
                 }
             }
             self.hh *= self.rr;
-            if self.stats.steps == 0 {
+            if self.nst == 0 {
                 // IDAReset: the first step restarts from y'0 with the new h.
                 self.psi[0] = self.hh;
                 let rr = self.rr;
@@ -814,6 +857,7 @@ impl<M: Model> Bdf<M> {
     /// IDACompleteStep: counters, order and step for the next step, history update.
     fn complete_step(&mut self) {
         self.stats.steps += 1;
+        self.nst += 1;
         let kdiff = self.kk as isize - self.kused as isize;
         self.kused = self.kk;
         self.hused = self.hh;
@@ -824,7 +868,7 @@ impl<M: Model> Bdf<M> {
             self.phase = 1;
         }
         if self.phase == 0 {
-            if self.stats.steps > 1 {
+            if self.nst > 1 {
                 self.kk += 1;
                 let mut hnew = 2.0 * self.hh;
                 let tmp = hnew.abs() * hmax_inv;
@@ -912,7 +956,8 @@ impl<M: Model> Bdf<M> {
     }
 
     /// The interpolated solution at `t`, which must lie within the last step
-    /// `[t − h_used, t]` (with a little round-off slack); before the first step, only at `t₀`.
+    /// `[t − h_used, t]` (with a little round-off slack); before the first step, only at `t₀`,
+    /// and after a restart, only at its time.
     pub(crate) fn interpolate(
         &self,
         t: f64,
@@ -921,12 +966,9 @@ impl<M: Model> Bdf<M> {
     ) -> Result<(), IntegrateError> {
         let n = self.n;
         drive::check_buffers(n, y, yp)?;
-        if self.stats.steps == 0 {
+        if self.nst == 0 {
             if t != self.t0 {
-                return Err(IntegrateError::InvalidInput(format!(
-                    "no step taken yet: can only give the solution at t0 = {}",
-                    self.t0
-                )));
+                return Err(drive::only_at(t, self.t0, self.stats.steps));
             }
             y.copy_from_slice(&self.phi[0]);
             // Before the first step phi[1] is y'0 (not yet scaled by h) until `start`.
@@ -968,6 +1010,13 @@ impl<M: Model> Stepping for Bdf<M> {
     fn h_used(&self) -> f64 {
         self.hused
     }
+    fn interval_start(&self) -> f64 {
+        if self.nst == 0 {
+            self.tn
+        } else {
+            self.tn - self.hused
+        }
+    }
     fn h_next(&self) -> f64 {
         self.hh
     }
@@ -977,9 +1026,6 @@ impl<M: Model> Stepping for Bdf<M> {
     fn started(&self) -> bool {
         self.started
     }
-    fn steps(&self) -> usize {
-        self.stats.steps
-    }
     fn options(&self) -> &Options {
         &self.options
     }
@@ -988,6 +1034,12 @@ impl<M: Model> Stepping for Bdf<M> {
     }
     fn step(&mut self, tout: f64) -> Result<f64, IntegrateError> {
         Bdf::step(self, tout)
+    }
+    fn restart(&mut self, t: f64, y: &[f64], yp: &[f64]) {
+        Bdf::restart(self, t, y, yp);
+    }
+    fn stats_mut(&mut self) -> &mut Statistics {
+        &mut self.stats
     }
     fn interpolate(&self, t: f64, y: &mut [f64], yp: &mut [f64]) -> Result<(), IntegrateError> {
         Bdf::interpolate(self, t, y, yp)

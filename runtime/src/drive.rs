@@ -1,13 +1,15 @@
 //! What the BDF and Radau integrators share: the checks of their inputs, the error weights,
-//! the first step size, and the output loop ([`run`]) that steps to each output time and
-//! hands the interpolated solution to a sink.
+//! the first step size and the step size after a restart, and the output loop ([`run`]) that
+//! steps to each output time, hands the interpolated solution to a sink, and restarts the
+//! integrator at the events it finds ([`after_step`], [`crate::events`]).
 
 use std::ops::Range;
 
 use mbd_contract::CscPattern;
 
+use crate::Statistics;
 use crate::error::{IntegrateError, Unknown};
-use crate::events::Roots;
+use crate::events::{Event, Roots};
 use crate::linear::LinearSolver;
 use crate::model::Model;
 use crate::options::{Options, Tolerance};
@@ -223,6 +225,44 @@ pub(crate) fn first_step(
     h
 }
 
+/// The first step size after a restart at `t` from `y'` (an event, [`crate::events`]): what a
+/// first step would be ([`Options::h_init`], or IDA's rule `‖h y'‖_WRMS ≤ 0.5` of
+/// [`first_step`], without its `0.001·|t_out − t|`, which depends on the output times), and no
+/// longer than the last step `h_last` nor [`Options::h_max`], nor past [`Options::t_stop`].
+///
+/// Why both bounds: the last step was accepted with the equations before the event, and those
+/// after it may have a far shorter time scale (a stiff contact's period), which an order-1
+/// step as long as the last one would meet with error-test failures; and IDA's first-step rule
+/// keeps an order-1 step's change within the tolerance while nothing is known of the new
+/// equations' higher derivatives. The step grows from there as after a start (BDF doubles it,
+/// Radau IIA up to 8×), so a restart costs a few steps.
+pub(crate) fn restart_step(
+    h_last: f64,
+    options: &Options,
+    t: f64,
+    yp: &[f64],
+    ewt: &[f64],
+    differential: &[bool],
+) -> f64 {
+    let first = match options.h_init {
+        Some(h) => h,
+        // 0.001 · 1000 h_last: the rule's distance term is the last step.
+        None => first_step(1000.0 * h_last, t, yp, ewt, differential),
+    };
+    let mut h = first.min(options.h_max);
+    if h_last > 0.0 {
+        h = h.min(h_last);
+    }
+    // As a start does: the step ends just before `t_stop` (BDF scales its history by it).
+    if let Some(ts) = options.t_stop
+        && ts > t
+        && t + h > ts
+    {
+        h = (ts - t) * (1.0 - 4.0 * UROUND);
+    }
+    h
+}
+
 /// Before a step from `tn`: refuses to step when `tn` is at `t_stop`, and shortens `h` so the
 /// step ends just before it.
 pub(crate) fn clip_to_stop(
@@ -299,6 +339,19 @@ pub(crate) fn check_buffers(n: usize, y: &[f64], yp: &[f64]) -> Result<(), Integ
     Ok(())
 }
 
+/// The error of an interpolation at `t` before the first step (from `t₀ = at`) or right after
+/// a restart at `at` (`steps` accepted steps before it), where the solution is known at `at`
+/// alone.
+pub(crate) fn only_at(t: f64, at: f64, steps: usize) -> IntegrateError {
+    IntegrateError::InvalidInput(if steps == 0 {
+        format!("no step taken yet: can only give the solution at t0 = {at}")
+    } else {
+        format!(
+            "restarted at an event at t = {at}: until the next step, the solution is known there alone, not at t = {t}"
+        )
+    })
+}
+
 /// `t` must lie in the last step `[start, end]`, with a round-off slack.
 pub(crate) fn check_in_step(t: f64, start: f64, end: f64, h: f64) -> Result<(), IntegrateError> {
     let fuzz = 100.0 * UROUND * (end.abs() + h.abs());
@@ -316,6 +369,8 @@ pub(crate) fn check_in_step(t: f64, start: f64, end: f64, h: f64) -> Result<(), 
 pub(crate) struct Rows {
     pub(crate) unknown_names: Vec<String>,
     pub(crate) output_names: Vec<String>,
+    /// The roots' names (for [`crate::IntegrateError::EventsStalled`]).
+    pub(crate) root_names: Vec<String>,
     y: Vec<f64>,
     yp: Vec<f64>,
     g: Vec<f64>,
@@ -329,6 +384,7 @@ impl Rows {
         Rows {
             unknown_names: model.unknown_names(),
             output_names: model.output_names(),
+            root_names: model.root_names(),
             y: vec![0.0; n],
             yp: vec![0.0; n],
             g: vec![0.0; model.n_outputs()],
@@ -343,19 +399,27 @@ pub(crate) trait Stepping {
     fn tn(&self) -> f64;
     /// The last accepted step size (0 before the first step).
     fn h_used(&self) -> f64;
+    /// Where the interpolant begins: the last step's start, or `tn` before the first step and
+    /// right after a restart (when it is the point `tn` alone).
+    fn interval_start(&self) -> f64;
     /// The step size planned next.
     fn h_next(&self) -> f64;
     /// The order of the last step.
     fn order(&self) -> usize;
     /// Whether the first step has been set up.
     fn started(&self) -> bool;
-    /// Accepted steps since construction.
-    fn steps(&self) -> usize;
     fn options(&self) -> &Options;
     /// Steps taken in the current [`run`] (the `max_steps` budget).
     fn run_steps(&mut self) -> &mut usize;
     /// One accepted step towards `tout`; the time reached.
     fn step(&mut self, tout: f64) -> Result<f64, IntegrateError>;
+    /// Restarts at `t` (an event in the last step, where the model's equations may switch)
+    /// from `(y, y')`, as at a fresh start there: no history of the steps before, a fresh
+    /// Jacobian, the first step from [`restart_step`]. Afterwards the solution is known at `t`
+    /// alone until the next step.
+    fn restart(&mut self, t: f64, y: &[f64], yp: &[f64]);
+    /// The work counters.
+    fn stats_mut(&mut self) -> &mut Statistics;
     /// The solution at `t` in the last step.
     fn interpolate(&self, t: f64, y: &mut [f64], yp: &mut [f64]) -> Result<(), IntegrateError>;
     /// The model's outputs at `(t, y, y')`.
@@ -377,6 +441,17 @@ pub(crate) trait Stepping {
     /// Interpolates at `t` in the last step, evaluates the outputs, and hands the row to
     /// `sink`, without allocating.
     fn write_row<S: Sink + ?Sized>(&mut self, t: f64, sink: &mut S) -> Result<(), IntegrateError> {
+        self.hand_over(t, sink, Handover::Row)
+    }
+
+    /// Interpolates at `t` in the last step, evaluates the outputs, and hands the state to
+    /// `sink` as `what` says, without allocating.
+    fn hand_over<S: Sink + ?Sized>(
+        &mut self,
+        t: f64,
+        sink: &mut S,
+        what: Handover<'_>,
+    ) -> Result<(), IntegrateError> {
         let rows = self.rows_mut();
         let (mut y, mut yp, mut g) = (
             std::mem::take(&mut rows.y),
@@ -385,7 +460,12 @@ pub(crate) trait Stepping {
         );
         let result = self.interpolate(t, &mut y, &mut yp).and_then(|()| {
             self.outputs(t, &y, &yp, &mut g);
-            sink.row(t, &y, &yp, &g).map_err(IntegrateError::Sink)
+            match what {
+                Handover::Row => sink.row(t, &y, &yp, &g),
+                Handover::Event(e) => sink.event(e, &y, &yp, &g),
+                Handover::Accepted => sink.accepted(t, &y, &yp, &g),
+            }
+            .map_err(IntegrateError::Sink)
         });
         let rows = self.rows_mut();
         (rows.y, rows.yp, rows.g) = (y, yp, g);
@@ -393,20 +473,35 @@ pub(crate) trait Stepping {
     }
 }
 
+/// What [`Stepping::hand_over`] calls on the sink.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Handover<'a> {
+    /// [`Sink::row`].
+    Row,
+    /// [`Sink::event`].
+    Event(&'a Event),
+    /// [`Sink::accepted`].
+    Accepted,
+}
+
 /// Scans the last step for events ([`crate::events`]), starting the roots at the last step's
-/// end on the first call; nothing for a model without roots.
-pub(crate) fn scan_events<I: Stepping + ?Sized>(integrator: &mut I) -> Result<(), IntegrateError> {
+/// end on the first call; the restart time if the step had events (logged, and counted in
+/// the statistics). Nothing for a model without roots.
+pub(crate) fn scan_events<I: Stepping + ?Sized>(
+    integrator: &mut I,
+) -> Result<Option<f64>, IntegrateError> {
     let n = integrator.n_roots();
     if n == 0 {
-        return Ok(());
+        return Ok(None);
     }
     let tolerance = integrator.options().event_tolerance;
     let tn = integrator.tn();
-    let unknowns = integrator.rows().unknown_names.len();
-    let mut roots = integrator.rows_mut().roots.take();
+    let rows = integrator.rows_mut();
+    let mut roots = rows.roots.take();
+    let (mut y, mut yp) = (std::mem::take(&mut rows.y), std::mem::take(&mut rows.yp));
+    let before = roots.as_ref().map_or(0, |r| r.events.len());
     let result = {
         let this = &*integrator;
-        let (mut y, mut yp) = (vec![0.0; unknowns], vec![0.0; unknowns]);
         let mut eval = |t: f64, out: &mut [f64]| -> Result<(), IntegrateError> {
             this.interpolate(t, &mut y, &mut yp)?;
             this.roots(t, &y, &yp, out);
@@ -414,10 +509,76 @@ pub(crate) fn scan_events<I: Stepping + ?Sized>(integrator: &mut I) -> Result<()
         };
         match roots.as_mut() {
             Some(r) => r.scan(tn, tolerance, &mut eval),
-            None => Roots::start(n, tn, &mut eval).map(|r| roots = Some(r)),
+            None => Roots::start(n, tn, &mut eval).map(|r| {
+                roots = Some(r);
+                None
+            }),
         }
     };
-    integrator.rows_mut().roots = roots;
+    let found = roots.as_ref().map_or(0, |r| r.events.len()) - before;
+    integrator.stats_mut().events += found;
+    let rows = integrator.rows_mut();
+    (rows.roots, rows.y, rows.yp) = (roots, y, yp);
+    result
+}
+
+/// The output rows a run still owes (`times[*next..]`) and the sink they go to.
+pub(crate) struct Owed<'a, S: Sink + ?Sized> {
+    pub(crate) sink: &'a mut S,
+    pub(crate) times: &'a [f64],
+    pub(crate) next: &'a mut usize,
+}
+
+/// After an accepted step: scans it for events ([`scan_events`]); if it had some, hands the
+/// rows owed up to the first event's restart time t* (from this step's interpolant) and the
+/// events to the sink, in time order, and restarts the integrator at t* from the interpolated
+/// `(y, y')` ([`Stepping::restart`]). Refuses a restart that does not advance
+/// ([`Roots::restart`]: [`IntegrateError::EventsStalled`]). Nothing for a model without roots.
+pub(crate) fn after_step<I: Stepping + ?Sized, S: Sink + ?Sized>(
+    integrator: &mut I,
+    owed: Option<Owed<'_, S>>,
+) -> Result<(), IntegrateError> {
+    let before = integrator
+        .rows()
+        .roots
+        .as_ref()
+        .map_or(0, |r| r.events.len());
+    let Some(t_restart) = scan_events(integrator)? else {
+        return Ok(());
+    };
+    if let Some(Owed { sink, times, next }) = owed {
+        let count = integrator
+            .rows()
+            .roots
+            .as_ref()
+            .map_or(0, |r| r.events.len());
+        for k in before..count {
+            let Some(event) = integrator.rows().roots.as_ref().map(|r| r.events[k]) else {
+                break;
+            };
+            while let Some(&t) = times.get(*next).filter(|&&t| t < event.t) {
+                integrator.write_row(t, sink)?;
+                *next += 1;
+            }
+            integrator.hand_over(event.t, sink, Handover::Event(&event))?;
+        }
+        while let Some(&t) = times.get(*next).filter(|&&t| t <= t_restart) {
+            integrator.write_row(t, sink)?;
+            *next += 1;
+        }
+    }
+    let tolerance = integrator.options().event_tolerance;
+    let rows = integrator.rows_mut();
+    if let Some(roots) = rows.roots.as_mut() {
+        roots.restart(t_restart, tolerance, &rows.root_names)?;
+    }
+    let (mut y, mut yp) = (std::mem::take(&mut rows.y), std::mem::take(&mut rows.yp));
+    let result = integrator.interpolate(t_restart, &mut y, &mut yp);
+    if result.is_ok() {
+        integrator.restart(t_restart, &y, &yp);
+    }
+    let rows = integrator.rows_mut();
+    (rows.y, rows.yp) = (y, yp);
     result
 }
 
@@ -484,12 +645,7 @@ fn run_inner<I: Stepping + ?Sized, S: Sink + ?Sized>(
             "output times must be non-decreasing".into(),
         ));
     }
-    let t_start = integrator.tn()
-        - if integrator.steps() > 0 {
-            integrator.h_used()
-        } else {
-            0.0
-        };
+    let t_start = integrator.interval_start();
     if let Some(&t) = times.first()
         && t < t_start
     {
@@ -501,30 +657,48 @@ fn run_inner<I: Stepping + ?Sized, S: Sink + ?Sized>(
     let t_begin = integrator.tn();
     let span = times.last().copied().unwrap_or(t_begin) - t_begin;
     *integrator.run_steps() = 0;
+    let observes = sink.observes_steps();
     // The roots at the start (the last step's end, or t₀).
     scan_events(integrator)?;
-    for &tout in times {
-        while needs_step(integrator, tout)? {
-            if sink.stop_requested() {
-                return Err(IntegrateError::Stopped { t: integrator.tn() });
-            }
-            let tn = integrator.step(tout)?;
-            scan_events(integrator)?;
-            if let Some(p) = progress.as_mut() {
-                let fraction = if span > 0.0 {
-                    ((tn - t_begin) / span).clamp(0.0, 1.0)
-                } else {
-                    1.0
-                };
-                p(Progress {
-                    fraction,
-                    t: tn,
-                    h: integrator.h_used(),
-                    order: integrator.order(),
-                });
-            }
+    let mut next = 0;
+    while let Some(&tout) = times.get(next) {
+        if !needs_step(integrator, tout)? {
+            integrator.write_row(tout, sink)?;
+            next += 1;
+            continue;
         }
-        integrator.write_row(tout, sink)?;
+        if sink.stop_requested() {
+            return Err(IntegrateError::Stopped { t: integrator.tn() });
+        }
+        integrator.step(tout)?;
+        let owed = Owed {
+            sink: &mut *sink,
+            times,
+            next: &mut next,
+        };
+        after_step(integrator, Some(owed))?;
+        // The step's end, or the restart's time; the rows up to it, then the step.
+        let tn = integrator.tn();
+        while let Some(&t) = times.get(next).filter(|&&t| t <= tn) {
+            integrator.write_row(t, sink)?;
+            next += 1;
+        }
+        if observes {
+            integrator.hand_over(tn, sink, Handover::Accepted)?;
+        }
+        if let Some(p) = progress.as_mut() {
+            let fraction = if span > 0.0 {
+                ((tn - t_begin) / span).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            p(Progress {
+                fraction,
+                t: tn,
+                h: integrator.h_used(),
+                order: integrator.order(),
+            });
+        }
     }
     Ok(())
 }

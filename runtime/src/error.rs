@@ -99,6 +99,23 @@ pub enum IntegrateError {
         /// Time reached (last accepted step).
         t: f64,
     },
+    /// Restarts at events do not advance: [`crate::events::MAX_STALLED_RESTARTS`] in a row,
+    /// each within `width` of the one before (a root that changes sign again as soon as the
+    /// integration restarts, or whose events accumulate at one time). The integrator is left
+    /// at the end of its last step, not restarted there.
+    EventsStalled {
+        /// The time of the restart refused.
+        t: f64,
+        /// The root of the last event ([`crate::Model::root_names`]).
+        root: usize,
+        /// Its name.
+        name: String,
+        /// The restarts in a row that did not advance.
+        restarts: usize,
+        /// How far from the one before a restart counts as not advancing, s
+        /// ([`crate::events::STALL_WIDTH`] event tolerances).
+        width: f64,
+    },
 }
 
 impl fmt::Display for IntegrateError {
@@ -164,6 +181,19 @@ impl fmt::Display for IntegrateError {
             InvalidInput(s) => write!(f, "invalid input: {s}"),
             Sink(e) => write!(f, "writing output failed: {e}"),
             Stopped { t } => write!(f, "stopped on request at t = {t}"),
+            EventsStalled {
+                t,
+                root,
+                name,
+                restarts,
+                width,
+            } => write!(
+                f,
+                "events do not let the integration advance at t = {t}: {restarts} restarts in a \
+                 row, each within {width:e} s of the one before, the last at an event of `{name}` \
+                 (root {root}); it changes sign again as soon as the integration restarts \
+                 (chattering), or its events accumulate there"
+            ),
         }
     }
 }

@@ -1,5 +1,5 @@
 //! Events: where a model's root function ([`crate::Model::roots`]) changes sign, located on the
-//! integrator's dense output.
+//! integrator's dense output, and the integration restarted there.
 //!
 //! After each accepted step [t_a, t_b] the roots are sampled on the interpolant at
 //! [`SAMPLES`] evenly spaced times past t_a (the last is t_b). A root that changes sign
@@ -12,13 +12,46 @@
 //! samples that fall away from it) is missed: what bounds that is the step size, which a
 //! stiff contact law keeps short.
 //!
-//! An event is logged, not acted on: the step is not restarted at it, which a model whose
-//! equations switch at the root needs for its order of accuracy.
+//! When a step has events, the integration restarts at the first of them: the events within
+//! `tolerance` of the earliest are one (two contacts that touch at once), and the restart time
+//! t* is the latest of their times, each the end of its bracket on the far side of the
+//! crossing, so that every root of the group has its new sign there. The roots are evaluated
+//! at t*, and a root whose sign there says it crossed before t* without an event kept (its
+//! event located just past t*, or missed between the samples) gets its crossing located
+//! between its last known value and t*. Later events of the step are dropped: the restarted
+//! integration meets them again. The stored roots are then their values at t*, so an event is
+//! not found twice. The output loop writes the output rows up to t* from the step's
+//! interpolant, hands each event to the sink ([`crate::Sink::event`]), and restarts the
+//! integrator at t* from the interpolated `(y, y')`, as at a fresh start: BDF's history drops to
+//! order 1, Radau IIA takes no starting values from the old collocation polynomial, and both
+//! re-evaluate the Jacobian (the equations may have switched). The first step after a restart
+//! is no longer than the step that found the event (the error control accepted that with the
+//! old equations; the new ones may have a far shorter time scale, a stiff contact's period)
+//! and no longer than a first step from t* would be ([`crate::Options::h_init`], or IDA's rule
+//! `‖h y'‖ ≤ 0.5` in the error weights: an order-1 step whose change is within the tolerance,
+//! since nothing is known yet of the new equations' higher derivatives). A model whose
+//! equations switch at a root then has them smooth over every step, and no onset or
+//! separation is stepped over, whatever the output interval. A model without roots does none
+//! of this, at no cost.
+//!
+//! A root that changes sign again as soon as the integration restarts (chattering, or events
+//! that accumulate at one time) would restart it for ever at times a tolerance apart: after
+//! [`MAX_STALLED_RESTARTS`] restarts in a row each within [`STALL_WIDTH`] tolerances of the
+//! one before, the run stops with [`IntegrateError::EventsStalled`] instead.
 
 use crate::IntegrateError;
 
 /// The samples of the roots in each step.
 pub const SAMPLES: usize = 4;
+
+/// Restarts in a row, each within [`STALL_WIDTH`] event tolerances of the one before, after
+/// which the run stops ([`IntegrateError::EventsStalled`]).
+pub const MAX_STALLED_RESTARTS: usize = 10;
+
+/// How near the last restart, in event tolerances, a restart counts as not advancing: two
+/// events this close cannot be told apart (each is located within one tolerance of its
+/// crossing).
+pub const STALL_WIDTH: f64 = 2.0;
 
 /// Root `root` changed sign at `t`, rising (from negative to positive) or falling.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,13 +64,18 @@ pub struct Event {
     pub rising: bool,
 }
 
-/// The roots at the end of the last step scanned, and the events found.
+/// The roots at the end of the last step scanned (or at the last restart), and the events
+/// found.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Roots {
     t: f64,
     g: Vec<f64>,
     /// The events so far, in time order.
     pub(crate) events: Vec<Event>,
+    /// The last restart's time (−∞ before one).
+    last_restart: f64,
+    /// Restarts in a row within [`STALL_WIDTH`] tolerances of the one before.
+    stalled: usize,
 }
 
 /// The roots on the dense output: `eval(t, out)`.
@@ -54,19 +92,23 @@ impl Roots {
             t,
             g,
             events: Vec::new(),
+            last_restart: f64::NEG_INFINITY,
+            stalled: 0,
         })
     }
 
-    /// Scans the step from the last end to `b` (module docs) and logs its events.
+    /// Scans the step from the last end to `b` (module docs) and logs its events up to the
+    /// first; returns the time to restart at (t*) if it had any, and leaves the roots there
+    /// (else at `b`).
     pub(crate) fn scan(
         &mut self,
         b: f64,
         tolerance: f64,
         eval: &mut Eval<'_>,
-    ) -> Result<(), IntegrateError> {
+    ) -> Result<Option<f64>, IntegrateError> {
         let n = self.g.len();
         if n == 0 || b <= self.t {
-            return Ok(());
+            return Ok(None);
         }
         let a = self.t;
         let mut times = vec![a];
@@ -122,10 +164,75 @@ impl Roots {
                 }
             }
         }
-        found.sort_by(|x, y| x.t.total_cmp(&y.t).then(x.root.cmp(&y.root)));
+        let by_time = |x: &Event, y: &Event| x.t.total_cmp(&y.t).then(x.root.cmp(&y.root));
+        found.sort_by(by_time);
+        let Some(first) = found.first() else {
+            self.t = b;
+            self.g = values.pop().unwrap_or_default();
+            return Ok(None);
+        };
+        // The events within the tolerance of the first are one; the restart at the last of them.
+        let group = found.partition_point(|e| e.t <= first.t + tolerance);
+        found.truncate(group);
+        let restart = found[group - 1].t;
+        let mut g = vec![0.0; n];
+        eval(restart, &mut g)?;
+        // A root that has crossed by the restart without an event kept: located from its last
+        // known value (the step's start, or its last event's far side).
+        let mut at = vec![0.0; n];
+        for i in 0..n {
+            let (t0, g0) = match found.iter().rev().find(|e| e.root == i) {
+                None => (a, self.g[i]),
+                Some(e) if e.t == restart => continue,
+                Some(e) => {
+                    eval(e.t, &mut at)?;
+                    (e.t, at[i])
+                }
+            };
+            if crosses(g0, g[i]) {
+                let t = locate((i, n), t0, g0, restart, g[i], tolerance, eval)?;
+                found.push(Event {
+                    t,
+                    root: i,
+                    rising: g[i] > g0,
+                });
+            }
+        }
+        found.sort_by(by_time);
         self.events.extend(found);
-        self.t = b;
-        self.g = values.pop().unwrap_or_default();
+        self.t = restart;
+        self.g = g;
+        Ok(Some(restart))
+    }
+
+    /// Records a restart at `t` (after [`Roots::scan`] returned it); refuses it
+    /// ([`IntegrateError::EventsStalled`]) once [`MAX_STALLED_RESTARTS`] in a row have come
+    /// within [`STALL_WIDTH`] tolerances of the one before (module docs).
+    pub(crate) fn restart(
+        &mut self,
+        t: f64,
+        tolerance: f64,
+        root_names: &[String],
+    ) -> Result<(), IntegrateError> {
+        if t - self.last_restart <= STALL_WIDTH * tolerance {
+            self.stalled += 1;
+        } else {
+            self.stalled = 0;
+        }
+        self.last_restart = t;
+        if self.stalled >= MAX_STALLED_RESTARTS {
+            let root = self.events.last().map_or(0, |e| e.root);
+            return Err(IntegrateError::EventsStalled {
+                t,
+                root,
+                name: root_names
+                    .get(root)
+                    .cloned()
+                    .unwrap_or_else(|| format!("root {root}")),
+                restarts: self.stalled,
+                width: STALL_WIDTH * tolerance,
+            });
+        }
         Ok(())
     }
 }

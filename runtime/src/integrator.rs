@@ -7,7 +7,7 @@ use crate::error::IntegrateError;
 use crate::linear::{LinearError, LinearSolver, SparseLu, SparseLuKind};
 use crate::model::Model;
 use crate::options::{Method, Options};
-use crate::output::{Progress, Sink};
+use crate::output::{NullSink, Progress, Sink};
 use crate::radau::Radau;
 
 /// Counters of one integrator's work, cumulated over its lifetime.
@@ -38,6 +38,11 @@ pub struct Statistics {
     pub polish_iterations: usize,
     /// The order used in the last step (5 for Radau IIA).
     pub last_order: usize,
+    /// Events located ([`Integrator::events`]).
+    pub events: usize,
+    /// Restarts at events (one for events within [`Options::event_tolerance`] of each other;
+    /// see [`crate::events`]).
+    pub restarts: usize,
 }
 
 /// An integrator for one [`Model`], by the method of [`Options::method`] (see [`Method`]
@@ -169,7 +174,8 @@ impl<M: Model> Integrator<M> {
 
     /// The events located so far, in time order: where a root function of the model changed
     /// sign ([`crate::Model::roots`], located to [`Options::event_tolerance`] on the dense
-    /// output, from the first [`Integrator::run`] or [`Integrator::advance_to`] on).
+    /// output, from the first [`Integrator::run`], [`Integrator::advance_to`] or
+    /// [`Integrator::step`] on). The integration is restarted at each ([`crate::events`]).
     pub fn events(&self) -> &[crate::Event] {
         on!(&self.engine, e => Stepping::rows(&**e).roots.as_ref().map_or(&[][..], |r| &r.events[..]))
     }
@@ -191,18 +197,22 @@ impl<M: Model> Integrator<M> {
 
     /// Takes one step towards `tout` (which also sets the first step size, on the first
     /// call). Returns the time reached. Does not step past `Options::t_stop`. The step is
-    /// scanned for events ([`Integrator::events`]) as a run's are.
+    /// scanned for events ([`Integrator::events`]) as a run's are, and if it had some the
+    /// integrator restarts at the first ([`crate::events`]): the time reached is then that
+    /// event's, where the solution is known alone until the next step.
     pub fn step(&mut self, tout: f64) -> Result<f64, IntegrateError> {
         on!(&mut self.engine, e => {
             drive::scan_events(&mut **e)?;
-            let tn = Stepping::step(&mut **e, tout)?;
-            drive::scan_events(&mut **e)?;
-            Ok(tn)
+            Stepping::step(&mut **e, tout)?;
+            drive::after_step::<_, NullSink>(&mut **e, None)?;
+            Ok(Stepping::tn(&**e))
         })
     }
 
     /// The interpolated solution at `t`, which must lie within the last step
-    /// `[t − h_used, t]` (with a little round-off slack); before the first step, only at `t₀`.
+    /// `[t − h_used, t]` (with a little round-off slack); before the first step, only at `t₀`,
+    /// and after a restart at an event (until the next step), only at the event's time
+    /// [`Integrator::t`].
     pub fn interpolate(&self, t: f64, y: &mut [f64], yp: &mut [f64]) -> Result<(), IntegrateError> {
         on!(&self.engine, e => e.interpolate(t, y, yp))
     }
@@ -215,7 +225,7 @@ impl<M: Model> Integrator<M> {
             drive::scan_events(&mut **e)?;
             while drive::needs_step(&mut **e, tout)? {
                 Stepping::step(&mut **e, tout)?;
-                drive::scan_events(&mut **e)?;
+                drive::after_step::<_, NullSink>(&mut **e, None)?;
             }
             Ok(())
         })
@@ -224,8 +234,11 @@ impl<M: Model> Integrator<M> {
     /// Integrates over the output times `times` (non-decreasing, none before `t₀`), handing
     /// `t, y, y', outputs` at each of them to `sink` as soon as it is known, and calling
     /// `progress` after each accepted step. Before each step it asks the sink whether to stop
-    /// ([`Sink::stop_requested`]: then [`IntegrateError::Stopped`]). On failure the sink keeps
-    /// every row produced before it (and is finished), and the error is returned.
+    /// ([`Sink::stop_requested`]: then [`IntegrateError::Stopped`]). Each event goes to
+    /// [`Sink::event`] with the state there, in time order among the rows, and the integration
+    /// restarts at it ([`crate::events`]); with [`Sink::observes_steps`], the state at the end
+    /// of each accepted step (or at its restart) goes to [`Sink::accepted`]. On failure the
+    /// sink keeps every row produced before it (and is finished), and the error is returned.
     pub fn run<S: Sink + ?Sized>(
         &mut self,
         times: &[f64],

@@ -50,7 +50,7 @@ mod bdf;
 mod corotating;
 mod drive;
 mod error;
-mod events;
+pub mod events;
 mod fd;
 mod integrator;
 pub mod linear;

@@ -102,7 +102,8 @@ pub trait Model {
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError>;
     /// The number of the model's root functions: where one changes sign is an event (a
     /// contact's onset or end, a switch of a law), which the integrators locate on their dense
-    /// output ([`crate::Event`]). None by default.
+    /// output and restart at, so that equations that switch there are smooth over every step
+    /// ([`crate::events`]). None by default.
     fn n_roots(&self) -> usize {
         0
     }

@@ -404,7 +404,8 @@ pub struct Options {
     /// Error test failures allowed in one step (IDA's `maxnef`, default 10).
     pub max_error_test_failures: usize,
     /// The width in time, s, to which an event (a sign change of a model's root function) is
-    /// located on the dense output (default 1e-10; `crate::Event`). Must be positive.
+    /// located on the dense output (default 1e-10; [`crate::events`]): events closer than it are
+    /// one restart. Must be positive.
     pub event_tolerance: f64,
 }
 

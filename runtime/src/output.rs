@@ -1,8 +1,11 @@
-//! Output: the streaming [`Sink`] trait (rows are handed over as the run produces them),
+//! Output: the streaming [`Sink`] trait (rows, events and, if asked for, accepted steps are
+//! handed over as the run produces them),
 //! [`CsvSink`] (flushes, so a run that fails keeps every row up to the failure), the
 //! in-memory [`Solution`], [`NullSink`], and the [`Progress`] report for progress bars.
 
 use std::io::{self, Write};
+
+use crate::events::Event;
 
 /// The column names a sink receives before the first row.
 #[derive(Debug, Clone, Copy)]
@@ -13,10 +16,13 @@ pub struct Header<'a> {
     pub output_names: &'a [String],
 }
 
-/// Receives the solution at each requested output time, as the run goes.
+/// Receives the solution at each requested output time, as the run goes; and at each event
+/// ([`Sink::event`]), and at every accepted step if it asks ([`Sink::observes_steps`]).
 ///
 /// `row` is called from inside the integration loop: implementations that must not slow the
-/// run down should avoid allocating there (a [`CsvSink`] over a file does not allocate).
+/// run down should avoid allocating there (a [`CsvSink`] over a file does not allocate). The
+/// defaults of the other hooks do nothing, and a sink that does not observe steps costs the
+/// run nothing per step.
 pub trait Sink {
     /// Called once before the first row.
     fn begin(&mut self, header: Header<'_>) -> io::Result<()>;
@@ -34,6 +40,27 @@ pub trait Sink {
     /// itself handles no signals.
     fn stop_requested(&mut self) -> bool {
         false
+    }
+    /// An event located by the run ([`crate::events`]): `y`, `yp` and the outputs at its time
+    /// `event.t`, from the dense output of the step that found it (before the integration is
+    /// restarted there). Called in time order among the rows (after the rows before
+    /// `event.t`). The default does nothing.
+    fn event(&mut self, event: &Event, y: &[f64], yp: &[f64], outputs: &[f64]) -> io::Result<()> {
+        let _ = (event, y, yp, outputs);
+        Ok(())
+    }
+    /// Whether [`Sink::accepted`] is to be called after every accepted step (asked once, at
+    /// the start of a run; default false).
+    fn observes_steps(&self) -> bool {
+        false
+    }
+    /// With [`Sink::observes_steps`]: the solution at the end of an accepted step, or at the
+    /// event where the run restarted within it, after that step's rows and events (a log can
+    /// follow a contact's force between its onset and separation at the integrator's
+    /// resolution, whatever the output interval). The default does nothing.
+    fn accepted(&mut self, t: f64, y: &[f64], yp: &[f64], outputs: &[f64]) -> io::Result<()> {
+        let _ = (t, y, yp, outputs);
+        Ok(())
     }
 }
 

@@ -583,6 +583,37 @@ impl<M: Model> Radau<M> {
         Ok(self.tn)
     }
 
+    /// Restarts at `t` from `(y, y')` (an event, where the model's equations may switch), as
+    /// a fresh start there: no starting values extrapolated from the old collocation
+    /// polynomial (`cᵢ h y'` instead), the Jacobian stale, RADAU5's first-step rules (no
+    /// predictive controller, the error estimate's refinement, a tenfold cut on rejection),
+    /// and the step from [`drive::restart_step`]. No consistency check: the interpolated `y'`
+    /// need not satisfy switched equations; it only starts Newton and the error estimate.
+    pub(crate) fn restart(&mut self, t: f64, y: &[f64], yp: &[f64]) {
+        self.tn = t;
+        self.t0 = t;
+        self.y.copy_from_slice(y);
+        self.yp.copy_from_slice(yp);
+        self.update_weights();
+        self.h = drive::restart_step(
+            self.h_used,
+            &self.options,
+            t,
+            yp,
+            &self.weights.ewt,
+            &self.differential,
+        );
+        self.first = true;
+        self.reject = false;
+        self.have_jacobian = false;
+        self.jacobian_fresh = false;
+        self.factored_h = f64::NAN;
+        self.faccon = 1.0;
+        self.theta = 1.0;
+        self.err_accepted = 1e-2;
+        self.stats.restarts += 1;
+    }
+
     fn h_floor(&self) -> f64 {
         drive::h_floor(&self.options, self.tn)
     }
@@ -717,7 +748,7 @@ impl<M: Model> Radau<M> {
     /// Newton's starting increments: the last step's collocation polynomial extrapolated to
     /// the new stages, or `cᵢ h y'` before there is one.
     fn starting_values(&mut self) {
-        if self.stats.steps == 0 {
+        if self.first {
             for (i, zi) in self.z.iter_mut().enumerate() {
                 let ch = self.tab.c[i] * self.h;
                 for (z, yp) in zi.iter_mut().zip(&self.yp) {
@@ -930,7 +961,8 @@ impl<M: Model> Radau<M> {
     }
 
     /// The solution at `t` within the last step `[tₙ − h, tₙ]`, from the collocation
-    /// polynomial through `yₙ₋₁` and the three stages; before the first step, only at `t₀`.
+    /// polynomial through `yₙ₋₁` and the three stages; before the first step, only at `t₀`,
+    /// and after a restart, only at its time.
     pub(crate) fn interpolate(
         &self,
         t: f64,
@@ -938,12 +970,9 @@ impl<M: Model> Radau<M> {
         yp: &mut [f64],
     ) -> Result<(), IntegrateError> {
         drive::check_buffers(self.n, y, yp)?;
-        if self.stats.steps == 0 {
+        if self.first {
             if t != self.t0 {
-                return Err(IntegrateError::InvalidInput(format!(
-                    "no step taken yet: can only give the solution at t0 = {}",
-                    self.t0
-                )));
+                return Err(drive::only_at(t, self.t0, self.stats.steps));
             }
             y.copy_from_slice(&self.y);
             yp.copy_from_slice(&self.yp);
@@ -968,6 +997,13 @@ impl<M: Model> Stepping for Radau<M> {
     fn h_used(&self) -> f64 {
         self.h_used
     }
+    fn interval_start(&self) -> f64 {
+        if self.first {
+            self.tn
+        } else {
+            self.tn - self.h_used
+        }
+    }
     fn h_next(&self) -> f64 {
         self.h
     }
@@ -977,9 +1013,6 @@ impl<M: Model> Stepping for Radau<M> {
     fn started(&self) -> bool {
         self.started
     }
-    fn steps(&self) -> usize {
-        self.stats.steps
-    }
     fn options(&self) -> &Options {
         &self.options
     }
@@ -988,6 +1021,12 @@ impl<M: Model> Stepping for Radau<M> {
     }
     fn step(&mut self, tout: f64) -> Result<f64, IntegrateError> {
         Radau::step(self, tout)
+    }
+    fn restart(&mut self, t: f64, y: &[f64], yp: &[f64]) {
+        Radau::restart(self, t, y, yp);
+    }
+    fn stats_mut(&mut self) -> &mut Statistics {
+        &mut self.stats
     }
     fn interpolate(&self, t: f64, y: &mut [f64], yp: &mut [f64]) -> Result<(), IntegrateError> {
         Radau::interpolate(self, t, y, yp)

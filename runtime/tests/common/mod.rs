@@ -358,3 +358,37 @@ pub fn pendulum_angle(h: f64, dt_out: f64, n_out: usize) -> Vec<f64> {
     }
     out
 }
+
+/// A unit mass on a line above a stiff contact spring at `x ≤ 0`, under gravity `g` and a
+/// soft spring of rate `ω₀²` about `c`: `x' = v`, `v' = −g − ω₀² (x − c) + ω_c² max(−x, 0)`
+/// (params `g, w0sq, c, wcsq`). The equations switch where `x` crosses zero, which is root 0
+/// (falling at the contact's onset, rising at its separation); output 0 is the contact's force
+/// `ω_c² max(−x, 0)`. Starts at `x₀` with speed `v₀`.
+pub fn contact(g: f64, w0sq: f64, c: f64, wcsq: f64, x0: f64, v0: f64) -> Simple {
+    fn res(p: &[f64], _t: f64, y: &[f64], yp: &[f64], r: &mut [f64]) {
+        let (g, w0sq, c, wcsq) = (p[0], p[1], p[2], p[3]);
+        r[0] = yp[0] - y[1];
+        r[1] = yp[1] + g + w0sq * (y[0] - c) - wcsq * (-y[0]).max(0.0);
+    }
+    fn jac(
+        p: &[f64],
+        _t: f64,
+        y: &[f64],
+        _yp: &[f64],
+        cj: f64,
+        set: &mut dyn FnMut(usize, usize, f64),
+    ) {
+        let (w0sq, wcsq) = (p[1], p[3]);
+        set(0, 0, cj);
+        set(0, 1, -1.0);
+        set(1, 0, w0sq + if y[0] < 0.0 { wcsq } else { 0.0 });
+        set(1, 1, cj);
+    }
+    let a0 = -g - w0sq * (x0 - c) + wcsq * (-x0).max(0.0);
+    Simple::new(&["x", "v"], res, jac, vec![x0, v0], vec![v0, a0])
+        .params(&["g", "w0sq", "c", "wcsq"], &[g, w0sq, c, wcsq])
+        .outputs(&["contact_force"], |p, _, y, _, out| {
+            out[0] = p[3] * (-y[0]).max(0.0)
+        })
+        .roots(1, |_, _, y, _, out| out[0] = y[0])
+}
