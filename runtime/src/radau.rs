@@ -198,6 +198,8 @@ pub(crate) struct Radau<M: Model> {
     /// A Jacobian is in hand / it was evaluated at the current `(tₙ, yₙ)`.
     have_jacobian: bool,
     jacobian_fresh: bool,
+    /// Where the Jacobian in hand was evaluated (the middle of the step it was for, or `tₙ`).
+    jacobian_time: f64,
     /// The step size `E₁`, `E₂` are factorised for (NaN: none).
     factored_h: f64,
     /// The round-off of each unknown's Newton correction at the last
@@ -295,6 +297,7 @@ impl<M: Model> Radau<M> {
             e2_im: vec![0.0; nnz],
             have_jacobian: false,
             jacobian_fresh: false,
+            jacobian_time: t0,
             factored_h: f64::NAN,
             round_off: RoundOff::new(n),
             t0,
@@ -416,7 +419,9 @@ impl<M: Model> Radau<M> {
             &mut self.stage_y,
             &mut self.stage_yp,
         );
-        if self.jacobian_at(self.tn + 0.5 * self.h, false).is_err() {
+        self.jacobian_time = self.tn + 0.5 * self.h;
+        if self.jacobian_at(self.jacobian_time, false).is_err() {
+            self.jacobian_time = self.tn;
             self.jacobian_at(self.tn, true).map_err(|k| {
                 let pattern = self.model.pattern();
                 let col = pattern.col_ptr().partition_point(|&p| p <= k) - 1;
@@ -668,9 +673,7 @@ impl<M: Model> Radau<M> {
                         Failure::Slow(factor) => factor,
                         _ => 0.5,
                     };
-                    if !self.jacobian_fresh {
-                        self.have_jacobian = false;
-                    }
+                    self.keep_jacobian_after_failure();
                     continue;
                 }
             };
@@ -718,9 +721,23 @@ impl<M: Model> Radau<M> {
             }
             self.h = if self.first { 0.1 * self.h } else { h_new };
             self.reject = true;
-            if !self.jacobian_fresh {
-                self.have_jacobian = false;
-            }
+            self.keep_jacobian_after_failure();
+        }
+    }
+
+    /// After a failed attempt, with `h` cut for the next: the Jacobian is re-evaluated unless
+    /// it was evaluated for this step (RADAU5 keeps a fresh one) and within the shorter step.
+    ///
+    /// Why the second condition: the Jacobian is evaluated in the middle of the attempted
+    /// step, and a step that reached into a stiff contact took it there, with the contact's
+    /// stiffness. Kept for the shorter steps that stop before the contact, its error
+    /// `ΔJ = ∂F/∂x` of the contact (ω_c²) is not small in `E⁻¹ ΔJ` (of order ω_c² h/γ, the
+    /// velocity's correction per unit position error), and Newton fails at every cut down to
+    /// the limit of failures (measured: a mass grazing a contact of ω_c = 10⁴ rad/s, Radau IIA
+    /// at rtol 1e-8, ten failures from h = 4.9e-3 to 2.3e-5 before the contact).
+    fn keep_jacobian_after_failure(&mut self) {
+        if !self.jacobian_fresh || self.jacobian_time > self.tn + self.h {
+            self.have_jacobian = false;
         }
     }
 

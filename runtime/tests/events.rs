@@ -250,8 +250,8 @@ fn drop_run(method: Method, dt_out: f64, rtol: f64) -> (Log, Statistics, Vec<Eve
 }
 
 /// Measured (t_c error; separation error; largest error of |v| at an event relative to v_c;
-/// largest error of the peak force relative): Radau IIA 2.5e-11 s, 1.6e-14 s, 8.3e-9, 1.9e-4
-/// at rtol 1e-10 and 2.5e-11 s, 2.0e-13 s, 2.5e-7, 1.0e-3 at rtol 1e-8; BDF 3.7e-11 s, 1.2e-11
+/// largest error of the peak force relative): Radau IIA 2.5e-11 s, 1e-13 s, 5.9e-8, 1.9e-4 at
+/// rtol 1e-10 and 2.5e-11 s, 1.4e-13 s, 4.7e-7, 1.0e-3 at rtol 1e-8; BDF 3.7e-11 s, 1.2e-11
 /// s, 7.8e-9, 2.1e-5 and 1.4e-9 s, 1.5e-9 s, 4.8e-7, 1.6e-6 (Radau IIA's mapped tolerance
 /// 0.1 rtol^(2/3) is 2.2e-8 and 4.6e-7). Runs with
 /// rows every 0.5 s and every 0.01 s give the same events to the last bit (the first step is
@@ -312,10 +312,11 @@ const GRAZE_WC2: f64 = 1e8;
 
 /// Measured (onset error; contact duration error, against τ for the onset speed reached;
 /// rebound speed error relative to the onset speed; peak force error relative; x(1) error;
-/// the step that found the onset): Radau IIA at rtol 1e-6 7.9e-7 s, 1.9e-11 s, 4.3e-7,
-/// 2.3e-3, 4.9e-7, 3.4 µs (at rtol 1e-8 its Newton iteration fails ten times in a row 0.7 ms
-/// before the contact); BDF at rtol 1e-6 −3.7e-5 s, 4.5e-10 s, 7.9e-7, 3.5e-5, 1.6e-6,
-/// 6.9 ms; at rtol 1e-8 7.1e-8 s, 4.5e-11 s, 1.6e-7, 2.3e-4, 1.6e-7, 19 ns.
+/// the step that found the onset): Radau IIA at rtol 1e-6 7.9e-7 s, 1.7e-11 s, 1.4e-7,
+/// 3.4e-3, 1.2e-6, 2.7 µs; at rtol 1e-8 1.7e-8 s, 2.4e-11 s, 9.0e-8, 2.1e-3, 5.7e-8, 0.47 µs
+/// (before the Jacobian rule of `Radau::keep_jacobian_after_failure`, Newton failed ten
+/// times in a row 0.7 ms before the contact); BDF at rtol 1e-6 −3.7e-5 s, 4.5e-10 s, 7.9e-7,
+/// 3.5e-5, 1.6e-6, 6.9 ms; at rtol 1e-8 7.1e-8 s, 4.5e-11 s, 1.6e-7, 2.3e-4, 1.6e-7, 19 ns.
 /// The onset of a grazing contact is sensitive: an error δx of the free motion moves it by
 /// δx/v_a, 11 s per metre.
 /// BDF at rtol 1e-6 found the onset at the end of a 6.9 ms step over the 4.5 ms the free
@@ -336,11 +337,7 @@ fn a_contact_shorter_than_a_step_is_found_and_acted_on() {
         (2.0 * (PI - phi) / om2.sqrt(), GRAZE_WC2 * (r - xe))
     };
     for method in [Method::radau5(), Method::bdf()] {
-        let rtols: &[f64] = match method {
-            Method::Radau5(_) => &[1e-6],
-            _ => &[1e-6, 1e-8],
-        };
-        for &rtol in rtols {
+        for rtol in [1e-6, 1e-8] {
             let model = common::contact(0.0, w0 * w0, c, GRAZE_WC2, 1.0 + c, 0.0);
             let options = Options {
                 method,
