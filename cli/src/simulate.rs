@@ -3,7 +3,8 @@
 //! spinning bodies in inertial or co-rotating unknowns, `--frame`, and the bodies on a moving
 //! base relative to it, `--relative-to`; each chosen from the model's description unless a flag
 //! says, `integration::Plan`), streams the outputs to CSV (their units beside it,
-//! `plot::units_path`) with a progress bar on a terminal, and prints a summary.
+//! `plot::units_path`, and for a model with root functions its events, [`events_path`]) with
+//! a progress bar on a terminal, and prints a summary.
 
 use std::io::{BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
@@ -11,8 +12,8 @@ use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressStyle};
 use mbd_runtime::{
-    CsvSink, Header, IntegrateError, Integrator, Model, Options, ParamError, Progress, RadauCosts,
-    Sink, Statistics, Tolerance,
+    CsvSink, Event, Header, IntegrateError, Integrator, Model, Options, ParamError, Progress,
+    RadauCosts, Sink, Statistics, Tolerance,
 };
 
 use crate::error::Error;
@@ -99,7 +100,9 @@ pub struct Args {
     pub max_steps: usize,
     /// The CSV file to write: a header `t,<outputs>`, then one row per output time (default:
     /// `<model>.csv` in the current directory, after the file stem or the compiled model's
-    /// name).
+    /// name). Beside it go the outputs' units (`<name>.units.csv`) and, for a model with root
+    /// functions, its events (`<name>.events.csv`: `t,root,direction`, written at the end of
+    /// the run, also of one that failed).
     #[arg(long, value_name = "FILE.csv")]
     pub out: Option<PathBuf>,
     /// Also draw every output over time into this SVG file after the run, one panel per
@@ -122,9 +125,10 @@ Examples:
   mbd simulate generated/models/sdof_amb.mbd --t-end 0.5 --dt-out 1e-3 --set m=60 --plot sdof_amb.svg
       a model file through the interpreter, its param m changed, the outputs also drawn
 
-The summary (steps, evaluations, wall time, real-time factor) goes to stdout. When the
-integrator fails, the run stops with the error and the time reached, exits with 1, and the
-CSV keeps every row written before the failure (--plot draws them).
+The summary (steps, evaluations, events, wall time, real-time factor) goes to stdout. When
+the integrator fails, the run stops with the error and the time reached, exits with 1, and
+the CSV keeps every row written before the failure (--plot draws them), the events file
+every event located before it.
 
 Compiled models: {}",
         mbd_models::COMPILED.join(", ")
@@ -237,6 +241,14 @@ pub fn run(args: &Args) -> Result<(), Error> {
     };
     let result = integrator.run(&times, &mut sink, Some(&mut on_progress));
     let wall = started.elapsed();
+    // The events of a failed run are kept too: they may tell why it failed.
+    let has_roots = integrator.model().n_roots() > 0;
+    let root_names = integrator.model().root_names();
+    let events_file = events_path(&out);
+    let events_written = match has_roots {
+        true => write_events(&events_file, &root_names, integrator.events()),
+        false => Ok(()),
+    };
     let (rows_written, last_row, non_finite) = (sink.rows, sink.last_t, sink.non_finite_report());
     // Flushed and closed (which releases the lock) before the figure reads it back.
     sink.inner
@@ -257,6 +269,11 @@ pub fn run(args: &Args) -> Result<(), Error> {
         rows: rows_written,
         last_row,
         out: &out,
+        events: has_roots.then(|| EventLog {
+            path: &events_file,
+            counts: event_counts(&root_names, integrator.events()),
+            total: integrator.events().len(),
+        }),
     };
     summary.print();
     // A failed run's rows are drawn too: they show how it went wrong.
@@ -279,9 +296,10 @@ pub fn run(args: &Args) -> Result<(), Error> {
             Ok(()) => String::new(),
         };
         return Err(Error::Interrupted(format!(
-            "{name}: stopped by Ctrl-C at t = {} s of {} s; {kept}{plot_failed}",
+            "{name}: stopped by Ctrl-C at t = {} s of {} s; {kept}{plot_failed}{}",
             short(t),
-            short(args.t_end)
+            short(args.t_end),
+            also(&events_written)
         )));
     }
     if let Err(e) = result {
@@ -302,6 +320,11 @@ pub fn run(args: &Args) -> Result<(), Error> {
                 "\nhint: an expression of the model is undefined there (a division by zero, the \
                  square root of a negative number...), or the motion has become unbounded"
             }
+            IntegrateError::EventsStalled { .. } => {
+                "\nhint: the root changes sign again as soon as the integration restarts: its \
+                 law may switch back and forth there (a contact that chatters); the events file \
+                 lists the events"
+            }
             _ => "",
         };
         let plot_failed = match plotted {
@@ -313,10 +336,12 @@ pub fn run(args: &Args) -> Result<(), Error> {
             None => String::new(),
         };
         return Err(Error::Run(format!(
-            "{name}: the simulation stopped at t = {}: {e}\n{kept}{hint}{plot_failed}{non_finite}",
-            short(integrator.t())
+            "{name}: the simulation stopped at t = {}: {e}\n{kept}{hint}{plot_failed}{non_finite}{}",
+            short(integrator.t()),
+            also(&events_written)
         )));
     }
+    events_written?;
     // A run whose outputs are not all numbers has not given what was asked of it.
     if let Some(report) = non_finite {
         return Err(Error::Run(format!(
@@ -352,6 +377,73 @@ fn open_locked(out: &Path) -> Result<std::fs::File, Error> {
     }
     file.set_len(0).map_err(|e| Error::write(out, e))?;
     Ok(file)
+}
+
+/// The events file of the CSV file `csv`: `run.csv` → `run.events.csv`.
+pub fn events_path(csv: &Path) -> PathBuf {
+    csv.with_extension("events.csv")
+}
+
+/// The events file's text: a header `t,root,direction`, then one line per event, its time in
+/// shortest round-trip form, its root's name (quoted if it has a comma or a quote) and
+/// `rising` or `falling`.
+fn events_csv(root_names: &[String], events: &[Event]) -> String {
+    let mut text = String::from("t,root,direction\n");
+    for e in events {
+        let name = root_name(root_names, e.root);
+        let name = match name.contains([',', '"']) {
+            true => format!("\"{}\"", name.replace('"', "\"\"")),
+            false => name,
+        };
+        let direction = if e.rising { "rising" } else { "falling" };
+        text.push_str(&format!("{:e},{name},{direction}\n", e.t));
+    }
+    text
+}
+
+/// Writes the events file `path` ([`events_csv`]) whole ([`crate::files::write_whole`]).
+fn write_events(path: &Path, root_names: &[String], events: &[Event]) -> Result<(), Error> {
+    crate::files::write_whole(path, events_csv(root_names, events).as_bytes())
+        .map_err(|e| Error::write(path, e))
+}
+
+/// The name of root `i`, or `root <i>` if the model names fewer.
+fn root_name(root_names: &[String], i: usize) -> String {
+    root_names
+        .get(i)
+        .cloned()
+        .unwrap_or_else(|| format!("root {i}"))
+}
+
+/// The events per root, in the roots' order, those without any left out: `contact 2 (1
+/// rising, 1 falling)`, comma-separated; `none` if there are none.
+fn event_counts(root_names: &[String], events: &[Event]) -> String {
+    let roots = events.iter().map(|e| e.root + 1).max().unwrap_or(0);
+    let counts: Vec<String> = (0..roots.max(root_names.len()))
+        .filter_map(|i| {
+            let rising = events.iter().filter(|e| e.root == i && e.rising).count();
+            let falling = events.iter().filter(|e| e.root == i && !e.rising).count();
+            (rising + falling > 0).then(|| {
+                format!(
+                    "{} {} ({rising} rising, {falling} falling)",
+                    root_name(root_names, i),
+                    rising + falling
+                )
+            })
+        })
+        .collect();
+    match counts.is_empty() {
+        true => "none".into(),
+        false => counts.join(", "),
+    }
+}
+
+/// `\nalso: <error>` for an error beside the one reported.
+fn also(result: &Result<(), Error>) -> String {
+    match result {
+        Err(e) => format!("\nalso: {e}"),
+        Ok(()) => String::new(),
+    }
 }
 
 /// `--plot`: every output column of the CSV file `csv` over time, one panel each.
@@ -524,6 +616,15 @@ struct Summary<'a> {
     rows: usize,
     last_row: Option<f64>,
     out: &'a Path,
+    /// For a model with root functions: its events file and what it holds.
+    events: Option<EventLog<'a>>,
+}
+
+/// The events file of a run and its events per root ([`event_counts`]).
+struct EventLog<'a> {
+    path: &'a Path,
+    counts: String,
+    total: usize,
 }
 
 impl Summary<'_> {
@@ -542,9 +643,13 @@ impl Summary<'_> {
             self.unknowns,
             self.solver
         );
+        let events = match &self.events {
+            Some(_) => format!(", events {} ({} restarts)", s.events, s.restarts),
+            None => String::new(),
+        };
         crate::say!(
             "  steps {} ({} rejected), residual evaluations {}, Jacobian evaluations {}, \
-             factorisations {}",
+             factorisations {}{events}",
             s.steps,
             s.rejected_steps,
             s.residual_evaluations,
@@ -571,12 +676,25 @@ impl Summary<'_> {
             ),
             None => crate::say!("  output: {} (no rows)", self.out.display()),
         }
+        if let Some(log) = &self.events {
+            crate::say!(
+                "  events: {} ({}: {})",
+                log.path.display(),
+                plural(log.total, "event"),
+                log.counts
+            );
+        }
     }
 }
 
 /// `n rows`, singular for one.
 fn rows(n: usize) -> String {
-    format!("{n} row{}", if n == 1 { "" } else { "s" })
+    plural(n, "row")
+}
+
+/// `n <noun>s`, singular for one.
+fn plural(n: usize, noun: &str) -> String {
+    format!("{n} {noun}{}", if n == 1 { "" } else { "s" })
 }
 
 /// A number to 6 significant digits, trailing zeros dropped (`0.4956`, `1.5e-7`).
@@ -629,6 +747,52 @@ mod tests {
         assert!(err.contains("give --large-output"), "{err}");
         assert_eq!(output_rows(1.0, Some(0.25)), Ok(5));
         assert_eq!(output_rows(2.0, None), Ok(1001));
+    }
+
+    /// The events file beside the CSV, one line per event in the run's order, names quoted
+    /// where CSV needs it; the summary's counts per root.
+    #[test]
+    fn events_are_logged_beside_the_csv_and_counted_per_root() {
+        assert_eq!(
+            events_path(Path::new("out/run.csv")),
+            Path::new("out/run.events.csv")
+        );
+        let names = ["contact".to_string(), "stop, upper".to_string()];
+        let event = |t, root, rising| Event { t, root, rising };
+        let events = [
+            event(0.45152364101071446, 0, false),
+            event(0.4546696630790954, 0, true),
+            event(1.5, 1, true),
+            event(2.0, 2, false),
+        ];
+        assert_eq!(
+            events_csv(&names, &events),
+            "t,root,direction\n4.5152364101071446e-1,contact,falling\n\
+             4.546696630790954e-1,contact,rising\n1.5e0,\"stop, upper\",rising\n\
+             2e0,root 2,falling\n"
+        );
+        assert_eq!(events_csv(&names, &[]), "t,root,direction\n");
+        // Written whole beside the CSV, nothing else left in the directory.
+        let dir = std::env::temp_dir().join(format!("mbd-events-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = events_path(&dir.join("run.csv"));
+        write_events(&path, &names, &events[..2]).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            "t,root,direction\n4.5152364101071446e-1,contact,falling\n\
+             4.546696630790954e-1,contact,rising\n"
+        );
+        let entries: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+        assert_eq!(entries.len(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(
+            event_counts(&names, &events),
+            "contact 2 (1 rising, 1 falling), stop, upper 1 (1 rising, 0 falling), root 2 1 \
+             (0 rising, 1 falling)"
+        );
+        assert_eq!(event_counts(&names, &[]), "none");
+        assert_eq!(plural(1, "event"), "1 event");
+        assert_eq!(plural(0, "event"), "0 events");
     }
 
     #[test]
