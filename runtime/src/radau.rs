@@ -198,6 +198,8 @@ pub(crate) struct Radau<M: Model> {
     /// A Jacobian is in hand / it was evaluated at the current `(tₙ, yₙ)`.
     have_jacobian: bool,
     jacobian_fresh: bool,
+    /// Where the Jacobian in hand was evaluated (the middle of the step it was for, or `tₙ`).
+    jacobian_time: f64,
     /// The step size `E₁`, `E₂` are factorised for (NaN: none).
     factored_h: f64,
     /// The round-off of each unknown's Newton correction at the last
@@ -295,6 +297,7 @@ impl<M: Model> Radau<M> {
             e2_im: vec![0.0; nnz],
             have_jacobian: false,
             jacobian_fresh: false,
+            jacobian_time: t0,
             factored_h: f64::NAN,
             round_off: RoundOff::new(n),
             t0,
@@ -416,7 +419,9 @@ impl<M: Model> Radau<M> {
             &mut self.stage_y,
             &mut self.stage_yp,
         );
-        if self.jacobian_at(self.tn + 0.5 * self.h, false).is_err() {
+        self.jacobian_time = self.tn + 0.5 * self.h;
+        if self.jacobian_at(self.jacobian_time, false).is_err() {
+            self.jacobian_time = self.tn;
             self.jacobian_at(self.tn, true).map_err(|k| {
                 let pattern = self.model.pattern();
                 let col = pattern.col_ptr().partition_point(|&p| p <= k) - 1;
@@ -583,6 +588,37 @@ impl<M: Model> Radau<M> {
         Ok(self.tn)
     }
 
+    /// Restarts at `t` from `(y, y')` (an event, where the model's equations may switch), as
+    /// a fresh start there: no starting values extrapolated from the old collocation
+    /// polynomial (`cᵢ h y'` instead), the Jacobian stale, RADAU5's first-step rules (no
+    /// predictive controller, the error estimate's refinement, a tenfold cut on rejection),
+    /// and the step from [`drive::restart_step`]. No consistency check: the interpolated `y'`
+    /// need not satisfy switched equations; it only starts Newton and the error estimate.
+    pub(crate) fn restart(&mut self, t: f64, y: &[f64], yp: &[f64]) {
+        self.tn = t;
+        self.t0 = t;
+        self.y.copy_from_slice(y);
+        self.yp.copy_from_slice(yp);
+        self.update_weights();
+        self.h = drive::restart_step(
+            self.h_used,
+            &self.options,
+            t,
+            yp,
+            &self.weights.ewt,
+            &self.differential,
+        );
+        self.first = true;
+        self.reject = false;
+        self.have_jacobian = false;
+        self.jacobian_fresh = false;
+        self.factored_h = f64::NAN;
+        self.faccon = 1.0;
+        self.theta = 1.0;
+        self.err_accepted = 1e-2;
+        self.stats.restarts += 1;
+    }
+
     fn h_floor(&self) -> f64 {
         drive::h_floor(&self.options, self.tn)
     }
@@ -637,9 +673,7 @@ impl<M: Model> Radau<M> {
                         Failure::Slow(factor) => factor,
                         _ => 0.5,
                     };
-                    if !self.jacobian_fresh {
-                        self.have_jacobian = false;
-                    }
+                    self.keep_jacobian_after_failure();
                     continue;
                 }
             };
@@ -687,9 +721,23 @@ impl<M: Model> Radau<M> {
             }
             self.h = if self.first { 0.1 * self.h } else { h_new };
             self.reject = true;
-            if !self.jacobian_fresh {
-                self.have_jacobian = false;
-            }
+            self.keep_jacobian_after_failure();
+        }
+    }
+
+    /// After a failed attempt, with `h` cut for the next: the Jacobian is re-evaluated unless
+    /// it was evaluated for this step (RADAU5 keeps a fresh one) and within the shorter step.
+    ///
+    /// Why the second condition: the Jacobian is evaluated in the middle of the attempted
+    /// step, and a step that reached into a stiff contact took it there, with the contact's
+    /// stiffness. Kept for the shorter steps that stop before the contact, its error
+    /// `ΔJ = ∂F/∂x` of the contact (ω_c²) is not small in `E⁻¹ ΔJ` (of order ω_c² h/γ, the
+    /// velocity's correction per unit position error), and Newton fails at every cut down to
+    /// the limit of failures (measured: a mass grazing a contact of ω_c = 10⁴ rad/s, Radau IIA
+    /// at rtol 1e-8, ten failures from h = 4.9e-3 to 2.3e-5 before the contact).
+    fn keep_jacobian_after_failure(&mut self) {
+        if !self.jacobian_fresh || self.jacobian_time > self.tn + self.h {
+            self.have_jacobian = false;
         }
     }
 
@@ -717,7 +765,7 @@ impl<M: Model> Radau<M> {
     /// Newton's starting increments: the last step's collocation polynomial extrapolated to
     /// the new stages, or `cᵢ h y'` before there is one.
     fn starting_values(&mut self) {
-        if self.stats.steps == 0 {
+        if self.first {
             for (i, zi) in self.z.iter_mut().enumerate() {
                 let ch = self.tab.c[i] * self.h;
                 for (z, yp) in zi.iter_mut().zip(&self.yp) {
@@ -930,7 +978,8 @@ impl<M: Model> Radau<M> {
     }
 
     /// The solution at `t` within the last step `[tₙ − h, tₙ]`, from the collocation
-    /// polynomial through `yₙ₋₁` and the three stages; before the first step, only at `t₀`.
+    /// polynomial through `yₙ₋₁` and the three stages; before the first step, only at `t₀`,
+    /// and after a restart, only at its time.
     pub(crate) fn interpolate(
         &self,
         t: f64,
@@ -938,12 +987,9 @@ impl<M: Model> Radau<M> {
         yp: &mut [f64],
     ) -> Result<(), IntegrateError> {
         drive::check_buffers(self.n, y, yp)?;
-        if self.stats.steps == 0 {
+        if self.first {
             if t != self.t0 {
-                return Err(IntegrateError::InvalidInput(format!(
-                    "no step taken yet: can only give the solution at t0 = {}",
-                    self.t0
-                )));
+                return Err(drive::only_at(t, self.t0, self.stats.steps));
             }
             y.copy_from_slice(&self.y);
             yp.copy_from_slice(&self.yp);
@@ -968,6 +1014,13 @@ impl<M: Model> Stepping for Radau<M> {
     fn h_used(&self) -> f64 {
         self.h_used
     }
+    fn interval_start(&self) -> f64 {
+        if self.first {
+            self.tn
+        } else {
+            self.tn - self.h_used
+        }
+    }
     fn h_next(&self) -> f64 {
         self.h
     }
@@ -977,9 +1030,6 @@ impl<M: Model> Stepping for Radau<M> {
     fn started(&self) -> bool {
         self.started
     }
-    fn steps(&self) -> usize {
-        self.stats.steps
-    }
     fn options(&self) -> &Options {
         &self.options
     }
@@ -988,6 +1038,12 @@ impl<M: Model> Stepping for Radau<M> {
     }
     fn step(&mut self, tout: f64) -> Result<f64, IntegrateError> {
         Radau::step(self, tout)
+    }
+    fn restart(&mut self, t: f64, y: &[f64], yp: &[f64]) {
+        Radau::restart(self, t, y, yp);
+    }
+    fn stats_mut(&mut self) -> &mut Statistics {
+        &mut self.stats
     }
     fn interpolate(&self, t: f64, y: &mut [f64], yp: &mut [f64]) -> Result<(), IntegrateError> {
         Radau::interpolate(self, t, y, yp)
