@@ -53,4 +53,19 @@ impl<S: Sink> Sink for Watched<S> {
     fn stop_requested(&mut self) -> bool {
         requested() || self.0.stop_requested()
     }
+    fn event(
+        &mut self,
+        event: &mbd_runtime::Event,
+        y: &[f64],
+        yp: &[f64],
+        outputs: &[f64],
+    ) -> std::io::Result<()> {
+        self.0.event(event, y, yp, outputs)
+    }
+    fn observes_steps(&self) -> bool {
+        self.0.observes_steps()
+    }
+    fn accepted(&mut self, t: f64, y: &[f64], yp: &[f64], outputs: &[f64]) -> std::io::Result<()> {
+        self.0.accepted(t, y, yp, outputs)
+    }
 }

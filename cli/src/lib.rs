@@ -8,6 +8,7 @@
 //! (`interrupt`), and why a command failed (`error`).
 
 pub mod coefficients;
+pub mod contacts;
 pub mod error;
 pub mod files;
 pub mod flags;

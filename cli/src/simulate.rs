@@ -20,6 +20,7 @@ use crate::error::Error;
 use crate::flags::{check_rtol, parse_assignment, parse_costs, parse_range};
 use crate::integration::{Choices, Frame, Lu, MethodArg, Plan, Traits, co_rotating};
 use crate::models::load;
+use crate::contacts::{self, ContactLog};
 use crate::plot;
 use mbd_runtime::contract::rules::shown;
 
@@ -226,7 +227,11 @@ pub fn run(args: &Args) -> Result<(), Error> {
         })
         .map_err(|e| Error::Run(format!("{name}: cannot start the run: {e}")))?;
     let file = open_locked(&out)?;
-    let mut sink = Tracked::new(CsvSink::new(BufWriter::new(file)));
+    let description = integrator.model().description().cloned();
+    let mut sink = ContactLog::new(
+        Tracked::new(CsvSink::new(BufWriter::new(file))),
+        description.as_ref(),
+    );
     let bar = progress_bar();
     let mut last_position = u64::MAX;
     let mut on_progress = |p: Progress| {
@@ -246,9 +251,15 @@ pub fn run(args: &Args) -> Result<(), Error> {
     let root_names = integrator.model().root_names();
     let events_file = events_path(&out);
     let events_written = match has_roots {
-        true => write_events(&events_file, &root_names, integrator.events()),
+        true => crate::files::write_whole(
+            &events_file,
+            contacts::events_csv(&sink, &root_names).as_bytes(),
+        )
+        .map_err(|e| Error::write(&events_file, e)),
         false => Ok(()),
     };
+    let contact_summary = contacts::summary(sink.contacts(), integrator.t());
+    let sink = sink.inner;
     let (rows_written, last_row, non_finite) = (sink.rows, sink.last_t, sink.non_finite_report());
     // Flushed and closed (which releases the lock) before the figure reads it back.
     sink.inner
@@ -276,6 +287,9 @@ pub fn run(args: &Args) -> Result<(), Error> {
         }),
     };
     summary.print();
+    if let Some(contacts) = contact_summary {
+        crate::say!("contacts of the touchdown bearings:\n{contacts}");
+    }
     // A failed run's rows are drawn too: they show how it went wrong.
     let plotted = match &args.plot {
         Some(svg) if rows_written > 0 => draw_outputs(&out, svg, &name),
@@ -382,29 +396,6 @@ fn open_locked(out: &Path) -> Result<std::fs::File, Error> {
 /// The events file of the CSV file `csv`: `run.csv` → `run.events.csv`.
 pub fn events_path(csv: &Path) -> PathBuf {
     csv.with_extension("events.csv")
-}
-
-/// The events file's text: a header `t,root,direction`, then one line per event, its time in
-/// shortest round-trip form, its root's name (quoted if it has a comma or a quote) and
-/// `rising` or `falling`.
-fn events_csv(root_names: &[String], events: &[Event]) -> String {
-    let mut text = String::from("t,root,direction\n");
-    for e in events {
-        let name = root_name(root_names, e.root);
-        let name = match name.contains([',', '"']) {
-            true => format!("\"{}\"", name.replace('"', "\"\"")),
-            false => name,
-        };
-        let direction = if e.rising { "rising" } else { "falling" };
-        text.push_str(&format!("{:e},{name},{direction}\n", e.t));
-    }
-    text
-}
-
-/// Writes the events file `path` ([`events_csv`]) whole ([`crate::files::write_whole`]).
-fn write_events(path: &Path, root_names: &[String], events: &[Event]) -> Result<(), Error> {
-    crate::files::write_whole(path, events_csv(root_names, events).as_bytes())
-        .map_err(|e| Error::write(path, e))
 }
 
 /// The name of root `i`, or `root <i>` if the model names fewer.
@@ -749,8 +740,7 @@ mod tests {
         assert_eq!(output_rows(2.0, None), Ok(1001));
     }
 
-    /// The events file beside the CSV, one line per event in the run's order, names quoted
-    /// where CSV needs it; the summary's counts per root.
+    /// The events file beside the CSV; the summary's counts per root.
     #[test]
     fn events_are_logged_beside_the_csv_and_counted_per_root() {
         assert_eq!(
@@ -765,26 +755,6 @@ mod tests {
             event(1.5, 1, true),
             event(2.0, 2, false),
         ];
-        assert_eq!(
-            events_csv(&names, &events),
-            "t,root,direction\n4.5152364101071446e-1,contact,falling\n\
-             4.546696630790954e-1,contact,rising\n1.5e0,\"stop, upper\",rising\n\
-             2e0,root 2,falling\n"
-        );
-        assert_eq!(events_csv(&names, &[]), "t,root,direction\n");
-        // Written whole beside the CSV, nothing else left in the directory.
-        let dir = std::env::temp_dir().join(format!("mbd-events-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = events_path(&dir.join("run.csv"));
-        write_events(&path, &names, &events[..2]).unwrap();
-        assert_eq!(
-            std::fs::read_to_string(&path).unwrap(),
-            "t,root,direction\n4.5152364101071446e-1,contact,falling\n\
-             4.546696630790954e-1,contact,rising\n"
-        );
-        let entries: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
-        assert_eq!(entries.len(), 1);
-        std::fs::remove_dir_all(&dir).unwrap();
         assert_eq!(
             event_counts(&names, &events),
             "contact 2 (1 rising, 1 falling), stop, upper 1 (1 rising, 0 falling), root 2 1 \

@@ -93,6 +93,10 @@ pub(crate) struct Bdf<M: Model> {
     started: bool,
     /// Accepted steps since the start or the last restart (IDA's `nst`).
     nst: usize,
+    /// After a restart and until the next step: the interpolant of the step that found the
+    /// event, over that step's start to the restart (its divided differences, ψ, order and
+    /// end), so that the solution there stays known.
+    kept: Option<Kept>,
     run_steps: usize,
     stats: Statistics,
 }
@@ -182,6 +186,7 @@ impl<M: Model> Bdf<M> {
             err_km1: 0.0,
             started: false,
             nst: 0,
+            kept: None,
             run_steps: 0,
             options,
             bdf,
@@ -410,6 +415,15 @@ impl<M: Model> Bdf<M> {
     /// need not satisfy switched equations, and the corrector makes it), its size from
     /// [`drive::restart_step`], and the iteration matrix is re-evaluated on it.
     pub(crate) fn restart(&mut self, t: f64, y: &[f64], yp: &[f64]) {
+        let kord = self.kused.max(1);
+        self.kept = (self.nst > 0).then(|| Kept {
+            phi: self.phi[..=kord].to_vec(),
+            psi: self.psi,
+            kord,
+            tn: self.tn,
+            start: self.tn - self.hused,
+            end: t,
+        });
         self.tn = t;
         self.t0 = t;
         self.phi[0].copy_from_slice(y);
@@ -967,6 +981,13 @@ impl<M: Model> Bdf<M> {
         let n = self.n;
         drive::check_buffers(n, y, yp)?;
         if self.nst == 0 {
+            if let Some(kept) = &self.kept
+                && t != self.t0
+            {
+                drive::check_in_step(t, kept.start, kept.end, kept.end - kept.start)?;
+                newton_divided((&kept.phi, &kept.psi, kept.kord, kept.tn), t, y, yp);
+                return Ok(());
+            }
             if t != self.t0 {
                 return Err(drive::only_at(t, self.t0, self.stats.steps));
             }
@@ -983,23 +1004,53 @@ impl<M: Model> Bdf<M> {
             return Ok(());
         }
         drive::check_in_step(t, self.tn - self.hused, self.tn, self.hh)?;
-        let kord = self.kused.max(1);
-        let delt = t - self.tn;
-        let mut c = 1.0;
-        let mut d = 0.0;
-        let mut gam = delt / self.psi[0];
-        y.copy_from_slice(&self.phi[0]);
-        yp.fill(0.0);
-        for j in 1..=kord {
-            d = d * gam + c / self.psi[j - 1];
-            c *= gam;
-            gam = (delt + self.psi[j - 1]) / self.psi[j];
-            for i in 0..n {
-                y[i] += c * self.phi[j][i];
-                yp[i] += d * self.phi[j][i];
-            }
-        }
+        newton_divided(
+            (&self.phi, &self.psi, self.kused.max(1), self.tn),
+            t,
+            y,
+            yp,
+        );
         Ok(())
+    }
+}
+
+/// The interpolant of a step that found an event, kept after the restart there
+/// ([`Bdf::restart`]).
+#[derive(Clone, Debug)]
+struct Kept {
+    phi: Vec<Vec<f64>>,
+    psi: [f64; MAX_ORDER + 1],
+    kord: usize,
+    /// The step's end, which the differences are taken from.
+    tn: f64,
+    /// Where it is valid: the step's start to the restart.
+    start: f64,
+    end: f64,
+}
+
+/// The BDF interpolant (IDA's `IDAGetSolution`) of the modified divided differences `phi`
+/// with spacings `psi` and order `kord` of the step ending at `tn`, at `t`.
+fn newton_divided(
+    (phi, psi, kord, tn): (&[Vec<f64>], &[f64], usize, f64),
+    t: f64,
+    y: &mut [f64],
+    yp: &mut [f64],
+) {
+    let n = y.len();
+    let delt = t - tn;
+    let mut c = 1.0;
+    let mut d = 0.0;
+    let mut gam = delt / psi[0];
+    y.copy_from_slice(&phi[0]);
+    yp.fill(0.0);
+    for j in 1..=kord {
+        d = d * gam + c / psi[j - 1];
+        c *= gam;
+        gam = (delt + psi[j - 1]) / psi[j];
+        for i in 0..n {
+            y[i] += c * phi[j][i];
+            yp[i] += d * phi[j][i];
+        }
     }
 }
 
@@ -1012,7 +1063,7 @@ impl<M: Model> Stepping for Bdf<M> {
     }
     fn interval_start(&self) -> f64 {
         if self.nst == 0 {
-            self.tn
+            self.kept.as_ref().map_or(self.tn, |k| k.start)
         } else {
             self.tn - self.hused
         }

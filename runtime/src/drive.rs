@@ -340,8 +340,8 @@ pub(crate) fn check_buffers(n: usize, y: &[f64], yp: &[f64]) -> Result<(), Integ
 }
 
 /// The error of an interpolation at `t` before the first step (from `t₀ = at`) or right after
-/// a restart at `at` (`steps` accepted steps before it), where the solution is known at `at`
-/// alone.
+/// a restart at `at` with nothing kept of the step before (`steps` accepted steps before it),
+/// where the solution is known at `at` alone.
 pub(crate) fn only_at(t: f64, at: f64, steps: usize) -> IntegrateError {
     IntegrateError::InvalidInput(if steps == 0 {
         format!("no step taken yet: can only give the solution at t0 = {at}")
@@ -399,8 +399,9 @@ pub(crate) trait Stepping {
     fn tn(&self) -> f64;
     /// The last accepted step size (0 before the first step).
     fn h_used(&self) -> f64;
-    /// Where the interpolant begins: the last step's start, or `tn` before the first step and
-    /// right after a restart (when it is the point `tn` alone).
+    /// Where the interpolant begins: the last step's start, or `tn` before the first step, or
+    /// right after a restart the start of the step that found the event (whose interpolant
+    /// stays valid up to the restart).
     fn interval_start(&self) -> f64;
     /// The step size planned next.
     fn h_next(&self) -> f64;

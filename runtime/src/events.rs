@@ -1,8 +1,16 @@
 //! Events: where a model's root function ([`crate::Model::roots`]) changes sign, located on the
 //! integrator's dense output, and the integration restarted there.
 //!
-//! After each accepted step [t_a, t_b] the roots are sampled on the interpolant at
-//! [`SAMPLES`] evenly spaced times past t_a (the last is t_b). A root that changes sign
+//! After each accepted step [t_a, t_b] the roots are evaluated at t_b. A step whose every root
+//! keeps its sign and stays farther from zero at both ends than [`REACH`] times its change
+//! over this step and over the one before is done: for such a root to reach zero inside the
+//! step its change there would have to exceed 16 times its change across the step and its
+//! neighbour, a variation that the step's error control, which holds the unknowns the root is
+//! made of, does not let one step take unresolved. (A step just after the start or a restart
+//! has no neighbour and is always sampled.) This keeps the scan to one evaluation per step
+//! while no root is near zero (the pump on a fixed deck, its touchdown bearings clear). Any
+//! other step is sampled on the interpolant at [`SAMPLES`] evenly spaced times past t_a (the
+//! last is t_b). A root that changes sign
 //! between two samples is located between them by the Illinois variant of regula falsi on
 //! the interpolant, to within `tolerance` in time (the event's time lies in the bracket
 //! reported). A root whose samples keep their sign but come nearest zero at an interior
@@ -41,8 +49,13 @@
 
 use crate::IntegrateError;
 
-/// The samples of the roots in each step.
+/// The samples of the roots in a step that is sampled inside.
 pub const SAMPLES: usize = 4;
+
+/// How far from zero a root must stay at both ends of a step, in multiples of its change over
+/// that step and over the step before, for the step not to be sampled inside (see the module
+/// docs).
+pub const REACH: f64 = 16.0;
 
 /// Restarts in a row, each within [`STALL_WIDTH`] event tolerances of the one before, after
 /// which the run stops ([`IntegrateError::EventsStalled`]).
@@ -72,6 +85,8 @@ pub(crate) struct Roots {
     g: Vec<f64>,
     /// The events so far, in time order.
     pub(crate) events: Vec<Event>,
+    /// Each root's change over the last step (∞ at the start and after a restart).
+    change: Vec<f64>,
     /// The last restart's time (−∞ before one).
     last_restart: f64,
     /// Restarts in a row within [`STALL_WIDTH`] tolerances of the one before.
@@ -90,6 +105,7 @@ impl Roots {
         }
         Ok(Roots {
             t,
+            change: vec![f64::INFINITY; g.len()],
             g,
             events: Vec::new(),
             last_restart: f64::NEG_INFINITY,
@@ -111,19 +127,31 @@ impl Roots {
             return Ok(None);
         }
         let a = self.t;
+        let mut end = vec![0.0; n];
+        eval(b, &mut end)?;
+        let far = |(&ga, (&gb, &before)): (&f64, (&f64, &f64))| {
+            let reach = REACH * (gb - ga).abs().max(before);
+            (ga < 0.0) == (gb < 0.0) && ga.abs() > reach && gb.abs() > reach
+        };
+        if self.g.iter().zip(end.iter().zip(&self.change)).all(far) {
+            for ((change, &ga), &gb) in self.change.iter_mut().zip(&self.g).zip(&end) {
+                *change = (gb - ga).abs();
+            }
+            self.t = b;
+            self.g = end;
+            return Ok(None);
+        }
         let mut times = vec![a];
         let mut values = vec![self.g.clone()];
-        for k in 1..=SAMPLES {
-            let t = if k == SAMPLES {
-                b
-            } else {
-                a + (b - a) * k as f64 / SAMPLES as f64
-            };
+        for k in 1..SAMPLES {
+            let t = a + (b - a) * k as f64 / SAMPLES as f64;
             let mut g = vec![0.0; n];
             eval(t, &mut g)?;
             times.push(t);
             values.push(g);
         }
+        times.push(b);
+        values.push(end);
         let mut found = Vec::new();
         let series = (0..n).map(|i| (i, values.iter().map(|g| g[i]).collect::<Vec<f64>>()));
         for (i, samples) in series {
@@ -167,6 +195,10 @@ impl Roots {
         let by_time = |x: &Event, y: &Event| x.t.total_cmp(&y.t).then(x.root.cmp(&y.root));
         found.sort_by(by_time);
         let Some(first) = found.first() else {
+            let (ga, gb) = (&values[0], values.last().unwrap_or(&values[0]));
+            for (i, change) in self.change.iter_mut().enumerate() {
+                *change = (gb[i] - ga[i]).abs();
+            }
             self.t = b;
             self.g = values.pop().unwrap_or_default();
             return Ok(None);
@@ -202,6 +234,8 @@ impl Roots {
         self.events.extend(found);
         self.t = restart;
         self.g = g;
+        // The equations switched: the next step has no neighbour to be judged by.
+        self.change.fill(f64::INFINITY);
         Ok(Some(restart))
     }
 

@@ -199,7 +199,7 @@ impl<M: Model> Integrator<M> {
     /// call). Returns the time reached. Does not step past `Options::t_stop`. The step is
     /// scanned for events ([`Integrator::events`]) as a run's are, and if it had some the
     /// integrator restarts at the first ([`crate::events`]): the time reached is then that
-    /// event's, where the solution is known alone until the next step.
+    /// event's, and until the next step the solution is known on the step up to it.
     pub fn step(&mut self, tout: f64) -> Result<f64, IntegrateError> {
         on!(&mut self.engine, e => {
             drive::scan_events(&mut **e)?;
@@ -211,8 +211,8 @@ impl<M: Model> Integrator<M> {
 
     /// The interpolated solution at `t`, which must lie within the last step
     /// `[t − h_used, t]` (with a little round-off slack); before the first step, only at `t₀`,
-    /// and after a restart at an event (until the next step), only at the event's time
-    /// [`Integrator::t`].
+    /// and after a restart at an event (until the next step), on the step that found it, from
+    /// its start up to the event's time [`Integrator::t`].
     pub fn interpolate(&self, t: f64, y: &mut [f64], yp: &mut [f64]) -> Result<(), IntegrateError> {
         on!(&self.engine, e => e.interpolate(t, y, yp))
     }

@@ -215,6 +215,10 @@ pub(crate) struct Radau<M: Model> {
     /// `yₙ₋₁` and the last accepted step's increments (the collocation polynomial).
     y_prev: Vec<f64>,
     z_prev: [Vec<f64>; 3],
+    /// After a restart and until the next step: where the collocation polynomial of the step
+    /// that found the event (still `y_prev`, `z_prev`, `h_used`) is kept valid, its start to
+    /// the restart.
+    kept: Option<(f64, f64)>,
     /// The current attempt's increments, Newton corrections, stage residuals.
     z: [Vec<f64>; 3],
     dz: [Vec<f64>; 3],
@@ -308,6 +312,7 @@ impl<M: Model> Radau<M> {
             h_used: 0.0,
             y_prev: vec(),
             z_prev: [vec(), vec(), vec()],
+            kept: None,
             z: [vec(), vec(), vec()],
             dz: [vec(), vec(), vec()],
             g: [vec(), vec(), vec()],
@@ -595,6 +600,7 @@ impl<M: Model> Radau<M> {
     /// and the step from [`drive::restart_step`]. No consistency check: the interpolated `y'`
     /// need not satisfy switched equations; it only starts Newton and the error estimate.
     pub(crate) fn restart(&mut self, t: f64, y: &[f64], yp: &[f64]) {
+        self.kept = (!self.first).then_some((self.tn - self.h_used, t));
         self.tn = t;
         self.t0 = t;
         self.y.copy_from_slice(y);
@@ -988,6 +994,18 @@ impl<M: Model> Radau<M> {
     ) -> Result<(), IntegrateError> {
         drive::check_buffers(self.n, y, yp)?;
         if self.first {
+            if let Some((start, end)) = self.kept
+                && t != self.t0
+            {
+                drive::check_in_step(t, start, end, end - start)?;
+                on_polynomial(
+                    self.tab.lagrange((t - start) / self.h_used),
+                    (&self.y_prev, &self.z_prev, self.h_used),
+                    y,
+                    yp,
+                );
+                return Ok(());
+            }
             if t != self.t0 {
                 return Err(drive::only_at(t, self.t0, self.stats.steps));
             }
@@ -1016,7 +1034,7 @@ impl<M: Model> Stepping for Radau<M> {
     }
     fn interval_start(&self) -> f64 {
         if self.first {
-            self.tn
+            self.kept.map_or(self.tn, |(start, _)| start)
         } else {
             self.tn - self.h_used
         }

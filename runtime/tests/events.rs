@@ -402,7 +402,7 @@ impl std::fmt::Debug for Log {
 
 /// Stepping by hand and `advance_to` restart at events as a run does (the same events to
 /// within the runs' difference of steps), `t_stop` holds, and after a restart the solution
-/// is known at the restart alone until the next step.
+/// is known on the step that crossed, up to the restart, until the next step.
 #[test]
 fn steps_and_advance_to_restart_at_events_too() {
     let (expected, _, _) = drop_expected();
@@ -417,8 +417,10 @@ fn steps_and_advance_to_restart_at_events_too() {
         };
         let mut by_steps = new(None);
         let mut checked = false;
+        let mut previous = 0.0;
         while by_steps.step(2.0).expect("step") < 2.0 {
             let t = by_steps.t();
+            let before = std::mem::replace(&mut previous, t);
             if !checked && by_steps.events().len() == 1 {
                 assert_eq!(t, by_steps.events()[0].t, "restarted at the onset");
                 let (mut y, mut yp) = ([0.0; 2], [0.0; 2]);
@@ -426,8 +428,14 @@ fn steps_and_advance_to_restart_at_events_too() {
                     .interpolate(t, &mut y, &mut yp)
                     .expect("at the restart");
                 assert!(y[0] <= 0.0 && yp[0] < 0.0, "{y:?} {yp:?}");
-                let err = by_steps.interpolate(t - 1e-6, &mut y, &mut yp).unwrap_err();
-                assert!(err.to_string().contains("restarted"), "{err}");
+                // The step that crossed keeps its interpolant up to the restart: still
+                // clear of the contact (x > 0) inside it, unknown before its start.
+                by_steps
+                    .interpolate(0.5 * (before + t), &mut y, &mut yp)
+                    .expect("inside the step that crossed");
+                assert!(y[0] > 0.0 && yp[0] < 0.0, "{y:?} {yp:?}");
+                let err = by_steps.interpolate(before - 1e-9, &mut y, &mut yp).unwrap_err();
+                assert!(err.to_string().contains("outside the last step"), "{err}");
                 checked = true;
             }
         }

@@ -23,6 +23,7 @@ use mbd_runtime::{
 use crate::error::Error;
 pub use crate::integration::{Frame, Lu, MethodArg};
 use crate::integration::{ROTOR_RADAU, co_rotating};
+use crate::contacts::ContactLog;
 use crate::interrupt::{self, Watched};
 use crate::plot::{self, Layout, Table};
 
@@ -158,6 +159,10 @@ pub struct CaseResult {
     pub t: f64,
     /// The run's error, if it stopped early (its rows up to then are in the CSV).
     pub error: Option<String>,
+    /// The touchdown bearings' contacts, in order of onset.
+    pub contacts: Vec<crate::contacts::Contact>,
+    /// Its event log, beside the CSV (`pump_<case>.events.csv`).
+    pub events: PathBuf,
 }
 
 impl CaseResult {
@@ -302,7 +307,11 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     let csv = settings.out.join(format!("pump_{}.csv", case.name));
     // The rows go to memory (a few MB) and the file is written whole when the run ends,
     // however it ends: a reader never sees half a row, a failed write leaves no half file.
-    let mut sink = Watched(CsvSink::new(Vec::new()));
+    let description = m.description().cloned();
+    let mut sink = Watched(ContactLog::new(
+        CsvSink::new(Vec::new()),
+        description.as_ref(),
+    ));
     crate::models::write_units(&*m, &csv)?;
     let options = options(settings, &*m);
     let start = Instant::now();
@@ -314,16 +323,14 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
         .err()
         .map(|e| e.to_string());
     let wall = start.elapsed().as_secs_f64();
-    crate::files::write_whole(&csv, &sink.0.into_inner())
+    let events = crate::simulate::events_path(&csv);
+    let log = crate::contacts::events_csv(&sink.0, &integrator.model().root_names());
+    crate::files::write_whole(&events, log.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", events.display()))?;
+    let contacts = sink.0.contacts().to_vec();
+    crate::files::write_whole(&csv, &sink.0.inner.into_inner())
         .map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
     let table = Table::read(&csv)?;
-    // The integrator's own words are kept whatever the note's lookups give.
-    let error = error.map(
-        |e| match bearing_clearances().and_then(|c| past_touchdown(&table, c)) {
-            Ok(Some(why)) => format!("{e}; {why}"),
-            _ => e,
-        },
-    );
     let t = table.column("t")?;
     let mut max_gap = [0.0; 5];
     let mut settled_gap = [0.0; 5];
@@ -352,34 +359,9 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
         wall,
         t: integrator.t(),
         error,
+        contacts,
+        events,
     })
-}
-
-/// Where the rotor first went past the touchdown clearance of a bearing (`clearances` per
-/// axis of [`AXES`]), said for a run that stopped: beyond it the pump would ride on its
-/// touchdown bearings, which the model does not have, and the magnets' force grows without
-/// bound toward their air gap, which stops the integrator whatever its Jacobian. "By" the
-/// output time: the gaps are sampled at the output rows.
-fn past_touchdown(table: &Table, clearances: [f64; 5]) -> Result<Option<String>, String> {
-    let t = table.column("t")?;
-    let mut first: Option<(f64, &str, f64, f64)> = None;
-    for (axis, clearance) in AXES.iter().zip(clearances) {
-        let gap = table.column(axis)?;
-        if let Some(k) = gap.iter().position(|g| g.abs() > clearance)
-            && first.is_none_or(|(t0, ..)| t[k] < t0)
-        {
-            first = Some((t[k], axis, gap[k], clearance));
-        }
-    }
-    Ok(first.map(|(t, axis, gap, clearance)| {
-        format!(
-            "the rotor had gone past the {:.0} um touchdown clearance at {axis} by t = {t:.3} s \
-             (gap {:.1} um), and the model has no touchdown bearings: the magnets' force is \
-             singular at their air gap",
-            clearance * 1e6,
-            gap * 1e6
-        )
-    }))
 }
 
 /// Runs the cases in parallel, draws one figure per bearing axis comparing them (Fig. 12),
@@ -510,6 +492,17 @@ pub fn table(report: &Report) -> String {
                 .as_ref()
                 .map(|e| format!("  STOPPED: {e}"))
                 .unwrap_or_default()
+        ));
+    }
+    for c in &report.cases {
+        let contacts = crate::contacts::summary(&c.contacts, c.t);
+        s.push_str(&format!(
+            "{:<12} touchdown bearings: {}\n",
+            c.case.name,
+            match contacts {
+                Some(text) => format!("\n  {}\n  events: {}", text.replace('\n', "\n  "), c.events.display()),
+                None => "no contact".to_string(),
+            }
         ));
     }
     let simulated = report.simulated();
