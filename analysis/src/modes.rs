@@ -354,9 +354,9 @@ fn unknown_parts(d: &Description, spins: &[[f64; 3]]) -> Vec<Option<Part>> {
             } else {
                 Part::Structure
             }),
-            UnknownOf::BearingState { .. } | UnknownOf::BearingControl { .. } => {
-                Some(Part::Controller)
-            }
+            UnknownOf::BearingState { .. }
+            | UnknownOf::BearingControl { .. }
+            | UnknownOf::BearingHold { .. } => Some(Part::Controller),
             UnknownOf::RaceSpeed { .. } => Some(Part::Structure),
             UnknownOf::Multiplier { .. } => None,
         })
@@ -368,26 +368,27 @@ fn unknown_parts(d: &Description, spins: &[[f64; 3]]) -> Vec<Option<Part>> {
 fn unknown_owners(d: &Description) -> (Vec<Option<usize>>, Vec<String>) {
     let mut names: Vec<String> = Vec::new();
     let mut index: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
-    let owners =
-        d.unknowns
-            .iter()
-            .map(|u| {
-                let name = match u.of {
-                    UnknownOf::Body { body, .. } => match d.bodies[body.index()].kind {
-                        BodyKind::ShaftNode { shaft, .. } => &d.shafts[shaft.index()].name,
-                        BodyKind::Rigid => &d.bodies[body.index()].name,
-                    },
-                    UnknownOf::BearingState { bearing, .. }
-                    | UnknownOf::BearingControl { bearing } => &d.bearings[bearing.index()].name,
-                    UnknownOf::RaceSpeed { touchdown } => &d.touchdowns[touchdown.index()].name,
-                    UnknownOf::Multiplier { .. } => return None,
-                };
-                Some(*index.entry(&**name).or_insert_with(|| {
-                    names.push(name.to_string());
-                    names.len() - 1
-                }))
-            })
-            .collect();
+    let owners = d
+        .unknowns
+        .iter()
+        .map(|u| {
+            let name = match u.of {
+                UnknownOf::Body { body, .. } => match d.bodies[body.index()].kind {
+                    BodyKind::ShaftNode { shaft, .. } => &d.shafts[shaft.index()].name,
+                    BodyKind::Rigid => &d.bodies[body.index()].name,
+                },
+                UnknownOf::BearingState { bearing, .. }
+                | UnknownOf::BearingControl { bearing }
+                | UnknownOf::BearingHold { bearing } => &d.bearings[bearing.index()].name,
+                UnknownOf::RaceSpeed { touchdown } => &d.touchdowns[touchdown.index()].name,
+                UnknownOf::Multiplier { .. } => return None,
+            };
+            Some(*index.entry(&**name).or_insert_with(|| {
+                names.push(name.to_string());
+                names.len() - 1
+            }))
+        })
+        .collect();
     (owners, names)
 }
 

@@ -894,6 +894,10 @@ pub fn equation_name(d: &Description, row: usize) -> String {
             "the control signal of bearing `{}` (the amplifier's input)",
             d.bearings[bearing.index()].name
         ),
+        UnknownOf::BearingHold { bearing } => format!(
+            "the hold of bearing `{}`'s amplifier command after its power loss",
+            d.bearings[bearing.index()].name
+        ),
         UnknownOf::RaceSpeed { touchdown } => format!(
             "the spin balance of touchdown bearing `{}`'s race",
             d.touchdowns[touchdown.index()].name

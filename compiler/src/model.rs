@@ -100,6 +100,28 @@ pub struct Bearing {
     pub law: Law,
     /// States of the sensor → controller → amplifier realisation.
     pub states: usize,
+    /// Which of its faults and limits the model gives.
+    pub faults: BearingFaults,
+}
+
+/// Which faults and limits of its loop a bearing has (its fields `power_loss`, `max_current`,
+/// `sensor_failure`): they select its kernel, and a power loss adds an unknown, the hold of
+/// the amplifier's command.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct BearingFaults {
+    /// `power_loss` is given: the coil currents are held at a time and decay.
+    pub power_loss: bool,
+    /// `max_current` is given: the amplifier's current is limited.
+    pub max_current: bool,
+    /// `sensor_failure` is given: the sensor's signal is lost at a time.
+    pub sensor_failure: bool,
+}
+
+impl BearingFaults {
+    /// Whether any is given (the bearing then has root functions).
+    pub fn any(self) -> bool {
+        self.power_loss || self.max_current || self.sensor_failure
+    }
 }
 
 /// A touchdown (auxiliary) bearing.

@@ -78,7 +78,9 @@ fn scales(m: &dyn Model) -> Vec<f64> {
                 BodyPart::Position | BodyPart::Orientation => 5e-5,
                 BodyPart::Velocity | BodyPart::Rate => 1.0,
             },
-            UnknownOf::BearingState { .. } | UnknownOf::BearingControl { .. } => 1e-5,
+            UnknownOf::BearingState { .. }
+            | UnknownOf::BearingControl { .. }
+            | UnknownOf::BearingHold { .. } => 1e-5,
             UnknownOf::RaceSpeed { .. } => 1.0,
         })
         .collect()
@@ -156,10 +158,43 @@ touchdown stop = radial(r @ [-0.1, 0, 0], st @ [-0.1, 0, 0], axis = [0, 1, 0]) {
 }
 ";
 
+/// Bearings with every fault and limit between tilted, moving bodies and a moving frame, at
+/// the test's times 0.3 s (before the faults) and 1.3 s (after them): `lin` (lags, a static
+/// current of 1 A) beyond its limit of 0.5 A, with a power loss decaying at 0.5 s and a
+/// sensor failure; `free` (gains) inside its limit of 1 A with a power loss at once (τ = 0);
+/// `non` (nonlinear, I₀ = 3.3 A, i₀ = 1 A) with its +axis coil at 2.3 A inside the limit of
+/// 3.4 A and the other at 4.3 A beyond it, a power loss decaying at 0.3 s and a sensor
+/// failure. (The amplifiers' lags 4/(1 + 2e-4 s) read their states, displaced by up to 1e-5,
+/// as currents of up to 0.2 A, which the margins exceed.) A force and an output read them.
+const FAULTS: &str = "model faults
+frame base { orientation = rot_z(0.3 * t), origin = [0, 0.01 * sin(t), 0] }
+param t_power = 1
+body a { mass = 2, inertia = [[0.1, 0.01, 0], [0.01, 0.2, 0], [0, 0, 0.3]], orientation = rot_x(0.4), angular_velocity = [3, 0, 1] }
+body c { mass = 3, inertia = diag(0.05, 0.04, 0.03), position = [0, 0, 0.4], orientation = rot_y(0.2) }
+bearing lin = magnetic(a @ [0.02, 0, 0], base, axis = [0, 1, 1]) {
+  sensor = 3.33e4/(1 + 1e-4*s), controller = 0.25 + 5/(1 + 1.6*s) + 0.001*s/(1 + 0.0016*s)
+  amplifier = 4/(1 + 2e-4*s), ki = 133, kx = 8.9e5, static_current = 1
+  max_current = 0.5, power_loss = t_power, coil_time_constant = 0.5, sensor_failure = 0.8
+}
+bearing free = magnetic(a, base, axis = [1, 0, 0]) {
+  sensor = 3.33e4, controller = 0.25 + 0.001*s/(1 + 0.0016*s), amplifier = 4
+  ki = 133, kx = 8.9e5, static_current = 0.2, max_current = 1, power_loss = t_power
+}
+bearing non = magnetic(c, base @ [0, 0, 0.4], axis = [1, 0, 0]) {
+  sensor = 3.33e4, controller = 0.25 + 0.001*s/(1 + 0.0016*s), amplifier = 4/(1 + 2e-4*s)
+  mu0_a_n2 = 9.9e-6, bias_current = 3.3, air_gap = 5e-4, static_current = 1
+  max_current = 3.4, power_loss = t_power, coil_time_constant = 0.3, sensor_failure = 0.8
+}
+force reaction on c = [0, 0, 0.01 * force(lin)]
+output i = current(non)
+output f = force(non)
+";
+
 #[test]
 fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_states() {
     let models = [
         ("elements", ELEMENTS.to_string()),
+        ("faults", FAULTS.to_string()),
         ("contacts", CONTACTS.to_string()),
         ("sdof_amb", reference_model("sdof_amb")),
         (
@@ -201,6 +236,22 @@ fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_state
                     }
                 }
             }
+            if *name == "faults" {
+                // Before the faults at 0.3 s, after them at 1.3 s; `lin` and `non`'s −axis
+                // coil beyond their limits, `free` and `non`'s +axis coil inside.
+                let mut roots = vec![0.0; m.n_roots()];
+                m.roots(t, &y, &yp, &mut roots);
+                let after = trial == 1;
+                for (root, value) in m.root_names().iter().zip(&roots) {
+                    let positive = match root.as_str() {
+                        "lin.power_loss" | "lin.sensor_failure" | "free.power_loss"
+                        | "non.power_loss" | "non.sensor_failure" => after,
+                        "lin.saturation+" | "non.saturation-" => false,
+                        _ => true,
+                    };
+                    assert_eq!(*value > 0.0, positive, "{root} = {value} at {t}");
+                }
+            }
             let check = check_jacobian(&m, t, &y, &yp, 40.0, &h, 1e-9);
             assert!(
                 check.missing.is_empty(),
@@ -218,6 +269,33 @@ fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_state
             // The check has teeth where its round-off discount is largest: the quaternion
             // columns of stiffly connected bodies (their rows sum large elastic terms). An
             // error of 1e-5 planted in such a column's largest entry is found.
+            if *name == "faults" {
+                // And in the holds' rows, where the power loss is (after it: their rows are
+                // ḣ = 0, but before it, ḣ follows the command's rate): an error of 1e-5 in
+                // the largest entry of each, planted, is found.
+                let mut values = vec![0.0; m.pattern().nnz()];
+                m.jacobian(t, &y, &yp, 40.0, &mut values);
+                for bearing in ["lin", "non"] {
+                    let row = names
+                        .iter()
+                        .position(|n| *n == format!("{bearing}.hold"))
+                        .expect("a hold");
+                    let entry = (0..m.pattern().nnz())
+                        .filter(|&k| m.pattern().row_idx()[k] == row)
+                        .max_by(|&a, &b| values[a].abs().total_cmp(&values[b].abs()))
+                        .expect("the hold's row has entries");
+                    let skewed = Skewed {
+                        inner: &m,
+                        entry,
+                        factor: 1.0 + 1e-5,
+                    };
+                    let found = check_jacobian(&skewed, t, &y, &yp, 40.0, &h, 1e-9).error;
+                    assert!(
+                        found > 5e-6,
+                        "{name}: an error of 1e-5 in {bearing}'s hold row went unseen ({found:e})"
+                    );
+                }
+            }
             if trial == 0 {
                 let mut values = vec![0.0; m.pattern().nnz()];
                 m.jacobian(t, &y, &yp, 40.0, &mut values);

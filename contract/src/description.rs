@@ -304,6 +304,31 @@ pub struct Bearing {
     /// row, and u is the signal after the summing point (the input and the output of a
     /// loop's sensitivity function, ISO 14839-3).
     pub control: usize,
+    /// Its faults and limits, at the params' defaults.
+    pub faults: Faults,
+    /// With a power loss, the unknown right after the control signal that holds the
+    /// amplifier's command i_c (`amb.hold`): h follows i_c until the power loss and keeps its
+    /// value then (ḣ = di_c/dt + (i_c − h)/τ_h before, ḣ = 0 after), and the coils carry i_c
+    /// until the power loss and h, decaying, after.
+    pub hold: Option<usize>,
+    /// Its root functions in [`Description::roots`]: the power loss's and the sensor
+    /// failure's times, the current limit's kinks.
+    pub roots: Range<usize>,
+}
+
+/// A bearing's faults and limits (its fields `power_loss`, `coil_time_constant`,
+/// `max_current`, `sensor_failure`), at the params' defaults.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Faults {
+    /// The time the amplifier loses its power, s; `None`: never.
+    pub power_loss: Option<f64>,
+    /// The time constant of the coil currents' decay after the power loss, s (0: they fall
+    /// to zero at once).
+    pub coil_time_constant: f64,
+    /// The amplifier's current limit, A; `None`: no limit.
+    pub max_current: Option<f64>,
+    /// The time the sensor's signal is lost, s; `None`: never.
+    pub sensor_failure: Option<f64>,
 }
 
 /// The stages of a bearing's loop, in the order of [`Bearing::states`].
@@ -475,6 +500,11 @@ pub enum UnknownOf {
     },
     /// A bearing's control signal, the amplifier's input ([`Bearing::control`]).
     BearingControl {
+        /// The bearing.
+        bearing: BearingId,
+    },
+    /// The hold of a bearing's amplifier command after a power loss ([`Bearing::hold`]).
+    BearingHold {
         /// The bearing.
         bearing: BearingId,
     },

@@ -88,7 +88,10 @@ pub struct Layout {
     /// transfer-function states, differential, initially zero, each one's residual row
     /// ẋ − (A x + B u), linear in ẋ with coefficient one; then its control signal,
     /// [`crate::description::Bearing::control`]: algebraic, its row u − y_c(x_c, e), linear in
-    /// u with coefficient one and free of every other algebraic unknown of the range), then
+    /// u with coefficient one and free of every other algebraic unknown of the range; then,
+    /// with a power loss, its hold, [`crate::description::Bearing::hold`]: differential,
+    /// initially zero, its row ḣ − (1 − σ(t))(di_c/dt + (i_c − h)/τ_h) with coefficient one
+    /// on ḣ), then
     /// the touchdown bearings' race speeds (differential, initially zero, each row
     /// ω̇ − M/I with coefficient one on ω̇). The algebraic unknowns of the range are exactly
     /// the control signals (checked by [`Layout::validate`]).
@@ -439,6 +442,10 @@ impl Layout {
             }
             inside(bearing.control)?;
             flag(bearing.control, false)?;
+            if let Some(hold) = bearing.hold {
+                inside(hold)?;
+                flag(hold, true)?;
+            }
         }
         for race in self.description.touchdowns.iter().filter_map(|t| t.race) {
             inside(race)?;
@@ -526,6 +533,9 @@ mod tests {
             clearance: None,
             states: [0..0, 0..2, 2..2],
             control,
+            faults: Default::default(),
+            hold: None,
+            roots: 0..0,
         };
         let unknown = |name: &'static str| crate::description::Unknown {
             name: name.into(),

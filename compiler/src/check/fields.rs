@@ -402,6 +402,38 @@ pub(super) const BEARING: &[FieldSpec] = &[
         "m",
         "touchdown clearance, for reports; must be less than the air gap",
     ),
+    f(
+        "power_loss",
+        S,
+        P,
+        false,
+        "s",
+        "the time the amplifier loses its power: from then its coil currents, held at their values then, decay as exp(-(t - power_loss)/coil_time_constant) and the controller's commands are lost; default never",
+    ),
+    f(
+        "coil_time_constant",
+        S,
+        P,
+        false,
+        "s",
+        "the time constant tau of the coil currents' decay after the power loss, >= 0; default 0 (they fall to zero at once)",
+    ),
+    f(
+        "max_current",
+        S,
+        P,
+        false,
+        "A",
+        "the amplifier's current limit I_max, > 0: each coil's current within [0, I_max] (nonlinear law), the current i0 + i_c within [-I_max, I_max] (linear law); default no limit",
+    ),
+    f(
+        "sensor_failure",
+        S,
+        P,
+        false,
+        "s",
+        "the time the sensor's signal is lost: from then the controller's input is zero; default never",
+    ),
 ];
 pub(super) const MOUNT: &[FieldSpec] = &[
     f(

@@ -14,8 +14,8 @@ use super::value::{
 use super::{Checker, Lazy, Output};
 use crate::diagnostics::codes;
 use crate::model::{
-    Bearing, BodyRef, Joint, JointKind, Law, Link, Load, Marker, Owner, Param, Shaft, Touchdown,
-    TouchdownKind,
+    Bearing, BearingFaults, BodyRef, Joint, JointKind, Law, Link, Load, Marker, Owner, Param,
+    Shaft, Touchdown, TouchdownKind,
 };
 use crate::resolve::Symbol;
 
@@ -836,6 +836,26 @@ impl<'a> Checker<'a> {
         let block = Self::ruled("bearing", BEARING, &fields, at, item);
         self.apply_rules(&block, rules::BEARING);
         self.field("bearing", BEARING, &fields, "static_current", at);
+        for time in ["power_loss", "sensor_failure"] {
+            self.field("bearing", BEARING, &fields, time, at);
+        }
+        if has("coil_time_constant") && !has("power_loss") {
+            let span = field_span(&fields, "coil_time_constant").unwrap_or(at);
+            self.diagnostics.push(
+                Diagnostic::error(
+                    codes::MISSING_FIELD,
+                    "`coil_time_constant` is the decay of the coil currents after a power loss, which needs its time `power_loss`",
+                    span,
+                    "no power loss",
+                )
+                .with_hint("add `power_loss = ...` (s), or remove `coil_time_constant`"),
+            );
+        }
+        let faults = BearingFaults {
+            power_loss: has("power_loss"),
+            max_current: has("max_current"),
+            sensor_failure: has("sensor_failure"),
+        };
         let lumped = has("mu0_a_n2");
         let area_turns = has("pole_area") || has("turns");
         if lumped && area_turns {
@@ -896,6 +916,7 @@ impl<'a> Checker<'a> {
             stator,
             law,
             states,
+            faults,
         })
     }
 

@@ -124,6 +124,14 @@ pub(super) const BEARING: &[FieldRule] = &[
         codes::CLEARANCE,
         "the touchdown bearing's clearance is smaller than the magnetic air gap, or the rotor would hit the magnet first",
     ),
+    rule(&["coil_time_constant"], NonNegative, codes::NEGATIVE, ""),
+    rule(&["max_current"], Positive, codes::BEARING_GAIN, ""),
+    rule(
+        &["bias_current", "max_current"],
+        Less,
+        codes::BEARING_GAIN,
+        "the amplifier must carry the bias current, or both coils are at their limit at the centre and the loop has no authority there",
+    ),
 ];
 const PASSIVE: &str = "a passive mount has no negative stiffness or damping";
 pub(super) const MOUNT: &[FieldRule] = &[

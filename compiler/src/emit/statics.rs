@@ -190,7 +190,16 @@ struct_literal!(d::Bearing {
     air_gap,
     clearance,
     states,
-    control
+    control,
+    faults,
+    hold,
+    roots
+});
+struct_literal!(d::Faults {
+    power_loss,
+    coil_time_constant,
+    max_current,
+    sensor_failure
 });
 struct_literal!(d::Touchdown {
     name,
@@ -397,6 +406,10 @@ impl Static for UnknownOf {
             UnknownOf::BearingControl { bearing } => {
                 let bearing = bearing.tokens();
                 quote!(d::UnknownOf::BearingControl { bearing: #bearing })
+            }
+            UnknownOf::BearingHold { bearing } => {
+                let bearing = bearing.tokens();
+                quote!(d::UnknownOf::BearingHold { bearing: #bearing })
             }
             UnknownOf::RaceSpeed { touchdown } => {
                 let touchdown = touchdown.tokens();

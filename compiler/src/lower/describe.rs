@@ -10,7 +10,7 @@ use mbd_contract::description::{
 };
 use mbd_dsl::ast::{Expr, ExprKind, Item};
 
-use super::rotor::internal;
+use super::rotor::{FaultCoefs, internal};
 use super::sym::V3;
 use super::{Builder, Input, LowerError, SideRef};
 use crate::check::FUNCTIONS;
@@ -78,12 +78,15 @@ pub(super) struct DiskNotes {
     pub id: ExprId,
 }
 
-/// A bearing's axis and gaps, as data expressions, and the orders of its loop's stages.
+/// A bearing's axis, gaps and faults, as data expressions, the orders of its loop's stages
+/// and its roots.
 pub(super) struct BearingNotes {
     pub axis: V3,
     pub air_gap: Option<ExprId>,
     pub clearance: Option<ExprId>,
     pub orders: [usize; 3],
+    pub faults: FaultCoefs,
+    pub roots: std::ops::Range<usize>,
 }
 
 /// An output's unit: its `unit` field, or else the unit its expression's outermost call fixes
@@ -281,6 +284,8 @@ impl Builder<'_> {
         let bearings = bearings.map(|(k, (b, notes))| {
             let gap = |e: Option<ExprId>| e.map(|e| self.value_at_defaults(e));
             let (states, control) = bearing_states(k, notes);
+            let faults = &notes.faults;
+            let tau = faults.power.map(|(_, tau)| tau);
             Ok(d::Bearing {
                 name: b.name.clone().into(),
                 law: match b.law {
@@ -294,6 +299,14 @@ impl Builder<'_> {
                 clearance: gap(notes.clearance),
                 states,
                 control,
+                faults: d::Faults {
+                    power_loss: gap(faults.power.map(|(at, _)| at)),
+                    coil_time_constant: gap(tau).unwrap_or(0.0),
+                    max_current: gap(faults.limit.map(|(max, _)| max)),
+                    sensor_failure: gap(faults.sensor),
+                },
+                hold: faults.power.map(|_| control + 1),
+                roots: notes.roots.clone(),
             })
         });
         let bearings: Result<Vec<d::Bearing>, LowerError> = bearings.collect();
@@ -357,7 +370,7 @@ impl Builder<'_> {
 
 /// Every unknown in order, named as tables and messages show them: the bodies'
 /// (`casing.x`, `rotor[3].dl2`), the bearings' states and control signals
-/// (`amb.controller.x0`, `amb.control`), then μ and η of every constraint (`mu.pivot[2]`,
+/// (`amb.controller.x0`, `amb.control`, `amb.hold`), then μ and η of every constraint (`mu.pivot[2]`,
 /// `eta.pivot[2]`).
 fn unknowns(description: &Description) -> Vec<Unknown> {
     let bodies = description.bodies.iter().enumerate();
@@ -398,7 +411,14 @@ fn unknowns(description: &Description) -> Vec<Unknown> {
                     )
                 })
             });
-            states.chain([(bearing.control, control)])
+            let hold = bearing.hold.map(|at| {
+                let name = format!("{}.hold", bearing.name).into();
+                let of = UnknownOf::BearingHold {
+                    bearing: BearingId(id(b)),
+                };
+                (at, Unknown { name, of })
+            });
+            states.chain([(bearing.control, control)]).chain(hold)
         })
         .collect();
     let races = description.touchdowns.iter().enumerate();

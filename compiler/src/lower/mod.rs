@@ -606,6 +606,19 @@ impl<'m> Builder<'m> {
         k
     }
 
+    /// [`Builder::kernel`] for a kernel whose building may fail.
+    fn try_kernel(
+        &mut self,
+        name: &str,
+        build: impl FnOnce() -> Result<Kernel, LowerError>,
+    ) -> Result<KernelId, LowerError> {
+        if let Some(&k) = self.kernel_index.get(name) {
+            return Ok(k);
+        }
+        let kernel = build()?;
+        Ok(self.kernel(name, || kernel))
+    }
+
     fn side_of(&self, owner: Owner) -> Result<SideRef, LowerError> {
         match owner {
             Owner::Frame(None) => Ok(SideRef::Frame(FrameId(0))),

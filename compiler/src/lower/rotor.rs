@@ -31,6 +31,39 @@
 //!
 //! whose compliance gives the tip deflection P L³/(3EI) + P L/(κ G A) exactly; C = β K
 //! (stiffness-proportional Rayleigh damping). A mount's K and C are diagonal, in J's frame.
+//!
+//! # A bearing's faults and limits (issue 23)
+//!
+//! A bearing's optional `power_loss = T_p` (with `coil_time_constant = τ`), `max_current =
+//! I_max` and `sensor_failure = T_s` change its loop, with σ_T(t) = 1 − step(T − t) (0 until
+//! T, 1 after) and i_c = G_p u the amplifier's command:
+//!
+//! ```text
+//! e   = (1 − σ_Ts) G_s x                           the sensor's signal, lost after T_s
+//! i_h = (1 − σ_Tp) i_c + σ_Tp h                    the command, held after T_p
+//! ḣ   = (1 − σ_Tp)(di_c/dt + (i_c − h)/τ_h)        the hold: follows i_c, then keeps its value
+//! s   = exp(−max(t − T_p, 0)/max(τ, MIN_POSITIVE)) the power's envelope: 1, then e^{−(t−T_p)/τ}
+//! ```
+//!
+//! di_c/dt is the command's derivative along the motion (the loop's states at their rates,
+//! the sides at their velocities, u at the rate of the controller's output it equals); τ_h
+//! ([`HOLD_TIME`]) only corrects a start away from the command. The hold is its own unknown
+//! rather than i_c − h with h accumulating the command's change after T_p: the command of a
+//! loop whose rotor falls grows to thousands of amperes, and the coils' current would be the
+//! difference of two such numbers. The law then takes the held command, limited (lim: min
+//! and max, the identity without `max_current`) and scaled by s:
+//!
+//! ```text
+//! nonlinear  I₊ = s lim(I₀ − i₀ − i_h), I₋ = s lim(I₀ + i₀ + i_h), lim to [0, I_max]
+//!            F = k [I₊²/(δ₀ − x)² − I₋²/(δ₀ + x)²],   current = (I₋ − I₊)/2 − s i₀
+//! linear     F = s² (k_x x − k_i lim(i₀ + i_h)),     current = s (lim(i₀ + i_h) − i₀),
+//!            lim to [−I_max, I_max]
+//! ```
+//!
+//! (the linear law is Eq. 10's tangent: k_x ∝ I₀² + i₀² and k_i i ∝ I₀ i, so scaling every
+//! coil current by s scales it by s²). Without faults both are Eq. 10 and 11 at i_c. The
+//! switches are root functions of a second instance of the bearing ([`fault_root_names`]):
+//! t − T_p, t − T_s and the limit's kinks.
 
 use std::collections::HashMap;
 
@@ -48,8 +81,8 @@ use super::{
     Program, Row, SideSyms, identity, items,
 };
 use crate::dae::{InstanceId, Side, SideRef};
-use crate::dag::{Dag, ExprId, VarId};
-use crate::model::{BodyRef, Law, Link, Load, Marker, Owner};
+use crate::dag::{Dag, ExprId, Func, Func2, VarId};
+use crate::model::{BearingFaults, BodyRef, Law, Link, Load, Marker, Owner};
 
 pub(super) type R<T> = Result<T, LowerError>;
 
@@ -195,6 +228,197 @@ impl LawCoefs {
     }
 }
 
+impl LawCoefs {
+    /// The current and the force at gap x for the amplifier's command i_c held as `held`
+    /// (module docs, faults), limited by `limit` = (I_max, i₀) and scaled by the power's
+    /// envelope `envelope`, and the limit's kinks (positive inside it; [`kink_names`]).
+    fn limited(
+        &self,
+        dag: &mut Dag,
+        x: ExprId,
+        held: ExprId,
+        limit: Option<(ExprId, ExprId)>,
+        envelope: Option<ExprId>,
+    ) -> (ExprId, ExprId, Vec<ExprId>) {
+        let clamp = |dag: &mut Dag, c: ExprId, low: ExprId, high: ExprId| {
+            let above = dag.call2(Func2::Max, c, low);
+            dag.call2(Func2::Min, above, high)
+        };
+        if limit.is_none() && envelope.is_none() {
+            return (held, self.force(dag, x, held), Vec::new());
+        }
+        match *self {
+            LawCoefs::Linear { kx, ki, .. } => {
+                let (current, force, kinks) = match limit {
+                    None => (held, self.force(dag, x, held), Vec::new()),
+                    Some((max, offset)) => {
+                        // i = i₀ + i_c within ±I_max: F = k_x x − k_i i.
+                        let i = dag.add(offset, held);
+                        let low = dag.neg(max);
+                        let limited = clamp(dag, i, low, max);
+                        let kxx = dag.mul(kx, x);
+                        let kii = dag.mul(ki, limited);
+                        let force = dag.sub(kxx, kii);
+                        let current = dag.sub(limited, offset);
+                        let up = dag.sub(max, i);
+                        let down = dag.add(max, i);
+                        (current, force, vec![up, down])
+                    }
+                };
+                match envelope {
+                    // Every coil current scaled by s: k_x ∝ I₀², k_i i ∝ I₀ i, so F ∝ s².
+                    Some(s) => {
+                        let s2 = dag.powi(s, 2);
+                        (dag.mul(s, current), dag.mul(s2, force), kinks)
+                    }
+                    None => (current, force, kinks),
+                }
+            }
+            LawCoefs::Nonlinear {
+                k,
+                bias,
+                offset,
+                gap,
+            } => {
+                // The coil on the +axis side carries I₀ − i, the other I₀ + i.
+                let i = dag.add(offset, held);
+                let mut plus = dag.sub(bias, i);
+                let mut minus = dag.add(bias, i);
+                let mut current = held;
+                let mut kinks = Vec::new();
+                if let Some((max, _)) = limit {
+                    let zero = dag.constant(0.0);
+                    let plus_room = dag.sub(max, plus);
+                    let minus_room = dag.sub(max, minus);
+                    kinks = vec![plus_room, plus, minus_room, minus];
+                    plus = clamp(dag, plus, zero, max);
+                    minus = clamp(dag, minus, zero, max);
+                    // The control part of the pair's differential current, (I₋ − I₊)/2 − i₀.
+                    let half = dag.constant(0.5);
+                    let difference = dag.sub(minus, plus);
+                    let differential = dag.mul(half, difference);
+                    current = dag.sub(differential, offset);
+                }
+                if let Some(s) = envelope {
+                    plus = dag.mul(s, plus);
+                    minus = dag.mul(s, minus);
+                    current = dag.mul(s, current);
+                }
+                let g_minus = dag.sub(gap, x);
+                let g_plus = dag.add(gap, x);
+                let pull = |dag: &mut Dag, i: ExprId, g: ExprId| {
+                    let r = dag.div(i, g);
+                    dag.powi(r, 2)
+                };
+                let a = pull(dag, plus, g_minus);
+                let b = pull(dag, minus, g_plus);
+                let d = dag.sub(a, b);
+                (current, dag.mul(k, d), kinks)
+            }
+        }
+    }
+}
+
+/// The names of a bearing's root functions after its own (`amb.power_loss`): the fault
+/// times, then the current limit's kinks, each positive inside the limit: for the linear law
+/// I_max ∓ (i₀ + i_c), for the nonlinear law I_max − I₊, I₊, I_max − I₋, I₋ (I₊ = I₀ − i₀ − i_c
+/// the current of the coil on the +axis side, I₋ = I₀ + i₀ + i_c the other's).
+pub(crate) fn fault_root_names(law: Law, faults: BearingFaults) -> Vec<&'static str> {
+    let mut names = Vec::new();
+    if faults.power_loss {
+        names.push("power_loss");
+    }
+    if faults.sensor_failure {
+        names.push("sensor_failure");
+    }
+    if faults.max_current {
+        names.extend(kink_names(law));
+    }
+    names
+}
+
+/// The current limit's kinks, in the order [`LawCoefs::limited`] gives them.
+fn kink_names(law: Law) -> &'static [&'static str] {
+    match law {
+        Law::Linear => &["saturation+", "saturation-"],
+        Law::Nonlinear => &["saturation+", "cutoff+", "saturation-", "cutoff-"],
+    }
+}
+
+/// A bearing's faults and limits over DAG expressions (module docs, faults).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct FaultCoefs {
+    /// The power loss's time T_p and the coil time constant τ.
+    pub power: Option<(ExprId, ExprId)>,
+    /// The current limit I_max and the static current i₀.
+    pub limit: Option<(ExprId, ExprId)>,
+    /// The sensor failure's time T_s.
+    pub sensor: Option<ExprId>,
+}
+
+impl FaultCoefs {
+    fn values(&self) -> Vec<ExprId> {
+        let power = self.power.into_iter().flat_map(|(t, tau)| [t, tau]);
+        let limit = self.limit.into_iter().flat_map(|(max, i0)| [max, i0]);
+        power.chain(limit).chain(self.sensor).collect()
+    }
+
+    fn from_values(faults: BearingFaults, v: &[ExprId]) -> FaultCoefs {
+        let mut at = 0;
+        let mut take = |n: usize| {
+            let slots = &v[at..at + n];
+            at += n;
+            slots
+        };
+        FaultCoefs {
+            power: faults.power_loss.then(|| {
+                let s = take(2);
+                (s[0], s[1])
+            }),
+            limit: faults.max_current.then(|| {
+                let s = take(2);
+                (s[0], s[1])
+            }),
+            sensor: faults.sensor_failure.then(|| take(1)[0]),
+        }
+    }
+
+    fn slots(faults: BearingFaults) -> usize {
+        2 * usize::from(faults.power_loss)
+            + 2 * usize::from(faults.max_current)
+            + usize::from(faults.sensor_failure)
+    }
+
+    /// The power's envelope s(t) = exp(−max(t − T_p, 0)/max(τ, MIN_POSITIVE)): 1 until T_p,
+    /// e^{−(t − T_p)/τ} after, and 0 after T_p for τ = 0 (the quotient overflows to ∞,
+    /// never 0/0).
+    fn envelope(&self, dag: &mut Dag, t: ExprId) -> Option<ExprId> {
+        let (at, tau) = self.power?;
+        let since = dag.sub(t, at);
+        let zero = dag.constant(0.0);
+        let since = dag.call2(Func2::Max, since, zero);
+        let tiny = dag.constant(f64::MIN_POSITIVE);
+        let tau = dag.call2(Func2::Max, tau, tiny);
+        let ratio = dag.div(since, tau);
+        let exponent = dag.neg(ratio);
+        Some(dag.call(Func::Exp, exponent))
+    }
+}
+
+/// The time constant τ_h at which a bearing's hold corrects a difference from the amplifier's
+/// command before a power loss, s (module docs, faults): a hold started at zero with a
+/// command of i_c(0) ≠ 0 (a rotor started off centre through a controller's feedthrough) is
+/// within e^{−20} i_c(0) of it after 0.2 ms.
+pub(crate) const HOLD_TIME: f64 = 1e-5;
+
+/// σ(t) = 1 for t > `at`, 0 until then: 1 − step(at − t).
+fn after(dag: &mut Dag, t: ExprId, at: ExprId) -> ExprId {
+    let left = dag.sub(at, t);
+    let before = dag.call(Func::Step, left);
+    let one = dag.constant(1.0);
+    dag.sub(one, before)
+}
+
 /// One stage of a bearing's loop (sensor, controller or amplifier) in controllable canonical
 /// form: ẋ_k = x_{k+1} (k < n − 1), ẋ_{n−1} = u − Σ a_k x_k, y = Σ c_k x_k + d u.
 #[derive(Clone, Debug)]
@@ -230,7 +454,8 @@ impl Stage {
     }
 }
 
-/// What a bearing's kernel needs: the axis (unit, stator frame), the law and the loop.
+/// What a bearing's kernel needs: the axis (unit, stator frame), the law, the loop and its
+/// faults.
 #[derive(Clone, Debug)]
 pub(crate) struct BearingCoefs {
     /// Unit axis in the stator's frame.
@@ -239,40 +464,101 @@ pub(crate) struct BearingCoefs {
     pub law: LawCoefs,
     /// Sensor, controller, amplifier.
     pub stages: [Stage; 3],
+    /// Power loss, current limit, sensor failure.
+    pub faults: FaultCoefs,
 }
 
-/// The bearing's signals: the loop's state rates, the controller's output, the control
-/// current and the force.
+/// The bearing's signals: the loop's state rates, the controller's output, the amplifier's
+/// command, the control current, the force and the current limit's kinks.
 pub(super) struct BearingSignals {
     /// ẋ of every state, in stage order.
     pub rates: Vec<ExprId>,
     /// The controller's output y_c, which the control signal u follows (its row u − y_c).
     pub control: ExprId,
-    /// Control current i_c, A.
+    /// The amplifier's output G_p u, the command i_c before the hold, the limit and the
+    /// envelope, A.
+    pub command: ExprId,
+    /// Control current i_c as the coils carry it (module docs, faults), A.
     pub current: ExprId,
     /// Force on the rotor along the axis, N.
     pub force: ExprId,
+    /// The current limit's kinks ([`kink_names`]), empty without a limit.
+    pub kinks: Vec<ExprId>,
+}
+
+/// What a bearing's faults read beyond the loop: the time (with a power loss or a sensor
+/// failure) and the hold h (with a power loss).
+#[derive(Clone, Copy, Default)]
+pub(super) struct FaultInputs {
+    /// t.
+    pub t: Option<ExprId>,
+    /// h.
+    pub hold: Option<ExprId>,
 }
 
 impl BearingCoefs {
     /// The loop and the force for gap `x`, loop states `states` and control signal `u`: the
-    /// sensor and the controller take the gap to y_c = G_c G_s x, the amplifier takes u (not
-    /// y_c) to the current i_c = G_p u, and the law gives the force of x and i_c.
-    fn signals(&self, dag: &mut Dag, gap: ExprId, states: &[ExprId], u: ExprId) -> BearingSignals {
+    /// sensor and the controller take the gap to y_c = G_c G_s x (the sensor's signal zero
+    /// after its failure), the amplifier takes u (not y_c) to the command i_c = G_p u, held
+    /// after a power loss (the hold h), limited, scaled by the power's envelope, and the law gives
+    /// the force of x and those coil currents (module docs, faults).
+    fn signals(
+        &self,
+        dag: &mut Dag,
+        gap: ExprId,
+        states: &[ExprId],
+        u: ExprId,
+        inputs: FaultInputs,
+    ) -> R<BearingSignals> {
         let [a, b, c] = self.orders();
         let [sensor, controller, amplifier] = &self.stages;
+        let time = || {
+            inputs
+                .t
+                .ok_or_else(|| internal("a bearing's fault without the time"))
+        };
         let (e, mut rates) = sensor.run(dag, &states[..a], gap);
+        let e = match self.faults.sensor {
+            Some(at) => {
+                // step(T_s − t): 1 until the failure, 0 after.
+                let left = dag.sub(at, time()?);
+                let healthy = dag.call(Func::Step, left);
+                dag.mul(healthy, e)
+            }
+            None => e,
+        };
         let (control, r) = controller.run(dag, &states[a..a + b], e);
         rates.extend(r);
-        let (current, r) = amplifier.run(dag, &states[a + b..a + b + c], u);
+        let (command, r) = amplifier.run(dag, &states[a + b..a + b + c], u);
         rates.extend(r);
-        let force = self.law.force(dag, gap, current);
-        BearingSignals {
+        let envelope = match self.faults.power {
+            Some(_) => self.faults.envelope(dag, time()?),
+            None => None,
+        };
+        // The command until the power loss, the hold h after: (1 − σ) i_c + σ h.
+        let held = match (self.faults.power, inputs.hold) {
+            (Some((at, _)), Some(h)) => {
+                let lost = after(dag, time()?, at);
+                let one = dag.constant(1.0);
+                let powered = dag.sub(one, lost);
+                let live = dag.mul(powered, command);
+                let kept = dag.mul(lost, h);
+                dag.add(live, kept)
+            }
+            (Some(_), None) => return Err(internal("a power loss without its hold")),
+            (None, _) => command,
+        };
+        let (current, force, kinks) = self
+            .law
+            .limited(dag, gap, held, self.faults.limit, envelope);
+        Ok(BearingSignals {
             rates,
             control,
+            command,
             current,
             force,
-        }
+            kinks,
+        })
     }
 
     fn orders(&self) -> [usize; 3] {
@@ -291,11 +577,11 @@ pub(crate) fn bearing_coefs(
     let item = items(model, ItemKind::Bearing)
         .nth(index)
         .ok_or_else(|| internal("a bearing index"))?;
-    let law = model
+    let bearing = model
         .bearings
         .get(index)
-        .ok_or_else(|| internal("a bearing index"))?
-        .law;
+        .ok_or_else(|| internal("a bearing index"))?;
+    let law = bearing.law;
     let field = |name: &str| item.fields().find(|f| f.name.text == name);
     let scalar = |dag: &mut Dag, env: &mut dyn Env, name: &str| -> R<Option<ExprId>> {
         match field(name) {
@@ -403,7 +689,29 @@ pub(crate) fn bearing_coefs(
     let stages = stages
         .try_into()
         .map_err(|_| internal("a bearing without its three stages"))?;
-    Ok(BearingCoefs { axis, law, stages })
+    let power = match scalar(dag, env, "power_loss")? {
+        Some(at) => Some((at, scalar(dag, env, "coil_time_constant")?.unwrap_or(zero))),
+        None => None,
+    };
+    let faults = FaultCoefs {
+        power,
+        limit: scalar(dag, env, "max_current")?.map(|max| (max, offset)),
+        sensor: scalar(dag, env, "sensor_failure")?,
+    };
+    let given = BearingFaults {
+        power_loss: faults.power.is_some(),
+        max_current: faults.limit.is_some(),
+        sensor_failure: faults.sensor.is_some(),
+    };
+    if given != bearing.faults {
+        return Err(internal("a bearing's faults other than checked"));
+    }
+    Ok(BearingCoefs {
+        axis,
+        law,
+        stages,
+        faults,
+    })
 }
 
 /// A named argument of an element call (`axis = ..` of `magnetic(..)`).
@@ -589,23 +897,47 @@ fn link_kernel(kind: LinkKind) -> Kernel {
     d.finish(name, doc, residual, Vec::new(), 0, 27 + kind.law_slots())
 }
 
-/// The kernel of a bearing with `law` and stage orders `orders` (Eq. 10-12, 15-19). Data:
-/// s_rotor, s_stator, the unit axis in the stator frame, the law's coefficients, then per stage
-/// a_0…a_{n−1}, c_0…c_{n−1}, d. Own unknowns: the loop's states x, then the control signal u.
-/// Rows: ẋ − (A x + B (x, u)) of each state, then u − y_c(x_c, e) of u; the amplifier runs
-/// from u, so that u is the loop's input point between the controller and the amplifier.
-fn bearing_kernel(law: Law, orders: [usize; 3]) -> Kernel {
+/// A bearing kernel's inputs and what they give: the loop's states and their rates, the
+/// control signal, the hold and its rate, the time, and the signals at the gap.
+struct BearingParts {
+    draft: KernelDraft,
+    /// The loop's states x (variable, expression).
+    states: Vec<(VarId, ExprId)>,
+    /// Their rates ẋ.
+    rates_in: Vec<ExprId>,
+    /// The control signal u.
+    u: (VarId, ExprId),
+    /// The hold h and its rate ḣ (with a power loss).
+    hold: Option<(ExprId, ExprId)>,
+    /// The time (with a power loss or a sensor failure).
+    t: Option<ExprId>,
+    coefs: BearingCoefs,
+    signals: BearingSignals,
+    /// The axis in global coordinates, the rotor marker's displacement from the stator's,
+    /// the rotor's and the stator's quaternions, rotations and marker points.
+    axis: V3,
+    diff: V3,
+    rotor: (Quat, M3, V3),
+    stator: (Quat, M3, V3),
+}
+
+/// The inputs and the signals of a bearing kernel with `law`, stage orders `orders` and
+/// `faults`. Data: s_rotor, s_stator, the unit axis in the stator frame, the law's
+/// coefficients, per stage a_0…a_{n−1}, c_0…c_{n−1}, d, then the faults' (T_p and τ, I_max and
+/// i₀, T_s, those given). Own unknowns: the loop's states x, the control signal u, then with a
+/// power loss the hold h.
+fn bearing_parts(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<BearingParts> {
     let mut d = KernelDraft::new(2);
     let n_states: usize = orders.iter().sum();
     let n_law = LawCoefs::slots(law);
-    let n_data = 9 + n_law + orders.iter().map(|n| 2 * n + 1).sum::<usize>();
+    let n_stages = orders.iter().map(|n| 2 * n + 1).sum::<usize>();
+    let n_data = bearing_data_slots(law, orders, faults);
     let data = d.data(n_data);
     let mut states = Vec::with_capacity(n_states);
     let mut rates_in = Vec::with_capacity(n_states);
     for k in 0..n_states {
-        let (_, x) = d.dag.var(format!("x{k}"));
+        states.push(d.dag.var(format!("x{k}")));
         d.inputs.push(Input::Own { k, rate: false });
-        states.push(x);
     }
     for k in 0..n_states {
         let (_, x) = d.dag.var(format!("xdot{k}"));
@@ -613,10 +945,28 @@ fn bearing_kernel(law: Law, orders: [usize; 3]) -> Kernel {
         rates_in.push(x);
     }
     // The control signal: algebraic, so its rate is no input.
-    let (_, u) = d.dag.var("u".to_string());
+    let u = d.dag.var("u".to_string());
     d.inputs.push(Input::Own {
         k: n_states,
         rate: false,
+    });
+    let hold = faults.power_loss.then(|| {
+        let (_, h) = d.dag.var("h".to_string());
+        d.inputs.push(Input::Own {
+            k: n_states + 1,
+            rate: false,
+        });
+        let (_, hdot) = d.dag.var("hdot".to_string());
+        d.inputs.push(Input::Own {
+            k: n_states + 1,
+            rate: true,
+        });
+        (h, hdot)
+    });
+    let t = (faults.power_loss || faults.sensor_failure).then(|| {
+        let (_, t) = d.dag.var("t".to_string());
+        d.inputs.push(Input::Time);
+        t
     });
     let (sr, ss, axis) = (v3(&data, 0), v3(&data, 3), v3(&data, 6));
     let law_coefs = LawCoefs::from_values(law, &data[9..9 + n_law]);
@@ -631,10 +981,12 @@ fn bearing_kernel(law: Law, orders: [usize; 3]) -> Kernel {
         at += 2 * n + 1;
         stage
     });
+    let fault_coefs = FaultCoefs::from_values(faults, &data[9 + n_law + n_stages..]);
     let coefs = BearingCoefs {
         axis,
         law: law_coefs,
         stages,
+        faults: fault_coefs,
     };
     let (rotor, stator) = (d.sides[0], d.sides[1]);
     let mut s = Sym { dag: &mut d.dag };
@@ -647,8 +999,67 @@ fn bearing_kernel(law: Law, orders: [usize; 3]) -> Kernel {
     let e = s.mat_vec(&as_, axis);
     let diff = s.sub(pr, ps);
     let gap = s.dot(e, diff);
-    let signals = coefs.signals(s.dag, gap, &states, u);
-    let force = s.scale(signals.force, e);
+    let x: Vec<ExprId> = states.iter().map(|s| s.1).collect();
+    let inputs = FaultInputs {
+        t,
+        hold: hold.map(|h| h.0),
+    };
+    let signals = coefs.signals(s.dag, gap, &x, u.1, inputs)?;
+    Ok(BearingParts {
+        draft: d,
+        states,
+        rates_in,
+        u,
+        hold,
+        t,
+        coefs,
+        signals,
+        axis: e,
+        diff,
+        rotor: (lr, ar, sr),
+        stator: (ls, as_, ss),
+    })
+}
+
+/// The number of data slots of a bearing kernel ([`bearing_parts`]).
+fn bearing_data_slots(law: Law, orders: [usize; 3], faults: BearingFaults) -> usize {
+    9 + LawCoefs::slots(law)
+        + orders.iter().map(|n| 2 * n + 1).sum::<usize>()
+        + FaultCoefs::slots(faults)
+}
+
+/// The number of own unknowns of a bearing: its loop's states, its control signal and, with
+/// a power loss, its hold.
+fn bearing_unknowns(orders: [usize; 3], faults: BearingFaults) -> usize {
+    orders.iter().sum::<usize>() + 1 + usize::from(faults.power_loss)
+}
+
+/// The kernel of a bearing with `law`, stage orders `orders` and `faults` (Eq. 10-12, 15-19;
+/// data and own unknowns in [`bearing_parts`]). Rows: ẋ − (A x + B (x, u)) of each state,
+/// u − y_c(x_c, e) of u, and with a power loss ḣ − (1 − σ)(di_c/dt + (i_c − h)/τ_h) of the
+/// hold h (module docs, faults); the amplifier runs from u, so that u is the loop's input
+/// point between the controller and the amplifier.
+fn bearing_kernel(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Kernel> {
+    let BearingParts {
+        mut draft,
+        states,
+        rates_in,
+        u,
+        hold,
+        t,
+        coefs,
+        signals,
+        axis,
+        diff,
+        rotor: (lr, ar, sr),
+        stator: (ls, as_, ss),
+    } = bearing_parts(law, orders, faults)?;
+    let n_states = states.len();
+    let sides = [draft.sides[0], draft.sides[1]];
+    let mut s = Sym {
+        dag: &mut draft.dag,
+    };
+    let force = s.scale(signals.force, axis);
     let on_rotor = generalised_force(&mut s, lr, &ar, sr, force, None);
     let reaction = s.neg(force);
     let arm_torque = s.cross(diff, force);
@@ -660,17 +1071,105 @@ fn bearing_kernel(law: Law, orders: [usize; 3]) -> Kernel {
     for (k, (&xd, &rate)) in rates_in.iter().zip(&signals.rates).enumerate() {
         residual.push((Row::State(k), s.dag.sub(xd, rate)));
     }
-    residual.push((Row::State(n_states), s.dag.sub(u, signals.control)));
+    residual.push((Row::State(n_states), s.dag.sub(u.1, signals.control)));
+    if let (Some((h, hdot)), Some((at, _)), Some(t)) = (hold, coefs.faults.power, t) {
+        // di_c/dt along the motion: the states at their rates, the bodies at their
+        // velocities, and u at the rate of y_c, which it equals.
+        let mut seeds: HashMap<VarId, ExprId> = states
+            .iter()
+            .zip(&signals.rates)
+            .map(|(&(v, _), &rate)| (v, rate))
+            .collect();
+        for side in &sides {
+            seeds.extend((0..7).map(|k| (side.vars[0][k], side.v[k])));
+        }
+        let control_rate = s.dag.tangent(&[signals.control], &seeds)[0];
+        seeds.insert(u.0, control_rate);
+        let command_rate = s.dag.tangent(&[signals.command], &seeds)[0];
+        // ḣ = (1 − σ)(di_c/dt + (i_c − h)/τ_h): h follows i_c until the power loss and keeps
+        // its value then.
+        let lag = s.dag.sub(signals.command, h);
+        let rate = s.dag.constant(1.0 / HOLD_TIME);
+        let pull = s.dag.mul(rate, lag);
+        let follow = s.dag.add(command_rate, pull);
+        let lost = after(s.dag, t, at);
+        let one = s.dag.constant(1.0);
+        let powered = s.dag.sub(one, lost);
+        let follow = s.dag.mul(powered, follow);
+        residual.push((Row::State(n_states + 1), s.dag.sub(hdot, follow)));
+    }
     let law_name = law_name(law);
-    let name = bearing_kernel_name(law, orders);
+    let name = bearing_kernel_name(law, orders, faults, "");
     let doc = format!(
-        "a magnetic bearing axis, {law_name} law (Eq. {}), loop of sensor, controller and amplifier with {} states (Eq. 15-18) and the control signal between controller and amplifier, force on the rotor and reaction on the stator (Eq. 19)",
+        "a magnetic bearing axis, {law_name} law (Eq. {}), loop of sensor, controller and amplifier with {} states (Eq. 15-18) and the control signal between controller and amplifier, force on the rotor and reaction on the stator (Eq. 19){}",
         if law == Law::Linear { "11" } else { "10" },
-        n_states
+        n_states,
+        fault_doc(faults),
     );
-    let mut kernel = d.finish(&name, &doc, residual, Vec::new(), n_states + 1, n_data);
-    kernel.states = n_states + 1;
-    kernel
+    let own = bearing_unknowns(orders, faults);
+    let n_data = bearing_data_slots(law, orders, faults);
+    let mut kernel = draft.finish(&name, &doc, residual, Vec::new(), own, n_data);
+    kernel.states = own;
+    Ok(kernel)
+}
+
+/// The root functions of a bearing with faults ([`fault_root_names`]): t − T_p, t − T_s and
+/// the current limit's kinks, over the bearing kernel's inputs.
+fn bearing_roots_kernel(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Kernel> {
+    let BearingParts {
+        mut draft,
+        t,
+        coefs,
+        signals,
+        ..
+    } = bearing_parts(law, orders, faults)?;
+    let dag = &mut draft.dag;
+    let mut roots = Vec::new();
+    let time = || t.ok_or_else(|| internal("a bearing's fault time without the time"));
+    if let Some((at, _)) = coefs.faults.power {
+        roots.push(dag.sub(time()?, at));
+    }
+    if let Some(at) = coefs.faults.sensor {
+        roots.push(dag.sub(time()?, at));
+    }
+    roots.extend(&signals.kinks);
+    if roots.len() != fault_root_names(law, faults).len() {
+        return Err(internal("a bearing's roots other than named"));
+    }
+    let residual = roots
+        .into_iter()
+        .enumerate()
+        .map(|(k, e)| (Row::Root(k), e))
+        .collect();
+    let name = bearing_kernel_name(law, orders, faults, "_roots");
+    let doc = format!(
+        "the root functions of a magnetic bearing axis, {} law{}: its faults' times and its current limit's kinks",
+        law_name(law),
+        fault_doc(faults)
+    );
+    let own = bearing_unknowns(orders, faults);
+    let n_data = bearing_data_slots(law, orders, faults);
+    let mut kernel = draft.finish(&name, &doc, residual, Vec::new(), own, n_data);
+    kernel.states = own;
+    Ok(kernel)
+}
+
+/// The faults of a bearing kernel, for its doc.
+fn fault_doc(faults: BearingFaults) -> String {
+    let mut parts = Vec::new();
+    if faults.power_loss {
+        parts.push("a power loss (the command held, the coil currents decaying)");
+    }
+    if faults.max_current {
+        parts.push("a current limit");
+    }
+    if faults.sensor_failure {
+        parts.push("a sensor failure");
+    }
+    match parts.len() {
+        0 => String::new(),
+        _ => format!(", with {}", parts.join(", ")),
+    }
 }
 
 fn law_name(law: Law) -> &'static str {
@@ -680,10 +1179,26 @@ fn law_name(law: Law) -> &'static str {
     }
 }
 
-/// The name of the bearing kernel for `law` and stage orders (`bearing_nonlinear_0_2_0`).
-fn bearing_kernel_name(law: Law, orders: [usize; 3]) -> String {
+/// The name of the bearing kernel for `law`, stage orders and faults, with `suffix`
+/// (`bearing_nonlinear_0_2_0`, `bearing_linear_0_2_0_power_limit_roots`).
+fn bearing_kernel_name(
+    law: Law,
+    orders: [usize; 3],
+    faults: BearingFaults,
+    suffix: &str,
+) -> String {
     let orders: Vec<String> = orders.iter().map(|n| n.to_string()).collect();
-    format!("bearing_{}_{}", law_name(law), orders.join("_"))
+    let mut name = format!("bearing_{}_{}", law_name(law), orders.join("_"));
+    for (given, part) in [
+        (faults.power_loss, "_power"),
+        (faults.max_current, "_limit"),
+        (faults.sensor_failure, "_sensor"),
+    ] {
+        if given {
+            name.push_str(part);
+        }
+    }
+    name + suffix
 }
 
 /// The kernel of an unbalance: a force m e Ω² rotating with the body, Ω = ω'·a the spin rate
@@ -1375,6 +1890,7 @@ impl Builder<'_> {
             data.extend(&stage.c);
             data.push(stage.d);
         }
+        data.extend(coefs.faults.values());
         let first = self.data_slots(&data);
         let line = self.model.line(item.span);
         for (stage, field) in coefs
@@ -1396,16 +1912,20 @@ impl Builder<'_> {
         let fields: Vec<&Field> = item.fields().collect();
         let air_gap = self.scalar_of(&fields, "air_gap")?;
         let clearance = self.scalar_of(&fields, "clearance")?;
+        let (law, faults) = (bearing.law, bearing.faults);
+        let names = fault_root_names(law, faults);
+        let first_root = self.notes.roots.len();
         self.notes.bearings.push(BearingNotes {
             axis: coefs.axis,
             air_gap,
             clearance,
             orders,
+            faults: coefs.faults,
+            roots: first_root..first_root + names.len(),
         });
-        let law = bearing.law;
-        let kernel = self.kernel(&bearing_kernel_name(law, orders), || {
-            bearing_kernel(law, orders)
-        });
+        let kernel = self.try_kernel(&bearing_kernel_name(law, orders, faults, ""), || {
+            bearing_kernel(law, orders, faults)
+        })?;
         let states = self.kernels[kernel.index()].states;
         let sides = vec![
             self.side_of(bearing.rotor.owner)?,
@@ -1413,18 +1933,35 @@ impl Builder<'_> {
         ];
         self.bearing_instances
             .push(InstanceId(self.instances.len() as u32));
-        self.instances.push(Instance {
+        let state = self.states;
+        let instance = |kernel, root| Instance {
             kernel,
             name: bearing.name.clone(),
-            sides,
+            sides: sides.clone(),
             own: Vec::new(),
             data: (first..first + data.len()).collect(),
             constraint: 0,
-            state: self.states,
+            // The roots read the loop's unknowns: the same as the bearing's.
+            state,
             output: 0,
-            root: 0,
+            root,
             span: item.span,
-        });
+        };
+        let main = instance(kernel, 0);
+        self.instances.push(main);
+        if faults.any() {
+            let roots = self
+                .try_kernel(&bearing_kernel_name(law, orders, faults, "_roots"), || {
+                    bearing_roots_kernel(law, orders, faults)
+                })?;
+            self.instances.push(instance(roots, first_root));
+            for name in names {
+                self.notes.roots.push(d::Root {
+                    name: format!("{}.{name}", bearing.name).into(),
+                    item: bearing.name.clone().into(),
+                });
+            }
+        }
         self.states += states;
         Ok(())
     }
@@ -1523,15 +2060,18 @@ impl KernelEnv {
         if func == "gap" {
             return Ok(gap);
         }
-        // The states x_0 … x_{n−1}, then the control signal u (own unknown n).
+        // The states x_0 … x_{n−1}, the control signal u (own unknown n), then with a power
+        // loss the hold h (n + 1).
         let n: usize = coefs.orders().iter().sum();
-        let own: Vec<ExprId> = (0..=n)
+        let faults = bearing.faults;
+        let own: Vec<ExprId> = (0..bearing_unknowns(coefs.orders(), faults))
             .map(|k| match self.others.get(&(instance, k)) {
                 Some(&x) => x,
                 None => {
-                    let name = match k < n {
-                        true => format!("b{}x{k}", instance.index()),
-                        false => format!("b{}u", instance.index()),
+                    let name = match k.cmp(&n) {
+                        std::cmp::Ordering::Less => format!("b{}x{k}", instance.index()),
+                        std::cmp::Ordering::Equal => format!("b{}u", instance.index()),
+                        std::cmp::Ordering::Greater => format!("b{}h", instance.index()),
                     };
                     let (_, x) = self.input(s.dag, name, Input::Other { instance, k });
                     self.others.insert((instance, k), x);
@@ -1539,7 +2079,15 @@ impl KernelEnv {
                 }
             })
             .collect();
-        let signals = coefs.signals(s.dag, gap, &own[..n], own[n]);
+        let t = match faults.power_loss || faults.sensor_failure {
+            true => Some(self.time(s.dag)?),
+            false => None,
+        };
+        let inputs = FaultInputs {
+            t,
+            hold: own.get(n + 1).copied(),
+        };
+        let signals = coefs.signals(s.dag, gap, &own[..n], own[n], inputs)?;
         Ok(match func {
             "current" => signals.current,
             _ => signals.force,
