@@ -1,7 +1,7 @@
 //! Compiles the models that code generation supports into `OUT_DIR` (see `src/lib.rs`).
 
-/// The models compiled here, relative to this crate: the paper's three reference models and
-/// three rigid mechanisms.
+/// The models compiled here, relative to this crate: the paper's three reference models,
+/// three rigid mechanisms and a failing bearing.
 pub const MODELS: &[&str] = &[
     "models/sdof_amb.mbd",
     "models/rotating_cantilever.mbd",
@@ -9,6 +9,7 @@ pub const MODELS: &[&str] = &[
     "models/double_pendulum.mbd",
     "models/chain20.mbd",
     "models/mechanism.mbd",
+    "models/amb_faults.mbd",
 ];
 
 /// A model whose params are named by every Rust keyword of editions 2015 to 2024, each with

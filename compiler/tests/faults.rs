@@ -451,3 +451,46 @@ fn a_fault_value_set_at_run_time_meets_its_rule() {
     assert_eq!(d.bearings[0].faults.coil_time_constant, 1e-3);
     m.set_params(&[("tau", 0.0)]).expect("zero is fine");
 }
+
+/// The compiled reference model of a failing bearing (`generated/models/amb_faults.mbd`)
+/// runs through its faults: the blow at 10–12 ms saturates the loop (the +axis coil at its
+/// 14 A, the other cut off: `current(amb)` = (0 − 14)/2 − i₀) and it recovers, the rotor
+/// levitated again before the power loss at 50 ms; then the rotor drops onto its touchdown
+/// bearing, where it comes to rest on the stop at −c less the contact's sag under the weight,
+/// (m g/k)^(1/1.5) (the magnet's force is e^{−10} of its own by then).
+#[test]
+fn the_failing_bearing_model_runs_through_its_faults() {
+    let path = format!(
+        "{}/../generated/models/amb_faults.mbd",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let t: Vec<f64> = (0..=1000).map(|k| k as f64 * 1e-4).collect();
+    let (solution, events, roots) = run(interpreter(&text), &t);
+    let (z, i) = (column(&solution, "z"), column(&solution, "i"));
+    let floor = -14.0 / 2.0 - static_current();
+    let saturated: Vec<f64> = (0..t.len())
+        .filter(|&k| i[k] == floor)
+        .map(|k| t[k])
+        .collect();
+    let found: Vec<(&str, f64)> = events
+        .iter()
+        .map(|e| (roots[e.root].as_str(), e.t))
+        .collect();
+    eprintln!("saturated at {} samples; events {found:?}", saturated.len());
+    assert!(
+        !saturated.is_empty() && saturated.iter().all(|&s| s > 0.01 && s < 0.02),
+        "{saturated:?}"
+    );
+    let at = |time: f64| z[(time / 1e-4).round() as usize];
+    // Levitated again, within a tenth of the clearance (the PID's integral path, at
+    // T_i = 1.6 s, takes its time to centre it).
+    assert!(at(0.049).abs() < 2.5e-5, "z(49 ms) = {:e}", at(0.049));
+    let sag = (MASS * G / 1e9).powf(1.0 / 1.5);
+    assert!((at(0.1) + 0.25e-3 + sag).abs() < 1e-7, "{}", at(0.1));
+    let landed = found
+        .iter()
+        .find(|(name, _)| *name == "landing.contact-")
+        .expect("a landing");
+    assert!(landed.1 > 0.05 && landed.1 < 0.07, "{landed:?}");
+}

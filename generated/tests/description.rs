@@ -11,7 +11,7 @@ use std::path::Path;
 use mbd_runtime::Model;
 use mbd_runtime::contract::description::{
     Attachment, BearingId, BearingLaw, BodyId, BodyKind, BodyPart, ConstraintKind, Description,
-    FrameId, JointKind, Level, UnknownOf,
+    Faults, FrameId, JointKind, Level, UnknownOf,
 };
 
 fn interpreted(name: &str) -> Box<dyn Model> {
@@ -117,6 +117,18 @@ fn every_unknown_belongs_where_its_group_says_and_compiled_equals_interpreted() 
                 "{name}: {} is algebraic",
                 bearing.name
             );
+            // With a power loss, the hold: differential, right after the control signal.
+            if let Some(h) = bearing.hold {
+                assert_eq!(h, u + 1, "{name}");
+                assert_eq!(d.unknowns[h].name, format!("{}.hold", bearing.name));
+                assert_eq!(
+                    d.unknowns[h].of,
+                    UnknownOf::BearingHold {
+                        bearing: BearingId(b as u32)
+                    }
+                );
+                assert!(model.differential()[h], "{name}: the hold is differential");
+            }
         }
         let mut multipliers = 0;
         for (c, constraint) in d.constraints.iter().enumerate() {
@@ -138,11 +150,11 @@ fn every_unknown_belongs_where_its_group_says_and_compiled_equals_interpreted() 
                 }
             }
         }
-        // Each bearing's states and its control signal.
+        // Each bearing's states, its control signal and its hold.
         let states: usize = d
             .bearings
             .iter()
-            .map(|b| b.states.iter().map(|r| r.len()).sum::<usize>() + 1)
+            .map(|b| b.states.iter().map(|r| r.len()).sum::<usize>() + 1 + b.hold.iter().count())
             .sum();
         assert_eq!(
             14 * d.bodies.len() + states + multipliers,
@@ -367,6 +379,57 @@ fn the_sdof_bearings_description_is_its_model_text() {
         slide.map(|c| c.kind),
         Some(ConstraintKind::Joint(JointKind::Prismatic))
     );
+    assert_eq!(amb.faults, Faults::default());
+    assert_eq!((amb.hold, amb.roots.clone()), (None, 0..0));
     let units: Vec<&str> = d.outputs.iter().map(|o| &*o.unit).collect();
     assert_eq!(units, ["m", "A", "N"]);
+}
+
+/// `models/amb_faults.mbd`: a nonlinear bearing with every fault and limit, its fault times
+/// params, and a radial touchdown bearing.
+#[test]
+fn the_failing_bearings_description_is_its_model_text() {
+    let d = description("amb_faults");
+    let amb = &d.bearings[0];
+    assert_eq!(
+        (amb.law, amb.axis),
+        (BearingLaw::Nonlinear, [0.0, 0.0, 1.0])
+    );
+    let faults = Faults {
+        power_loss: Some(0.05),
+        coil_time_constant: 0.005,
+        max_current: Some(14.0),
+        sensor_failure: Some(1.0),
+    };
+    assert_eq!(amb.faults, faults);
+    // The PID's two states, the control signal, then the hold, differential.
+    assert_eq!(amb.control, amb.states[1].end);
+    let hold = amb.hold.expect("a power loss has its hold");
+    assert_eq!(hold, amb.control + 1);
+    assert_eq!(d.unknowns[hold].name, "amb.hold");
+    assert_eq!(
+        d.unknowns[hold].of,
+        UnknownOf::BearingHold {
+            bearing: BearingId(0)
+        }
+    );
+    assert!(compiled("amb_faults").differential()[hold]);
+    let roots: Vec<(&str, &str)> = d.roots.iter().map(|r| (&*r.name, &*r.item)).collect();
+    assert_eq!(
+        roots,
+        [
+            ("amb.power_loss", "amb"),
+            ("amb.sensor_failure", "amb"),
+            ("amb.saturation+", "amb"),
+            ("amb.cutoff+", "amb"),
+            ("amb.saturation-", "amb"),
+            ("amb.cutoff-", "amb"),
+            ("landing.contact+", "landing"),
+            ("landing.contact-", "landing"),
+        ]
+    );
+    assert_eq!(amb.roots, 0..6);
+    assert_eq!(d.touchdowns[0].roots, 6..8);
+    let params: Vec<&str> = d.params.iter().map(|p| &*p.name).collect();
+    assert_eq!(params, ["m", "t_power", "tau", "t_sensor"]);
 }
