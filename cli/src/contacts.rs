@@ -281,7 +281,8 @@ mod tests {
         let event = |t, root, rising| Event { t, root, rising };
         log.event(&event(0.1, 1, true), &y, &yp, &outputs(0.0, 0.0))
             .unwrap();
-        log.accepted(0.1001, &y, &yp, &outputs(2e-6, 150.0)).unwrap();
+        log.accepted(0.1001, &y, &yp, &outputs(2e-6, 150.0))
+            .unwrap();
         log.row(0.1002, &y, &yp, &outputs(1e-6, 90.0)).unwrap();
         log.event(&event(0.1003, 1, false), &y, &yp, &outputs(0.0, 0.0))
             .unwrap();

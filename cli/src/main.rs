@@ -96,6 +96,12 @@ enum Command {
     /// and prints the largest relative rotor-stator displacement per bearing and case against
     /// the touchdown clearance.
     Pump(studies::pump::Args),
+    /// The pump's rotor dropped onto its touchdown bearings: at its speed on a fixed and a
+    /// pitching deck, its amplifiers lose their power at --fault-at. Writes per deck the CSV,
+    /// the event log of the contacts and the figures (orbits, forces, race and rotor speed)
+    /// into --out, and prints the contacts, the spin-down and whether the rotor went into
+    /// forward or backward whirl, and when.
+    Drop(studies::drop::Args),
 }
 
 const EXAMPLES: &str = "\
@@ -127,7 +133,7 @@ fn run(command: Command) -> ExitCode {
     // others keep Ctrl-C's default, which ends them at once.
     if matches!(
         command,
-        Command::Simulate(_) | Command::Study(_) | Command::Pump(_)
+        Command::Simulate(_) | Command::Study(_) | Command::Pump(_) | Command::Drop(_)
     ) && let Err(e) = mbd_cli::interrupt::install()
     {
         eprintln!("warning: Ctrl-C will end the run without a report: {e}");
@@ -145,6 +151,7 @@ fn run(command: Command) -> ExitCode {
         Command::Campbell(args) => report(rotordynamics::campbell::run(&args)),
         Command::Study(args) => report(studies::run(&args)),
         Command::Pump(args) => report(studies::pump::command(&args)),
+        Command::Drop(args) => report(studies::drop::command(&args)),
     }
 }
 

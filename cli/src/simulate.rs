@@ -16,11 +16,11 @@ use mbd_runtime::{
     RadauCosts, Sink, Statistics, Tolerance,
 };
 
+use crate::contacts::{self, ContactLog};
 use crate::error::Error;
 use crate::flags::{check_rtol, parse_assignment, parse_costs, parse_range};
 use crate::integration::{Choices, Frame, Lu, MethodArg, Plan, Traits, co_rotating};
 use crate::models::load;
-use crate::contacts::{self, ContactLog};
 use crate::plot;
 use mbd_runtime::contract::rules::shown;
 

@@ -89,12 +89,11 @@ pub struct Layout {
     /// ẋ − (A x + B u), linear in ẋ with coefficient one; then its control signal,
     /// [`crate::description::Bearing::control`]: algebraic, its row u − y_c(x_c, e), linear in
     /// u with coefficient one and free of every other algebraic unknown of the range; then,
-    /// with a power loss, its hold, [`crate::description::Bearing::hold`]: differential,
-    /// initially zero, its row ḣ − (1 − σ(t))(di_c/dt + (i_c − h)/τ_h) with coefficient one
-    /// on ḣ), then
+    /// with a power loss, its hold, [`crate::description::Bearing::hold`]: algebraic, its row
+    /// (1 − σ(t))(h − i_c) + σ(t) ḣ, with coefficient one on h until the power loss), then
     /// the touchdown bearings' race speeds (differential, initially zero, each row
     /// ω̇ − M/I with coefficient one on ω̇). The algebraic unknowns of the range are exactly
-    /// the control signals (checked by [`Layout::validate`]).
+    /// the control signals and the holds (checked by [`Layout::validate`]).
     pub states: Range<usize>,
     /// The instance of each unbalance of the description, in its order (what
     /// `Model::switch_unbalances` in the runtime leaves out).
@@ -444,7 +443,7 @@ impl Layout {
             flag(bearing.control, false)?;
             if let Some(hold) = bearing.hold {
                 inside(hold)?;
-                flag(hold, true)?;
+                flag(hold, false)?;
             }
         }
         for race in self.description.touchdowns.iter().filter_map(|t| t.race) {
@@ -455,7 +454,7 @@ impl Layout {
             .description
             .bearings
             .iter()
-            .map(|b| b.control)
+            .flat_map(|b| std::iter::once(b.control).chain(b.hold))
             .collect();
         controls.sort_unstable();
         let algebraic: Vec<usize> = states.filter(|&i| !self.differential[i]).collect();

@@ -657,6 +657,21 @@ fn consistent_initial<K: Kernels>(
         if any {
             m.residual(t0, &y, &yp, &mut r);
         }
+        // Each amplifier command's hold: its row is h − i_c until the bearing's power loss
+        // (coefficient one on h, no rate in it), so h₀ = h − r there; after the power loss
+        // it is ḣ, and h keeps its (zero) value.
+        let holds: Vec<usize> = layout
+            .description
+            .bearings
+            .iter()
+            .filter_map(|b| b.hold)
+            .collect();
+        if !holds.is_empty() {
+            for &h in &holds {
+                y[h] -= r[h];
+            }
+            m.residual(t0, &y, &yp, &mut r);
+        }
         for k in layout.states.clone().filter(|&k| layout.differential[k]) {
             yp[k] = -r[k];
         }

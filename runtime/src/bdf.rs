@@ -1004,12 +1004,7 @@ impl<M: Model> Bdf<M> {
             return Ok(());
         }
         drive::check_in_step(t, self.tn - self.hused, self.tn, self.hh)?;
-        newton_divided(
-            (&self.phi, &self.psi, self.kused.max(1), self.tn),
-            t,
-            y,
-            yp,
-        );
+        newton_divided((&self.phi, &self.psi, self.kused.max(1), self.tn), t, y, yp);
         Ok(())
     }
 }

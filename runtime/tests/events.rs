@@ -434,7 +434,9 @@ fn steps_and_advance_to_restart_at_events_too() {
                     .interpolate(0.5 * (before + t), &mut y, &mut yp)
                     .expect("inside the step that crossed");
                 assert!(y[0] > 0.0 && yp[0] < 0.0, "{y:?} {yp:?}");
-                let err = by_steps.interpolate(before - 1e-9, &mut y, &mut yp).unwrap_err();
+                let err = by_steps
+                    .interpolate(before - 1e-9, &mut y, &mut yp)
+                    .unwrap_err();
                 assert!(err.to_string().contains("outside the last step"), "{err}");
                 checked = true;
             }

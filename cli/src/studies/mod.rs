@@ -3,6 +3,7 @@
 //! prints it and the tests check it against the independent references.
 
 pub mod cantilever;
+pub mod drop;
 pub mod pump;
 
 use std::path::PathBuf;

@@ -20,10 +20,10 @@ use mbd_runtime::{
     CsvSink, Integrator, Method, Model, Options, RadauOptions, SparseLuKind, Statistics, Tolerance,
 };
 
+use crate::contacts::ContactLog;
 use crate::error::Error;
 pub use crate::integration::{Frame, Lu, MethodArg};
 use crate::integration::{ROTOR_RADAU, co_rotating};
-use crate::contacts::ContactLog;
 use crate::interrupt::{self, Watched};
 use crate::plot::{self, Layout, Table};
 
@@ -500,7 +500,11 @@ pub fn table(report: &Report) -> String {
             "{:<12} touchdown bearings: {}\n",
             c.case.name,
             match contacts {
-                Some(text) => format!("\n  {}\n  events: {}", text.replace('\n', "\n  "), c.events.display()),
+                Some(text) => format!(
+                    "\n  {}\n  events: {}",
+                    text.replace('\n', "\n  "),
+                    c.events.display()
+                ),
                 None => "no contact".to_string(),
             }
         ));

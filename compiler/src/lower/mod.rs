@@ -413,6 +413,11 @@ impl<'m> Builder<'m> {
         differential.resize(n, false);
         for bearing in description.bearings.iter() {
             differential[bearing.control] = false;
+            // The hold equals the command until the power loss (an algebraic row), and is
+            // constant after it: no error test of its own, like the control signal it follows.
+            if let Some(hold) = bearing.hold {
+                differential[hold] = false;
+            }
         }
         Ok(Dae {
             description,

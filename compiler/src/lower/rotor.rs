@@ -1073,30 +1073,16 @@ fn bearing_kernel(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Kern
     }
     residual.push((Row::State(n_states), s.dag.sub(u.1, signals.control)));
     if let (Some((h, hdot)), Some((at, _)), Some(t)) = (hold, coefs.faults.power, t) {
-        // di_c/dt along the motion: the states at their rates, the bodies at their
-        // velocities, and u at the rate of y_c, which it equals.
-        let mut seeds: HashMap<VarId, ExprId> = states
-            .iter()
-            .zip(&signals.rates)
-            .map(|(&(v, _), &rate)| (v, rate))
-            .collect();
-        for side in &sides {
-            seeds.extend((0..7).map(|k| (side.vars[0][k], side.v[k])));
-        }
-        let control_rate = s.dag.tangent(&[signals.control], &seeds)[0];
-        seeds.insert(u.0, control_rate);
-        let command_rate = s.dag.tangent(&[signals.command], &seeds)[0];
-        // ḣ = (1 − σ)(di_c/dt + (i_c − h)/τ_h): h follows i_c until the power loss and keeps
-        // its value then.
-        let lag = s.dag.sub(signals.command, h);
-        let rate = s.dag.constant(1.0 / HOLD_TIME);
-        let pull = s.dag.mul(rate, lag);
-        let follow = s.dag.add(command_rate, pull);
+        // (1 − σ)(h − i_c) + σ ḣ: h is the command until the power loss (an algebraic row,
+        // h = i_c exactly) and keeps its value after it (ḣ = 0); the switch is a root, where
+        // the integrators restart.
+        let lag = s.dag.sub(h, signals.command);
         let lost = after(s.dag, t, at);
         let one = s.dag.constant(1.0);
         let powered = s.dag.sub(one, lost);
-        let follow = s.dag.mul(powered, follow);
-        residual.push((Row::State(n_states + 1), s.dag.sub(hdot, follow)));
+        let follow = s.dag.mul(powered, lag);
+        let keep = s.dag.mul(lost, hdot);
+        residual.push((Row::State(n_states + 1), s.dag.add(follow, keep)));
     }
     let law_name = law_name(law);
     let name = bearing_kernel_name(law, orders, faults, "");
