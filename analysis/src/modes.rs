@@ -356,7 +356,8 @@ fn unknown_parts(d: &Description, spins: &[[f64; 3]]) -> Vec<Option<Part>> {
             }),
             UnknownOf::BearingState { .. }
             | UnknownOf::BearingControl { .. }
-            | UnknownOf::BearingHold { .. } => Some(Part::Controller),
+            | UnknownOf::BearingHold { .. }
+            | UnknownOf::BearingCoil { .. } => Some(Part::Controller),
             UnknownOf::RaceSpeed { .. } => Some(Part::Structure),
             UnknownOf::Multiplier { .. } => None,
         })
@@ -379,7 +380,8 @@ fn unknown_owners(d: &Description) -> (Vec<Option<usize>>, Vec<String>) {
                 },
                 UnknownOf::BearingState { bearing, .. }
                 | UnknownOf::BearingControl { bearing }
-                | UnknownOf::BearingHold { bearing } => &d.bearings[bearing.index()].name,
+                | UnknownOf::BearingHold { bearing }
+                | UnknownOf::BearingCoil { bearing, .. } => &d.bearings[bearing.index()].name,
                 UnknownOf::RaceSpeed { touchdown } => &d.touchdowns[touchdown.index()].name,
                 UnknownOf::Multiplier { .. } => return None,
             };

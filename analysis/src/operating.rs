@@ -898,6 +898,10 @@ pub fn equation_name(d: &Description, row: usize) -> String {
             "the hold of bearing `{}`'s amplifier command after its power loss",
             d.bearings[bearing.index()].name
         ),
+        UnknownOf::BearingCoil { bearing, k } => format!(
+            "the current of coil {k} of bearing `{}` (L di/dt = V - R i)",
+            d.bearings[bearing.index()].name
+        ),
         UnknownOf::RaceSpeed { touchdown } => format!(
             "the spin balance of touchdown bearing `{}`'s race",
             d.touchdowns[touchdown.index()].name

@@ -105,14 +105,18 @@ pub struct Bearing {
 }
 
 /// Which faults and limits of its loop a bearing has (its fields `power_loss`, `max_current`,
-/// `sensor_failure`): they select its kernel, and a power loss adds an unknown, the hold of
-/// the amplifier's command.
+/// `max_voltage`, `sensor_failure`): they select its kernel; a voltage limit makes the coil
+/// currents unknowns, and a power loss without it adds one, the hold of the amplifier's
+/// command.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub struct BearingFaults {
     /// `power_loss` is given: the coil currents are held at a time and decay.
     pub power_loss: bool,
     /// `max_current` is given: the amplifier's current is limited.
     pub max_current: bool,
+    /// `max_voltage` is given: the amplifier's voltage is limited, the coil currents are
+    /// states.
+    pub max_voltage: bool,
     /// `sensor_failure` is given: the sensor's signal is lost at a time.
     pub sensor_failure: bool,
 }
@@ -120,7 +124,28 @@ pub struct BearingFaults {
 impl BearingFaults {
     /// Whether any is given (the bearing then has root functions).
     pub fn any(self) -> bool {
-        self.power_loss || self.max_current || self.sensor_failure
+        self.power_loss || self.max_current || self.max_voltage || self.sensor_failure
+    }
+
+    /// Whether the bearing has the hold of its command: a power loss, and no coil currents
+    /// of its own to hold instead.
+    pub fn hold(self) -> bool {
+        self.power_loss && !self.max_voltage
+    }
+
+    /// The number of its coil currents that are unknowns: one per coil of the nonlinear
+    /// law's pair, the one current of the linear law, with a voltage limit.
+    pub fn coils(self, law: Law) -> usize {
+        match (self.max_voltage, law) {
+            (false, _) => 0,
+            (true, Law::Linear) => 1,
+            (true, Law::Nonlinear) => 2,
+        }
+    }
+
+    /// The unknowns it adds to the loop's states and control signal.
+    pub fn unknowns(self, law: Law) -> usize {
+        usize::from(self.hold()) + self.coils(law)
     }
 }
 

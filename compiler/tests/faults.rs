@@ -453,11 +453,12 @@ fn a_fault_value_set_at_run_time_meets_its_rule() {
 }
 
 /// The compiled reference model of a failing bearing (`generated/models/amb_faults.mbd`)
-/// runs through its faults: the blow at 10–12 ms saturates the loop (the +axis coil at its
-/// 14 A, the other cut off: `current(amb)` = (0 − 14)/2 − i₀) and it recovers, the rotor
-/// levitated again before the power loss at 50 ms; then the rotor drops onto its touchdown
-/// bearing, where it comes to rest on the stop at −c less the contact's sag under the weight,
-/// (m g/k)^(1/1.5) (the magnet's force is e^{−10} of its own by then).
+/// runs through its faults: the blow at 10–12 ms saturates the loop (the +axis coil's
+/// command at its 14 A, its current slewing there at the voltage limit) and it recovers, the
+/// rotor levitated again before the power loss at 50 ms, `current(amb)` never beyond the
+/// limit's (0 − 14)/2 − i₀; then the rotor drops onto its touchdown bearing, where it comes
+/// to rest on the stop at −c less the contact's sag under the weight, (m g/k)^(1/1.5) (the
+/// magnet's force is e^{−10} of its own by then). After the power loss no limit switches.
 #[test]
 fn the_failing_bearing_model_runs_through_its_faults() {
     let path = format!(
@@ -469,18 +470,24 @@ fn the_failing_bearing_model_runs_through_its_faults() {
     let (solution, events, roots) = run(interpreter(&text), &t);
     let (z, i) = (column(&solution, "z"), column(&solution, "i"));
     let floor = -14.0 / 2.0 - static_current();
-    let saturated: Vec<f64> = (0..t.len())
-        .filter(|&k| i[k] == floor)
-        .map(|k| t[k])
-        .collect();
-    let found: Vec<(&str, f64)> = events
+    assert!(i.iter().all(|&c| c >= floor), "beyond the current limit");
+    let found: Vec<(&str, f64, bool)> = events
         .iter()
-        .map(|e| (roots[e.root].as_str(), e.t))
+        .map(|e| (roots[e.root].as_str(), e.t, e.rising))
         .collect();
-    eprintln!("saturated at {} samples; events {found:?}", saturated.len());
+    eprintln!("events {found:?}");
+    let during = |name: &str, rising: bool| {
+        found
+            .iter()
+            .any(|&(n, at, r)| n == name && r == rising && at > 0.01 && at < 0.02)
+    };
+    assert!(during("amb.saturation+", false) && during("amb.saturation+", true));
+    assert!(during("amb.voltage_up+", false) && during("amb.voltage_up+", true));
     assert!(
-        !saturated.is_empty() && saturated.iter().all(|&s| s > 0.01 && s < 0.02),
-        "{saturated:?}"
+        !found
+            .iter()
+            .any(|&(n, at, _)| n.starts_with("amb.") && at > 0.05 + 1e-9),
+        "no limit switches after the power loss"
     );
     let at = |time: f64| z[(time / 1e-4).round() as usize];
     // Levitated again, within a tenth of the clearance (the PID's integral path, at
@@ -490,7 +497,149 @@ fn the_failing_bearing_model_runs_through_its_faults() {
     assert!((at(0.1) + 0.25e-3 + sag).abs() < 1e-7, "{}", at(0.1));
     let landed = found
         .iter()
-        .find(|(name, _)| *name == "landing.contact-")
+        .find(|(name, _, _)| *name == "landing.contact-")
         .expect("a landing");
     assert!(landed.1 > 0.05 && landed.1 < 0.07, "{landed:?}");
+}
+
+/// The voltage limit makes each coil's current an unknown, L di/dt = V − R i, driven by a
+/// current loop V = clamp(L ω_c (i* − i) + R i, ±V_max) toward the command i*. A linear-law
+/// axis (k_i = 10 N/A, k_x = 0, i_c = 1e4 x: a 1e5 N/m spring) holds a 1 kg rotor against
+/// 10 N at x₀ = 0.1 mm, i* = 1 A; with L = 10 mH, R = 1 Ω, ω_c = 1e4 rad/s the loop asks
+/// 100 V per ampere of error, far beyond V_max = 5 V:
+/// - at the start the coil's current rises from 0 at the limit, i = (V_max/R)(1 − e^{−R t/L}),
+///   until the loop asks less than V_max (i ≈ 0.96 A, after some 2.7 ms, where
+///   `amb.voltage_up`, V_max − V, rises through zero);
+/// - when the sensor fails at 10 ms the command drops to 0 and the current falls at the other
+///   limit, i = −V_max/R + (i(T) + V_max/R) e^{−R (t − T)/L}, from where `amb.voltage_down`
+///   falls through zero to where it rises again (i ≈ 5/99 A), `current(amb)` reading i
+///   throughout.
+#[test]
+fn a_voltage_limit_slews_the_coil_current_at_its_rate() {
+    let text = "model slew
+body rotor { mass = 1, inertia = diag(1, 1, 1), position = [1e-4, 0, 0] }
+joint slide = prismatic(ground, rotor, axis = [1, 0, 0])
+bearing amb = magnetic(rotor, ground, axis = [1, 0, 0]) {
+  sensor = 1e4, ki = 10, kx = 0
+  max_voltage = 5, coil_inductance = 0.01, coil_resistance = 1, current_bandwidth = 1e4
+  sensor_failure = 0.01
+}
+force load on rotor = [10, 0, 0]
+output i = current(amb)
+";
+    let (v, r, l) = (5.0, 1.0, 0.01);
+    let at = 0.01;
+    let t = times(0.014, at);
+    let (solution, events, roots) = run(interpreter(text), &t);
+    let i = column(&solution, "i");
+    let coil = solution
+        .unknown_names
+        .iter()
+        .position(|n| n == "amb.coil")
+        .expect("the coil's current");
+    assert_eq!(
+        solution.unknown(coil),
+        i,
+        "the coil's unknown is i − i₀, i₀ = 0"
+    );
+    // Each limit's root is positive inside it: it rises where the current leaves the limit.
+    // (At the failure the roots cross a few times within 1e-14 s: the integrators step over
+    // the command's jump there, and the root functions' values between the step's samples
+    // are the dense output's.)
+    let crossing = |name: &str, rising: bool, after: f64| {
+        events
+            .iter()
+            .find(|e| roots[e.root] == name && e.rising == rising && e.t > after)
+            .unwrap_or_else(|| panic!("{name}: {events:?}"))
+            .t
+    };
+    let risen = crossing("amb.voltage_up", true, 0.0);
+    assert!(risen > 1e-3 && risen < 3e-3, "{risen}");
+    let falling = crossing("amb.voltage_down", false, 0.0);
+    assert!((falling - at).abs() < 1e-9, "{falling}");
+    let fallen = crossing("amb.voltage_down", true, at + 1e-9);
+    let k_at = t
+        .iter()
+        .position(|&x| x == at)
+        .expect("T is an output time");
+    let (mut worst, mut samples) = (0.0_f64, 0);
+    for k in 1..t.len() {
+        let expected = if t[k] < risen {
+            v / r * (1.0 - (-r * t[k] / l).exp())
+        } else if t[k] > at && t[k] < fallen {
+            -v / r + (i[k_at] + v / r) * (-r * (t[k] - at) / l).exp()
+        } else {
+            continue;
+        };
+        samples += 1;
+        worst = worst.max((i[k] - expected).abs());
+    }
+    eprintln!("slewing at {samples} samples, off the closed forms by {worst:e} A");
+    assert!(samples > 25, "{samples}");
+    assert!(worst < 1e-9, "{worst:e}");
+}
+
+/// With a voltage limit the coil currents are unknowns of their own, and a power loss holds
+/// them: from T their rates are zero and the coils carry s(t) I±(T), so that `current(amb)`
+/// is its value at T times e^{−(t − T)/τ} and the force Eq. 10 at those currents, as without
+/// the limit (the hold then is the coils' own). Before, the pushed rotor's loop drives them
+/// through L = 20 mH, R = 2 Ω at ω_c = 6000 rad/s within ±100 V.
+#[test]
+fn a_power_loss_holds_the_coil_currents_of_a_voltage_limited_amplifier() {
+    let (at, tau) = (0.02, 2e-3);
+    let faults = format!(
+        "power_loss = t_fault, coil_time_constant = {tau}
+  max_voltage = 100, coil_inductance = 0.02, coil_resistance = 2, current_bandwidth = 6000"
+    );
+    let t = times(0.028, at);
+    let (solution, _, _) = run(interpreter(&levitated("", &faults, PUSH)), &t);
+    let unknown = |name: &str| {
+        let k = solution.unknown_names.iter().position(|n| n == name);
+        solution.unknown(k.unwrap_or_else(|| panic!("no {name}")))
+    };
+    assert!(
+        !solution.unknown_names.iter().any(|n| n == "amb.hold"),
+        "the coils hold themselves"
+    );
+    let (plus, minus) = (unknown("amb.coil+"), unknown("amb.coil-"));
+    let (i, f, x) = (
+        column(&solution, "i"),
+        column(&solution, "f"),
+        column(&solution, "g"),
+    );
+    let k_at = t
+        .iter()
+        .position(|&x| x == at)
+        .expect("T is an output time");
+    assert!(
+        i[k_at].abs() > 1e-3,
+        "a control current at the fault: {}",
+        i[k_at]
+    );
+    let i0 = static_current();
+    let (big_plus, big_minus) = (BIAS - i0 + plus[k_at], BIAS + i0 + minus[k_at]);
+    // Before the fault the coils carry the differential current: (I₋ − I₊)/2 − i₀ = i.
+    assert!(((minus[k_at] - plus[k_at]) / 2.0 - i[k_at]).abs() < 1e-12);
+    let k = mu0_a_n2() / 4.0;
+    let (mut held, mut current_error, mut force_error) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for j in k_at + 1..t.len() {
+        let s = (-(t[j] - at) / tau).exp();
+        held = held.max(
+            (plus[j] - plus[k_at])
+                .abs()
+                .max((minus[j] - minus[k_at]).abs()),
+        );
+        current_error = current_error.max((i[j] - i[k_at] * s).abs() / i[k_at].abs());
+        let expected = s
+            * s
+            * k
+            * (big_plus.powi(2) / (GAP - x[j]).powi(2) - big_minus.powi(2) / (GAP + x[j]).powi(2));
+        force_error = force_error.max((f[j] - expected).abs() / (MASS * G));
+    }
+    eprintln!(
+        "held coils: moved {held:e} A; current off by {current_error:e}, force by {force_error:e}"
+    );
+    assert!(held < 1e-10, "{held:e}");
+    assert!(current_error < 1e-8, "{current_error:e}");
+    assert!(force_error < 1e-9, "{force_error:e}");
 }

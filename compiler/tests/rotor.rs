@@ -80,7 +80,8 @@ fn scales(m: &dyn Model) -> Vec<f64> {
             },
             UnknownOf::BearingState { .. }
             | UnknownOf::BearingControl { .. }
-            | UnknownOf::BearingHold { .. } => 1e-5,
+            | UnknownOf::BearingHold { .. }
+            | UnknownOf::BearingCoil { .. } => 1e-5,
             UnknownOf::RaceSpeed { .. } => 1.0,
         })
         .collect()
@@ -164,8 +165,11 @@ touchdown stop = radial(r @ [-0.1, 0, 0], st @ [-0.1, 0, 0], axis = [0, 1, 0]) {
 /// sensor failure; `free` (gains) inside its limit of 1 A with a power loss at once (τ = 0);
 /// `non` (nonlinear, I₀ = 3.3 A, i₀ = 1 A) with its +axis coil at 2.3 A inside the limit of
 /// 3.4 A and the other at 4.3 A beyond it, a power loss decaying at 0.3 s and a sensor
-/// failure. (The amplifiers' lags 4/(1 + 2e-4 s) read their states, displaced by up to 1e-5,
-/// as currents of up to 0.2 A, which the margins exceed.) A force and an output read them.
+/// failure; `volt`, `non` with a voltage limit, its coils' currents unknowns (its −axis coil
+/// commanded 0.9 A below its current: 108 V asked of its limit of 50 V, the other within it),
+/// and `free` with one, within it. (The amplifiers' lags 4/(1 + 2e-4 s) read their states,
+/// displaced by up to 1e-5, as currents of up to 0.2 A, 24 V of `volt`'s current loop,
+/// which the margins exceed.) A force and outputs read them.
 const FAULTS: &str = "model faults
 frame base { orientation = rot_z(0.3 * t), origin = [0, 0.01 * sin(t), 0] }
 param t_power = 1
@@ -179,15 +183,24 @@ bearing lin = magnetic(a @ [0.02, 0, 0], base, axis = [0, 1, 1]) {
 bearing free = magnetic(a, base, axis = [1, 0, 0]) {
   sensor = 3.33e4, controller = 0.25 + 0.001*s/(1 + 0.0016*s), amplifier = 4
   ki = 133, kx = 8.9e5, static_current = 0.2, max_current = 1, power_loss = t_power
+  max_voltage = 1, coil_inductance = 0.02, coil_resistance = 2, current_bandwidth = 6000
 }
 bearing non = magnetic(c, base @ [0, 0, 0.4], axis = [1, 0, 0]) {
   sensor = 3.33e4, controller = 0.25 + 0.001*s/(1 + 0.0016*s), amplifier = 4/(1 + 2e-4*s)
   mu0_a_n2 = 9.9e-6, bias_current = 3.3, air_gap = 5e-4, static_current = 1
   max_current = 3.4, power_loss = t_power, coil_time_constant = 0.3, sensor_failure = 0.8
 }
+bearing volt = magnetic(c @ [0, 0.1, 0], base @ [0, 0.1, 0.4], axis = [0, 1, 0]) {
+  sensor = 3.33e4, controller = 0.25 + 0.001*s/(1 + 0.0016*s), amplifier = 4/(1 + 2e-4*s)
+  mu0_a_n2 = 9.9e-6, bias_current = 3.3, air_gap = 5e-4, static_current = 1
+  max_current = 3.4, power_loss = t_power, coil_time_constant = 0.3
+  max_voltage = 50, coil_inductance = 0.02, coil_resistance = 2, current_bandwidth = 6000
+}
 force reaction on c = [0, 0, 0.01 * force(lin)]
 output i = current(non)
 output f = force(non)
+output iv = current(volt)
+output fv = force(volt)
 ";
 
 #[test]
@@ -237,16 +250,19 @@ fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_state
                 }
             }
             if *name == "faults" {
-                // Before the faults at 0.3 s, after them at 1.3 s; `lin` and `non`'s −axis
-                // coil beyond their limits, `free` and `non`'s +axis coil inside.
+                // Before the faults at 0.3 s, after them at 1.3 s; `lin` and the −axis coils
+                // of `non` and `volt` beyond their current limits, `volt`'s −axis coil beyond
+                // its voltage limit, every other limit kept.
                 let mut roots = vec![0.0; m.n_roots()];
                 m.roots(t, &y, &yp, &mut roots);
                 let after = trial == 1;
                 for (root, value) in m.root_names().iter().zip(&roots) {
                     let positive = match root.as_str() {
                         "lin.power_loss" | "lin.sensor_failure" | "free.power_loss"
-                        | "non.power_loss" | "non.sensor_failure" => after,
-                        "lin.saturation+" | "non.saturation-" => false,
+                        | "non.power_loss" | "non.sensor_failure" | "volt.power_loss" => after,
+                        // After the power loss (every bearing's) the kinks are 1.
+                        "lin.saturation+" | "non.saturation-" | "volt.saturation-"
+                        | "volt.voltage_down-" => after,
                         _ => true,
                     };
                     assert_eq!(*value > 0.0, positive, "{root} = {value} at {t}");
@@ -270,16 +286,23 @@ fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_state
             // columns of stiffly connected bodies (their rows sum large elastic terms). An
             // error of 1e-5 planted in such a column's largest entry is found.
             if *name == "faults" {
-                // And in the holds' rows, where the power loss is (after it: their rows are
-                // ḣ = 0, but before it, ḣ follows the command's rate): an error of 1e-5 in
-                // the largest entry of each, planted, is found.
+                // And in the rows of the holds and the coils, where the power loss is (after
+                // it: their rows are ḣ = 0, di/dt = 0, but before it, ḣ follows the command's
+                // rate, di/dt the current loop's): an error of 1e-5 in the largest entry of
+                // each, planted, is found.
                 let mut values = vec![0.0; m.pattern().nnz()];
                 m.jacobian(t, &y, &yp, 40.0, &mut values);
-                for bearing in ["lin", "non"] {
+                for unknown in [
+                    "lin.hold",
+                    "non.hold",
+                    "volt.coil+",
+                    "volt.coil-",
+                    "free.coil",
+                ] {
                     let row = names
                         .iter()
-                        .position(|n| *n == format!("{bearing}.hold"))
-                        .expect("a hold");
+                        .position(|n| n == unknown)
+                        .expect("a hold or a coil");
                     let entry = (0..m.pattern().nnz())
                         .filter(|&k| m.pattern().row_idx()[k] == row)
                         .max_by(|&a, &b| values[a].abs().total_cmp(&values[b].abs()))
@@ -292,7 +315,7 @@ fn rotor_element_jacobians_equal_central_differences_at_displaced_spinning_state
                     let found = check_jacobian(&skewed, t, &y, &yp, 40.0, &h, 1e-9).error;
                     assert!(
                         found > 5e-6,
-                        "{name}: an error of 1e-5 in {bearing}'s hold row went unseen ({found:e})"
+                        "{name}: an error of 1e-5 in {unknown}'s row went unseen ({found:e})"
                     );
                 }
             }

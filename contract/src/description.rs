@@ -311,13 +311,19 @@ pub struct Bearing {
     /// value then (ḣ = di_c/dt + (i_c − h)/τ_h before, ḣ = 0 after), and the coils carry i_c
     /// until the power loss and h, decaying, after.
     pub hold: Option<usize>,
+    /// With a voltage limit, the unknowns of its coils' currents (after the control signal),
+    /// each less its bias: the nonlinear law's pair, I₊ − (I₀ − i₀) of the coil on the +axis
+    /// side (`amb.coil+`) and I₋ − (I₀ + i₀) of the other (`amb.coil-`), or the linear law's
+    /// one current i − i₀ (`amb.coil`); differential, L di/dt = V − R i.
+    pub coils: Range<usize>,
     /// Its root functions in [`Description::roots`]: the power loss's and the sensor
-    /// failure's times, the current limit's kinks.
+    /// failure's times, the current and voltage limits' kinks.
     pub roots: Range<usize>,
 }
 
 /// A bearing's faults and limits (its fields `power_loss`, `coil_time_constant`,
-/// `max_current`, `sensor_failure`), at the params' defaults.
+/// `max_current`, `max_voltage` with `coil_inductance`, `coil_resistance` and
+/// `current_bandwidth`, `sensor_failure`), at the params' defaults.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Faults {
     /// The time the amplifier loses its power, s; `None`: never.
@@ -327,6 +333,15 @@ pub struct Faults {
     pub coil_time_constant: f64,
     /// The amplifier's current limit, A; `None`: no limit.
     pub max_current: Option<f64>,
+    /// The amplifier's voltage limit, V; `None`: no limit (the coils carry the command at
+    /// once).
+    pub max_voltage: Option<f64>,
+    /// The inductance of each coil, H (with a voltage limit).
+    pub coil_inductance: Option<f64>,
+    /// The resistance of each coil, Ω (0 without a voltage limit).
+    pub coil_resistance: f64,
+    /// The current loop's bandwidth, rad/s (with a voltage limit).
+    pub current_bandwidth: Option<f64>,
     /// The time the sensor's signal is lost, s; `None`: never.
     pub sensor_failure: Option<f64>,
 }
@@ -507,6 +522,14 @@ pub enum UnknownOf {
     BearingHold {
         /// The bearing.
         bearing: BearingId,
+    },
+    /// The current of coil `k` of a bearing with a voltage limit, less its bias
+    /// ([`Bearing::coils`]).
+    BearingCoil {
+        /// The bearing.
+        bearing: BearingId,
+        /// Which coil: 0 the +axis side's (or the linear law's one), 1 the other.
+        k: u8,
     },
     /// The spin of a touchdown bearing's race ([`Touchdown::race`]).
     RaceSpeed {

@@ -91,7 +91,8 @@ pub struct Layout {
     /// u with coefficient one and free of every other algebraic unknown of the range; then,
     /// with a power loss, its hold, [`crate::description::Bearing::hold`]: differential,
     /// initially zero, its row ḣ − (1 − σ(t))(di_c/dt + (i_c − h)/τ_h) with coefficient one
-    /// on ḣ), then
+    /// on ḣ; with a voltage limit, its coils' currents, differential, initially zero, each row
+    /// di/dt − (1 − σ(t))(V − R i)/L with coefficient one on di/dt), then
     /// the touchdown bearings' race speeds (differential, initially zero, each row
     /// ω̇ − M/I with coefficient one on ω̇). The algebraic unknowns of the range are exactly
     /// the control signals (checked by [`Layout::validate`]).
@@ -442,9 +443,9 @@ impl Layout {
             }
             inside(bearing.control)?;
             flag(bearing.control, false)?;
-            if let Some(hold) = bearing.hold {
-                inside(hold)?;
-                flag(hold, true)?;
+            for i in bearing.hold.into_iter().chain(bearing.coils.clone()) {
+                inside(i)?;
+                flag(i, true)?;
             }
         }
         for race in self.description.touchdowns.iter().filter_map(|t| t.race) {
@@ -535,6 +536,7 @@ mod tests {
             control,
             faults: Default::default(),
             hold: None,
+            coils: 0..0,
             roots: 0..0,
         };
         let unknown = |name: &'static str| crate::description::Unknown {

@@ -117,7 +117,8 @@ fn every_unknown_belongs_where_its_group_says_and_compiled_equals_interpreted() 
                 "{name}: {} is algebraic",
                 bearing.name
             );
-            // With a power loss, the hold: differential, right after the control signal.
+            // With a power loss, the hold, or with a voltage limit, the coils' currents:
+            // differential, right after the control signal.
             if let Some(h) = bearing.hold {
                 assert_eq!(h, u + 1, "{name}");
                 assert_eq!(d.unknowns[h].name, format!("{}.hold", bearing.name));
@@ -128,6 +129,21 @@ fn every_unknown_belongs_where_its_group_says_and_compiled_equals_interpreted() 
                     }
                 );
                 assert!(model.differential()[h], "{name}: the hold is differential");
+            }
+            let after = u + 1 + bearing.hold.iter().count();
+            assert!(
+                bearing.coils.is_empty() || bearing.coils.start == after,
+                "{name}"
+            );
+            for (k, i) in bearing.coils.clone().enumerate() {
+                assert_eq!(
+                    d.unknowns[i].of,
+                    UnknownOf::BearingCoil {
+                        bearing: BearingId(b as u32),
+                        k: k as u8
+                    }
+                );
+                assert!(model.differential()[i], "{name}: a coil is differential");
             }
         }
         let mut multipliers = 0;
@@ -154,7 +170,12 @@ fn every_unknown_belongs_where_its_group_says_and_compiled_equals_interpreted() 
         let states: usize = d
             .bearings
             .iter()
-            .map(|b| b.states.iter().map(|r| r.len()).sum::<usize>() + 1 + b.hold.iter().count())
+            .map(|b| {
+                b.states.iter().map(|r| r.len()).sum::<usize>()
+                    + 1
+                    + b.hold.iter().count()
+                    + b.coils.len()
+            })
             .sum();
         assert_eq!(
             14 * d.bodies.len() + states + multipliers,
@@ -381,12 +402,13 @@ fn the_sdof_bearings_description_is_its_model_text() {
     );
     assert_eq!(amb.faults, Faults::default());
     assert_eq!((amb.hold, amb.roots.clone()), (None, 0..0));
+    assert!(amb.coils.is_empty());
     let units: Vec<&str> = d.outputs.iter().map(|o| &*o.unit).collect();
     assert_eq!(units, ["m", "A", "N"]);
 }
 
 /// `models/amb_faults.mbd`: a nonlinear bearing with every fault and limit, its fault times
-/// params, and a radial touchdown bearing.
+/// params, its coils' currents unknowns, and a radial touchdown bearing.
 #[test]
 fn the_failing_bearings_description_is_its_model_text() {
     let d = description("amb_faults");
@@ -399,21 +421,34 @@ fn the_failing_bearings_description_is_its_model_text() {
         power_loss: Some(0.05),
         coil_time_constant: 0.005,
         max_current: Some(14.0),
+        max_voltage: Some(60.0),
+        coil_inductance: Some(0.02),
+        coil_resistance: 1.0,
+        current_bandwidth: Some(6283.0),
         sensor_failure: Some(1.0),
     };
     assert_eq!(amb.faults, faults);
-    // The PID's two states, the control signal, then the hold, differential.
+    // The PID's two states, the control signal, then the coils' currents, differential (they
+    // hold themselves at the power loss: no hold).
     assert_eq!(amb.control, amb.states[1].end);
-    let hold = amb.hold.expect("a power loss has its hold");
-    assert_eq!(hold, amb.control + 1);
-    assert_eq!(d.unknowns[hold].name, "amb.hold");
-    assert_eq!(
-        d.unknowns[hold].of,
-        UnknownOf::BearingHold {
-            bearing: BearingId(0)
-        }
-    );
-    assert!(compiled("amb_faults").differential()[hold]);
+    assert_eq!(amb.hold, None);
+    assert_eq!(amb.coils, amb.control + 1..amb.control + 3);
+    for (k, (i, name)) in amb
+        .coils
+        .clone()
+        .zip(["amb.coil+", "amb.coil-"])
+        .enumerate()
+    {
+        assert_eq!(d.unknowns[i].name, name);
+        assert_eq!(
+            d.unknowns[i].of,
+            UnknownOf::BearingCoil {
+                bearing: BearingId(0),
+                k: k as u8
+            }
+        );
+        assert!(compiled("amb_faults").differential()[i]);
+    }
     let roots: Vec<(&str, &str)> = d.roots.iter().map(|r| (&*r.name, &*r.item)).collect();
     assert_eq!(
         roots,
@@ -424,12 +459,16 @@ fn the_failing_bearings_description_is_its_model_text() {
             ("amb.cutoff+", "amb"),
             ("amb.saturation-", "amb"),
             ("amb.cutoff-", "amb"),
+            ("amb.voltage_up+", "amb"),
+            ("amb.voltage_down+", "amb"),
+            ("amb.voltage_up-", "amb"),
+            ("amb.voltage_down-", "amb"),
             ("landing.contact+", "landing"),
             ("landing.contact-", "landing"),
         ]
     );
-    assert_eq!(amb.roots, 0..6);
-    assert_eq!(d.touchdowns[0].roots, 6..8);
+    assert_eq!(amb.roots, 0..10);
+    assert_eq!(d.touchdowns[0].roots, 10..12);
     let params: Vec<&str> = d.params.iter().map(|p| &*p.name).collect();
     assert_eq!(params, ["m", "t_power", "tau", "t_sensor"]);
 }

@@ -851,9 +851,40 @@ impl<'a> Checker<'a> {
                 .with_hint("add `power_loss = ...` (s), or remove `coil_time_constant`"),
             );
         }
+        if has("max_voltage") {
+            for needed in ["coil_inductance", "current_bandwidth"] {
+                if !has(needed) {
+                    let span = field_span(&fields, "max_voltage").unwrap_or(at);
+                    self.diagnostics.push(
+                        Diagnostic::error(
+                            codes::MISSING_FIELD,
+                            format!("a voltage limit needs `{needed}`"),
+                            span,
+                            format!("no `{needed}`"),
+                        )
+                        .with_hint("the voltage limits the coil current's rate, L di/dt = V - R i, through a current loop of bandwidth w_c: give `coil_inductance = ...` (H) and `current_bandwidth = ...` (rad/s)"),
+                    );
+                }
+            }
+        } else {
+            for field in ["coil_inductance", "coil_resistance", "current_bandwidth"] {
+                if let Some(span) = field_span(&fields, field) {
+                    self.diagnostics.push(
+                        Diagnostic::error(
+                            codes::MISSING_FIELD,
+                            format!("`{field}` belongs to the voltage limit, which needs `max_voltage`"),
+                            span,
+                            "no voltage limit",
+                        )
+                        .with_hint("add `max_voltage = ...` (V), or remove it: without a voltage limit the coils carry the amplifier's command at once"),
+                    );
+                }
+            }
+        }
         let faults = BearingFaults {
             power_loss: has("power_loss"),
             max_current: has("max_current"),
+            max_voltage: has("max_voltage"),
             sensor_failure: has("sensor_failure"),
         };
         let lumped = has("mu0_a_n2");

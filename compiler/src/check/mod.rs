@@ -112,13 +112,17 @@ fn summarise(file: &File, shafts: &[Shaft], out: &Output) -> Summary {
         bearings: out.bearings.len(),
         tf_states,
         constraints,
-        // Each bearing adds its control signal to its loop's states (and the hold of a power
-        // loss), each race its spin.
+        // Each bearing adds its control signal to its loop's states (and its faults' hold or
+        // coil currents), each race its spin.
         unknowns: 14 * bodies
             + 2 * constraints
             + tf_states
             + out.bearings.len()
-            + out.bearings.iter().filter(|b| b.faults.power_loss).count()
+            + out
+                .bearings
+                .iter()
+                .map(|b| b.faults.unknowns(b.law))
+                .sum::<usize>()
             + out.touchdowns.iter().filter(|t| t.race).count(),
     }
 }

@@ -126,6 +126,10 @@ pub(super) const BEARING: &[FieldRule] = &[
     ),
     rule(&["coil_time_constant"], NonNegative, codes::NEGATIVE, ""),
     rule(&["max_current"], Positive, codes::BEARING_GAIN, ""),
+    rule(&["max_voltage"], Positive, codes::BEARING_GAIN, ""),
+    rule(&["coil_inductance"], Positive, codes::BEARING_GAIN, ""),
+    rule(&["coil_resistance"], NonNegative, codes::NEGATIVE, ""),
+    rule(&["current_bandwidth"], Positive, codes::BEARING_GAIN, ""),
     rule(
         &["bias_current", "max_current"],
         Less,

@@ -193,12 +193,17 @@ struct_literal!(d::Bearing {
     control,
     faults,
     hold,
+    coils,
     roots
 });
 struct_literal!(d::Faults {
     power_loss,
     coil_time_constant,
     max_current,
+    max_voltage,
+    coil_inductance,
+    coil_resistance,
+    current_bandwidth,
     sensor_failure
 });
 struct_literal!(d::Touchdown {
@@ -410,6 +415,10 @@ impl Static for UnknownOf {
             UnknownOf::BearingHold { bearing } => {
                 let bearing = bearing.tokens();
                 quote!(d::UnknownOf::BearingHold { bearing: #bearing })
+            }
+            UnknownOf::BearingCoil { bearing, k } => {
+                let (bearing, k) = (bearing.tokens(), k.tokens());
+                quote!(d::UnknownOf::BearingCoil { bearing: #bearing, k: #k })
             }
             UnknownOf::RaceSpeed { touchdown } => {
                 let touchdown = touchdown.tokens();

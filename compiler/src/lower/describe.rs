@@ -286,6 +286,7 @@ impl Builder<'_> {
             let (states, control) = bearing_states(k, notes);
             let faults = &notes.faults;
             let tau = faults.power.map(|(_, tau)| tau);
+            let coils = faults.voltage;
             Ok(d::Bearing {
                 name: b.name.clone().into(),
                 law: match b.law {
@@ -302,10 +303,18 @@ impl Builder<'_> {
                 faults: d::Faults {
                     power_loss: gap(faults.power.map(|(at, _)| at)),
                     coil_time_constant: gap(tau).unwrap_or(0.0),
-                    max_current: gap(faults.limit.map(|(max, _)| max)),
+                    max_current: gap(faults.limit),
+                    max_voltage: gap(coils.map(|c| c.max_voltage)),
+                    coil_inductance: gap(coils.map(|c| c.inductance)),
+                    coil_resistance: gap(coils.map(|c| c.resistance)).unwrap_or(0.0),
+                    current_bandwidth: gap(coils.map(|c| c.bandwidth)),
                     sensor_failure: gap(faults.sensor),
                 },
-                hold: faults.power.map(|_| control + 1),
+                hold: b.faults.hold().then_some(control + 1),
+                coils: {
+                    let first = control + 1 + usize::from(b.faults.hold());
+                    first..first + b.faults.coils(b.law)
+                },
                 roots: notes.roots.clone(),
             })
         });
@@ -370,7 +379,7 @@ impl Builder<'_> {
 
 /// Every unknown in order, named as tables and messages show them: the bodies'
 /// (`casing.x`, `rotor[3].dl2`), the bearings' states and control signals
-/// (`amb.controller.x0`, `amb.control`, `amb.hold`), then μ and η of every constraint (`mu.pivot[2]`,
+/// (`amb.controller.x0`, `amb.control`, `amb.hold`, `amb.coil+`), then μ and η of every constraint (`mu.pivot[2]`,
 /// `eta.pivot[2]`).
 fn unknowns(description: &Description) -> Vec<Unknown> {
     let bodies = description.bodies.iter().enumerate();
@@ -418,7 +427,29 @@ fn unknowns(description: &Description) -> Vec<Unknown> {
                 };
                 (at, Unknown { name, of })
             });
-            states.chain([(bearing.control, control)]).chain(hold)
+            let n_coils = bearing.coils.len();
+            let coils = bearing.coils.clone().enumerate().map(move |(k, at)| {
+                let name = match (n_coils, k) {
+                    (1, _) => format!("{}.coil", bearing.name),
+                    (_, 0) => format!("{}.coil+", bearing.name),
+                    _ => format!("{}.coil-", bearing.name),
+                };
+                let of = UnknownOf::BearingCoil {
+                    bearing: BearingId(id(b)),
+                    k: k as u8,
+                };
+                (
+                    at,
+                    Unknown {
+                        name: name.into(),
+                        of,
+                    },
+                )
+            });
+            states
+                .chain([(bearing.control, control)])
+                .chain(hold)
+                .chain(coils)
         })
         .collect();
     let races = description.touchdowns.iter().enumerate();

@@ -35,8 +35,9 @@
 //! # A bearing's faults and limits (issue 23)
 //!
 //! A bearing's optional `power_loss = T_p` (with `coil_time_constant = τ`), `max_current =
-//! I_max` and `sensor_failure = T_s` change its loop, with σ_T(t) = 1 − step(T − t) (0 until
-//! T, 1 after) and i_c = G_p u the amplifier's command:
+//! I_max`, `max_voltage = V_max` (with `coil_inductance = L`, `coil_resistance = R` and
+//! `current_bandwidth = ω_c`) and `sensor_failure = T_s` change its loop, with σ_T(t) =
+//! 1 − step(T − t) (0 until T, 1 after) and i_c = G_p u the amplifier's command:
 //!
 //! ```text
 //! e   = (1 − σ_Ts) G_s x                           the sensor's signal, lost after T_s
@@ -50,20 +51,31 @@
 //! ([`HOLD_TIME`]) only corrects a start away from the command. The hold is its own unknown
 //! rather than i_c − h with h accumulating the command's change after T_p: the command of a
 //! loop whose rotor falls grows to thousands of amperes, and the coils' current would be the
-//! difference of two such numbers. The law then takes the held command, limited (lim: min
-//! and max, the identity without `max_current`) and scaled by s:
+//! difference of two such numbers. The coils are commanded the held command, limited (lim:
+//! min and max, the identity without `max_current`): the nonlinear law's pair I₊* =
+//! lim(I₀ − i₀ − i_h), I₋* = lim(I₀ + i₀ + i_h) (lim to [0, I_max]: a unidirectional
+//! amplifier), the linear law's one i* = lim(i₀ + i_h) (to ±I_max). Without a voltage limit
+//! the coils carry their commands; with one each coil's current is an unknown (counted from
+//! its bias I₀ ∓ i₀, or i₀: zero at the start) behind a current loop, and needs no hold, as
+//! it holds itself:
 //!
 //! ```text
-//! nonlinear  I₊ = s lim(I₀ − i₀ − i_h), I₋ = s lim(I₀ + i₀ + i_h), lim to [0, I_max]
-//!            F = k [I₊²/(δ₀ − x)² − I₋²/(δ₀ + x)²],   current = (I₋ − I₊)/2 − s i₀
-//! linear     F = s² (k_x x − k_i lim(i₀ + i_h)),     current = s (lim(i₀ + i_h) − i₀),
-//!            lim to [−I_max, I_max]
+//! L di/dt = (1 − σ_Tp)(V − R i),   V = clamp(L ω_c (i* − i) + R i, −V_max, V_max)
+//! ```
+//!
+//! (within the limit i follows i* as 1/(1 + s/ω_c)). The law then takes the currents carried,
+//! scaled by s:
+//!
+//! ```text
+//! nonlinear  F = k [(s I₊)²/(δ₀ − x)² − (s I₋)²/(δ₀ + x)²],   current = s ((I₋ − I₊)/2 − i₀)
+//! linear     F = s² (k_x x − k_i i),                          current = s (i − i₀)
 //! ```
 //!
 //! (the linear law is Eq. 10's tangent: k_x ∝ I₀² + i₀² and k_i i ∝ I₀ i, so scaling every
 //! coil current by s scales it by s²). Without faults both are Eq. 10 and 11 at i_c. The
 //! switches are root functions of a second instance of the bearing ([`fault_root_names`]):
-//! t − T_p, t − T_s and the limit's kinks.
+//! t − T_p, t − T_s and the limits' kinks, each positive inside its limit and 1 after a power
+//! loss (no limit switches then).
 
 use std::collections::HashMap;
 
@@ -229,81 +241,93 @@ impl LawCoefs {
 }
 
 impl LawCoefs {
-    /// The current and the force at gap x for the amplifier's command i_c held as `held`
-    /// (module docs, faults), limited by `limit` = (I_max, i₀) and scaled by the power's
-    /// envelope `envelope`, and the limit's kinks (positive inside it; [`kink_names`]).
-    fn limited(
+    /// The currents the amplifier commands its coils for the command i_c held as `held`,
+    /// limited by `limit` (module docs, faults): the nonlinear law's pair I₀ ∓ (i₀ + i_h) each
+    /// within [0, I_max], the linear law's one current i₀ + i_h within ±I_max; and the limit's
+    /// kinks (positive inside it; [`kink_names`]).
+    fn commands(
         &self,
         dag: &mut Dag,
-        x: ExprId,
         held: ExprId,
-        limit: Option<(ExprId, ExprId)>,
-        envelope: Option<ExprId>,
-    ) -> (ExprId, ExprId, Vec<ExprId>) {
+        offset: ExprId,
+        limit: Option<ExprId>,
+    ) -> (Vec<ExprId>, Vec<ExprId>) {
         let clamp = |dag: &mut Dag, c: ExprId, low: ExprId, high: ExprId| {
             let above = dag.call2(Func2::Max, c, low);
             dag.call2(Func2::Min, above, high)
         };
-        if limit.is_none() && envelope.is_none() {
-            return (held, self.force(dag, x, held), Vec::new());
-        }
-        match *self {
-            LawCoefs::Linear { kx, ki, .. } => {
-                let (current, force, kinks) = match limit {
-                    None => (held, self.force(dag, x, held), Vec::new()),
-                    Some((max, offset)) => {
-                        // i = i₀ + i_c within ±I_max: F = k_x x − k_i i.
-                        let i = dag.add(offset, held);
-                        let low = dag.neg(max);
-                        let limited = clamp(dag, i, low, max);
-                        let kxx = dag.mul(kx, x);
-                        let kii = dag.mul(ki, limited);
-                        let force = dag.sub(kxx, kii);
-                        let current = dag.sub(limited, offset);
-                        let up = dag.sub(max, i);
-                        let down = dag.add(max, i);
-                        (current, force, vec![up, down])
+        let i = dag.add(offset, held);
+        match (*self, limit) {
+            (LawCoefs::Linear { .. }, None) => (vec![i], Vec::new()),
+            (LawCoefs::Linear { .. }, Some(max)) => {
+                let low = dag.neg(max);
+                let up = dag.sub(max, i);
+                let down = dag.add(max, i);
+                (vec![clamp(dag, i, low, max)], vec![up, down])
+            }
+            (LawCoefs::Nonlinear { bias, .. }, limit) => {
+                // The coil on the +axis side carries I₀ − i, the other I₀ + i.
+                let plus = dag.sub(bias, i);
+                let minus = dag.add(bias, i);
+                match limit {
+                    None => (vec![plus, minus], Vec::new()),
+                    Some(max) => {
+                        let zero = dag.constant(0.0);
+                        let plus_room = dag.sub(max, plus);
+                        let minus_room = dag.sub(max, minus);
+                        let kinks = vec![plus_room, plus, minus_room, minus];
+                        let coils = vec![clamp(dag, plus, zero, max), clamp(dag, minus, zero, max)];
+                        (coils, kinks)
                     }
-                };
-                match envelope {
-                    // Every coil current scaled by s: k_x ∝ I₀², k_i i ∝ I₀ i, so F ∝ s².
-                    Some(s) => {
-                        let s2 = dag.powi(s, 2);
-                        (dag.mul(s, current), dag.mul(s2, force), kinks)
-                    }
-                    None => (current, force, kinks),
                 }
             }
-            LawCoefs::Nonlinear {
-                k,
-                bias,
-                offset,
-                gap,
-            } => {
-                // The coil on the +axis side carries I₀ − i, the other I₀ + i.
-                let i = dag.add(offset, held);
-                let mut plus = dag.sub(bias, i);
-                let mut minus = dag.add(bias, i);
-                let mut current = held;
-                let mut kinks = Vec::new();
-                if let Some((max, _)) = limit {
-                    let zero = dag.constant(0.0);
-                    let plus_room = dag.sub(max, plus);
-                    let minus_room = dag.sub(max, minus);
-                    kinks = vec![plus_room, plus, minus_room, minus];
-                    plus = clamp(dag, plus, zero, max);
-                    minus = clamp(dag, minus, zero, max);
-                    // The control part of the pair's differential current, (I₋ − I₊)/2 − i₀.
-                    let half = dag.constant(0.5);
-                    let difference = dag.sub(minus, plus);
-                    let differential = dag.mul(half, difference);
-                    current = dag.sub(differential, offset);
-                }
-                if let Some(s) = envelope {
-                    plus = dag.mul(s, plus);
-                    minus = dag.mul(s, minus);
-                    current = dag.mul(s, current);
-                }
+        }
+    }
+
+    /// The current each coil's unknown is counted from, at i_c = 0 (module docs, faults): the
+    /// nonlinear law's I₀ ∓ i₀, the linear law's i₀.
+    fn biases(&self, dag: &mut Dag, offset: ExprId) -> Vec<ExprId> {
+        match *self {
+            LawCoefs::Linear { .. } => vec![offset],
+            LawCoefs::Nonlinear { bias, .. } => vec![dag.sub(bias, offset), dag.add(bias, offset)],
+        }
+    }
+
+    /// The control current and the force at gap x of the coils' currents `coils` (those of
+    /// [`LawCoefs::commands`]) scaled by the power's envelope: the nonlinear law's
+    /// k [I₊²/(δ₀ − x)² − I₋²/(δ₀ + x)²] with the current (I₋ − I₊)/2 − s i₀, the linear law's
+    /// s² (k_x x − k_i i) with s (i − i₀).
+    fn delivered(
+        &self,
+        dag: &mut Dag,
+        x: ExprId,
+        coils: &[ExprId],
+        offset: ExprId,
+        envelope: Option<ExprId>,
+    ) -> R<(ExprId, ExprId)> {
+        let scaled = |dag: &mut Dag, c: ExprId| match envelope {
+            Some(s) => dag.mul(s, c),
+            None => c,
+        };
+        match (*self, coils) {
+            (LawCoefs::Linear { kx, ki, .. }, &[i]) => {
+                let kxx = dag.mul(kx, x);
+                let kii = dag.mul(ki, i);
+                let force = dag.sub(kxx, kii);
+                let control = dag.sub(i, offset);
+                // Every coil current scaled by s: k_x ∝ I₀², k_i i ∝ I₀ i, so F ∝ s².
+                let force = match envelope {
+                    Some(s) => {
+                        let s2 = dag.powi(s, 2);
+                        dag.mul(s2, force)
+                    }
+                    None => force,
+                };
+                Ok((scaled(dag, control), force))
+            }
+            (LawCoefs::Nonlinear { k, gap, .. }, &[plus, minus]) => {
+                let plus = scaled(dag, plus);
+                let minus = scaled(dag, minus);
                 let g_minus = dag.sub(gap, x);
                 let g_plus = dag.add(gap, x);
                 let pull = |dag: &mut Dag, i: ExprId, g: ExprId| {
@@ -313,16 +337,24 @@ impl LawCoefs {
                 let a = pull(dag, plus, g_minus);
                 let b = pull(dag, minus, g_plus);
                 let d = dag.sub(a, b);
-                (current, dag.mul(k, d), kinks)
+                // The control part of the pair's differential current, (I₋ − I₊)/2 − s i₀.
+                let half = dag.constant(0.5);
+                let difference = dag.sub(minus, plus);
+                let differential = dag.mul(half, difference);
+                let static_part = scaled(dag, offset);
+                let current = dag.sub(differential, static_part);
+                Ok((current, dag.mul(k, d)))
             }
+            _ => Err(internal("a bearing's coils other than its law's")),
         }
     }
 }
 
 /// The names of a bearing's root functions after its own (`amb.power_loss`): the fault
-/// times, then the current limit's kinks, each positive inside the limit: for the linear law
-/// I_max ∓ (i₀ + i_c), for the nonlinear law I_max − I₊, I₊, I_max − I₋, I₋ (I₊ = I₀ − i₀ − i_c
-/// the current of the coil on the +axis side, I₋ = I₀ + i₀ + i_c the other's).
+/// times, the current limit's kinks, then the voltage limit's, each positive inside its
+/// limit: for the linear law I_max ∓ (i₀ + i_c), for the nonlinear law I_max − I₊, I₊,
+/// I_max − I₋, I₋ (I₊ = I₀ − i₀ − i_c the command of the coil on the +axis side, I₋ =
+/// I₀ + i₀ + i_c the other's); V_max ∓ V of each coil's current loop.
 pub(crate) fn fault_root_names(law: Law, faults: BearingFaults) -> Vec<&'static str> {
     let mut names = Vec::new();
     if faults.power_loss {
@@ -334,10 +366,21 @@ pub(crate) fn fault_root_names(law: Law, faults: BearingFaults) -> Vec<&'static 
     if faults.max_current {
         names.extend(kink_names(law));
     }
+    if faults.max_voltage {
+        names.extend(match law {
+            Law::Linear => &["voltage_up", "voltage_down"][..],
+            Law::Nonlinear => &[
+                "voltage_up+",
+                "voltage_down+",
+                "voltage_up-",
+                "voltage_down-",
+            ],
+        });
+    }
     names
 }
 
-/// The current limit's kinks, in the order [`LawCoefs::limited`] gives them.
+/// The current limit's kinks, in the order [`LawCoefs::commands`] gives them.
 fn kink_names(law: Law) -> &'static [&'static str] {
     match law {
         Law::Linear => &["saturation+", "saturation-"],
@@ -345,48 +388,92 @@ fn kink_names(law: Law) -> &'static [&'static str] {
     }
 }
 
+/// The coils of a bearing's voltage limit (module docs, faults).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Coils {
+    /// V_max.
+    pub max_voltage: ExprId,
+    /// L.
+    pub inductance: ExprId,
+    /// R.
+    pub resistance: ExprId,
+    /// ω_c.
+    pub bandwidth: ExprId,
+}
+
 /// A bearing's faults and limits over DAG expressions (module docs, faults).
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 pub(crate) struct FaultCoefs {
     /// The power loss's time T_p and the coil time constant τ.
     pub power: Option<(ExprId, ExprId)>,
-    /// The current limit I_max and the static current i₀.
-    pub limit: Option<(ExprId, ExprId)>,
+    /// The current limit I_max.
+    pub limit: Option<ExprId>,
+    /// The voltage limit and the coils.
+    pub voltage: Option<Coils>,
     /// The sensor failure's time T_s.
     pub sensor: Option<ExprId>,
+    /// The static current i₀ (the linear law keeps only F₀ = −k_i i₀), with any fault.
+    pub offset: Option<ExprId>,
 }
 
 impl FaultCoefs {
-    fn values(&self) -> Vec<ExprId> {
+    /// The data slots: those of the faults given, then i₀ (none without faults).
+    fn values(&self, faults: BearingFaults) -> Vec<ExprId> {
         let power = self.power.into_iter().flat_map(|(t, tau)| [t, tau]);
-        let limit = self.limit.into_iter().flat_map(|(max, i0)| [max, i0]);
-        power.chain(limit).chain(self.sensor).collect()
+        let voltage = self
+            .voltage
+            .into_iter()
+            .flat_map(|c| [c.max_voltage, c.inductance, c.resistance, c.bandwidth]);
+        let offset = self.offset.filter(|_| faults.any());
+        power
+            .chain(self.limit)
+            .chain(voltage)
+            .chain(self.sensor)
+            .chain(offset)
+            .collect()
     }
 
-    fn from_values(faults: BearingFaults, v: &[ExprId]) -> FaultCoefs {
+    fn from_values(faults: BearingFaults, v: &[ExprId]) -> R<FaultCoefs> {
+        if v.len() != Self::slots(faults) {
+            return Err(internal("a bearing's fault data of another length"));
+        }
         let mut at = 0;
         let mut take = |n: usize| {
             let slots = &v[at..at + n];
             at += n;
             slots
         };
-        FaultCoefs {
-            power: faults.power_loss.then(|| {
-                let s = take(2);
-                (s[0], s[1])
-            }),
-            limit: faults.max_current.then(|| {
-                let s = take(2);
-                (s[0], s[1])
-            }),
-            sensor: faults.sensor_failure.then(|| take(1)[0]),
-        }
+        let power = faults.power_loss.then(|| {
+            let s = take(2);
+            (s[0], s[1])
+        });
+        let limit = faults.max_current.then(|| take(1)[0]);
+        let voltage = faults.max_voltage.then(|| {
+            let s = take(4);
+            Coils {
+                max_voltage: s[0],
+                inductance: s[1],
+                resistance: s[2],
+                bandwidth: s[3],
+            }
+        });
+        let sensor = faults.sensor_failure.then(|| take(1)[0]);
+        let offset = faults.any().then(|| take(1)[0]);
+        Ok(FaultCoefs {
+            power,
+            limit,
+            voltage,
+            sensor,
+            offset,
+        })
     }
 
     fn slots(faults: BearingFaults) -> usize {
         2 * usize::from(faults.power_loss)
-            + 2 * usize::from(faults.max_current)
+            + usize::from(faults.max_current)
+            + 4 * usize::from(faults.max_voltage)
             + usize::from(faults.sensor_failure)
+            + usize::from(faults.any())
     }
 
     /// The power's envelope s(t) = exp(−max(t − T_p, 0)/max(τ, MIN_POSITIVE)): 1 until T_p,
@@ -469,7 +556,7 @@ pub(crate) struct BearingCoefs {
 }
 
 /// The bearing's signals: the loop's state rates, the controller's output, the amplifier's
-/// command, the control current, the force and the current limit's kinks.
+/// command, the control current, the force, the limits' kinks and the coils' rates.
 pub(super) struct BearingSignals {
     /// ẋ of every state, in stage order.
     pub rates: Vec<ExprId>,
@@ -482,18 +569,24 @@ pub(super) struct BearingSignals {
     pub current: ExprId,
     /// Force on the rotor along the axis, N.
     pub force: ExprId,
-    /// The current limit's kinks ([`kink_names`]), empty without a limit.
+    /// The current and voltage limits' kinks ([`fault_root_names`] after the times), empty
+    /// without limits.
     pub kinks: Vec<ExprId>,
+    /// With a voltage limit, the rates of the coils' currents.
+    pub coil_rates: Vec<ExprId>,
 }
 
 /// What a bearing's faults read beyond the loop: the time (with a power loss or a sensor
-/// failure) and the hold h (with a power loss).
-#[derive(Clone, Copy, Default)]
+/// failure), the hold h (with a power loss and no voltage limit) and the coils' currents
+/// less their biases (with a voltage limit).
+#[derive(Clone, Default)]
 pub(super) struct FaultInputs {
     /// t.
     pub t: Option<ExprId>,
     /// h.
     pub hold: Option<ExprId>,
+    /// The coils' unknowns.
+    pub coils: Vec<ExprId>,
 }
 
 impl BearingCoefs {
@@ -531,26 +624,81 @@ impl BearingCoefs {
         rates.extend(r);
         let (command, r) = amplifier.run(dag, &states[a + b..a + b + c], u);
         rates.extend(r);
-        let envelope = match self.faults.power {
-            Some(_) => self.faults.envelope(dag, time()?),
-            None => None,
+        let faults = &self.faults;
+        let Some(offset) = faults.offset else {
+            // No faults: Eq. 10 or 11 at the command.
+            let force = self.law.force(dag, gap, command);
+            return Ok(BearingSignals {
+                rates,
+                control,
+                command,
+                current: command,
+                force,
+                kinks: Vec::new(),
+                coil_rates: Vec::new(),
+            });
         };
-        // The command until the power loss, the hold h after: (1 − σ) i_c + σ h.
-        let held = match (self.faults.power, inputs.hold) {
-            (Some((at, _)), Some(h)) => {
-                let lost = after(dag, time()?, at);
-                let one = dag.constant(1.0);
+        let (envelope, lost) = match faults.power {
+            Some((at, _)) => {
+                let t = time()?;
+                (faults.envelope(dag, t), Some(after(dag, t, at)))
+            }
+            None => (None, None),
+        };
+        let one = dag.constant(1.0);
+        // The command until the power loss, the hold h after: (1 − σ) i_c + σ h (the coils'
+        // own currents hold themselves under a voltage limit).
+        let held = match (lost, faults.voltage, inputs.hold) {
+            (Some(lost), None, Some(h)) => {
                 let powered = dag.sub(one, lost);
                 let live = dag.mul(powered, command);
                 let kept = dag.mul(lost, h);
                 dag.add(live, kept)
             }
-            (Some(_), None) => return Err(internal("a power loss without its hold")),
-            (None, _) => command,
+            (Some(_), None, None) => return Err(internal("a power loss without its hold")),
+            _ => command,
         };
-        let (current, force, kinks) = self
-            .law
-            .limited(dag, gap, held, self.faults.limit, envelope);
+        let (commands, mut kinks) = self.law.commands(dag, held, offset, faults.limit);
+        let (coils, coil_rates) = match faults.voltage {
+            None => (commands, Vec::new()),
+            Some(v) => {
+                if inputs.coils.len() != commands.len() {
+                    return Err(internal("a voltage limit without its coils"));
+                }
+                let biases = self.law.biases(dag, offset);
+                let (mut currents, mut coil_rates, mut limits) =
+                    (Vec::new(), Vec::new(), Vec::new());
+                let gain = dag.mul(v.inductance, v.bandwidth);
+                let low = dag.neg(v.max_voltage);
+                for ((&wanted, &bias), &d) in commands.iter().zip(&biases).zip(&inputs.coils) {
+                    // L di/dt = clamp(L ω_c (i* − i) + R i, ±V_max) − R i, held after the
+                    // power loss.
+                    let i = dag.add(bias, d);
+                    let error = dag.sub(wanted, i);
+                    let drive = dag.mul(gain, error);
+                    let ri = dag.mul(v.resistance, i);
+                    let voltage = dag.add(drive, ri);
+                    let above = dag.call2(Func2::Max, voltage, low);
+                    let applied = dag.call2(Func2::Min, above, v.max_voltage);
+                    let net = dag.sub(applied, ri);
+                    let rate = dag.div(net, v.inductance);
+                    let rate = match lost {
+                        Some(lost) => {
+                            let powered = dag.sub(one, lost);
+                            dag.mul(powered, rate)
+                        }
+                        None => rate,
+                    };
+                    limits.push(dag.sub(v.max_voltage, voltage));
+                    limits.push(dag.add(v.max_voltage, voltage));
+                    currents.push(i);
+                    coil_rates.push(rate);
+                }
+                kinks.extend(limits);
+                (currents, coil_rates)
+            }
+        };
+        let (current, force) = self.law.delivered(dag, gap, &coils, offset, envelope)?;
         Ok(BearingSignals {
             rates,
             control,
@@ -558,6 +706,7 @@ impl BearingCoefs {
             current,
             force,
             kinks,
+            coil_rates,
         })
     }
 
@@ -693,14 +842,31 @@ pub(crate) fn bearing_coefs(
         Some(at) => Some((at, scalar(dag, env, "coil_time_constant")?.unwrap_or(zero))),
         None => None,
     };
+    let voltage = match (
+        scalar(dag, env, "max_voltage")?,
+        scalar(dag, env, "coil_inductance")?,
+        scalar(dag, env, "current_bandwidth")?,
+    ) {
+        (Some(max_voltage), Some(inductance), Some(bandwidth)) => Some(Coils {
+            max_voltage,
+            inductance,
+            resistance: scalar(dag, env, "coil_resistance")?.unwrap_or(zero),
+            bandwidth,
+        }),
+        (None, _, _) => None,
+        _ => return Err(internal("a voltage limit without its coils")),
+    };
     let faults = FaultCoefs {
         power,
-        limit: scalar(dag, env, "max_current")?.map(|max| (max, offset)),
+        limit: scalar(dag, env, "max_current")?,
+        voltage,
         sensor: scalar(dag, env, "sensor_failure")?,
+        offset: bearing.faults.any().then_some(offset),
     };
     let given = BearingFaults {
         power_loss: faults.power.is_some(),
         max_current: faults.limit.is_some(),
+        max_voltage: faults.voltage.is_some(),
         sensor_failure: faults.sensor.is_some(),
     };
     if given != bearing.faults {
@@ -907,8 +1073,10 @@ struct BearingParts {
     rates_in: Vec<ExprId>,
     /// The control signal u.
     u: (VarId, ExprId),
-    /// The hold h and its rate ḣ (with a power loss).
+    /// The hold h and its rate ḣ (with a power loss and no voltage limit).
     hold: Option<(ExprId, ExprId)>,
+    /// The coils' unknowns' rates (with a voltage limit).
+    coil_rates_in: Vec<ExprId>,
     /// The time (with a power loss or a sensor failure).
     t: Option<ExprId>,
     coefs: BearingCoefs,
@@ -923,9 +1091,10 @@ struct BearingParts {
 
 /// The inputs and the signals of a bearing kernel with `law`, stage orders `orders` and
 /// `faults`. Data: s_rotor, s_stator, the unit axis in the stator frame, the law's
-/// coefficients, per stage a_0…a_{n−1}, c_0…c_{n−1}, d, then the faults' (T_p and τ, I_max and
-/// i₀, T_s, those given). Own unknowns: the loop's states x, the control signal u, then with a
-/// power loss the hold h.
+/// coefficients, per stage a_0…a_{n−1}, c_0…c_{n−1}, d, then the faults' (T_p and τ, I_max,
+/// V_max, L, R and ω_c, T_s, those given, then i₀ with any). Own unknowns: the loop's states
+/// x, the control signal u, then with a power loss and no voltage limit the hold h, with a
+/// voltage limit each coil's current less its bias (I₀ ∓ i₀, nonlinear law; i₀, linear law).
 fn bearing_parts(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<BearingParts> {
     let mut d = KernelDraft::new(2);
     let n_states: usize = orders.iter().sum();
@@ -950,7 +1119,7 @@ fn bearing_parts(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Beari
         k: n_states,
         rate: false,
     });
-    let hold = faults.power_loss.then(|| {
+    let hold = faults.hold().then(|| {
         let (_, h) = d.dag.var("h".to_string());
         d.inputs.push(Input::Own {
             k: n_states + 1,
@@ -963,6 +1132,16 @@ fn bearing_parts(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Beari
         });
         (h, hdot)
     });
+    let first_coil = n_states + 1 + usize::from(faults.hold());
+    let (mut coils, mut coil_rates_in) = (Vec::new(), Vec::new());
+    for k in first_coil..first_coil + faults.coils(law) {
+        let (_, i) = d.dag.var(format!("coil{k}"));
+        d.inputs.push(Input::Own { k, rate: false });
+        let (_, rate) = d.dag.var(format!("coildot{k}"));
+        d.inputs.push(Input::Own { k, rate: true });
+        coils.push(i);
+        coil_rates_in.push(rate);
+    }
     let t = (faults.power_loss || faults.sensor_failure).then(|| {
         let (_, t) = d.dag.var("t".to_string());
         d.inputs.push(Input::Time);
@@ -981,7 +1160,7 @@ fn bearing_parts(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Beari
         at += 2 * n + 1;
         stage
     });
-    let fault_coefs = FaultCoefs::from_values(faults, &data[9 + n_law + n_stages..]);
+    let fault_coefs = FaultCoefs::from_values(faults, &data[9 + n_law + n_stages..])?;
     let coefs = BearingCoefs {
         axis,
         law: law_coefs,
@@ -1003,6 +1182,7 @@ fn bearing_parts(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Beari
     let inputs = FaultInputs {
         t,
         hold: hold.map(|h| h.0),
+        coils,
     };
     let signals = coefs.signals(s.dag, gap, &x, u.1, inputs)?;
     Ok(BearingParts {
@@ -1011,6 +1191,7 @@ fn bearing_parts(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Beari
         rates_in,
         u,
         hold,
+        coil_rates_in,
         t,
         coefs,
         signals,
@@ -1028,17 +1209,18 @@ fn bearing_data_slots(law: Law, orders: [usize; 3], faults: BearingFaults) -> us
         + FaultCoefs::slots(faults)
 }
 
-/// The number of own unknowns of a bearing: its loop's states, its control signal and, with
-/// a power loss, its hold.
-fn bearing_unknowns(orders: [usize; 3], faults: BearingFaults) -> usize {
-    orders.iter().sum::<usize>() + 1 + usize::from(faults.power_loss)
+/// The number of own unknowns of a bearing: its loop's states, its control signal, and its
+/// faults' hold or coil currents.
+fn bearing_unknowns(law: Law, orders: [usize; 3], faults: BearingFaults) -> usize {
+    orders.iter().sum::<usize>() + 1 + faults.unknowns(law)
 }
 
 /// The kernel of a bearing with `law`, stage orders `orders` and `faults` (Eq. 10-12, 15-19;
 /// data and own unknowns in [`bearing_parts`]). Rows: ẋ − (A x + B (x, u)) of each state,
-/// u − y_c(x_c, e) of u, and with a power loss ḣ − (1 − σ)(di_c/dt + (i_c − h)/τ_h) of the
-/// hold h (module docs, faults); the amplifier runs from u, so that u is the loop's input
-/// point between the controller and the amplifier.
+/// u − y_c(x_c, e) of u, with a power loss and no voltage limit ḣ − (1 − σ)(di_c/dt +
+/// (i_c − h)/τ_h) of the hold h, and with a voltage limit each coil's di/dt − (1 − σ)(V − R i)/L
+/// (module docs, faults); the amplifier runs from u, so that u is the loop's input point
+/// between the controller and the amplifier.
 fn bearing_kernel(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Kernel> {
     let BearingParts {
         mut draft,
@@ -1046,6 +1228,7 @@ fn bearing_kernel(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Kern
         rates_in,
         u,
         hold,
+        coil_rates_in,
         t,
         coefs,
         signals,
@@ -1098,6 +1281,10 @@ fn bearing_kernel(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Kern
         let follow = s.dag.mul(powered, follow);
         residual.push((Row::State(n_states + 1), s.dag.sub(hdot, follow)));
     }
+    let first_coil = n_states + 1 + usize::from(faults.hold());
+    for (k, (&rate_in, &rate)) in coil_rates_in.iter().zip(&signals.coil_rates).enumerate() {
+        residual.push((Row::State(first_coil + k), s.dag.sub(rate_in, rate)));
+    }
     let law_name = law_name(law);
     let name = bearing_kernel_name(law, orders, faults, "");
     let doc = format!(
@@ -1106,7 +1293,7 @@ fn bearing_kernel(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Kern
         n_states,
         fault_doc(faults),
     );
-    let own = bearing_unknowns(orders, faults);
+    let own = bearing_unknowns(law, orders, faults);
     let n_data = bearing_data_slots(law, orders, faults);
     let mut kernel = draft.finish(&name, &doc, residual, Vec::new(), own, n_data);
     kernel.states = own;
@@ -1114,7 +1301,8 @@ fn bearing_kernel(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Kern
 }
 
 /// The root functions of a bearing with faults ([`fault_root_names`]): t − T_p, t − T_s and
-/// the current limit's kinks, over the bearing kernel's inputs.
+/// the current and voltage limits' kinks (1 after a power loss), over the bearing kernel's
+/// inputs.
 fn bearing_roots_kernel(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Kernel> {
     let BearingParts {
         mut draft,
@@ -1132,7 +1320,21 @@ fn bearing_roots_kernel(law: Law, orders: [usize; 3], faults: BearingFaults) -> 
     if let Some(at) = coefs.faults.sensor {
         roots.push(dag.sub(time()?, at));
     }
-    roots.extend(&signals.kinks);
+    // After a power loss no limit switches (the coils' currents are held): its kinks are 1
+    // from then, (1 − σ) kink + σ, so that the commands the controller goes on making cross
+    // none.
+    match coefs.faults.power {
+        Some((at, _)) => {
+            let lost = after(dag, time()?, at);
+            let one = dag.constant(1.0);
+            let powered = dag.sub(one, lost);
+            for &kink in &signals.kinks {
+                let live = dag.mul(powered, kink);
+                roots.push(dag.add(live, lost));
+            }
+        }
+        None => roots.extend(&signals.kinks),
+    }
     if roots.len() != fault_root_names(law, faults).len() {
         return Err(internal("a bearing's roots other than named"));
     }
@@ -1147,7 +1349,7 @@ fn bearing_roots_kernel(law: Law, orders: [usize; 3], faults: BearingFaults) -> 
         law_name(law),
         fault_doc(faults)
     );
-    let own = bearing_unknowns(orders, faults);
+    let own = bearing_unknowns(law, orders, faults);
     let n_data = bearing_data_slots(law, orders, faults);
     let mut kernel = draft.finish(&name, &doc, residual, Vec::new(), own, n_data);
     kernel.states = own;
@@ -1162,6 +1364,9 @@ fn fault_doc(faults: BearingFaults) -> String {
     }
     if faults.max_current {
         parts.push("a current limit");
+    }
+    if faults.max_voltage {
+        parts.push("a voltage limit (the coil currents unknowns)");
     }
     if faults.sensor_failure {
         parts.push("a sensor failure");
@@ -1192,6 +1397,7 @@ fn bearing_kernel_name(
     for (given, part) in [
         (faults.power_loss, "_power"),
         (faults.max_current, "_limit"),
+        (faults.max_voltage, "_voltage"),
         (faults.sensor_failure, "_sensor"),
     ] {
         if given {
@@ -1890,7 +2096,7 @@ impl Builder<'_> {
             data.extend(&stage.c);
             data.push(stage.d);
         }
-        data.extend(coefs.faults.values());
+        data.extend(coefs.faults.values(bearing.faults));
         let first = self.data_slots(&data);
         let line = self.model.line(item.span);
         for (stage, field) in coefs
@@ -2060,18 +2266,18 @@ impl KernelEnv {
         if func == "gap" {
             return Ok(gap);
         }
-        // The states x_0 … x_{n−1}, the control signal u (own unknown n), then with a power
-        // loss the hold h (n + 1).
+        // The states x_0 … x_{n−1}, the control signal u (own unknown n), then the hold h or
+        // the coils' currents.
         let n: usize = coefs.orders().iter().sum();
         let faults = bearing.faults;
-        let own: Vec<ExprId> = (0..bearing_unknowns(coefs.orders(), faults))
+        let own: Vec<ExprId> = (0..bearing_unknowns(bearing.law, coefs.orders(), faults))
             .map(|k| match self.others.get(&(instance, k)) {
                 Some(&x) => x,
                 None => {
                     let name = match k.cmp(&n) {
                         std::cmp::Ordering::Less => format!("b{}x{k}", instance.index()),
                         std::cmp::Ordering::Equal => format!("b{}u", instance.index()),
-                        std::cmp::Ordering::Greater => format!("b{}h", instance.index()),
+                        std::cmp::Ordering::Greater => format!("b{}f{k}", instance.index()),
                     };
                     let (_, x) = self.input(s.dag, name, Input::Other { instance, k });
                     self.others.insert((instance, k), x);
@@ -2083,9 +2289,11 @@ impl KernelEnv {
             true => Some(self.time(s.dag)?),
             false => None,
         };
+        let hold = faults.hold().then(|| own[n + 1]);
         let inputs = FaultInputs {
             t,
-            hold: own.get(n + 1).copied(),
+            hold,
+            coils: own[n + 1 + usize::from(faults.hold())..].to_vec(),
         };
         let signals = coefs.signals(s.dag, gap, &own[..n], own[n], inputs)?;
         Ok(match func {
