@@ -90,7 +90,9 @@ pub struct Layout {
     /// [`crate::description::Bearing::control`]: algebraic, its row u − y_c(x_c, e), linear in
     /// u with coefficient one and free of every other algebraic unknown of the range; then,
     /// with a power loss, its hold, [`crate::description::Bearing::hold`]: algebraic, its row
-    /// (1 − σ(t))(h − i_c) + σ(t) ḣ, with coefficient one on h until the power loss), then
+    /// (1 − σ(t))(h − i_c) + σ(t) ḣ, with coefficient one on h until the power loss; with a
+    /// voltage limit, its coils' currents, differential, initially zero, each row
+    /// di/dt − (1 − σ(t))(V − R i)/L with coefficient one on di/dt), then
     /// the touchdown bearings' race speeds (differential, initially zero, each row
     /// ω̇ − M/I with coefficient one on ω̇). The algebraic unknowns of the range are exactly
     /// the control signals and the holds (checked by [`Layout::validate`]).
@@ -445,6 +447,10 @@ impl Layout {
                 inside(hold)?;
                 flag(hold, false)?;
             }
+            for i in bearing.coils.clone() {
+                inside(i)?;
+                flag(i, true)?;
+            }
         }
         for race in self.description.touchdowns.iter().filter_map(|t| t.race) {
             inside(race)?;
@@ -534,6 +540,7 @@ mod tests {
             control,
             faults: Default::default(),
             hold: None,
+            coils: 0..0,
             roots: 0..0,
         };
         let unknown = |name: &'static str| crate::description::Unknown {

@@ -540,7 +540,7 @@ mod tests {
         let bouncing: Vec<f64> = t
             .iter()
             .map(|&ti| {
-                if (ti / 0.004) as usize % 2 == 0 {
+                if ((ti / 0.004) as usize).is_multiple_of(2) {
                     1e-6
                 } else {
                     -1e-5

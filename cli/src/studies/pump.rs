@@ -706,6 +706,8 @@ mod tests {
             wall,
             t,
             error: None,
+            contacts: Vec::new(),
+            events: PathBuf::from(format!("pump_{}.events.csv", case.name)),
         }
     }
 
