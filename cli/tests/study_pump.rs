@@ -354,17 +354,21 @@ fn the_co_rotating_jacobian_equals_central_differences() {
         let n = m.n_unknowns();
         let mut rng = mbd_runtime::Lcg(11);
         let y: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        let h = vec![1e-3; n];
         let yp: Vec<f64> = (0..n).map(|_| rng.next()).collect();
         // At two values of c, so that both parts are checked.
         for c in [15.0, 0.0] {
-            let check = mbd_runtime::check_jacobian(&m, 0.2037, &y, &yp, c, &vec![1e-3; n], 1e-9);
+            let check = mbd_runtime::check_jacobian(&m, 0.2037, &y, &yp, c, &h, 1e-9);
             assert!(
                 check.missing.is_empty(),
                 "{carrier:?}: missing: {:?}",
                 check.missing
             );
+            // At these random positions of up to a metre the touchdown bearings press by as
+            // much, with forces of 1e10 N on races of 3e-5 kg m^2: their rows' differences
+            // keep errors of a few 1e-6 (4.2e-6 with these steps, 1.3e-6 with 2e-4).
             assert!(
-                check.error <= 1e-6,
+                check.error <= 1e-5,
                 "{carrier:?}, c = {c}: error {:e} at {:?}",
                 check.error,
                 check.at
@@ -553,11 +557,12 @@ fn bad_pump_flags_are_refused_with_the_reason() {
 
 /// A deck that swings up within half a second pushes the rotor through the thrust bearing's
 /// touchdown clearance (the model's `touchdown`, 250 µm) toward its air gap, where the
-/// magnet's force law is singular, and the run stops: the message keeps the integrator's
-/// words and adds where the rotor went past the clearance, and the rows up to the stop stay
-/// in the CSV file.
+/// magnet's force law is singular: the rotor lands on its thrust touchdown bearing, which
+/// holds it, and the run goes on to its end. The contacts are reported (the first as the
+/// pitch's axial load first exceeds what the thrust bearing holds within its clearance, a
+/// little after the deck starts) and logged with their peak forces beside the CSV.
 #[test]
-fn a_run_that_stops_past_the_touchdown_clearance_says_so() {
+fn a_deck_that_pushes_the_rotor_past_its_clearance_lands_it_on_the_thrust_touchdown_bearing() {
     let settings = Settings {
         settle: 0.5,
         ramp: 0.5,
@@ -567,20 +572,25 @@ fn a_run_that_stops_past_the_touchdown_clearance_says_so() {
     let pitching = CASES[1];
     assert_eq!(pitching.name, "pitching");
     let result = run_case(pitching, &settings).expect("the run starts");
-    let error = result.error.expect("the run stops");
-    let (integrator, note) = error.split_once("; the rotor").expect("a note");
-    assert!(integrator.contains(" at t = "), "{error}");
+    assert!(result.error.is_none(), "{:?}", result.error);
+    assert!(result.t >= 2.5 - 1e-9, "reached {}", result.t);
+    let thrust: Vec<_> = result
+        .contacts
+        .iter()
+        .filter(|c| c.bearing == "td_axial")
+        .collect();
+    assert!(!thrust.is_empty(), "{:?}", result.contacts);
+    assert!(thrust[0].onset > settings.settle, "{:?}", thrust[0]);
+    // It holds the rotor within its clearance: the axial gap stays below the air gap.
+    let gap = result.table.column("axial").expect("axial");
+    let widest = gap.iter().fold(0.0_f64, |m, g| m.max(g.abs()));
     assert!(
-        note.starts_with(" had gone past the 250 um touchdown clearance at axial by t = "),
-        "{error}"
+        widest > 250e-6 && widest < 400e-6,
+        "axial gap up to {widest} m"
     );
-    let rows = result.table.rows();
-    let last = result.table.column("t").expect("t")[rows - 1];
-    assert!(
-        result.t > settings.settle && (result.t - last).abs() <= settings.dt_out,
-        "stopped at {}, last row at {last} of {rows}",
-        result.t
-    );
+    assert!(thrust.iter().all(|c| c.peak_force > 0.0));
+    let log = std::fs::read_to_string(&result.events).expect("the event log");
+    assert!(log.contains("td_axial.contact+,onset,"), "{log}");
 }
 
 /// `mbd simulate` with `mbd pump`'s flags runs the fixed deck as the study does, to the same
