@@ -27,7 +27,9 @@ fn reference_models_check_with_a_summary_line_each() {
         ),
         "{stdout}"
     );
-    assert!(lines[2].contains("19 bodies, 17 beams, 5 bearings, 10 transfer-function states, 19 constraints, 319 unknowns"), "{stdout}");
+    // 14 per body, 2 per constraint, the states, per bearing its control signal and the hold
+    // of its command, per touchdown bearing its race's spin.
+    assert!(lines[2].contains("19 bodies, 17 beams, 5 bearings, 10 transfer-function states, 19 constraints, 327 unknowns"), "{stdout}");
 }
 
 #[test]

@@ -89,7 +89,7 @@ macro_rules! registry {
         ///     }
         /// }
         ///
-        /// assert_eq!(mbd_models::compiled("maglev_pump", &Sizes), Some(319));
+        /// assert_eq!(mbd_models::compiled("maglev_pump", &Sizes), Some(327));
         /// assert!(mbd_models::compiled("no_such_model", &Sizes).is_none());
         /// ```
         pub fn compiled<A: Assemble>(name: &str, assemble: &A) -> Option<A::Model> {

@@ -117,8 +117,9 @@ fn every_unknown_belongs_where_its_group_says_and_compiled_equals_interpreted() 
                 "{name}: {} is algebraic",
                 bearing.name
             );
-            // With a power loss, the hold, or with a voltage limit, the coils' currents:
-            // differential, right after the control signal.
+            // With a power loss, the hold (algebraic: the command, until the power loss), or
+            // with a voltage limit, the coils' currents (differential), right after the
+            // control signal.
             if let Some(h) = bearing.hold {
                 assert_eq!(h, u + 1, "{name}");
                 assert_eq!(d.unknowns[h].name, format!("{}.hold", bearing.name));
@@ -128,7 +129,7 @@ fn every_unknown_belongs_where_its_group_says_and_compiled_equals_interpreted() 
                         bearing: BearingId(b as u32)
                     }
                 );
-                assert!(model.differential()[h], "{name}: the hold is differential");
+                assert!(!model.differential()[h], "{name}: the hold is algebraic");
             }
             let after = u + 1 + bearing.hold.iter().count();
             assert!(
@@ -176,7 +177,8 @@ fn every_unknown_belongs_where_its_group_says_and_compiled_equals_interpreted() 
                     + b.hold.iter().count()
                     + b.coils.len()
             })
-            .sum();
+            .sum::<usize>()
+            + d.touchdowns.iter().filter(|t| t.race.is_some()).count();
         assert_eq!(
             14 * d.bodies.len() + states + multipliers,
             d.unknowns.len(),
@@ -202,6 +204,8 @@ fn the_pumps_description_is_its_model_text() {
             "pitch",
             "deck_freq",
             "deck_start",
+            "power_loss_at",
+            "coil_tau",
             "Kp",
             "Ki",
             "Ti",
@@ -346,9 +350,22 @@ fn the_pumps_description_is_its_model_text() {
     assert!(d.constraints.iter().enumerate().all(|(i, c)| {
         c.kind == ConstraintKind::UnitQuaternion(BodyId(i as u32)) && c.mu.len() == 1
     }));
-    let outputs: Vec<(&str, &str)> = d.outputs.iter().map(|o| (&*o.name, &*o.unit)).collect();
-    assert_eq!(
-        outputs,
+    // Each touchdown bearing's outputs, then the model's `output` items.
+    let outputs: Vec<(String, &str)> = d
+        .outputs
+        .iter()
+        .map(|o| (o.name.to_string(), &*o.unit))
+        .collect();
+    let touchdowns = ["td_front", "td_back", "td_axial"];
+    let mut expected: Vec<(String, &str)> = touchdowns
+        .iter()
+        .flat_map(|td| {
+            mbd_runtime::contract::description::TOUCHDOWN_OUTPUTS
+                .iter()
+                .map(move |(name, unit)| (format!("{td}.{name}"), *unit))
+        })
+        .collect();
+    expected.extend(
         [
             ("front_y", "m"),
             ("front_z", "m"),
@@ -358,8 +375,17 @@ fn the_pumps_description_is_its_model_text() {
             ("i_front_z", "A"),
             ("i_back_z", "A"),
             ("casing_z", "m"),
-            ("rotor_spin", "rad/s")
+            ("rotor_spin", "rad/s"),
         ]
+        .map(|(n, u)| (n.to_string(), u)),
+    );
+    assert_eq!(outputs, expected);
+    let names: Vec<&str> = d.touchdowns.iter().map(|t| &*t.name).collect();
+    assert_eq!(names, touchdowns);
+    assert!(
+        d.touchdowns
+            .iter()
+            .all(|t| t.race.is_some() && t.clearance == 0.25e-3)
     );
 }
 

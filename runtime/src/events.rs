@@ -87,6 +87,9 @@ pub(crate) struct Roots {
     pub(crate) events: Vec<Event>,
     /// Each root's change over the last step (∞ at the start and after a restart).
     change: Vec<f64>,
+    /// The roots at the end of the step being scanned (kept, so that a step that is not
+    /// sampled inside allocates nothing).
+    end: Vec<f64>,
     /// The last restart's time (−∞ before one).
     last_restart: f64,
     /// Restarts in a row within [`STALL_WIDTH`] tolerances of the one before.
@@ -106,6 +109,7 @@ impl Roots {
         Ok(Roots {
             t,
             change: vec![f64::INFINITY; g.len()],
+            end: vec![0.0; g.len()],
             g,
             events: Vec::new(),
             last_restart: f64::NEG_INFINITY,
@@ -127,8 +131,12 @@ impl Roots {
             return Ok(None);
         }
         let a = self.t;
-        let mut end = vec![0.0; n];
-        eval(b, &mut end)?;
+        let mut end = std::mem::take(&mut self.end);
+        end.resize(n, 0.0);
+        if let Err(e) = eval(b, &mut end) {
+            self.end = end;
+            return Err(e);
+        }
         let far = |(&ga, (&gb, &before)): (&f64, (&f64, &f64))| {
             let reach = REACH * (gb - ga).abs().max(before);
             (ga < 0.0) == (gb < 0.0) && ga.abs() > reach && gb.abs() > reach
@@ -138,7 +146,9 @@ impl Roots {
                 *change = (gb - ga).abs();
             }
             self.t = b;
-            self.g = end;
+            // The step's end becomes the next step's start; the old start's buffer is kept.
+            std::mem::swap(&mut self.g, &mut end);
+            self.end = end;
             return Ok(None);
         }
         let mut times = vec![a];

@@ -30,7 +30,8 @@ fn reference_models_have_the_expected_size() {
     // rotating_cantilever: 21 nodes (20 elements), 21 + 6 (fixed clamp) = 27 constraints
     //   -> 21*14 + 27*2 = 348.
     // maglev_pump: 18 nodes + casing = 19 bodies, 17 elements, 19 constraints (no joints),
-    //   5 bearings with 2 PID states and a control signal each -> 19*14 + 19*2 + 15 = 319.
+    //   5 bearings with 2 PID states, a control signal and the hold of its command after a
+    //   power loss each, 3 touchdown bearings with a race each -> 19*14 + 19*2 + 20 + 3 = 327.
     let expect = [
         (
             "sdof_amb",
@@ -42,7 +43,7 @@ fn reference_models_have_the_expected_size() {
         ),
         (
             "maglev_pump",
-            "19 bodies, 17 beams, 5 bearings, 10 transfer-function states, 19 constraints, 319 unknowns",
+            "19 bodies, 17 beams, 5 bearings, 10 transfer-function states, 19 constraints, 327 unknowns",
         ),
     ];
     for (name, summary) in expect {

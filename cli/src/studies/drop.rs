@@ -11,14 +11,13 @@
 //! sustained forward or backward whirl, with its onset ([`whirl`]).
 
 use std::path::PathBuf;
-use std::time::Instant;
 
-use mbd_runtime::{CsvSink, Integrator, Statistics};
+use mbd_runtime::Statistics;
 
 use super::pump::{self, CASES, Case};
-use crate::contacts::{Contact, ContactLog};
+use crate::contacts::Contact;
 use crate::error::Error;
-use crate::interrupt::{self, Watched};
+use crate::interrupt;
 use crate::plot::{self, Layout, Table};
 
 /// The annular touchdown bearings of the pump whose orbits and whirl are reported.
@@ -199,10 +198,21 @@ fn study(settings: &Settings) -> pump::Settings {
 
 /// Runs one deck's drop into `out/drop_<deck>.csv` and its figures.
 pub fn run_deck(deck: Case, settings: &Settings) -> Result<DropResult, String> {
+    run_deck_with(deck, settings, settings.fault_at)
+}
+
+/// [`run_deck`] with the power lost at `power_loss_at` instead of `settings.fault_at` (the
+/// report still counts from `settings.fault_at`): past the run's end, the same run without a
+/// fault, for comparisons.
+pub fn run_deck_with(
+    deck: Case,
+    settings: &Settings,
+    power_loss_at: f64,
+) -> Result<DropResult, String> {
     let study = study(settings);
     let mut m = pump::case_model(deck, &study)?;
     for (name, value) in [
-        ("power_loss_at", settings.fault_at),
+        ("power_loss_at", power_loss_at),
         ("coil_tau", settings.coil_tau),
     ] {
         m.set_param(name, value)
@@ -216,30 +226,15 @@ pub fn run_deck(deck: Case, settings: &Settings) -> Result<DropResult, String> {
     std::fs::create_dir_all(&settings.out)
         .map_err(|e| format!("cannot create {}: {e}", settings.out.display()))?;
     let csv = settings.out.join(format!("drop_{}.csv", deck.name));
-    let description = m.description().cloned();
-    let mut sink = Watched(ContactLog::new(
-        CsvSink::new(Vec::new()),
-        description.as_ref(),
-    ));
-    crate::models::write_units(&*m, &csv)?;
-    let options = pump::options(&study, &*m);
-    let start = Instant::now();
-    let mut integrator = Integrator::new(m, 0.0, options)
-        .and_then(|i| i.with_sparse_lu(study.lu))
-        .map_err(|e| format!("{}: {e}", deck.name))?;
-    let error = integrator
-        .run(&times, &mut sink, None)
-        .err()
-        .map(|e| e.to_string());
-    let wall = start.elapsed().as_secs_f64();
-    let events = crate::simulate::events_path(&csv);
-    let log = crate::contacts::events_csv(&sink.0, &integrator.model().root_names());
-    crate::files::write_whole(&events, log.as_bytes())
-        .map_err(|e| format!("cannot write {}: {e}", events.display()))?;
-    let contacts = sink.0.contacts().to_vec();
-    crate::files::write_whole(&csv, &sink.0.inner.into_inner())
-        .map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
-    let table = Table::read(&csv)?;
+    let pump::Ran {
+        table,
+        contacts,
+        events,
+        stats,
+        wall,
+        t: reached,
+        error,
+    } = pump::integrate(m, deck.name, &study, &times, &csv)?;
     let t = table.column("t")?;
     let column = |name: String| table.column(&name).map(<[f64]>::to_vec);
     let mut whirls = [Whirl {
@@ -277,9 +272,9 @@ pub fn run_deck(deck: Case, settings: &Settings) -> Result<DropResult, String> {
         spin,
         race_speed,
         figures,
-        stats: integrator.stats(),
+        stats,
         wall,
-        t: integrator.t(),
+        t: reached,
         error,
     })
 }

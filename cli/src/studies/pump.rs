@@ -307,30 +307,15 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     let csv = settings.out.join(format!("pump_{}.csv", case.name));
     // The rows go to memory (a few MB) and the file is written whole when the run ends,
     // however it ends: a reader never sees half a row, a failed write leaves no half file.
-    let description = m.description().cloned();
-    let mut sink = Watched(ContactLog::new(
-        CsvSink::new(Vec::new()),
-        description.as_ref(),
-    ));
-    crate::models::write_units(&*m, &csv)?;
-    let options = options(settings, &*m);
-    let start = Instant::now();
-    let mut integrator = Integrator::new(m, 0.0, options)
-        .and_then(|i| i.with_sparse_lu(settings.lu))
-        .map_err(|e| format!("{}: {e}", case.name))?;
-    let error = integrator
-        .run(&times, &mut sink, None)
-        .err()
-        .map(|e| e.to_string());
-    let wall = start.elapsed().as_secs_f64();
-    let events = crate::simulate::events_path(&csv);
-    let log = crate::contacts::events_csv(&sink.0, &integrator.model().root_names());
-    crate::files::write_whole(&events, log.as_bytes())
-        .map_err(|e| format!("cannot write {}: {e}", events.display()))?;
-    let contacts = sink.0.contacts().to_vec();
-    crate::files::write_whole(&csv, &sink.0.inner.into_inner())
-        .map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
-    let table = Table::read(&csv)?;
+    let Ran {
+        table,
+        contacts,
+        events,
+        stats,
+        wall,
+        t: reached,
+        error,
+    } = integrate(m, case.name, settings, &times, &csv)?;
     let t = table.column("t")?;
     let mut max_gap = [0.0; 5];
     let mut settled_gap = [0.0; 5];
@@ -355,12 +340,75 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
         settled_gap,
         moving_gap,
         table,
+        stats,
+        wall,
+        t: reached,
+        error,
+        contacts,
+        events,
+    })
+}
+
+/// What [`integrate`] gives: the run's rows as read back, its contacts and event log, its
+/// statistics, wall time, the time reached and why it stopped early, if it did.
+pub struct Ran {
+    /// The CSV's rows.
+    pub table: Table,
+    /// The touchdown bearings' contacts.
+    pub contacts: Vec<crate::contacts::Contact>,
+    /// The event log beside the CSV.
+    pub events: PathBuf,
+    /// Integrator statistics.
+    pub stats: Statistics,
+    /// Wall time, s.
+    pub wall: f64,
+    /// The time reached, s.
+    pub t: f64,
+    /// The run's error, if it stopped early.
+    pub error: Option<String>,
+}
+
+/// Integrates the pump `m` (named `label` in messages) over `times` with the study's options,
+/// into the CSV file `csv` (its units beside it, written whole when the run ends however it
+/// ends) and its event log, and reads the rows back.
+pub fn integrate(
+    m: Box<dyn Model>,
+    label: &str,
+    settings: &Settings,
+    times: &[f64],
+    csv: &std::path::Path,
+) -> Result<Ran, String> {
+    let description = m.description().cloned();
+    let mut sink = Watched(ContactLog::new(
+        CsvSink::new(Vec::new()),
+        description.as_ref(),
+    ));
+    crate::models::write_units(&*m, csv)?;
+    let options = options(settings, &*m);
+    let start = Instant::now();
+    let mut integrator = Integrator::new(m, 0.0, options)
+        .and_then(|i| i.with_sparse_lu(settings.lu))
+        .map_err(|e| format!("{label}: {e}"))?;
+    let error = integrator
+        .run(times, &mut sink, None)
+        .err()
+        .map(|e| e.to_string());
+    let wall = start.elapsed().as_secs_f64();
+    let events = crate::simulate::events_path(csv);
+    let log = crate::contacts::events_csv(&sink.0, &integrator.model().root_names());
+    crate::files::write_whole(&events, log.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", events.display()))?;
+    let contacts = sink.0.contacts().to_vec();
+    crate::files::write_whole(csv, &sink.0.inner.into_inner())
+        .map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
+    Ok(Ran {
+        table: Table::read(csv)?,
+        contacts,
+        events,
         stats: integrator.stats(),
         wall,
         t: integrator.t(),
         error,
-        contacts,
-        events,
     })
 }
 
