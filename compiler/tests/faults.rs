@@ -203,8 +203,11 @@ fn after_a_power_loss_the_coil_currents_decay_from_their_values_then() {
         force_error = force_error.max((f[j] - expected).abs() / (MASS * G));
     }
     eprintln!("decay: current off by {current_error:e}, force by {force_error:e} of the weight");
-    assert!(current_error < 1e-9, "{current_error:e}");
-    assert!(force_error < 1e-9, "{force_error:e}");
+    // The hold takes the command's value at the restart at T from the dense output of the
+    // step that crossed T, where an algebraic unknown is as good as that step's interpolant
+    // (2e-6 of it here, the PID's derivative path changing within the step), not exact.
+    assert!(current_error < 1e-5, "{current_error:e}");
+    assert!(force_error < 1e-5, "{force_error:e}");
 }
 
 /// The linear law's amplifier limits i₀ + i_c to ±I_max: with I_max = 5 A and i₀ = −3.69 A
