@@ -11,6 +11,9 @@ use std::io;
 use mbd_runtime::contract::description::Description;
 use mbd_runtime::{Event, Header, Sink};
 
+/// Where the commands' runs start, s: the onset of a contact closed from the start.
+const START: f64 = 0.0;
+
 /// One contact of a touchdown bearing: from its onset to its separation (or the end of the
 /// run).
 #[derive(Clone, Debug, PartialEq)]
@@ -29,12 +32,15 @@ pub struct Contact {
     pub peak_penetration: f64,
 }
 
-/// What is watched of one root: its bearing's name and output columns.
+/// What is watched of one root: its bearing's name, its output columns, and for a two-sided
+/// bearing which side the root is (+1 along the axis, −1 against it; 0 for an annular one).
 #[derive(Clone, Debug)]
 struct Watch {
     bearing: String,
     force: usize,
     penetration: usize,
+    axial: usize,
+    side: i8,
 }
 
 /// A sink that follows the touchdown bearings' contacts of a run and passes everything on to
@@ -50,6 +56,9 @@ pub struct ContactLog<S> {
     open: Vec<Option<usize>>,
     /// Every event, with the peak force of the contact it closed.
     events: Vec<(Event, Option<f64>)>,
+    /// Whether the first state has been seen (where a contact that is closed from the start
+    /// is opened).
+    started: bool,
 }
 
 impl<S> ContactLog<S> {
@@ -59,12 +68,15 @@ impl<S> ContactLog<S> {
         if let Some(d) = description {
             watches = vec![None; d.roots.len()];
             for td in d.touchdowns.iter() {
-                for root in td.roots.clone() {
+                let two_sided = td.roots.len() == 2;
+                for (k, root) in td.roots.clone().enumerate() {
                     if let Some(w) = watches.get_mut(root) {
                         *w = Some(Watch {
                             bearing: td.name.to_string(),
                             force: td.outputs.start + 1,
                             penetration: td.outputs.start,
+                            axial: td.outputs.start + 6,
+                            side: if two_sided { 1 - 2 * k as i8 } else { 0 },
                         });
                     }
                 }
@@ -77,6 +89,7 @@ impl<S> ContactLog<S> {
             contacts: Vec::new(),
             open: vec![None; n],
             events: Vec::new(),
+            started: false,
         }
     }
 
@@ -93,6 +106,32 @@ impl<S> ContactLog<S> {
     /// Whether the run's model has touchdown bearings.
     pub fn watches(&self) -> bool {
         self.watches.iter().any(Option::is_some)
+    }
+
+    /// Opens the contacts closed from the start (no onset event marks them: their roots were
+    /// positive at t₀) at the first state seen.
+    fn start(&mut self, outputs: &[f64]) {
+        if std::mem::replace(&mut self.started, true) {
+            return;
+        }
+        for (root, watch) in self.watches.iter().enumerate() {
+            let Some(w) = watch else { continue };
+            let (Some(&p), Some(&x)) = (outputs.get(w.penetration), outputs.get(w.axial)) else {
+                continue;
+            };
+            let on_side = w.side == 0 || (x > 0.0) == (w.side > 0);
+            if p > 0.0 && on_side && self.open[root].is_none() {
+                self.open[root] = Some(self.contacts.len());
+                self.contacts.push(Contact {
+                    bearing: w.bearing.clone(),
+                    root,
+                    onset: START,
+                    separation: None,
+                    peak_force: 0.0,
+                    peak_penetration: 0.0,
+                });
+            }
+        }
     }
 
     fn observe(&mut self, outputs: &[f64]) {
@@ -114,6 +153,7 @@ impl<S: Sink> Sink for ContactLog<S> {
         self.inner.begin(header)
     }
     fn row(&mut self, t: f64, y: &[f64], yp: &[f64], outputs: &[f64]) -> io::Result<()> {
+        self.start(outputs);
         self.observe(outputs);
         self.inner.row(t, y, yp, outputs)
     }
@@ -145,7 +185,20 @@ impl<S: Sink> Sink for ContactLog<S> {
                     c.separation = Some(event.t);
                     closed = Some(c.peak_force);
                 }
-                _ => {}
+                (false, None) => {
+                    // Closed from the start and open before any state was seen (in the
+                    // first step): its peak is not known.
+                    self.contacts.push(Contact {
+                        bearing: w.bearing.clone(),
+                        root: event.root,
+                        onset: START,
+                        separation: Some(event.t),
+                        peak_force: 0.0,
+                        peak_penetration: 0.0,
+                    });
+                    closed = Some(0.0);
+                }
+                (true, Some(_)) => {}
             }
         }
         self.events.push((*event, closed));
@@ -155,6 +208,7 @@ impl<S: Sink> Sink for ContactLog<S> {
         self.watches() || self.inner.observes_steps()
     }
     fn accepted(&mut self, t: f64, y: &[f64], yp: &[f64], outputs: &[f64]) -> io::Result<()> {
+        self.start(outputs);
         self.observe(outputs);
         self.inner.accepted(t, y, yp, outputs)
     }
@@ -316,5 +370,18 @@ mod tests {
         assert_eq!(super::summary(&[], 1.0), None);
         // A model without touchdown bearings is not watched.
         assert!(!ContactLog::new(NullSink, None).observes_steps());
+        // A rotor resting on the lower stop (x < 0) from the start: that side's contact is
+        // open from the run's start, without an onset event.
+        let mut resting = ContactLog::new(NullSink, Some(&d));
+        let mut o = outputs(3e-6, 200.0);
+        o[6] = -1.03e-4;
+        resting.accepted(0.001, &y, &yp, &o).unwrap();
+        resting
+            .event(&event(0.02, 1, false), &y, &yp, &outputs(0.0, 0.0))
+            .unwrap();
+        assert_eq!(resting.contacts().len(), 1);
+        let c = &resting.contacts()[0];
+        assert_eq!((c.root, c.onset, c.separation), (1, 0.0, Some(0.02)));
+        assert_eq!(c.peak_force, 200.0);
     }
 }

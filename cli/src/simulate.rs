@@ -102,8 +102,8 @@ pub struct Args {
     /// The CSV file to write: a header `t,<outputs>`, then one row per output time (default:
     /// `<model>.csv` in the current directory, after the file stem or the compiled model's
     /// name). Beside it go the outputs' units (`<name>.units.csv`) and, for a model with root
-    /// functions, its events (`<name>.events.csv`: `t,root,direction`, written at the end of
-    /// the run, also of one that failed).
+    /// functions, its events (`<name>.events.csv`: `t,root,direction,peak_force`, written at
+    /// the end of the run, also of one that failed).
     #[arg(long, value_name = "FILE.csv")]
     pub out: Option<PathBuf>,
     /// Also draw every output over time into this SVG file after the run, one panel per

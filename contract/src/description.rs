@@ -307,9 +307,9 @@ pub struct Bearing {
     /// Its faults and limits, at the params' defaults.
     pub faults: Faults,
     /// With a power loss, the unknown right after the control signal that holds the
-    /// amplifier's command i_c (`amb.hold`): h follows i_c until the power loss and keeps its
-    /// value then (ḣ = di_c/dt + (i_c − h)/τ_h before, ḣ = 0 after), and the coils carry i_c
-    /// until the power loss and h, decaying, after.
+    /// amplifier's command i_c (`amb.hold`, algebraic): h = i_c until the power loss and ḣ = 0
+    /// after (its row (1 − σ)(h − i_c) + σ ḣ), and the coils carry i_c until the power loss
+    /// and h, decaying, after.
     pub hold: Option<usize>,
     /// With a voltage limit, the unknowns of its coils' currents (after the control signal),
     /// each less its bias: the nonlinear law's pair, I₊ − (I₀ − i₀) of the coil on the +axis
@@ -472,7 +472,8 @@ pub struct Touchdown {
 /// The rotor marker's displacement from the stator marker is measured in the stator's frame
 /// along `y` and `z`, the bearing's transverse axes (y: the stator axis least aligned with the
 /// bearing's axis, made orthogonal to it; z = axis × y), and along the axis (`axial`); `whirl`
-/// is the angular velocity of the (y, z) displacement about the axis, (y ż − z ẏ)/(y² + z²),
+/// is the angular velocity of the (y, z) displacement about the axis, (y ż − z ẏ)/(y² + z² + ε²)
+/// (ε = 10⁻⁶ of the clearance),
 /// and `spin` the rotor's angular velocity about the axis relative to the stator: a whirl of
 /// the spin's sign is forward, of the other sign backward.
 pub const TOUCHDOWN_OUTPUTS: [(&str, &str); 9] = [

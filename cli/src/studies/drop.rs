@@ -46,7 +46,8 @@ pub struct Whirl {
     pub kind: WhirlKind,
     /// When it began (the start of the first stretch that lasted [`SUSTAINED`]).
     pub onset: Option<f64>,
-    /// The whirl speed at the end of that stretch, rad/s (signed like the spin when forward).
+    /// The whirl speed where that stretch had lasted [`SUSTAINED`], rad/s (signed like the spin
+    /// when forward).
     pub speed: f64,
 }
 
@@ -262,7 +263,11 @@ pub fn run_deck_with(
         spin_column.get(at_fault).copied().unwrap_or(f64::NAN),
         spin_column.last().copied().unwrap_or(f64::NAN),
     );
-    let figures = draw(&table, deck, settings)?;
+    // A run that stopped before the fault has nothing to draw; its error is what it reports.
+    let figures = match t.last() {
+        Some(&last) if last > settings.fault_at => draw(&table, deck, settings)?,
+        _ => Vec::new(),
+    };
     Ok(DropResult {
         deck,
         csv,
@@ -459,6 +464,12 @@ fn settings(args: &Args) -> Result<Settings, String> {
             )),
         })
         .collect::<Result<Vec<_>, _>>()?;
+    if let Some(twice) = (1..decks.len()).find(|&i| decks[..i].contains(&decks[i])) {
+        return Err(format!(
+            "--decks: `{}` given twice (its files would be written twice at once)",
+            decks[twice].name
+        ));
+    }
     if !(args.coil_tau >= 0.0 && args.coil_tau.is_finite()) {
         return Err(format!(
             "--coil-tau must be zero or positive, got {}",
@@ -603,5 +614,7 @@ mod tests {
                 .len(),
             2
         );
+        let twice = settings(&args(&["fixed", "pitching", "fixed"], 1.0, 0.0));
+        assert!(twice.unwrap_err().contains("given twice"));
     }
 }

@@ -1211,8 +1211,8 @@ fn bearing_unknowns(law: Law, orders: [usize; 3], faults: BearingFaults) -> usiz
 
 /// The kernel of a bearing with `law`, stage orders `orders` and `faults` (Eq. 10-12, 15-19;
 /// data and own unknowns in [`bearing_parts`]). Rows: ẋ − (A x + B (x, u)) of each state,
-/// u − y_c(x_c, e) of u, with a power loss and no voltage limit ḣ − (1 − σ)(di_c/dt +
-/// (i_c − h)/τ_h) of the hold h, and with a voltage limit each coil's di/dt − (1 − σ)(V − R i)/L
+/// u − y_c(x_c, e) of u, with a power loss and no voltage limit (1 − σ)(h − i_c) + σ ḣ of the
+/// hold h, and with a voltage limit each coil's di/dt − (1 − σ)(V − R i)/L
 /// (module docs, faults); the amplifier runs from u, so that u is the loop's input point
 /// between the controller and the amplifier.
 fn bearing_kernel(law: Law, orders: [usize; 3], faults: BearingFaults) -> R<Kernel> {
