@@ -7,7 +7,9 @@
 //! step its change there would have to exceed 16 times its change across the step and its
 //! neighbour, a variation that the step's error control, which holds the unknowns the root is
 //! made of, does not let one step take unresolved. (A step just after the start or a restart
-//! has no neighbour and is always sampled.) This keeps the scan to one evaluation per step
+//! has no neighbour and is always sampled. A root made of algebraic unknowns, which the error
+//! test does not hold, such as a current limit's kink, has this argument only through the
+//! differential unknowns it follows.) This keeps the scan to one evaluation per step
 //! while no root is near zero (the pump on a fixed deck, its touchdown bearings clear). Any
 //! other step is sampled on the interpolant at [`SAMPLES`] evenly spaced times past t_a (the
 //! last is t_b). A root that changes sign
