@@ -189,6 +189,7 @@ fn study(settings: &Settings) -> pump::Settings {
     pump::Settings {
         settle: settings.settle,
         ramp: settings.ramp,
+        dt_out: settings.dt_out,
         rtol: settings.rtol,
         atol: settings.atol,
         interpreted: settings.interpreted,
@@ -219,15 +220,8 @@ pub fn run_deck_with(
         m.set_param(name, value)
             .map_err(|e| format!("{}: {e}", deck.name))?;
     }
-    let t_end = settings.fault_at + settings.after;
-    let n_out = (t_end / settings.dt_out).round().max(1.0) as usize;
-    let times: Vec<f64> = (1..=n_out)
-        .map(|k| k as f64 * t_end / n_out as f64)
-        .collect();
-    std::fs::create_dir_all(&settings.out)
-        .map_err(|e| format!("cannot create {}: {e}", settings.out.display()))?;
-    let csv = settings.out.join(format!("drop_{}.csv", deck.name));
     let pump::Ran {
+        csv,
         table,
         contacts,
         events,
@@ -235,9 +229,15 @@ pub fn run_deck_with(
         wall,
         t: reached,
         error,
-    } = pump::integrate(m, deck.name, &study, &times, &csv)?;
+    } = pump::integrate(
+        m,
+        deck.name,
+        &study,
+        settings.fault_at + settings.after,
+        &format!("drop_{}.csv", deck.name),
+    )?;
     let t = table.column("t")?;
-    let column = |name: String| table.column(&name).map(<[f64]>::to_vec);
+    let column = |name: String| table.column(&name);
     let mut whirls = [Whirl {
         kind: WhirlKind::None,
         onset: None,
@@ -247,9 +247,9 @@ pub fn run_deck_with(
     for (k, ring) in RINGS.iter().enumerate() {
         whirls[k] = whirl(
             t,
-            &column(format!("{ring}.penetration"))?,
-            &column(format!("{ring}.whirl"))?,
-            &column(format!("{ring}.spin"))?,
+            column(format!("{ring}.penetration"))?,
+            column(format!("{ring}.whirl"))?,
+            column(format!("{ring}.spin"))?,
             settings.fault_at,
         );
         race_speed[k] = column(format!("{ring}.race_speed"))?

@@ -298,16 +298,8 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     let freq = mbd_models::maglev_pump::Params::default().deck_freq;
     let full = settings.settle + settings.ramp;
     let t_end = settings.t_end.unwrap_or(full + settings.periods / freq);
-    let n_out = (t_end / settings.dt_out).round() as usize;
-    let times: Vec<f64> = (1..=n_out)
-        .map(|k| k as f64 * t_end / n_out as f64)
-        .collect();
-    std::fs::create_dir_all(&settings.out)
-        .map_err(|e| format!("cannot create {}: {e}", settings.out.display()))?;
-    let csv = settings.out.join(format!("pump_{}.csv", case.name));
-    // The rows go to memory (a few MB) and the file is written whole when the run ends,
-    // however it ends: a reader never sees half a row, a failed write leaves no half file.
     let Ran {
+        csv,
         table,
         contacts,
         events,
@@ -315,7 +307,13 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
         wall,
         t: reached,
         error,
-    } = integrate(m, case.name, settings, &times, &csv)?;
+    } = integrate(
+        m,
+        case.name,
+        settings,
+        t_end,
+        &format!("pump_{}.csv", case.name),
+    )?;
     let t = table.column("t")?;
     let mut max_gap = [0.0; 5];
     let mut settled_gap = [0.0; 5];
@@ -349,9 +347,11 @@ pub fn run_case(case: Case, settings: &Settings) -> Result<CaseResult, String> {
     })
 }
 
-/// What [`integrate`] gives: the run's rows as read back, its contacts and event log, its
-/// statistics, wall time, the time reached and why it stopped early, if it did.
+/// What [`integrate`] gives: the run's CSV file and its rows as read back, its contacts and
+/// event log, its statistics, wall time, the time reached and why it stopped early, if it did.
 pub struct Ran {
+    /// The CSV file.
+    pub csv: PathBuf,
     /// The CSV's rows.
     pub table: Table,
     /// The touchdown bearings' contacts.
@@ -368,16 +368,26 @@ pub struct Ran {
     pub error: Option<String>,
 }
 
-/// Integrates the pump `m` (named `label` in messages) over `times` with the study's options,
-/// into the CSV file `csv` (its units beside it, written whole when the run ends however it
-/// ends) and its event log, and reads the rows back.
+/// Integrates the pump `m` (named `label` in messages) from 0 to `t_end` with the study's
+/// options, a row every `settings.dt_out`, into the CSV file `name` in `settings.out` (its
+/// units beside it) and its event log, and reads the rows back. The rows go to memory (a few
+/// MB) and the file is written whole when the run ends, however it ends: a reader never sees
+/// half a row, a failed write leaves no half file.
 pub fn integrate(
     m: Box<dyn Model>,
     label: &str,
     settings: &Settings,
-    times: &[f64],
-    csv: &std::path::Path,
+    t_end: f64,
+    name: &str,
 ) -> Result<Ran, String> {
+    let n_out = (t_end / settings.dt_out).round().max(1.0) as usize;
+    let times: Vec<f64> = (1..=n_out)
+        .map(|k| k as f64 * t_end / n_out as f64)
+        .collect();
+    std::fs::create_dir_all(&settings.out)
+        .map_err(|e| format!("cannot create {}: {e}", settings.out.display()))?;
+    let csv = settings.out.join(name);
+    let csv = csv.as_path();
     let description = m.description().cloned();
     let mut sink = Watched(ContactLog::new(
         CsvSink::new(Vec::new()),
@@ -390,7 +400,7 @@ pub fn integrate(
         .and_then(|i| i.with_sparse_lu(settings.lu))
         .map_err(|e| format!("{label}: {e}"))?;
     let error = integrator
-        .run(times, &mut sink, None)
+        .run(&times, &mut sink, None)
         .err()
         .map(|e| e.to_string());
     let wall = start.elapsed().as_secs_f64();
@@ -402,6 +412,7 @@ pub fn integrate(
     crate::files::write_whole(csv, &sink.0.inner.into_inner())
         .map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
     Ok(Ran {
+        csv: csv.to_path_buf(),
         table: Table::read(csv)?,
         contacts,
         events,
