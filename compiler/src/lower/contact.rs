@@ -264,22 +264,57 @@ fn contact(dag: &mut Dag, kind: TouchdownKind, law: &Law, k: &Kinematics, race: 
     }
 }
 
-/// The contact's forces on the rotor and stator, and the race's spin equation.
-fn force_kernel(kind: TouchdownKind, race: bool) -> Kernel {
+/// What every touchdown kernel starts from: its draft with the data and the race's inputs,
+/// the law, the race's spin and (with `rate`) its rate, the kinematics and the contacts.
+struct Drafted {
+    d: KernelDraft,
+    law: Law,
+    omega: ExprId,
+    omega_dot: Option<ExprId>,
+    k: Kinematics,
+    c: Contact,
+}
+
+/// The start of a touchdown kernel of `kind`, with its race's spin as an input when it has a
+/// race (and its rate with `rate`), else zero.
+fn drafted(kind: TouchdownKind, race: bool, rate: bool) -> Drafted {
     let mut d = KernelDraft::new(2);
     let data = d.data(DATA);
     let law = law(&data);
     let (omega, omega_dot) = if race {
         let (_, w) = d.dag.var("race".to_string());
         d.inputs.push(Input::Own { k: 0, rate: false });
-        let (_, wd) = d.dag.var("race_dot".to_string());
-        d.inputs.push(Input::Own { k: 0, rate: true });
-        (w, Some(wd))
+        let wd = rate.then(|| {
+            let (_, wd) = d.dag.var("race_dot".to_string());
+            d.inputs.push(Input::Own { k: 0, rate: true });
+            wd
+        });
+        (w, wd)
     } else {
         (d.dag.constant(0.0), None)
     };
     let k = kinematics(&mut d, &law);
     let c = contact(&mut d.dag, kind, &law, &k, omega);
+    Drafted {
+        d,
+        law,
+        omega,
+        omega_dot,
+        k,
+        c,
+    }
+}
+
+/// The contact's forces on the rotor and stator, and the race's spin equation.
+fn force_kernel(kind: TouchdownKind, race: bool) -> Kernel {
+    let Drafted {
+        mut d,
+        law,
+        omega,
+        omega_dot,
+        k,
+        c,
+    } = drafted(kind, race, true);
     let mut s = Sym { dag: &mut d.dag };
     let [a, ..] = law.axes;
     // The rotor: f at the contact point, r n from its marker, and an axial bearing's friction
@@ -360,18 +395,14 @@ fn force_kernel(kind: TouchdownKind, race: bool) -> Kernel {
 
 /// The outputs ([`TOUCHDOWN_OUTPUTS`]) or the roots of a touchdown bearing.
 fn watch_kernel(kind: TouchdownKind, race: bool, roots: bool) -> Kernel {
-    let mut d = KernelDraft::new(2);
-    let data = d.data(DATA);
-    let law = law(&data);
-    let omega = if race {
-        let (_, w) = d.dag.var("race".to_string());
-        d.inputs.push(Input::Own { k: 0, rate: false });
-        w
-    } else {
-        d.dag.constant(0.0)
-    };
-    let k = kinematics(&mut d, &law);
-    let c = contact(&mut d.dag, kind, &law, &k, omega);
+    let Drafted {
+        mut d,
+        law,
+        omega,
+        k,
+        c,
+        ..
+    } = drafted(kind, race, false);
     let residual: Vec<(Row, ExprId)> = if roots {
         let p = c.penetrations.iter().enumerate();
         p.map(|(i, &e)| (Row::Root(i), e)).collect()
