@@ -85,6 +85,30 @@ fn column(solution: &Solution, name: &str) -> Vec<f64> {
     solution.output(k)
 }
 
+/// The index of the output time `at` in `t`.
+fn index_of(t: &[f64], at: f64) -> usize {
+    t.iter()
+        .position(|&x| x == at)
+        .expect("T is an output time")
+}
+
+/// The current, force and gap outputs `i`, `f`, `g` and the index of the fault's time `at`,
+/// where the loop carries a control current (so that what decays from it is seen).
+fn at_fault(solution: &Solution, t: &[f64], at: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>, usize) {
+    let (i, f, x) = (
+        column(solution, "i"),
+        column(solution, "f"),
+        column(solution, "g"),
+    );
+    let k_at = index_of(t, at);
+    assert!(
+        i[k_at].abs() > 1e-3,
+        "a control current at the fault: {}",
+        i[k_at]
+    );
+    (i, f, x, k_at)
+}
+
 /// Output times every 0.1 ms to `end`, with `at` among them.
 fn times(end: f64, at: f64) -> Vec<f64> {
     let mut t: Vec<f64> = (0..=(end / 1e-4).round() as usize)
@@ -128,10 +152,7 @@ fn after_a_power_loss_without_coil_lag_the_rotor_falls_freely() {
         column(&solution, "i"),
         column(&solution, "f"),
     );
-    let k_at = t
-        .iter()
-        .position(|&x| x == at)
-        .expect("T is an output time");
+    let k_at = index_of(&t, at);
     assert!(
         z[0] == 0.0 && (f[0] - MASS * G).abs() < 1e-9,
         "{} {}",
@@ -175,20 +196,7 @@ fn after_a_power_loss_the_coil_currents_decay_from_their_values_then() {
     let t = times(0.028, at);
     let faults = format!("power_loss = t_fault, coil_time_constant = {tau}");
     let (solution, _, _) = run(interpreter(&levitated("", &faults, PUSH)), &t);
-    let (i, f, x) = (
-        column(&solution, "i"),
-        column(&solution, "f"),
-        column(&solution, "g"),
-    );
-    let k_at = t
-        .iter()
-        .position(|&x| x == at)
-        .expect("T is an output time");
-    assert!(
-        i[k_at].abs() > 1e-3,
-        "a control current at the fault: {}",
-        i[k_at]
-    );
+    let (i, f, x, k_at) = at_fault(&solution, &t, at);
     let k = mu0_a_n2() / 4.0;
     let i0 = static_current();
     let (plus, minus) = (BIAS - i0 - i[k_at], BIAS + i0 + i[k_at]);
@@ -561,10 +569,7 @@ output i = current(amb)
     let falling = crossing("amb.voltage_down", false, 0.0);
     assert!((falling - at).abs() < 1e-9, "{falling}");
     let fallen = crossing("amb.voltage_down", true, at + 1e-9);
-    let k_at = t
-        .iter()
-        .position(|&x| x == at)
-        .expect("T is an output time");
+    let k_at = index_of(&t, at);
     let (mut worst, mut samples) = (0.0_f64, 0);
     for k in 1..t.len() {
         let expected = if t[k] < risen {
@@ -605,20 +610,7 @@ fn a_power_loss_holds_the_coil_currents_of_a_voltage_limited_amplifier() {
         "the coils hold themselves"
     );
     let (plus, minus) = (unknown("amb.coil+"), unknown("amb.coil-"));
-    let (i, f, x) = (
-        column(&solution, "i"),
-        column(&solution, "f"),
-        column(&solution, "g"),
-    );
-    let k_at = t
-        .iter()
-        .position(|&x| x == at)
-        .expect("T is an output time");
-    assert!(
-        i[k_at].abs() > 1e-3,
-        "a control current at the fault: {}",
-        i[k_at]
-    );
+    let (i, f, x, k_at) = at_fault(&solution, &t, at);
     let i0 = static_current();
     let (big_plus, big_minus) = (BIAS - i0 + plus[k_at], BIAS + i0 + minus[k_at]);
     // Before the fault the coils carry the differential current: (I₋ − I₊)/2 − i₀ = i.
