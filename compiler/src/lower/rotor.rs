@@ -225,16 +225,7 @@ impl LawCoefs {
                 let i = dag.add(offset, ic);
                 let upper = dag.sub(bias, i);
                 let lower = dag.add(bias, i);
-                let g_minus = dag.sub(gap, x);
-                let g_plus = dag.add(gap, x);
-                let pull = |dag: &mut Dag, i: ExprId, g: ExprId| {
-                    let r = dag.div(i, g);
-                    dag.powi(r, 2)
-                };
-                let a = pull(dag, upper, g_minus);
-                let b = pull(dag, lower, g_plus);
-                let d = dag.sub(a, b);
-                dag.mul(k, d)
+                pair_force(dag, k, gap, x, upper, lower)
             }
         }
     }
@@ -328,22 +319,14 @@ impl LawCoefs {
             (LawCoefs::Nonlinear { k, gap, .. }, &[plus, minus]) => {
                 let plus = scaled(dag, plus);
                 let minus = scaled(dag, minus);
-                let g_minus = dag.sub(gap, x);
-                let g_plus = dag.add(gap, x);
-                let pull = |dag: &mut Dag, i: ExprId, g: ExprId| {
-                    let r = dag.div(i, g);
-                    dag.powi(r, 2)
-                };
-                let a = pull(dag, plus, g_minus);
-                let b = pull(dag, minus, g_plus);
-                let d = dag.sub(a, b);
+                let force = pair_force(dag, k, gap, x, plus, minus);
                 // The control part of the pair's differential current, (I₋ − I₊)/2 − s i₀.
                 let half = dag.constant(0.5);
                 let difference = dag.sub(minus, plus);
                 let differential = dag.mul(half, difference);
                 let static_part = scaled(dag, offset);
                 let current = dag.sub(differential, static_part);
-                Ok((current, dag.mul(k, d)))
+                Ok((current, force))
             }
             _ => Err(internal("a bearing's coils other than its law's")),
         }
@@ -490,6 +473,28 @@ impl FaultCoefs {
         let exponent = dag.neg(ratio);
         Some(dag.call(Func::Exp, exponent))
     }
+}
+
+/// Eq. 10's force of a coil pair carrying `upper` (the coil on the +axis side) and `lower`:
+/// k [upper²/(δ₀ − x)² − lower²/(δ₀ + x)²].
+fn pair_force(
+    dag: &mut Dag,
+    k: ExprId,
+    gap: ExprId,
+    x: ExprId,
+    upper: ExprId,
+    lower: ExprId,
+) -> ExprId {
+    let g_minus = dag.sub(gap, x);
+    let g_plus = dag.add(gap, x);
+    let pull = |dag: &mut Dag, i: ExprId, g: ExprId| {
+        let r = dag.div(i, g);
+        dag.powi(r, 2)
+    };
+    let a = pull(dag, upper, g_minus);
+    let b = pull(dag, lower, g_plus);
+    let d = dag.sub(a, b);
+    dag.mul(k, d)
 }
 
 /// σ(t) = 1 for t > `at`, 0 until then: 1 − step(at − t).
