@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 
 use crate::dae::LowerError;
 use crate::emit::Target;
-use crate::{Source, Style, compile};
+use crate::{Source, Style};
 
 /// Why a model did not compile.
 #[derive(Debug)]
@@ -121,7 +121,11 @@ impl Builder {
                 }
             })?;
             let name = display(path);
-            let code = compile(&Source::new(name, text), Style::Plain, &self.target)?;
+            let (code, read) =
+                crate::compile_reading(&Source::new(name, text), Style::Plain, &self.target)?;
+            for file in read {
+                println!("cargo:rerun-if-changed={}", file.display());
+            }
             let stem = path
                 .file_stem()
                 .map_or_else(|| "model".into(), |s| s.to_string_lossy().into_owned());

@@ -67,12 +67,13 @@ impl Schedule {
             .collect()
     }
 
-    /// The sizes of the data and frame programs ([`mbd_contract::Kernels::programs`]).
+    /// The sizes of the data and frame programs and the signals these read ([`mbd_contract::Kernels::programs`]).
     pub fn programs(&self, dae: &Dae) -> ProgramShape {
         ProgramShape {
             params: dae.description.params.len(),
             data: self.data.outputs.len(),
             frames: self.frames.len(),
+            signals: dae.description.signals.len(),
         }
     }
 }

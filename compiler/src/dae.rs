@@ -105,6 +105,13 @@ pub enum Input {
     Param(usize),
     /// Time.
     Time,
+    /// Signal `signal`'s value (`order` 0), rate (1) or second rate (2) at the time.
+    Signal {
+        /// Which signal (description order).
+        signal: usize,
+        /// Which derivative.
+        order: usize,
+    },
 }
 
 /// Where a kernel's residual output goes.
@@ -249,38 +256,54 @@ pub struct Instance {
     pub span: mbd_dsl::Span,
 }
 
-/// A straight-line program over params (and time, for frames).
+/// A straight-line program over params (and time and signals, for frames).
 #[derive(Clone, Debug, Default)]
 pub struct Program {
     /// The expressions.
     pub dag: Dag,
-    /// What each input is (params and time only).
+    /// What each input is (params, time and signals only).
     pub inputs: Vec<Input>,
     /// The outputs.
     pub outputs: Vec<ExprId>,
 }
 
 impl Program {
-    /// The values of the program's inputs: params from `params`, time `t`.
+    /// The values of the program's inputs: params from `params`, the signals' values (3
+    /// each) from `signals`, time `t`.
     pub fn input_values<'a>(
         inputs: &'a [Input],
         params: &'a [f64],
+        signals: &'a [f64],
         t: f64,
     ) -> impl Iterator<Item = f64> + 'a {
-        inputs.iter().map(move |i| match i {
-            Input::Param(p) => params.get(*p).copied().unwrap_or(f64::NAN),
+        inputs.iter().map(move |i| match *i {
+            Input::Param(p) => params.get(p).copied().unwrap_or(f64::NAN),
+            Input::Signal { signal, order } => {
+                signals.get(3 * signal + order).copied().unwrap_or(f64::NAN)
+            }
             _ => t,
         })
     }
 
-    /// Evaluates the program once (allocating; for compile-time use).
+    /// Evaluates the program once (allocating; for compile-time use), with every signal
+    /// zero.
     pub fn eval(&self, params: &[f64], t: f64) -> Vec<f64> {
         let tape = crate::dag::Tape::new(&self.dag, &self.outputs);
-        let inputs: Vec<f64> = Program::input_values(&self.inputs, params, t).collect();
+        let signals = vec![0.0; 3 * self.signals()];
+        let inputs: Vec<f64> = Program::input_values(&self.inputs, params, &signals, t).collect();
         let mut scratch = vec![0.0; tape.ops.len()];
         let mut out = vec![0.0; tape.outputs.len()];
         tape.eval(&inputs, &mut scratch, &mut out);
         out
+    }
+
+    /// One more than the largest signal the program reads.
+    fn signals(&self) -> usize {
+        let reads = self.inputs.iter().filter_map(|i| match *i {
+            Input::Signal { signal, .. } => Some(signal + 1),
+            _ => None,
+        });
+        reads.max().unwrap_or(0)
     }
 }
 

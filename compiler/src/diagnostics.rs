@@ -59,6 +59,8 @@ pub mod codes {
         BEARING_GAIN = "E0416", "impossible bearing coefficient";
         REDUNDANT_JOINTS = "E0417", "redundant joints";
         CONTACT = "E0418", "impossible touchdown bearing value";
+        SIGNAL = "E0419", "impossible signal value";
+        RECORD = "E0420", "unreadable signal record";
         UNUSED_PARAM = "W0001", "param never used";
         UNUSED_ITEM = "W0002", "const or transfer function never used";
     }

@@ -98,11 +98,18 @@ impl Tapes {
         }
     }
 
-    fn run_program(&self, p: &ProgramTape, t: f64, params: &[f64], out: &mut [f64]) {
+    fn run_program(
+        &self,
+        p: &ProgramTape,
+        t: f64,
+        params: &[f64],
+        signals: &[f64],
+        out: &mut [f64],
+    ) {
         let mut inputs = self.inputs.borrow_mut();
         for (slot, value) in inputs
             .iter_mut()
-            .zip(Program::input_values(&p.inputs, params, t))
+            .zip(Program::input_values(&p.inputs, params, signals, t))
         {
             *slot = value;
         }
@@ -112,12 +119,12 @@ impl Tapes {
 
 impl Kernels for Tapes {
     fn data(&self, params: &[f64], data: &mut [f64]) {
-        self.run_program(&self.data, 0.0, params, data);
+        self.run_program(&self.data, 0.0, params, &[], data);
     }
 
-    fn frames(&self, t: f64, params: &[f64], frames: &mut [f64]) {
+    fn frames(&self, t: f64, params: &[f64], signals: &[f64], frames: &mut [f64]) {
         for (p, out) in self.frames.iter().zip(frames.chunks_exact_mut(21)) {
-            self.run_program(p, t, params, out);
+            self.run_program(p, t, params, signals, out);
         }
     }
 

@@ -107,7 +107,10 @@ pub fn check_source(source: &Source) -> Result<CheckedModel, Box<Failed>> {
     }
     let mut diagnostics = parse.diagnostics;
     let symbols = resolve(&parse.file, &mut diagnostics);
-    let (model, mut more) = check(&source.text, &parse.file, &symbols);
+    let dir = std::path::Path::new(&source.name)
+        .parent()
+        .unwrap_or(std::path::Path::new(""));
+    let (model, mut more) = check(&source.text, &parse.file, &symbols, dir);
     diagnostics.append(&mut more);
     diagnostics.sort_by_key(|d| d.span().start);
     match model {
@@ -123,6 +126,15 @@ pub fn check_source(source: &Source) -> Result<CheckedModel, Box<Failed>> {
 /// `::mbd::runtime` through the facade crate, or the contract alone); the diagnostics of a
 /// model with errors rendered in `style`.
 pub fn compile(source: &Source, style: Style, target: &Target) -> Result<String, CompileError> {
+    compile_reading(source, style, target).map(|(code, _)| code)
+}
+
+/// [`compile`], with the files the model read besides its text (its signals' records).
+pub fn compile_reading(
+    source: &Source,
+    style: Style,
+    target: &Target,
+) -> Result<(String, Vec<std::path::PathBuf>), CompileError> {
     let lowering = |error| CompileError::Lower {
         path: source.name.clone(),
         error,
@@ -136,7 +148,8 @@ pub fn compile(source: &Source, style: Style, target: &Target) -> Result<String,
     let lowered = lower::lower(&checked).map_err(lowering)?; // elaborate → lower
     let dae = differentiate::differentiate(lowered); // the kernels' Jacobians
     let schedule = cse::cse(&dae); // the kernels' instruction tapes
-    emit::emit(&dae, &schedule, &origin, target).map_err(lowering) // Rust
+    let code = emit::emit(&dae, &schedule, &origin, target).map_err(lowering)?; // Rust
+    Ok((code, checked.files_read().map(Into::into).collect()))
 }
 
 /// [`compile`] for a crate that depends on `mbd-runtime`.

@@ -164,6 +164,34 @@ pub struct Touchdown {
     pub race: bool,
 }
 
+/// A signal (`signal NAME = KIND { .. }`): a function of time the runtime realises.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Signal {
+    /// Its name.
+    pub name: String,
+    /// Its law; a record's samples, read from its file.
+    pub kind: SignalKind,
+}
+
+/// The law of a [`Signal`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum SignalKind {
+    /// `harmonic`: A sin(2π f t + φ).
+    Harmonic,
+    /// `jonswap`: an irregular sea state.
+    Jonswap,
+    /// `record`: a recorded time series.
+    Record {
+        /// The file it was read from (relative to the working directory, as the model's own
+        /// path is).
+        path: std::path::PathBuf,
+        /// The sample times, increasing.
+        times: Vec<f64>,
+        /// The samples of the record's column.
+        values: Vec<f64>,
+    },
+}
+
 /// A two-marker element (beam or mount).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Link {
@@ -237,6 +265,8 @@ pub struct CheckedModel {
     pub bearings: Vec<Bearing>,
     /// Touchdown bearings, in source order.
     pub touchdowns: Vec<Touchdown>,
+    /// Signals, in source order.
+    pub signals: Vec<Signal>,
     /// Forces, torques and unbalances, in source order.
     pub loads: Vec<Load>,
     /// Counts for the summary line.
@@ -251,6 +281,15 @@ pub struct CheckedModel {
 }
 
 impl CheckedModel {
+    /// The files read besides the model's own text (signals' records): what a build script
+    /// tells cargo to watch.
+    pub fn files_read(&self) -> impl Iterator<Item = &std::path::Path> {
+        self.signals.iter().filter_map(|s| match &s.kind {
+            SignalKind::Record { path, .. } => Some(path.as_path()),
+            _ => None,
+        })
+    }
+
     /// The line (from 1) of a span's start.
     pub fn line(&self, span: Span) -> usize {
         self.lines.line(span.start)

@@ -44,6 +44,7 @@ id!(ShaftId, Shaft, shafts, "shaft");
 id!(BearingId, Bearing, bearings, "magnetic bearing axis");
 id!(ConstraintId, Constraint, constraints, "constraint");
 id!(TouchdownId, Touchdown, touchdowns, "touchdown bearing");
+id!(SignalId, Signal, signals, "signal");
 
 /// A model's description (module docs). The default describes nothing, for models written
 /// by hand and tests.
@@ -68,6 +69,9 @@ pub struct Description {
     pub constraints: List<Constraint>,
     /// The touchdown (auxiliary) bearings.
     pub touchdowns: List<Touchdown>,
+    /// The signals: functions of time the runtime realises (a sea state, a recorded motion),
+    /// in declaration order.
+    pub signals: List<Signal>,
     /// The output columns, in order (a vector output gives three).
     pub outputs: List<Output>,
     /// The root functions, in order (the runtime's `Model::roots`): where an integrator
@@ -75,6 +79,54 @@ pub struct Description {
     pub roots: List<Root>,
     /// Every unknown: its name and what it belongs to.
     pub unknowns: List<Unknown>,
+}
+
+/// A signal: a scalar function of time s(t) that the runtime realises from its law and its
+/// data (settable through params), with its rates ṡ and s̈, so that a frame driven by it has
+/// continuous velocities and accelerations. Frames and loads read it through
+/// [`crate::Src::Signal`] (3 values per signal).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Signal {
+    /// Its name (`sea_roll`).
+    pub name: Text,
+    /// How its values follow from its data.
+    pub law: SignalLaw,
+    /// The first of its data slots ([`SignalLaw::slots`] of them, in the order each law
+    /// lists).
+    pub data: usize,
+}
+
+/// How a [`Signal`]'s values follow from its data slots.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SignalLaw {
+    /// s = A sin(2π f t + φ). Data: A, f (Hz), φ (rad).
+    Harmonic,
+    /// An irregular sea state: a sum of harmonics s = Σ aᵢ cos(ωᵢ t + φᵢ) with a JONSWAP
+    /// spectrum's shape. Data: the significant amplitude a_s = 2σ (so the spectrum's area is
+    /// m₀ = (a_s/2)²), the peak period T_p (s), the peak enhancement γ (≥ 1; 1 is
+    /// Pierson–Moskowitz), the seed of the random frequencies and phases, the number of
+    /// harmonics, and the band's lowest and highest frequency as multiples of the peak's.
+    Jonswap,
+    /// A recorded time series, interpolated by a cubic spline with not-a-knot ends (s, ṡ,
+    /// s̈ continuous), played from `offset`: s(t) = spline(t + offset). Outside the record
+    /// it is not a number. Data: the offset (s).
+    Record {
+        /// The sample times, increasing, at least four.
+        times: List<f64>,
+        /// The samples.
+        values: List<f64>,
+    },
+}
+
+impl SignalLaw {
+    /// The number of data slots the law reads.
+    pub fn slots(&self) -> usize {
+        match self {
+            SignalLaw::Harmonic => 3,
+            SignalLaw::Jonswap => 7,
+            SignalLaw::Record { .. } => 1,
+        }
+    }
 }
 
 /// A run-time param.

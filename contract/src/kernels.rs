@@ -5,8 +5,10 @@
 pub trait Kernels {
     /// The per-instance data from the params.
     fn data(&self, params: &[f64], data: &mut [f64]);
-    /// The motion of every frame at `t` (21 values each: q, q̇, q̈).
-    fn frames(&self, t: f64, params: &[f64], frames: &mut [f64]);
+    /// The motion of every frame at `t` (21 values each: q, q̇, q̈), from the params and the
+    /// signals' values at `t` (3 per signal: value, rate, second rate; see
+    /// [`crate::description::Signal`]).
+    fn frames(&self, t: f64, params: &[f64], signals: &[f64], frames: &mut [f64]);
     /// Kernel `kernel`'s residual outputs.
     fn residual(&self, kernel: usize, inputs: &[f64], out: &mut [f64]);
     /// Kernel `kernel`'s Jacobian outputs.
@@ -16,7 +18,7 @@ pub trait Kernels {
     /// Kernel `kernel`'s numbers of inputs and outputs, `None` if there is no such kernel: what
     /// a layout's instances must agree with.
     fn shape(&self, kernel: usize) -> Option<KernelShape>;
-    /// The numbers of params, data slots and frames that [`Kernels::data`] and
+    /// The numbers of params, data slots, frames and signals that [`Kernels::data`] and
     /// [`Kernels::frames`] read and write: what a layout must agree with.
     fn programs(&self) -> ProgramShape;
 }
@@ -30,6 +32,8 @@ pub struct ProgramShape {
     pub data: usize,
     /// Frames (21 values each) the frame programs write.
     pub frames: usize,
+    /// Signals (3 values each) the frame programs read.
+    pub signals: usize,
 }
 
 /// A kernel's numbers of inputs and of each kind of output.

@@ -28,6 +28,9 @@ pub enum Src {
     Time,
     /// Frame value `i` (21 per frame: q, q̇, q̈).
     Frame(usize),
+    /// Signal value `i` (3 per signal of [`crate::description::Description::signals`]: its
+    /// value, rate and second rate at the evaluation's time).
+    Signal(usize),
 }
 
 impl Src {
@@ -137,9 +140,9 @@ pub enum LayoutError {
         found: usize,
     },
     /// The kernels' data and frame programs do not have the layout's numbers of params,
-    /// data slots or frames.
+    /// data slots, frames or signals.
     Programs {
-        /// What does not fit: `params`, `data slots`, `frames`.
+        /// What does not fit: `params`, `data slots`, `frames`, `signals`.
         what: &'static str,
         /// The layout's number.
         layout: usize,
@@ -285,6 +288,7 @@ impl Layout {
             ("params", d.params.len(), programs.params),
             ("data slots", self.data, programs.data),
             ("frames", d.frames.len(), programs.frames),
+            ("signals", d.signals.len(), programs.signals),
         ] {
             if layout != kernels {
                 return Err(LayoutError::Programs {
@@ -366,6 +370,13 @@ impl Layout {
                 within("checks' params", p, d.params.len())?;
             }
         }
+        for signal in d.signals.iter() {
+            within(
+                "signals' data",
+                signal.data + signal.law.slots(),
+                self.data + 1,
+            )?;
+        }
         let frames = 21 * d.frames.len();
         for inst in self.instances.iter() {
             for &src in inst.inputs.iter() {
@@ -374,6 +385,7 @@ impl Layout {
                     Src::Data(i) => within("inputs", i, self.data)?,
                     Src::Param(i) => within("inputs", i, d.params.len())?,
                     Src::Frame(i) => within("inputs", i, frames)?,
+                    Src::Signal(i) => within("inputs", i, 3 * d.signals.len())?,
                     Src::Time => {}
                 }
             }

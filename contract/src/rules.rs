@@ -29,6 +29,8 @@ pub enum Rule {
     Fraction,
     /// x ≥ low (a contact law's exponent: at least 1).
     AtLeast(f64),
+    /// A whole number from low to high (a count of harmonics, a seed).
+    Whole(f64, f64),
     /// Two values, a < b (an inner diameter less than the outer, a clearance less than the air
     /// gap).
     Less,
@@ -61,6 +63,7 @@ impl Rule {
             | Rule::Between(..)
             | Rule::Fraction
             | Rule::AtLeast(..)
+            | Rule::Whole(..)
             | Rule::LeadingCoefficient => 1,
         }
     }
@@ -89,6 +92,9 @@ impl Rule {
             Rule::AtLeast(low) => {
                 unless(x >= low, || format!("`{a}` must be at least {low}, but it is {}", shown(x)))
             }
+            Rule::Whole(low, high) => unless(x.fract() == 0.0 && x >= low && x <= high, || {
+                format!("`{a}` must be a whole number from {low} to {high}, but it is {}", shown(x))
+            }),
             Rule::Less => {
                 let y = value(1);
                 unless(x < y, || format!("`{a}` = {} must be less than `{}` = {}", shown(x), name(1), shown(y)))
@@ -290,6 +296,14 @@ mod tests {
         assert_eq!(one(Rule::Normal, 1e-300), None);
         assert!(one(Rule::Normal, 1e-310).is_some() && one(Rule::Normal, 0.0).is_some());
         assert!(one(Rule::NonNegative, -1e-300).is_some());
+        let count = Rule::Whole(1.0, 1e5);
+        assert_eq!(one(count, 200.0), None);
+        assert_eq!(
+            one(count, 2.5).as_deref(),
+            Some("`x` must be a whole number from 1 to 100000, but it is 2.5")
+        );
+        assert!(one(count, 0.0).is_some() && one(count, 1e6).is_some());
+        assert!(one(count, f64::NAN).is_some() && one(count, f64::INFINITY).is_some());
         let nu = Rule::Between(-1.0, 0.5);
         assert_eq!(one(nu, 0.3), None);
         assert!(one(nu, 0.5).is_some() && one(nu, -1.0).is_some());

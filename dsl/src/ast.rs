@@ -30,6 +30,9 @@ pub enum ItemKind {
     Body,
     /// `frame NAME { .. }`: a frame with prescribed motion.
     Frame,
+    /// `signal NAME = KIND { .. }`: a function of time the runtime realises (a sea state, a
+    /// recorded motion).
+    Signal,
     /// `joint NAME = KIND(ARGS)`
     Joint,
     /// `beam NAME(ARGS) { .. }`
@@ -56,7 +59,7 @@ pub enum ItemKind {
 
 impl ItemKind {
     /// Every kind, in the order of the language reference.
-    pub const ALL: [ItemKind; 18] = [
+    pub const ALL: [ItemKind; 19] = [
         ItemKind::Model,
         ItemKind::Param,
         ItemKind::Const,
@@ -64,6 +67,7 @@ impl ItemKind {
         ItemKind::Gravity,
         ItemKind::Body,
         ItemKind::Frame,
+        ItemKind::Signal,
         ItemKind::Joint,
         ItemKind::Beam,
         ItemKind::Shaft,
@@ -87,6 +91,7 @@ impl ItemKind {
             ItemKind::Gravity => "gravity",
             ItemKind::Body => "body",
             ItemKind::Frame => "frame",
+            ItemKind::Signal => "signal",
             ItemKind::Joint => "joint",
             ItemKind::Beam => "beam",
             ItemKind::Shaft => "shaft",
@@ -118,6 +123,7 @@ impl ItemKind {
 /// | material, body, frame, shaft | yes | | | | yes |
 /// | joint | yes | | | yes (a call) | |
 /// | bearing, mount, touchdown | yes | | | yes (a call) | optional |
+/// | signal | yes | | | yes (a kind's name) | optional |
 /// | beam | yes | yes | | | yes |
 /// | force, torque | yes | | yes | yes | |
 /// | unbalance | yes | | yes | | yes |

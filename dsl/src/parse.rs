@@ -394,6 +394,7 @@ impl Builder<'_> {
             Rule::gravity_item => ItemKind::Gravity,
             Rule::body_item => ItemKind::Body,
             Rule::frame_item => ItemKind::Frame,
+            Rule::signal_item => ItemKind::Signal,
             Rule::joint_item => ItemKind::Joint,
             Rule::beam_item => ItemKind::Beam,
             Rule::shaft_item => ItemKind::Shaft,

@@ -137,6 +137,7 @@ pub static LAYOUT: c::Layout = c::Layout {
             ],
         ),
         touchdowns: Cow::Borrowed(&[]),
+        signals: Cow::Borrowed(&[]),
         outputs: Cow::Borrowed(
             &[
                 d::Output {
@@ -2149,12 +2150,12 @@ pub struct CompiledKernels;
 impl c::Kernels for CompiledKernels {
     #[inline]
     fn data(&self, params: &[f64], data: &mut [f64]) {
-        data_program(0.0, params, data);
+        data_program(0.0, params, &[], data);
     }
     #[inline]
-    fn frames(&self, t: f64, params: &[f64], frames: &mut [f64]) {
+    fn frames(&self, t: f64, params: &[f64], signals: &[f64], frames: &mut [f64]) {
         if let Some(f) = frames.get_mut(0..21) {
-            frame_0(t, params, f);
+            frame_0(t, params, signals, f);
         }
     }
     #[inline]
@@ -2279,6 +2280,7 @@ impl c::Kernels for CompiledKernels {
             params: 2,
             data: 134,
             frames: 1,
+            signals: 0,
         }
     }
 }
@@ -2311,7 +2313,7 @@ static SHAPES: [c::KernelShape; 4] = [
 ];
 /// The per-instance data (masses, offsets, axes) from the params.
 #[allow(clippy::all, unused_variables, reason = "generated straight-line code")]
-fn data_program(t: f64, params: &[f64], out: &mut [f64]) {
+fn data_program(t: f64, params: &[f64], signals: &[f64], out: &mut [f64]) {
     let x: [f64; 2] = [
         params.get(0).copied().unwrap_or(f64::NAN),
         params.get(1).copied().unwrap_or(f64::NAN),
@@ -2472,7 +2474,7 @@ fn data_program(t: f64, params: &[f64], out: &mut [f64]) {
 }
 /// The motion of frame `ground`: q, q̇, q̈ (21 values).
 #[allow(clippy::all, unused_variables, reason = "generated straight-line code")]
-fn frame_0(t: f64, params: &[f64], out: &mut [f64]) {
+fn frame_0(t: f64, params: &[f64], signals: &[f64], out: &mut [f64]) {
     let x: [f64; 0] = [];
     let Ok(out) = <&mut [f64; 21]>::try_from(out) else { return };
     let [v0, v1]: [f64; 2];

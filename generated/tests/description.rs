@@ -211,7 +211,15 @@ fn the_pumps_description_is_its_model_text() {
             "Ti",
             "Kd",
             "Td",
-            "deck_ramp"
+            "deck_ramp",
+            "heading",
+            "pivot_depth",
+            "sea_roll",
+            "sea_pitch",
+            "sea_heave",
+            "sea_roll_period",
+            "sea_wave_period",
+            "sea_seed"
         ]
     );
     let speed = &d.params[0];
@@ -223,6 +231,16 @@ fn the_pumps_description_is_its_model_text() {
     // ground does not.
     let frames: Vec<(&str, bool)> = d.frames.iter().map(|f| (&*f.name, f.moving)).collect();
     assert_eq!(frames, [("ground", false), ("deck", true)]);
+    // Its irregular sea: a JONSWAP signal per degree of freedom, each with its seven data.
+    let signals: Vec<(&str, usize)> = d
+        .signals
+        .iter()
+        .map(|s| (&*s.name, s.law.slots()))
+        .collect();
+    assert_eq!(
+        signals,
+        [("roll_sea", 7), ("pitch_sea", 7), ("heave_sea", 7)]
+    );
 
     // The rotor: sections of 0.15, 0.25, 0.25, 0.13 and 0.02 m in 3, 5, 5, 3 and 1
     // elements, so nodes every 0.05 m to 0.65, then every 0.13/3 m to 0.78, then 0.80: 18.

@@ -9,6 +9,7 @@ use mbd_contract::description::ConstraintKind;
 use mbd_contract::{Description, InstanceLayout, Kernels, Layout, LayoutError, Src};
 
 use crate::linear::{LinearSolver, SparseLu};
+use crate::signals::Signals;
 use crate::{CscPattern, Model, ModelError, ParamError};
 
 struct Scratch {
@@ -18,8 +19,48 @@ struct Scratch {
     inputs: Vec<f64>,
     out: Vec<f64>,
     /// Every value an input can come from, in one block: `[y | y' | data | params | t |
-    /// frames]` (see [`Sources`]); data and params are kept in place between calls.
+    /// signals | frames]` (see [`Sources`]); data and params are kept in place between calls.
     sources: Vec<f64>,
+    /// The signals' values at the last few times they were evaluated at.
+    signals: SignalCache,
+}
+
+/// The signals' values (3 per signal) at the last [`SignalCache::TIMES`] times: an
+/// integrator evaluates the residual at the same few times (Radau IIA's stages, Newton's
+/// iterations, the Jacobian's) again and again, and a sea state is hundreds of harmonics.
+struct SignalCache {
+    times: [f64; SignalCache::TIMES],
+    values: Vec<f64>,
+    next: usize,
+}
+
+impl SignalCache {
+    const TIMES: usize = 4;
+
+    fn new(signals: usize) -> Self {
+        SignalCache {
+            times: [f64::NAN; Self::TIMES],
+            values: vec![0.0; 3 * signals * Self::TIMES],
+            next: 0,
+        }
+    }
+
+    /// The values of `signals` at `t` into `out`, from the cache when it has them.
+    fn eval(&mut self, signals: &Signals, t: f64, out: &mut [f64]) {
+        let n = out.len();
+        if n == 0 {
+            return;
+        }
+        if let Some(k) = self.times.iter().position(|&c| c == t) {
+            out.copy_from_slice(&self.values[k * n..(k + 1) * n]);
+            return;
+        }
+        signals.eval(t, out);
+        let k = self.next;
+        self.times[k] = t;
+        self.values[k * n..(k + 1) * n].copy_from_slice(out);
+        self.next = (k + 1) % Self::TIMES;
+    }
 }
 
 /// Where each kind of [`Src`] sits in [`Scratch::sources`], so that gathering an input is
@@ -30,6 +71,7 @@ struct Sources {
     data: usize,
     params: usize,
     time: usize,
+    signals: usize,
     frames: usize,
     len: usize,
 }
@@ -40,12 +82,14 @@ impl Sources {
         let data = 2 * n;
         let params = data + layout.data;
         let time = params + layout.description.params.len();
-        let frames = time + 1;
+        let signals = time + 1;
+        let frames = signals + 3 * layout.description.signals.len();
         Sources {
             n,
             data,
             params,
             time,
+            signals,
             frames,
             len: frames + 21 * layout.description.frames.len(),
         }
@@ -59,6 +103,7 @@ impl Sources {
             Src::Param(i) => self.params + i,
             Src::Time => self.time,
             Src::Frame(i) => self.frames + i,
+            Src::Signal(i) => self.signals + i,
         }) as u32
     }
 }
@@ -74,6 +119,8 @@ pub struct Assembled<K> {
     kernels: K,
     params: Vec<f64>,
     data: Vec<f64>,
+    /// The signals, realised from the data.
+    signals: Signals,
     sources: Sources,
     /// Where each instance's inputs start in [`Scratch::inputs`] (and the end, last).
     input_at: Vec<usize>,
@@ -173,6 +220,7 @@ impl<K: Kernels> Assembled<K> {
             inputs: vec![0.0; input_at.last().copied().unwrap_or(0)],
             out: vec![0.0; out],
             sources: vec![0.0; sources.len],
+            signals: SignalCache::new(layout.description.signals.len()),
         };
         let gather = layout
             .instances
@@ -202,6 +250,7 @@ impl<K: Kernels> Assembled<K> {
         let active = active(&layout, &[]);
         let mut model = Assembled {
             data: vec![0.0; layout.data],
+            signals: Signals::default(),
             layout,
             kernels,
             params,
@@ -218,10 +267,12 @@ impl<K: Kernels> Assembled<K> {
     }
 
     /// Copies the data and the params into their places in the sources block, and into
-    /// the inputs of the instances that read them.
+    /// the inputs of the instances that read them; realises the signals from the data.
     fn store_constants(&mut self) {
         let at = self.sources;
+        self.signals = Signals::new(&self.layout.description, &self.data);
         let s = self.scratch.get_mut();
+        s.signals = SignalCache::new(self.signals.len());
         s.sources[at.data..at.params].copy_from_slice(&self.data);
         s.sources[at.params..at.time].copy_from_slice(&self.params);
         for (inst, &start) in self.layout.instances.iter().zip(&self.input_at) {
@@ -231,6 +282,15 @@ impl<K: Kernels> Assembled<K> {
                 }
             }
         }
+    }
+
+    /// The signals' and the frames' values at `t` into `block`, the sources block from the
+    /// signals on (`[signals | frames]`).
+    fn motion(&self, cache: &mut SignalCache, t: f64, block: &mut [f64]) {
+        let at = self.sources;
+        let (signal_values, frames) = block.split_at_mut(at.frames - at.signals);
+        cache.eval(&self.signals, t, signal_values);
+        self.kernels.frames(t, &self.params, signal_values, frames);
     }
 
     /// The layout.
@@ -273,13 +333,13 @@ impl<K: Kernels> Assembled<K> {
             inputs: all_inputs,
             out: all_out,
             sources,
+            signals,
         } = &mut *guard;
         let at = self.sources;
         sources[..at.n].copy_from_slice(y);
         sources[at.n..at.data].copy_from_slice(yp);
         sources[at.time] = t;
-        self.kernels
-            .frames(t, &self.params, &mut sources[at.frames..at.len]);
+        self.motion(signals, t, &mut sources[at.signals..]);
         let (sources, all_inputs, all_out) = (&sources[..], &mut all_inputs[..], &mut all_out[..]);
         for &k in &self.active[which as usize] {
             let inst = &self.layout.instances[k];
@@ -400,7 +460,14 @@ impl<K: Kernels> Model for Assembled<K> {
     }
 
     fn frame_motion(&self, t: f64, motion: &mut [f64]) {
-        self.kernels.frames(t, &self.params, motion);
+        let mut guard = self.scratch.borrow_mut();
+        let Scratch {
+            sources, signals, ..
+        } = &mut *guard;
+        let at = self.sources;
+        let signal_values = &mut sources[at.signals..at.frames];
+        signals.eval(&self.signals, t, signal_values);
+        self.kernels.frames(t, &self.params, signal_values, motion);
     }
 
     fn initial(&self, t0: f64) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
@@ -1019,7 +1086,7 @@ mod tests {
         fn data(&self, _params: &[f64], data: &mut [f64]) {
             data[0] = 3.0;
         }
-        fn frames(&self, _t: f64, _params: &[f64], _frames: &mut [f64]) {}
+        fn frames(&self, _t: f64, _params: &[f64], _signals: &[f64], _frames: &mut [f64]) {}
         fn residual(&self, kernel: usize, inputs: &[f64], out: &mut [f64]) {
             self.calls[kernel].set(self.calls[kernel].get() + 1);
             out[0] = match kernel {
@@ -1046,6 +1113,7 @@ mod tests {
                 params: 0,
                 data: 1,
                 frames: 1,
+                signals: 0,
             }
         }
     }
@@ -1096,7 +1164,7 @@ mod tests {
         fn data(&self, params: &[f64], data: &mut [f64]) {
             data[0] = 2.0 * params[0];
         }
-        fn frames(&self, _t: f64, _params: &[f64], _frames: &mut [f64]) {}
+        fn frames(&self, _t: f64, _params: &[f64], _signals: &[f64], _frames: &mut [f64]) {}
         fn residual(&self, _kernel: usize, x: &[f64], out: &mut [f64]) {
             out[0] = x[1] + x[2] * x[0] + x[3];
         }
@@ -1115,6 +1183,7 @@ mod tests {
                 params: 1,
                 data: 1,
                 frames: 1,
+                signals: 0,
             }
         }
     }

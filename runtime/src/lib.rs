@@ -59,6 +59,7 @@ mod model;
 mod options;
 mod output;
 mod radau;
+pub mod signals;
 
 pub use assembly::Assembled;
 pub use corotating::{BodyUnknowns, Carrier, CoRotating, Expansion, Spin};

@@ -168,6 +168,8 @@ impl Checker<'_> {
                 ItemKind::Shaft => reference(Ty::Shaft, Target::Shaft(index)),
                 ItemKind::Bearing => reference(Ty::Bearing, Target::Bearing(index)),
                 ItemKind::Material => reference(Ty::Material, Target::Material(index)),
+                // A signal's value at the time of the evaluation.
+                ItemKind::Signal => Some(Val::opaque(Ty::Scalar, Time)),
                 _ => Some(Val::opaque(Ty::Item, Constant)),
             },
             Some(Symbol::Disk { shaft, disk }) => {

@@ -583,6 +583,137 @@ pub(super) const TOUCHDOWN: &[FieldSpec] = &[
         "viscous drag of the race's spin, >= 0; default 0",
     ),
 ];
+/// A signal's fields; which kind takes each is in [`SIGNAL_KINDS`].
+pub(super) const SIGNAL: &[FieldSpec] = &[
+    f(
+        "amplitude",
+        S,
+        P,
+        false,
+        "",
+        "harmonic: the amplitude A of A sin(2 pi f t + phase), in the unit of what the signal drives; required",
+    ),
+    f(
+        "frequency",
+        S,
+        P,
+        false,
+        "Hz",
+        "harmonic: the frequency f, >= 0; required",
+    ),
+    f(
+        "phase",
+        S,
+        P,
+        false,
+        "rad",
+        "harmonic: the phase at t = 0; default 0",
+    ),
+    f(
+        "significant_amplitude",
+        S,
+        P,
+        false,
+        "",
+        "jonswap: the significant amplitude a_s = 2 sigma of the motion (its spectrum's area is (a_s/2)^2; a wave's significant height is twice it), >= 0; required",
+    ),
+    f(
+        "peak_period",
+        S,
+        P,
+        false,
+        "s",
+        "jonswap: the spectrum's peak period T_p, > 0; required",
+    ),
+    f(
+        "gamma",
+        S,
+        P,
+        false,
+        "",
+        "jonswap: the peak enhancement factor, >= 1 (1: Pierson-Moskowitz); default 3.3",
+    ),
+    f(
+        "seed",
+        S,
+        P,
+        false,
+        "",
+        "jonswap: the seed of the random frequencies and phases, a whole number >= 0; default 1",
+    ),
+    f(
+        "components",
+        S,
+        P,
+        false,
+        "",
+        "jonswap: the number of harmonics, a whole number from 1 to 100000; default 200",
+    ),
+    f(
+        "band_low",
+        S,
+        P,
+        false,
+        "",
+        "jonswap: the lowest frequency as a multiple of the peak's, > 0; default 0.5",
+    ),
+    f(
+        "band_high",
+        S,
+        P,
+        false,
+        "",
+        "jonswap: the highest frequency as a multiple of the peak's, > `band_low`; default 3",
+    ),
+    f(
+        "file",
+        &[Ty::Text],
+        Constant,
+        false,
+        "",
+        "record: the CSV file, relative to the model's, with a header naming its columns, the first `t` (s, increasing); required",
+    ),
+    f(
+        "column",
+        &[Ty::Text],
+        Constant,
+        false,
+        "",
+        "record: the column to play; required",
+    ),
+    f(
+        "offset",
+        S,
+        P,
+        false,
+        "s",
+        "record: the record's time at t = 0 (a window of a long record); default 0",
+    ),
+];
+
+/// Each kind of signal, the fields it takes and the ones it requires.
+pub const SIGNAL_KINDS: &[(&str, &[&str], &[&str])] = &[
+    (
+        "harmonic",
+        &["amplitude", "frequency", "phase"],
+        &["amplitude", "frequency"],
+    ),
+    (
+        "jonswap",
+        &[
+            "significant_amplitude",
+            "peak_period",
+            "gamma",
+            "seed",
+            "components",
+            "band_low",
+            "band_high",
+        ],
+        &["significant_amplitude", "peak_period"],
+    ),
+    ("record", &["file", "column", "offset"], &["file", "column"]),
+];
+
 pub(super) const UNBALANCE: &[FieldSpec] = &[
     f("amount", S, P, true, "kg m", "unbalance m e"),
     f(
@@ -616,6 +747,7 @@ pub fn fields_of(kind: ItemKind) -> &'static [FieldSpec] {
         ItemKind::Bearing => BEARING,
         ItemKind::Mount => MOUNT,
         ItemKind::Touchdown => TOUCHDOWN,
+        ItemKind::Signal => SIGNAL,
         ItemKind::Unbalance => UNBALANCE,
         _ => &[],
     }

@@ -108,6 +108,11 @@ impl<'a> Checker<'a> {
                     out.touchdowns.push(t);
                 }
             }
+            ItemKind::Signal => {
+                if let Some(s) = self.signal(item, name, at) {
+                    out.signals.push(s);
+                }
+            }
             ItemKind::Force | ItemKind::Torque => {
                 let on = item.on.as_ref().and_then(|e| self.marker(e));
                 let what = item.kind.keyword();

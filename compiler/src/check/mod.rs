@@ -9,6 +9,7 @@ mod fields;
 mod functions;
 mod items;
 mod rules;
+mod signal;
 pub mod value;
 
 use std::collections::BTreeSet;
@@ -17,20 +18,24 @@ use mbd_dsl::ast::{Block, Entry, Field, File, Ident, Item, ItemKind};
 use mbd_dsl::{Diagnostic, Span};
 
 use crate::diagnostics::codes;
-use crate::model::{Bearing, CheckedModel, Joint, Link, Load, Param, Shaft, Summary, Touchdown};
+use crate::model::{
+    Bearing, CheckedModel, Joint, Link, Load, Param, Shaft, Signal, Summary, Touchdown,
+};
 use crate::resolve::{Symbol, Symbols};
-pub use fields::{DISK, ELEMENT_KINDS, FieldSpec, SECTION, fields_of};
+pub use fields::{DISK, ELEMENT_KINDS, FieldSpec, SECTION, SIGNAL_KINDS, fields_of};
 pub use functions::{FUNCTIONS, Function};
 use value::{Ty, Val, Variability};
 
 /// Checks a resolved file. Returns the checked model when there is no error; the diagnostics
-/// (errors and warnings, in source order) either way.
+/// (errors and warnings, in source order) either way. A signal's record file is read
+/// relative to `dir`, the model file's directory.
 pub fn check(
     text: &str,
     file: &File,
     symbols: &Symbols,
+    dir: &std::path::Path,
 ) -> (Option<CheckedModel>, Vec<Diagnostic>) {
-    let mut checker = Checker::new(file, symbols);
+    let mut checker = Checker::new(file, symbols, dir);
     let name = checker.model_header();
     let mut out = Output::default();
     let mut counts = std::collections::BTreeMap::new();
@@ -69,6 +74,7 @@ pub fn check(
         links: out.links,
         bearings: out.bearings,
         touchdowns: out.touchdowns,
+        signals: out.signals,
         loads: out.loads,
         summary,
         warnings: diagnostics.clone(),
@@ -86,6 +92,7 @@ struct Output {
     links: Vec<Link>,
     bearings: Vec<Bearing>,
     touchdowns: Vec<Touchdown>,
+    signals: Vec<Signal>,
     loads: Vec<Load>,
 }
 
@@ -151,10 +158,12 @@ pub(crate) struct Checker<'a> {
     used: BTreeSet<usize>,
     /// The ruled values that depend on params, for run time.
     ruled: Vec<crate::model::RuledValue>,
+    /// The model file's directory: where signals' record files are.
+    dir: &'a std::path::Path,
 }
 
 impl<'a> Checker<'a> {
-    fn new(file: &'a File, symbols: &'a Symbols) -> Self {
+    fn new(file: &'a File, symbols: &'a Symbols, dir: &'a std::path::Path) -> Self {
         let count = |k| file.items.iter().filter(|i| i.kind == k).count();
         Checker {
             file,
@@ -165,6 +174,7 @@ impl<'a> Checker<'a> {
             shafts: vec![Lazy::Pending; count(ItemKind::Shaft)],
             used: BTreeSet::new(),
             ruled: Vec::new(),
+            dir,
         }
     }
 

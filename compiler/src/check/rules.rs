@@ -47,7 +47,7 @@ const fn rule(
 
 use Rule::{
     AtLeast, AtMostTwice, Between, Fraction, Less, NonNegative, NonNegativeComponents, Positive,
-    PositiveDefinite, Triangle,
+    PositiveDefinite, Triangle, Whole,
 };
 
 pub(super) const MATERIAL: &[FieldRule] = &[
@@ -185,6 +185,26 @@ pub(super) const TOUCHDOWN: &[FieldRule] = &[
     rule(&["radius"], Positive, codes::CONTACT, ""),
     rule(&["race_inertia"], Positive, codes::CONTACT, ""),
     rule(&["race_drag"], NonNegative, codes::NEGATIVE, ""),
+];
+pub(super) const SIGNAL: &[FieldRule] = &[
+    rule(&["frequency"], NonNegative, codes::SIGNAL, ""),
+    rule(&["significant_amplitude"], NonNegative, codes::SIGNAL, ""),
+    rule(&["peak_period"], Positive, codes::SIGNAL, ""),
+    rule(
+        &["gamma"],
+        AtLeast(1.0),
+        codes::SIGNAL,
+        "gamma scales the spectrum's peak: 1 leaves the Pierson-Moskowitz spectrum, 3.3 is the mean JONSWAP sea",
+    ),
+    rule(&["seed"], Whole(0.0, 9007199254740992.0), codes::SIGNAL, ""),
+    rule(
+        &["components"],
+        Whole(1.0, 1e5),
+        codes::SIGNAL,
+        "each harmonic is evaluated at every step; a few hundred resolve a sea state's spectrum",
+    ),
+    rule(&["band_low"], Positive, codes::SIGNAL, ""),
+    rule(&["band_low", "band_high"], Less, codes::SIGNAL, ""),
 ];
 pub(super) const UNBALANCE: &[FieldRule] = &[rule(&["amount"], NonNegative, codes::NEGATIVE, "")];
 

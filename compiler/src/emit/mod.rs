@@ -220,10 +220,14 @@ fn dispatch_arm(k: usize, f: &syn::Ident, n_in: usize, n_out: usize) -> TokenStr
 }
 
 fn program_fn(name: &syn::Ident, doc: &str, p: &Program, tape: &Tape) -> TokenStream {
-    let inputs = p.inputs.iter().map(|i| match i {
+    let inputs = p.inputs.iter().map(|i| match *i {
         Input::Param(k) => {
-            let k = usize_lit(*k);
+            let k = usize_lit(k);
             quote!(params.get(#k).copied().unwrap_or(f64::NAN))
+        }
+        Input::Signal { signal, order } => {
+            let k = usize_lit(3 * signal + order);
+            quote!(signals.get(#k).copied().unwrap_or(f64::NAN))
         }
         _ => quote!(t),
     });
@@ -233,7 +237,7 @@ fn program_fn(name: &syn::Ident, doc: &str, p: &Program, tape: &Tape) -> TokenSt
     quote! {
         #[doc = #doc]
         #[allow(clippy::all, unused_variables, reason = "generated straight-line code")]
-        fn #name(t: f64, params: &[f64], out: &mut [f64]) {
+        fn #name(t: f64, params: &[f64], signals: &[f64], out: &mut [f64]) {
             let x: [f64; #n_in] = [#(#inputs),*];
             let Ok(out) = <&mut [f64; #n_out]>::try_from(out) else { return };
             #body
@@ -301,7 +305,7 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
     let frame_calls = (0..dae.frames.len()).map(|i| {
         let name = format_ident!("frame_{}", i);
         let (a, b) = (usize_lit(21 * i), usize_lit(21 * i + 21));
-        quote!(if let Some(f) = frames.get_mut(#a..#b) { #name(t, params, f); })
+        quote!(if let Some(f) = frames.get_mut(#a..#b) { #name(t, params, signals, f); })
     });
     let shapes = schedule.shapes(dae).into_iter().map(|s| {
         let [inputs, residual, jacobian, accel] =
@@ -310,8 +314,13 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
     });
     let n_kernels = usize_lit(dae.kernels.len());
     let programs = schedule.programs(dae);
-    let [n_params, n_data, n_frames] =
-        [programs.params, programs.data, programs.frames].map(usize_lit);
+    let [n_params, n_data, n_frames, n_signals] = [
+        programs.params,
+        programs.data,
+        programs.frames,
+        programs.signals,
+    ]
+    .map(usize_lit);
     quote! {
         /// The compiled kernels.
         #[derive(Clone, Copy, Debug, Default)]
@@ -320,10 +329,10 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
         impl c::Kernels for CompiledKernels {
             #[inline]
             fn data(&self, params: &[f64], data: &mut [f64]) {
-                data_program(0.0, params, data);
+                data_program(0.0, params, &[], data);
             }
             #[inline]
-            fn frames(&self, t: f64, params: &[f64], frames: &mut [f64]) {
+            fn frames(&self, t: f64, params: &[f64], signals: &[f64], frames: &mut [f64]) {
                 #(#frame_calls)*
             }
             #[inline]
@@ -342,7 +351,7 @@ fn kernels(dae: &Dae, schedule: &Schedule, origin: &Origin<'_>) -> TokenStream {
                 SHAPES.get(kernel).copied()
             }
             fn programs(&self) -> c::ProgramShape {
-                c::ProgramShape { params: #n_params, data: #n_data, frames: #n_frames }
+                c::ProgramShape { params: #n_params, data: #n_data, frames: #n_frames, signals: #n_signals }
             }
         }
 

@@ -11,7 +11,7 @@ use quote::quote;
 
 use mbd_contract::description::{
     self as d, Attachment, BearingLaw, BodyKind, BodyPart, ConstraintKind, JointKind, Level,
-    TouchdownKind, UnknownOf,
+    SignalLaw, TouchdownKind, UnknownOf,
 };
 use mbd_contract::{Check, CscPattern, InstanceLayout, Layout, List, Rule, Src, Text};
 
@@ -219,6 +219,7 @@ struct_literal!(d::Touchdown {
     race
 });
 struct_literal!(d::Root { name, item });
+struct_literal!(d::Signal { name, law, data });
 struct_literal!(d::Unbalance { name, body });
 struct_literal!(d::Constraint {
     name,
@@ -238,6 +239,7 @@ struct_literal!(d::Description {
     unbalances,
     constraints,
     touchdowns,
+    signals,
     outputs,
     roots,
     unknowns
@@ -295,6 +297,10 @@ impl Static for Rule {
                 let low = low.tokens();
                 quote!(c::Rule::AtLeast(#low))
             }
+            Rule::Whole(low, high) => {
+                let (low, high) = (low.tokens(), high.tokens());
+                quote!(c::Rule::Whole(#low, #high))
+            }
             Rule::Less => quote!(c::Rule::Less),
             Rule::AtMostTwice => quote!(c::Rule::AtMostTwice),
             Rule::NonNegativeComponents => quote!(c::Rule::NonNegativeComponents),
@@ -337,6 +343,19 @@ impl Static for BearingLaw {
         match self {
             BearingLaw::Linear => quote!(d::BearingLaw::Linear),
             BearingLaw::Nonlinear => quote!(d::BearingLaw::Nonlinear),
+        }
+    }
+}
+
+impl Static for SignalLaw {
+    fn tokens(&self) -> TokenStream {
+        match self {
+            SignalLaw::Harmonic => quote!(d::SignalLaw::Harmonic),
+            SignalLaw::Jonswap => quote!(d::SignalLaw::Jonswap),
+            SignalLaw::Record { times, values } => {
+                let (times, values) = (times.tokens(), values.tokens());
+                quote!(d::SignalLaw::Record { times: #times, values: #values })
+            }
         }
     }
 }
@@ -459,6 +478,10 @@ impl Static for Src {
             Src::Frame(i) => {
                 let i = i.tokens();
                 quote!(c::Src::Frame(#i))
+            }
+            Src::Signal(i) => {
+                let i = i.tokens();
+                quote!(c::Src::Signal(#i))
             }
         }
     }

@@ -35,6 +35,8 @@ pub(super) struct Notes {
     pub roots: Vec<d::Root>,
     /// The touchdown bearings, in source order.
     pub touchdowns: Vec<TouchdownNotes>,
+    /// The signals, in source order.
+    pub signals: Vec<d::Signal>,
 }
 
 /// A touchdown bearing, its geometry as data expressions.
@@ -365,6 +367,7 @@ impl Builder<'_> {
             unbalances: self.notes.unbalances.clone().into(),
             constraints: constraints.into(),
             touchdowns: touchdowns?.into(),
+            signals: self.notes.signals.clone().into(),
             outputs: self.notes.outputs.clone().into(),
             roots: self.notes.roots.clone().into(),
             unknowns: Vec::new().into(),

@@ -41,6 +41,12 @@ pub trait Env {
     fn param(&mut self, dag: &mut Dag, index: usize) -> ExprId;
     /// Time, when the context has it.
     fn time(&mut self, dag: &mut Dag) -> Result<ExprId, LowerError>;
+    /// Signal `index`'s value at the time, when the context has time.
+    fn signal(&mut self, _dag: &mut Dag, index: usize) -> Result<ExprId, LowerError> {
+        Err(LowerError::Internal(format!(
+            "signal {index} where only params are allowed"
+        )))
+    }
     /// The global position, velocity and angular velocity of a point of an owner.
     fn kinematics(
         &mut self,
@@ -236,6 +242,11 @@ impl<'m> Lowerer<'m> {
                 index,
                 ..
             } => Ok(SymVal::Shaft(index)),
+            Symbol::Item {
+                kind: ItemKind::Signal,
+                index,
+                ..
+            } => Ok(SymVal::Scalar(env.signal(dag, index)?)),
             Symbol::Item { kind, index, .. } => Ok(SymVal::Item(kind, index)),
             Symbol::Disk { shaft, disk } => {
                 let node = self

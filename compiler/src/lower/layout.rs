@@ -53,6 +53,7 @@ pub fn layout(dae: &Dae) -> Result<Layout, LowerError> {
                 Input::Data(d) => Src::Data(inst.data[d]),
                 Input::Param(p) => Src::Param(p),
                 Input::Time => Src::Time,
+                Input::Signal { signal, order } => Src::Signal(3 * signal + order),
             })
             .collect();
         let side_row = |side: Side, offset: usize| match inst[side] {

@@ -15,6 +15,7 @@ mod describe;
 pub mod expr;
 mod layout;
 pub(crate) mod rotor;
+mod signal;
 pub mod sym;
 pub mod transfer;
 
@@ -120,6 +121,12 @@ impl Env for DataEnv<'_> {
         e
     }
     fn time(&mut self, dag: &mut Dag) -> Result<ExprId, LowerError> {
+        Ok(dag.constant(0.0))
+    }
+    /// The model's rest state (a frame's pose for the joints that lock it and the mounts'
+    /// unstressed lengths) is its pose with every signal at zero: the runtime realises the
+    /// signals, so their values are not data.
+    fn signal(&mut self, dag: &mut Dag, _index: usize) -> Result<ExprId, LowerError> {
         Ok(dag.constant(0.0))
     }
     fn kinematics(
@@ -253,6 +260,10 @@ impl<'m> Builder<'m> {
             }
             .cv([0.0, 0.0, -9.81]),
         };
+        for (i, item) in items(self.model, ItemKind::Signal).enumerate() {
+            self.begin(self.label(item));
+            self.signal(i, item)?;
+        }
         for (i, item) in items(self.model, ItemKind::Frame).enumerate() {
             self.begin(self.label(item));
             self.frame(i, item)?;
@@ -462,7 +473,13 @@ impl<'m> Builder<'m> {
         let q: Vec<ExprId> = origin.iter().chain(rotation.iter()).copied().collect();
         let t = env.time_var(&mut motion.dag);
         let one = motion.dag.constant(1.0);
-        let seeds = HashMap::from([(t, one)]);
+        // d/dt of a signal's value is its rate, of its rate its second rate (q̈ reads no
+        // third).
+        let mut seeds = HashMap::from([(t, one)]);
+        for [s, ds, dds] in env.signals.values().copied() {
+            seeds.insert(s, motion.dag.var_expr(ds));
+            seeds.insert(ds, motion.dag.var_expr(dds));
+        }
         let v = motion.dag.tangent(&q, &seeds);
         let a = motion.dag.tangent(&v, &seeds);
         motion.outputs = q.iter().chain(&v).chain(&a).copied().collect();
@@ -689,7 +706,8 @@ impl<'m> Builder<'m> {
                 let h = v.map(|c| s.dag.div(c, n));
                 // The global unit vector least aligned with the axis at the defaults.
                 let defaults: Vec<f64> = self.params.iter().map(|p| p.1).collect();
-                let values: Vec<f64> = Program::input_values(env.inputs, &defaults, 0.0).collect();
+                let values: Vec<f64> =
+                    Program::input_values(env.inputs, &defaults, &[], 0.0).collect();
                 let hv = h.map(|c| s.dag.eval(c, &values).abs());
                 let least = (0..3).min_by(|&i, &j| hv[i].total_cmp(&hv[j])).unwrap_or(0);
                 let mut e = [0.0; 3];
@@ -919,6 +937,8 @@ pub struct KernelEnv {
     bearings: Vec<InstanceId>,
     /// Inputs made for other instances' unknowns: (instance, own unknown) → input.
     others: HashMap<(InstanceId, usize), ExprId>,
+    /// The inputs of each signal read: its value, rate and second rate.
+    signals: HashMap<usize, [VarId; 3]>,
 }
 
 impl KernelEnv {
@@ -930,6 +950,7 @@ impl KernelEnv {
             time: None,
             bearings: Vec::new(),
             others: HashMap::new(),
+            signals: HashMap::new(),
         }
     }
 
@@ -974,6 +995,26 @@ impl Env for KernelEnv {
     fn time(&mut self, dag: &mut Dag) -> Result<ExprId, LowerError> {
         let t = self.time_var(dag);
         Ok(dag.var_expr(t))
+    }
+
+    fn signal(&mut self, dag: &mut Dag, index: usize) -> Result<ExprId, LowerError> {
+        if let Some([s, ..]) = self.signals.get(&index) {
+            return Ok(dag.var_expr(*s));
+        }
+        let vars = [0, 1, 2].map(|order| {
+            let name = format!("signal{index}_{order}");
+            self.input(
+                dag,
+                name,
+                Input::Signal {
+                    signal: index,
+                    order,
+                },
+            )
+            .0
+        });
+        self.signals.insert(index, vars);
+        Ok(dag.var_expr(vars[0]))
     }
 
     fn kinematics(

@@ -1453,7 +1453,8 @@ fn cowper(dag: &mut Dag, nu: ExprId, d: ExprId, di: ExprId) -> ExprId {
 impl Builder<'_> {
     pub(super) fn value_at_defaults(&self, e: ExprId) -> f64 {
         let defaults: Vec<f64> = self.params.iter().map(|p| p.1).collect();
-        let values: Vec<f64> = Program::input_values(&self.data.inputs, &defaults, 0.0).collect();
+        let values: Vec<f64> =
+            Program::input_values(&self.data.inputs, &defaults, &[], 0.0).collect();
         self.data.dag.eval(e, &values)
     }
 
