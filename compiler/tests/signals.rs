@@ -222,3 +222,34 @@ fn a_bad_record_is_a_located_error() {
     );
     assert!(var.contains("E0202"), "{var}");
 }
+
+#[test]
+fn a_run_past_its_records_end_stops_naming_the_signal() {
+    let dir = temp_dir("past");
+    let csv: String = std::iter::once("t,heave\n".to_string())
+        .chain((0..=20).map(|k| format!("{},{}\n", k as f64 * 0.1, 0.01 * (k as f64).sin())))
+        .collect();
+    std::fs::write(dir.join("short.csv"), csv).unwrap();
+    let model = interpreter(
+        &dir,
+        r#"model past
+gravity [0, 0, 0]
+signal heave = record { file = "short.csv", column = "heave" }
+body b { mass = 1, inertia = diag(1, 1, 1) }
+force spring on b = [0, 0, -100*(position(b).z - heave)]
+"#,
+    );
+    let mut run = Integrator::new(model, 0.0, Options::with_tolerances(1e-8, 1e-10)).unwrap();
+    let mut sol = Solution::new();
+    let error = run
+        .run(&[0.0, 1.0, 3.0], &mut sol, None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("signal `heave` (line 3): t = ")
+            && error.contains("is outside its record, which covers t = 0 … 2 s"),
+        "{error}"
+    );
+    // The rows before the record's end are kept.
+    assert_eq!(sol.t[..2], [0.0, 1.0]);
+}

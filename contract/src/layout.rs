@@ -499,6 +499,11 @@ impl Layout {
         owner(&self.instance_owners, k)
     }
 
+    /// The item that owns data slot `slot`, as messages name it ("signal `heave` (line 3)").
+    pub fn data_owner(&self, slot: usize) -> Option<&str> {
+        owner(&self.data_owners, slot)
+    }
+
     /// Why `data` (the data program's values for some params) is not a valid model, if it is
     /// not: the first check it breaks, else the first data slot that is not finite.
     pub fn refusal(&self, data: &[f64]) -> Option<Refusal> {
@@ -513,11 +518,8 @@ impl Layout {
             });
         }
         let slot = data.iter().position(|x| !x.is_finite())?;
-        let owner = self
-            .data_owners
-            .partition_point(|(first, _)| *first <= slot);
         let what = "a value derived from the params is not finite";
-        let message = match owner.checked_sub(1).map(|k| &self.data_owners[k].1) {
+        let message = match self.data_owner(slot) {
             Some(item) => format!("{item}: {what} (data slot {slot})"),
             None => format!("{what} (data slot {slot})"),
         };

@@ -580,9 +580,16 @@ impl<K: Kernels> Model for Assembled<K> {
         true
     }
 
-    /// The item of the first instance whose residual, else whose Jacobian outputs, are not all
-    /// finite.
+    /// A signal that is not a number at `t` (a record played past its end), else the item of
+    /// the first instance whose residual, else whose Jacobian outputs, are not all finite.
     fn culprit(&self, t: f64, y: &[f64], yp: &[f64]) -> Option<String> {
+        let signals = self.layout.description.signals.iter().enumerate();
+        for (k, signal) in signals {
+            if let Some(why) = self.signals.fault(k, t) {
+                let owner = self.layout.data_owner(signal.data);
+                return Some(format!("{}: {why}", owner.unwrap_or(&signal.name)));
+            }
+        }
         for which in [Which::Residual, Which::Jacobian] {
             let mut first = None;
             self.each(t, y, yp, which, |k, _, out| {

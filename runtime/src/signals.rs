@@ -101,6 +101,25 @@ impl Signals {
         self.sources.is_empty()
     }
 
+    /// Why signal `k` is not a number at `t`, if it is not: a record played outside its
+    /// samples, or data its law does not admit.
+    pub fn fault(&self, k: usize, t: f64) -> Option<String> {
+        match self.sources.get(k)? {
+            Source::Harmonics(_) => None,
+            Source::Invalid => Some("its data are not admissible".into()),
+            Source::Record { spline, offset } => {
+                let [first, last] = [spline.t[0], spline.t[spline.t.len() - 1]];
+                (!(t + offset >= first && t + offset <= last)).then(|| {
+                    format!(
+                        "t = {t} is outside its record, which covers t = {} … {} s with its offset",
+                        first - offset,
+                        last - offset
+                    )
+                })
+            }
+        }
+    }
+
     /// Every signal's value, rate and second rate at `t`, three per signal into `out`.
     pub fn eval(&self, t: f64, out: &mut [f64]) {
         for (source, out) in self.sources.iter().zip(out.chunks_exact_mut(3)) {
