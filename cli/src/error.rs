@@ -28,6 +28,9 @@ pub enum Error {
     Run(String),
     /// Data the command cannot use: a CSV row that is no number, nothing to plot.
     Data(String),
+    /// A sweep plan that is refused: its path, the line and column of the entry at fault, and
+    /// why.
+    Plan(String),
     /// Stopped by Ctrl-C: how far it got and what was kept (exit code 130).
     Interrupted(String),
 }
@@ -60,6 +63,7 @@ impl fmt::Display for Error {
             | Error::Model(m)
             | Error::Run(m)
             | Error::Data(m)
+            | Error::Plan(m)
             | Error::Interrupted(m) => write!(f, "{m}"),
             Error::Io {
                 action,

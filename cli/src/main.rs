@@ -1,7 +1,7 @@
 //! The `mbd` command: checks models, prints the simulators generated for them, simulates them
 //! (`simulate`) and plots the results (`plot`); the pump study follows.
 
-use mbd_cli::{coefficients, plot, rotordynamics, simulate, studies};
+use mbd_cli::{coefficients, plot, rotordynamics, simulate, studies, sweep};
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -102,6 +102,14 @@ enum Command {
     /// into --out, and prints the contacts, the spin-down and whether the rotor went into
     /// forward or backward whirl, and when.
     Drop(studies::drop::Args),
+    /// Run a model over the cases of a plan (params on grids, named variants, seeded
+    /// samples) and keep a few metrics of each run in one table, with figures.
+    ///
+    /// Each finished case is recorded in DIR/cases/ at once, so a rerun resumes (skipping the
+    /// cases done, retrying the failed ones); the records are merged into DIR/results.csv.
+    /// `--slurm` submits the cases as a Slurm job array instead.
+    #[command(after_help = sweep::EXAMPLES)]
+    Sweep(sweep::Args),
 }
 
 const EXAMPLES: &str = "\
@@ -133,7 +141,11 @@ fn run(command: Command) -> ExitCode {
     // others keep Ctrl-C's default, which ends them at once.
     if matches!(
         command,
-        Command::Simulate(_) | Command::Study(_) | Command::Pump(_) | Command::Drop(_)
+        Command::Simulate(_)
+            | Command::Study(_)
+            | Command::Pump(_)
+            | Command::Drop(_)
+            | Command::Sweep(_)
     ) && let Err(e) = mbd_cli::interrupt::install()
     {
         eprintln!("warning: Ctrl-C will end the run without a report: {e}");
@@ -152,6 +164,7 @@ fn run(command: Command) -> ExitCode {
         Command::Study(args) => report(studies::run(&args)),
         Command::Pump(args) => report(studies::pump::command(&args)),
         Command::Drop(args) => report(studies::drop::command(&args)),
+        Command::Sweep(args) => report(sweep::command(&args)),
     }
 }
 

@@ -457,7 +457,7 @@ fn range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 
 /// A range widened by `fraction` of its span on each side; a single value gets a span of its
 /// own (10 % of its size, or ±1 around zero).
-fn widen((lo, hi): (f64, f64), fraction: f64) -> (f64, f64) {
+pub(crate) fn widen((lo, hi): (f64, f64), fraction: f64) -> (f64, f64) {
     let span = hi - lo;
     let scale = lo.abs().max(hi.abs());
     if span <= 1e-12 * scale || span == 0.0 {
@@ -470,7 +470,7 @@ fn widen((lo, hi): (f64, f64), fraction: f64) -> (f64, f64) {
 /// A tick label for `v` on an axis over `range`: as many digits as the span needs, zeros
 /// trimmed, exponent form for very large or small magnitudes, and a tick that differs from
 /// zero only by round-off of the tick arithmetic printed as 0.
-fn tick(v: f64, (lo, hi): (f64, f64)) -> String {
+pub(crate) fn tick(v: f64, (lo, hi): (f64, f64)) -> String {
     let span = (hi - lo).abs();
     if v.abs() <= 1e-9 * span {
         return "0".into();

@@ -157,6 +157,88 @@ pub fn set_params(model: &mut dyn Model, set: &[(String, f64)]) -> Result<(), Er
     })
 }
 
+/// How a run is integrated, as `mbd simulate`'s flags or a sweep plan's `[run]` table give it:
+/// the tolerances, the step limit and the choices left to [`Plan::choose`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSettings {
+    /// The relative tolerance.
+    pub rtol: f64,
+    /// The most integration steps.
+    pub max_steps: usize,
+    /// The method, the unknowns, the LU and the absolute tolerances (`None`: chosen from the
+    /// model's description).
+    pub choices: Choices,
+}
+
+/// A model made ready to integrate by [`prepare`]: in the unknowns its plan chose, with the
+/// integrator's options.
+pub struct Prepared {
+    /// The model as integrated (a co-rotating wrapper's, if the plan says so).
+    pub model: Box<dyn Model>,
+    /// The integrator's options.
+    pub options: Options,
+    /// How it is integrated, and why.
+    pub plan: Plan,
+}
+
+/// The step from a loaded model (its params set) to what [`start`] integrates, shared by
+/// `mbd simulate` and `mbd sweep`: the tolerances checked, the model's traits over a run to
+/// `t_end` read from its description ([`Traits::of`]), the plan chosen ([`Plan::choose`]), the
+/// model wrapped in co-rotating unknowns when the plan says so, and the options made
+/// (the velocities' atol by the plan's rate). `name` names the model in errors.
+pub fn prepare(
+    mut model: Box<dyn Model>,
+    name: &str,
+    t_end: f64,
+    settings: &RunSettings,
+) -> Result<Prepared, Error> {
+    check_rtol(settings.rtol).map_err(Error::Usage)?;
+    let choices = &settings.choices;
+    if let Some(v) = choices.rate_atol
+        && !(v > 0.0 && v.is_finite())
+    {
+        return Err(Error::Usage(format!(
+            "--rate-atol must be positive, got {v}"
+        )));
+    }
+    let traits = Traits::of(&*model, t_end).map_err(|e| Error::Model(format!("{name}: {e}")))?;
+    let plan = Plan::choose(&traits, choices).map_err(Error::Usage)?;
+    if plan.frame == Frame::CoRotating {
+        model = co_rotating(model, plan.carrier.as_deref())
+            .map_err(|e| Error::Model(format!("{name}: {e}")))?;
+    }
+    let options = Options {
+        max_steps: settings.max_steps,
+        method: plan.method,
+        // The pairs of the model as integrated (a co-rotating wrapper's).
+        atol: match plan.rate_atol {
+            Some(rate_atol) => Tolerance::with_rates(&*model, choices.atol, rate_atol),
+            None => Tolerance::Scalar(choices.atol),
+        },
+        ..Options::with_tolerances(settings.rtol, choices.atol)
+    };
+    Ok(Prepared {
+        model,
+        options,
+        plan,
+    })
+}
+
+/// The integrator of a [`prepare`]d model from t = 0, with its plan's sparse LU.
+pub fn start(
+    model: Box<dyn Model>,
+    options: Options,
+    plan: &Plan,
+    name: &str,
+) -> Result<Integrator<Box<dyn Model>>, Error> {
+    Integrator::new(model, 0.0, options)
+        .and_then(|i| match plan.lu {
+            Some(lu) => i.with_sparse_lu(lu.into()),
+            None => Ok(i),
+        })
+        .map_err(|e| Error::Run(format!("{name}: cannot start the run: {e}")))
+}
+
 /// The largest CSV file a run writes without `--large-output`, bytes (1 GB).
 const LARGE_OUTPUT: f64 = 1e9;
 
@@ -178,54 +260,33 @@ pub fn run(args: &Args) -> Result<(), Error> {
     }
     let times = output_times(args.t_end, args.dt_out).map_err(Error::Usage)?;
     set_params(&mut *model, &args.set)?;
-    if let Some(v) = args.rate_atol
-        && !(v > 0.0 && v.is_finite())
-    {
-        return Err(Error::Usage(format!(
-            "--rate-atol must be positive, got {v}"
-        )));
-    }
-    let traits =
-        Traits::of(&*model, args.t_end).map_err(|e| Error::Model(format!("{name}: {e}")))?;
-    let choices = Choices {
-        method: args.method,
-        frame: args.frame,
-        relative_to: args.relative_to.clone(),
-        jacobian_reuse: args.jacobian_reuse,
-        keep_step: args.keep_step,
-        costs: args.costs.map(|[factorisation, jacobian]| RadauCosts {
-            factorisation,
-            jacobian,
-        }),
-        lu: args.lu,
-        atol: args.atol,
-        rate_atol: args.rate_atol,
-    };
-    let plan = Plan::choose(&traits, &choices).map_err(Error::Usage)?;
-    crate::say!("{name}: {}", plan.describe());
-    if plan.frame == Frame::CoRotating {
-        model = co_rotating(model, plan.carrier.as_deref())
-            .map_err(|e| Error::Model(format!("{name}: {e}")))?;
-    }
-    let options = Options {
+    let settings = RunSettings {
+        rtol: args.rtol,
         max_steps: args.max_steps,
-        method: plan.method,
-        // The pairs of the model as integrated (a co-rotating wrapper's).
-        atol: match plan.rate_atol {
-            Some(rate_atol) => Tolerance::with_rates(&*model, args.atol, rate_atol),
-            None => Tolerance::Scalar(args.atol),
+        choices: Choices {
+            method: args.method,
+            frame: args.frame,
+            relative_to: args.relative_to.clone(),
+            jacobian_reuse: args.jacobian_reuse,
+            keep_step: args.keep_step,
+            costs: args.costs.map(|[factorisation, jacobian]| RadauCosts {
+                factorisation,
+                jacobian,
+            }),
+            lu: args.lu,
+            atol: args.atol,
+            rate_atol: args.rate_atol,
         },
-        ..Options::with_tolerances(args.rtol, args.atol)
     };
-
+    let Prepared {
+        model,
+        options,
+        plan,
+    } = prepare(model, &name, args.t_end, &settings)?;
+    crate::say!("{name}: {}", plan.describe());
     crate::models::write_units(&*model, &out)?;
     let started = Instant::now();
-    let mut integrator = Integrator::new(model, 0.0, options)
-        .and_then(|i| match plan.lu {
-            Some(lu) => i.with_sparse_lu(lu.into()),
-            None => Ok(i),
-        })
-        .map_err(|e| Error::Run(format!("{name}: cannot start the run: {e}")))?;
+    let mut integrator = start(model, options, &plan, &name)?;
     let file = open_locked(&out)?;
     let description = integrator.model().description().cloned();
     let mut sink = ContactLog::new(
@@ -502,7 +563,7 @@ fn output_grid(t_end: f64, dt_out: Option<f64>) -> Result<(usize, f64), String> 
 }
 
 /// The output times `0, D, 2D, ...` and `t_end`.
-fn output_times(t_end: f64, dt_out: Option<f64>) -> Result<Vec<f64>, String> {
+pub(crate) fn output_times(t_end: f64, dt_out: Option<f64>) -> Result<Vec<f64>, String> {
     let (n, dt) = output_grid(t_end, dt_out)?;
     let mut times: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
     times.push(t_end);
@@ -689,7 +750,7 @@ fn plural(n: usize, noun: &str) -> String {
 }
 
 /// A number to 6 significant digits, trailing zeros dropped (`0.4956`, `1.5e-7`).
-fn short(x: f64) -> String {
+pub(crate) fn short(x: f64) -> String {
     if x == 0.0 || !x.is_finite() {
         return format!("{x}");
     }

@@ -1,0 +1,288 @@
+//! A sweep's summary figures (SVG), drawn by `collect` from the cases that ended ok, into
+//! `DIR/figures/`:
+//!
+//! - `kind = "metric"`: a metric against a param varied, one series of markers per value of
+//!   `group` (a param or a variants dimension), joined by a line where each x occurs once in
+//!   the series (`<y>_vs_<x>[_by_<group>].svg`);
+//! - `kind = "exceedance"`: the empirical probability that a metric exceeds x, against x,
+//!   one step curve per group (`exceedance_<metric>[_by_<group>].svg`): with the values
+//!   sorted, v₁ ≤ … ≤ vₙ, P(M > x) = (n − i)/n for vᵢ ≤ x < vᵢ₊₁.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+
+use crate::error::Error;
+use crate::plot::{COLOURS, tick, widen};
+
+use super::Loaded;
+use super::cases::{Case, Cases};
+use super::plan::FigureEntry;
+use super::table::{Layout, Record, Status};
+
+/// One series: its legend and points.
+struct Series {
+    name: String,
+    points: Vec<(f64, f64)>,
+}
+
+/// Draws the plan's figures from `records`; the paths written.
+pub fn draw(
+    loaded: &Loaded,
+    layout: &Layout,
+    records: &BTreeMap<usize, Record>,
+) -> Result<Vec<PathBuf>, Error> {
+    if loaded.plan.figures.is_empty() {
+        return Ok(Vec::new());
+    }
+    let dir = layout.figures();
+    std::fs::create_dir_all(&dir).map_err(|e| Error::write(&dir, e))?;
+    let ok: Vec<(&Case, &Record)> = loaded
+        .cases
+        .cases
+        .iter()
+        .filter_map(|c| records.get(&c.id).map(|r| (c, r)))
+        .filter(|(_, r)| r.status == Status::Ok)
+        .collect();
+    let mut written = Vec::new();
+    for figure in &loaded.plan.figures {
+        let (file, title, x_label, y_label, series, steps) = match figure {
+            FigureEntry::Metric { x, y, group } => {
+                let groups = grouped(&loaded.cases, &ok, group.as_ref().map(|g| &g.value));
+                let series: Vec<Series> = groups
+                    .into_iter()
+                    .map(|(name, members)| Series {
+                        name,
+                        points: members
+                            .iter()
+                            .filter_map(|(c, r)| {
+                                Some((Cases::value(c, &x.value)?, *r.metrics.get(&y.value)?))
+                            })
+                            .collect(),
+                    })
+                    .collect();
+                let by = group
+                    .as_ref()
+                    .map_or(String::new(), |g| format!("_by_{}", g.value));
+                (
+                    format!("{}_vs_{}{by}.svg", y.value, x.value),
+                    format!("{} against {}", y.value, x.value),
+                    x.value.clone(),
+                    y.value.clone(),
+                    series,
+                    false,
+                )
+            }
+            FigureEntry::Exceedance { metric, group } => {
+                let groups = grouped(&loaded.cases, &ok, group.as_ref().map(|g| &g.value));
+                let series: Vec<Series> = groups
+                    .into_iter()
+                    .map(|(name, members)| {
+                        let values: Vec<f64> = members
+                            .iter()
+                            .filter_map(|(_, r)| r.metrics.get(&metric.value).copied())
+                            .collect();
+                        Series {
+                            name,
+                            points: exceedance(&values),
+                        }
+                    })
+                    .collect();
+                let by = group
+                    .as_ref()
+                    .map_or(String::new(), |g| format!("_by_{}", g.value));
+                (
+                    format!("exceedance_{}{by}.svg", metric.value),
+                    format!("P({} > x) over {} cases", metric.value, ok.len()),
+                    metric.value.clone(),
+                    "probability of exceeding".to_string(),
+                    series,
+                    true,
+                )
+            }
+        };
+        let path = dir.join(file_name(&file));
+        chart(&path, &title, &x_label, &y_label, &series, steps).map_err(Error::Data)?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+/// The cases grouped by the value of `group` (a param, in increasing order, or a variants
+/// dimension, in the order of its variants); all in one group named `all` without one.
+fn grouped<'a>(
+    cases: &Cases,
+    ok: &[(&'a Case, &'a Record)],
+    group: Option<&String>,
+) -> Vec<(String, Vec<(&'a Case, &'a Record)>)> {
+    let Some(group) = group else {
+        return vec![("all".into(), ok.to_vec())];
+    };
+    // Each group's name, its order and its cases.
+    type Group<'a> = (String, f64, Vec<(&'a Case, &'a Record)>);
+    let mut groups: Vec<Group<'a>> = Vec::new();
+    for &(case, record) in ok {
+        let (name, order) = match cases.label(case, group) {
+            Some(label) => {
+                let order = case.id as f64;
+                (format!("{group} = {label}"), order)
+            }
+            None => {
+                let v = Cases::value(case, group).unwrap_or(f64::NAN);
+                (format!("{group} = {}", crate::simulate::short(v)), v)
+            }
+        };
+        match groups.iter_mut().find(|g| g.0 == name) {
+            Some(g) => g.2.push((case, record)),
+            None => groups.push((name, order, vec![(case, record)])),
+        }
+    }
+    groups.sort_by(|a, b| a.1.total_cmp(&b.1));
+    groups.into_iter().map(|(n, _, m)| (n, m)).collect()
+}
+
+/// The empirical exceedance curve of `values` as a step line: from (v₁, 1) down by 1/n at
+/// each sorted value to (vₙ, 0). Non-finite values are left out.
+pub fn exceedance(values: &[f64]) -> Vec<(f64, f64)> {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    let n = v.len() as f64;
+    let mut points = Vec::with_capacity(2 * v.len());
+    for (i, &x) in v.iter().enumerate() {
+        points.push((x, (v.len() - i) as f64 / n));
+        points.push((x, (v.len() - i - 1) as f64 / n));
+    }
+    points
+}
+
+/// A file name made of letters, digits, `.`, `-` and `_` (others become `_`).
+fn file_name(name: &str) -> String {
+    name.chars()
+        .map(
+            |c| match c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '_') {
+                true => c,
+                false => '_',
+            },
+        )
+        .collect()
+}
+
+/// Draws `series` on one pair of axes into `path` (markers, and lines where a series has one
+/// point per x; step curves for an exceedance figure).
+fn chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    steps: bool,
+) -> Result<(), String> {
+    let failed = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", path.display());
+    let all = || series.iter().flat_map(|s| s.points.iter());
+    let range = |values: &mut dyn Iterator<Item = f64>| {
+        values.fold(None, |r: Option<(f64, f64)>, v| match r {
+            None => Some((v, v)),
+            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+        })
+    };
+    let (Some(xr), Some(yr)) = (
+        range(&mut all().map(|p| p.0).filter(|v| v.is_finite())),
+        range(&mut all().map(|p| p.1).filter(|v| v.is_finite())),
+    ) else {
+        return Err(format!(
+            "cannot draw {}: no case that ended ok has a value to plot",
+            path.display()
+        ));
+    };
+    let xr = widen(xr, 0.05);
+    let yr = if steps { (0.0, 1.02) } else { widen(yr, 0.05) };
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1024, 640)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| failed(&e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 24))
+            .margin(20)
+            .x_label_area_size(50)
+            .y_label_area_size(90)
+            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+            .map_err(|e| failed(&e))?;
+        let x_ticks = |v: &f64| tick(*v, xr);
+        let y_ticks = |v: &f64| tick(*v, yr);
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .x_label_formatter(&x_ticks)
+            .y_label_formatter(&y_ticks)
+            .axis_desc_style(("sans-serif", 18))
+            .label_style(("sans-serif", 14))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|e| failed(&e))?;
+        for (k, s) in series.iter().enumerate() {
+            let colour = COLOURS[k % COLOURS.len()];
+            let style = colour.stroke_width(2);
+            let mut points: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .copied()
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .collect();
+            if !steps {
+                points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            }
+            let distinct_x = points.windows(2).all(|w| w[0].0 != w[1].0);
+            let legend =
+                move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 24, y)], style);
+            if steps || distinct_x {
+                chart
+                    .draw_series(LineSeries::new(points.clone(), style))
+                    .map_err(|e| failed(&e))?
+                    .label(&s.name)
+                    .legend(legend);
+            }
+            if !steps {
+                let markers = chart
+                    .draw_series(points.iter().map(|&p| Circle::new(p, 4, colour.filled())))
+                    .map_err(|e| failed(&e))?;
+                if !distinct_x {
+                    markers.label(&s.name).legend(legend);
+                }
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 16))
+            .draw()
+            .map_err(|e| failed(&e))?;
+        root.present().map_err(|e| failed(&e))?;
+    }
+    crate::files::write_whole(path, svg.as_bytes()).map_err(|e| failed(&e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_exceedance_curve_steps_down_by_one_over_n() {
+        assert_eq!(
+            exceedance(&[3.0, 1.0, f64::NAN, 2.0]),
+            [
+                (1.0, 1.0),
+                (1.0, 2.0 / 3.0),
+                (2.0, 2.0 / 3.0),
+                (2.0, 1.0 / 3.0),
+                (3.0, 1.0 / 3.0),
+                (3.0, 0.0)
+            ]
+        );
+        assert!(exceedance(&[]).is_empty());
+        assert_eq!(file_name("x.absmax_vs_m/by k"), "x.absmax_vs_m_by_k");
+    }
+}
