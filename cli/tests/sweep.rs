@@ -559,3 +559,57 @@ fn a_latin_hypercube_puts_one_sample_in_each_stratum() {
     };
     assert_ne!(order(0), order(1));
 }
+
+/// A model with a touchdown bearing gets its contact columns: the bearing axis whose power
+/// is lost at 30 ms lands on it (a contact, a normal force), the one that keeps its power
+/// until after the run does not; the margin to the bearing's clearance (from the model's
+/// description) is below zero where the rotor passed it.
+#[test]
+fn touchdown_bearings_get_their_contact_columns() {
+    let dir = Scratch::new("touchdown");
+    dir.write(
+        "plan.toml",
+        "model = \"amb_faults\"
+t_end = 0.1
+dt_out = 1e-4
+[[vary]]
+param = \"t_power\"
+values = [0.03, 0.2]
+[[metric]]
+name = \"z_margin\"
+output = \"z\"
+stat = \"margin\"
+bearing = \"amb\"
+[[metric]]
+name = \"z_absmax\"
+output = \"z\"
+stat = \"absmax\"
+",
+    );
+    let (code, _, stderr) = mbd(&dir.0, &["sweep", "plan.toml"]);
+    assert_eq!(code, 0, "{stderr}");
+    let (header, rows) = table(&dir.0.join("plan.sweep/results.csv"));
+    assert_eq!(
+        header[3..9].join(","),
+        "t_power,z_margin,z_absmax,landing.contact,landing.contacts,landing.peak_force"
+    );
+    let (landed, held) = (&rows[0], &rows[1]);
+    assert_eq!(number(landed, "landing.contact"), 1.0);
+    assert!(number(landed, "landing.contacts") >= 1.0);
+    assert!(number(landed, "landing.peak_force") > 0.0);
+    assert_eq!(
+        [
+            held["landing.contact"].as_str(),
+            &held["landing.contacts"],
+            &held["landing.peak_force"]
+        ],
+        ["0.0", "0.0", "0.0"]
+    );
+    // margin = 1 − absmax/c with the bearing's clearance, 0.25 mm in amb_faults.mbd.
+    let c =
+        |row: &BTreeMap<String, String>| number(row, "z_absmax") / (1.0 - number(row, "z_margin"));
+    for row in [landed, held] {
+        assert!((c(row) - 0.25e-3).abs() < 1e-15, "{}", c(row));
+    }
+    assert!(number(landed, "z_margin") < 0.0 && number(held, "z_margin") > 0.0);
+}
