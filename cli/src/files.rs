@@ -24,10 +24,26 @@ fn temporary(path: &Path) -> PathBuf {
 /// Writes `contents` to `path` whole: through a temporary file, synced and renamed over it;
 /// on failure the temporary file is removed and `path` is left as it was.
 pub fn write_whole(path: &Path, contents: &[u8]) -> std::io::Result<()> {
+    write_renamed(path, contents, true)
+}
+
+/// Writes `contents` to `path` whole as [`write_whole`] does, but without syncing it to the
+/// disk first: whole against the process being killed at any point (the kernel keeps what
+/// was written and renames it as it stands), not against the machine crashing before it has
+/// written its caches. For many small files whose loss costs little: `mbd sweep`'s case
+/// records, where a sync took longer than a short case (3.4 ms a record on the development
+/// machine, against 1.9 ms for a case of the SDOF model), and a record lost or left empty by
+/// a crash only runs its case again.
+pub fn write_unsynced(path: &Path, contents: &[u8]) -> std::io::Result<()> {
+    write_renamed(path, contents, false)
+}
+
+/// Writes through a temporary file renamed over `path`, synced first if `sync`.
+fn write_renamed(path: &Path, contents: &[u8], sync: bool) -> std::io::Result<()> {
     let temporary = temporary(path);
     let written = std::fs::File::create(&temporary).and_then(|mut file| {
         file.write_all(contents)?;
-        file.sync_all()
+        if sync { file.sync_all() } else { Ok(()) }
     });
     let result = written.and_then(|()| std::fs::rename(&temporary, path));
     if result.is_err() {

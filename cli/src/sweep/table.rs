@@ -193,7 +193,8 @@ impl Layout {
     pub fn write_record(&self, record: &Record) -> Result<(), Error> {
         let text = toml::to_string(record)
             .map_err(|e| Error::Data(format!("cannot write case {}'s record: {e}", record.case)))?;
-        write(&self.record(record.case), &text)
+        let path = self.record(record.case);
+        crate::files::write_unsynced(&path, text.as_bytes()).map_err(|e| Error::write(path, e))
     }
 
     /// Case `id`'s record: `None` if it has none (never finished), or one that cannot be read
