@@ -450,6 +450,30 @@ fn a_slurm_array_gives_the_local_table() {
     );
 }
 
+/// `--slurm` where there is no `sbatch` says so (and what to do), without a panic.
+#[test]
+fn slurm_without_sbatch_is_a_clear_error() {
+    let dir = Scratch::new("no_sbatch");
+    dir.write("plan.toml", &sdof_plan(&[50.0], 0.01));
+    let empty = dir.0.join("bin");
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mbd"))
+        .args(["sweep", "plan.toml", "--slurm"])
+        .current_dir(&dir.0)
+        .env("PATH", &empty)
+        .output()
+        .expect("mbd runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("error: sbatch is not on PATH: --slurm submits")
+            && stderr.contains("run the sweep here without --slurm"),
+        "{stderr}"
+    );
+    // The script is there to read or submit by hand.
+    assert!(dir.0.join("plan.sweep/slurm/sweep.sbatch").exists());
+}
+
 /// Bad plans give their path, line and column, and why; the messages are kept in
 /// `tests/snapshots/sweep_plan_errors.txt` (refresh with `MBD_BLESS=1`).
 #[test]

@@ -388,7 +388,7 @@ fn run_local(loaded: &Loaded, layout: &Layout, jobs: usize) -> Result<(), Error>
     let ids: Vec<usize> = (0..loaded.cases.cases.len()).collect();
     let started = Instant::now();
     let ran = runner::run(&loaded.job(layout, &run_id), &ids, jobs)?;
-    report_run(loaded, layout, &ran, started, jobs, None)?;
+    report_run(loaded, layout, &ran, started, None)?;
     collect(loaded, layout)
 }
 
@@ -413,7 +413,6 @@ fn run_chunk(args: &RunArgs) -> Result<(), Error> {
         &layout,
         &ran,
         started,
-        jobs,
         Some((args.chunk, args.chunks, ids.len())),
     )?;
     if ran.failed > 0 {
@@ -431,12 +430,11 @@ fn report_run(
     layout: &Layout,
     ran: &runner::Ran,
     started: Instant,
-    jobs: usize,
     chunk: Option<(usize, usize, usize)>,
 ) -> Result<(), Error> {
     let what = match chunk {
-        Some((k, n, len)) => format!("chunk {k} of {n} ({len} cases)"),
-        None => format!("{} cases", loaded.cases.cases.len()),
+        Some((k, n, len)) => format!("chunk {k} of {n} ({})", plural_cases(len)),
+        None => plural_cases(loaded.cases.cases.len()),
     };
     let skipped = match ran.skipped {
         0 => String::new(),
@@ -450,8 +448,8 @@ fn report_run(
         ran.ok,
         ran.failed,
         started.elapsed().as_secs_f64(),
-        jobs,
-        if jobs == 1 { "" } else { "s" }
+        ran.threads,
+        if ran.threads == 1 { "" } else { "s" }
     );
     if ran.interrupted {
         let resume = match chunk {
@@ -484,8 +482,9 @@ pub fn collect(loaded: &Loaded, layout: &Layout) -> Result<(), Error> {
     let (merged, records) = merge(loaded, layout)?;
     let total = loaded.cases.cases.len();
     crate::say!(
-        "results: {} ({total} cases: {} ok, {} failed, {} without a record)",
+        "results: {} ({}: {} ok, {} failed, {} without a record)",
         layout.results().display(),
+        plural_cases(total),
         merged.ok.len(),
         merged.failed.len(),
         merged.missing.len()
@@ -573,6 +572,11 @@ pub fn merge(
         crate::files::write_whole(&path, text.as_bytes()).map_err(|e| Error::write(&path, e))?;
     }
     Ok((merged, records))
+}
+
+/// `n cases`, singular for one.
+fn plural_cases(n: usize) -> String {
+    format!("{n} case{}", if n == 1 { "" } else { "s" })
 }
 
 /// Case ids, the first 20, comma-separated.

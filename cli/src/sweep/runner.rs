@@ -58,6 +58,8 @@ pub struct Ran {
     pub unfinished: usize,
     /// Whether Ctrl-C stopped it.
     pub interrupted: bool,
+    /// The threads it ran the cases on (no more than there were cases to run).
+    pub threads: usize,
     /// Each case's own time, from its model's build to its record, s (what the bench sums).
     pub case_walls: Vec<f64>,
 }
@@ -92,6 +94,7 @@ pub fn run(job: &Job<'_>, ids: &[usize], jobs: usize) -> Result<Ran, Error> {
     let (sender, receiver) = mpsc::channel::<Done>();
     let mut fatal = None;
     let threads = jobs.clamp(1, pending.len().max(1));
+    ran.threads = threads;
     std::thread::scope(|scope| {
         for _ in 0..threads {
             let sender = sender.clone();
