@@ -637,3 +637,23 @@ stat = \"absmax\"
     }
     assert!(number(landed, "z_margin") < 0.0 && number(held, "z_margin") > 0.0);
 }
+
+/// The example plans in `examples/sweeps/` read and check against their models (their cases
+/// expand, their metrics and figures resolve) without running them.
+#[test]
+fn the_example_plans_check() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/sweeps");
+    let mut plans: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("examples/sweeps")
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    plans.sort();
+    assert!(plans.len() >= 2, "{plans:?}");
+    for plan in &plans {
+        let loaded = mbd_cli::sweep::Loaded::read(plan)
+            .unwrap_or_else(|e| panic!("{}: {e}", plan.display()));
+        assert!(!loaded.cases.cases.is_empty());
+    }
+}
