@@ -8,7 +8,7 @@
 //! own time (target < 5 %).
 //!
 //! `cargo bench -p mbd-cli --bench sweep`; `-- --rounds N` for more rounds (the best of each
-//! is kept).
+//! is kept), `-- --t-end T` for longer or shorter cases.
 
 use std::time::Instant;
 
@@ -109,10 +109,17 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .and_then(|r| r.parse().ok())
         .unwrap_or(3);
+    let t_end: f64 = args
+        .iter()
+        .position(|a| a == "--t-end")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(0.1);
     let dir = std::env::temp_dir().join(format!("mbd-sweep-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("a scratch directory");
     let plan = dir.join("plan.toml");
-    std::fs::write(&plan, PLAN).expect("the plan is written");
+    let text = PLAN.replace("t_end = 0.1", &format!("t_end = {t_end:?}"));
+    std::fs::write(&plan, text).expect("the plan is written");
     let loaded = Loaded::read(&plan).unwrap_or_else(|e| panic!("{e}"));
     let cases = loaded.cases.cases.len();
     // Interleaved rounds, the best of each kept: the machine is shared.
@@ -135,7 +142,7 @@ fn main() {
     let per_case = own_total / cases as f64;
     let overhead = (sweep_wall * THREADS as f64 - own_total) / cases as f64;
     let overhead_one = (one_wall - own_total) / cases as f64;
-    println!("{cases} cases of sdof_amb, 0.1 s simulated each, best of {rounds} rounds");
+    println!("{cases} cases of sdof_amb, {t_end} s simulated each, best of {rounds} rounds");
     println!("{:<46} {:>9}", "", "wall s");
     println!("{:<46} {:>9.3}", "one after another, 1 thread", serial_wall);
     println!(
