@@ -59,6 +59,7 @@ mod model;
 mod options;
 mod output;
 mod radau;
+pub mod random;
 pub mod signals;
 
 pub use assembly::Assembled;

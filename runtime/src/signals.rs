@@ -19,6 +19,8 @@ use std::f64::consts::PI;
 
 use mbd_contract::description::{Description, SignalLaw};
 
+use crate::random::SplitMix64;
+
 /// Every signal of a model, ready to evaluate.
 #[derive(Clone, Debug, Default)]
 pub struct Signals {
@@ -227,8 +229,8 @@ impl Jonswap {
         let mut rng = SplitMix64::new(self.seed as u64);
         let mut harmonics: Vec<Harmonic> = (0..n)
             .map(|i| {
-                let u = rng.next_f64();
-                let phase = 2.0 * PI * rng.next_f64();
+                let u = rng.uniform();
+                let phase = 2.0 * PI * rng.uniform();
                 let omega = (lo + (i as f64 + u) / n as f64 * (hi - lo)) * wp;
                 Harmonic {
                     amplitude: self.shape(omega),
@@ -248,36 +250,6 @@ impl Jonswap {
             h.amplitude = (2.0 * m0 * h.amplitude / total).sqrt();
         }
         Some(harmonics)
-    }
-}
-
-/// SplitMix64 (Steele, Lea and Flood, "Fast splittable pseudorandom number generators",
-/// OOPSLA 2014): a 64-bit state advanced by the golden ratio's constant and mixed. Written
-/// here rather than taken from a crate because a seed names a sea state in results tables
-/// and plans: its sequence must never change with a dependency's version.
-#[derive(Clone, Debug)]
-pub struct SplitMix64 {
-    state: u64,
-}
-
-impl SplitMix64 {
-    /// The generator seeded with `seed`.
-    pub fn new(seed: u64) -> Self {
-        SplitMix64 { state: seed }
-    }
-
-    /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// A uniform number in [0, 1): the top 53 bits over 2⁵³.
-    pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 }
 
@@ -400,21 +372,5 @@ mod tests {
         assert!(
             CubicSpline::not_a_knot(&[0.0, 1.0, 2.0, 3.0], &[0.0, f64::NAN, 0.0, 0.0]).is_none()
         );
-    }
-
-    #[test]
-    fn splitmix64_gives_its_published_sequence() {
-        // The reference implementation's first outputs for seed 1234567.
-        let mut r = SplitMix64::new(1234567);
-        let want = [
-            6457827717110365317u64,
-            3203168211198807973,
-            9817491932198370423,
-            4593380528125082431,
-            16408922859458223821,
-        ];
-        for w in want {
-            assert_eq!(r.next_u64(), w);
-        }
     }
 }

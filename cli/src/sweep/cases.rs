@@ -8,7 +8,7 @@
 use crate::error::Error;
 
 use super::plan::{Dimension, Located, Plan, SampleMethod, located_error};
-use super::rng::SplitMix64;
+use mbd_runtime::random::SplitMix64;
 
 /// One value of a dimension: its variant's label (for a variants dimension) and the params
 /// it sets.

@@ -23,7 +23,6 @@ pub mod cases;
 pub mod figures;
 pub mod metrics;
 pub mod plan;
-pub mod rng;
 pub mod runner;
 pub mod slurm;
 pub mod table;

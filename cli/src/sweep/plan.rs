@@ -136,7 +136,7 @@ pub struct Sample {
     pub method: SampleMethod,
     /// The number of points.
     pub n: usize,
-    /// The generator's seed ([`super::rng::SplitMix64`]).
+    /// The generator's seed ([`mbd_runtime::random::SplitMix64`]).
     pub seed: u64,
     /// Each param's range `[lo, hi]`, in name order (the order in which they draw their
     /// numbers).

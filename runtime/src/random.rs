@@ -1,13 +1,13 @@
-//! The sweep's random numbers: SplitMix64 (G. L. Steele, D. Lea, C. H. Flood, "Fast
+//! Random numbers for sea states and for sweeps' samples: SplitMix64 (G. L. Steele, D. Lea, C. H. Flood, "Fast
 //! splittable pseudorandom number generators", OOPSLA 2014; the constants of Java's
-//! `SplittableRandom` and of S. Vigna's `splitmix64.c`), written out here so that a plan's
-//! `seed` gives the same samples for ever: a crate's generator may change its sequence with a
-//! version (`rand`'s `StdRng` documents that it does), which would silently change the cases
-//! of an old plan and refuse its resumption.
+//! `SplittableRandom` and of S. Vigna's `splitmix64.c`), written out here so that a seed gives
+//! the same numbers for ever: a crate's generator may change its sequence with a version
+//! (`rand`'s `StdRng` documents that it does), which would silently change the sea state a
+//! model's `seed` names, or the cases of an old plan and refuse its resumption.
 //!
 //! SplitMix64 passes BigCrush, needs 8 bytes of state, and is what xoshiro's authors advise
-//! for seeding; for a Latin hypercube of a few thousand samples its quality is far beyond
-//! what matters.
+//! for seeding; for a Latin hypercube of a few thousand samples or the phases of a sea
+//! state its quality is far beyond what matters.
 
 /// The SplitMix64 generator.
 #[derive(Clone, Debug)]
