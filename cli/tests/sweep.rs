@@ -367,6 +367,23 @@ fn chunks_collected_give_the_local_table_byte_for_byte() {
             .join("chunked/figures/exceedance_x_peak_by_tone.svg")
             .exists()
     );
+    // A figure of a slice of the table: the soft tone's cases alone, under its own name.
+    let soft = std::fs::read_to_string(dir.0.join("chunked/figures/soft_only.svg")).unwrap();
+    assert!(soft.contains("x_peak against Kp (tone = soft)"), "{soft}");
+    assert!(soft.contains("tone = soft") && !soft.contains("tone = stiff"));
+    // A slice no case is in is refused before anything runs.
+    let empty = CHUNKED_PLAN.replace(
+        "where = { tone = \"soft\" }",
+        "where = { tone = \"medium\" }",
+    );
+    dir.write("empty.toml", &empty);
+    let (code, _, stderr) = mbd(&dir.0, &["sweep", "empty.toml", "--out", "empty"]);
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("[[figure]]: no case has `tone` = \"medium\""),
+        "{stderr}"
+    );
+    assert!(!dir.0.join("empty").exists());
     // A changed plan is refused in a directory of the old one, naming what changed.
     let changed = CHUNKED_PLAN.replace("t_end = 0.05", "t_end = 0.06");
     dir.write("plan.toml", &changed);
@@ -404,6 +421,13 @@ group = \"tone\"
 kind = \"exceedance\"
 metric = \"x_peak\"
 group = \"tone\"
+[[figure]]
+name = \"soft_only\"
+kind = \"metric\"
+x = \"Kp\"
+y = \"x_peak\"
+group = \"tone\"
+where = { tone = \"soft\" }
 ";
 
 /// Whether `program` is on PATH.

@@ -390,6 +390,8 @@ fn the_pumps_description_is_its_model_text() {
             ("back_y", "m"),
             ("back_z", "m"),
             ("axial", "m"),
+            ("front_r", "m"),
+            ("back_r", "m"),
             ("i_front_z", "A"),
             ("i_back_z", "A"),
             ("casing_z", "m"),

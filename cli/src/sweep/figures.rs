@@ -7,6 +7,10 @@
 //! - `kind = "exceedance"`: the empirical probability that a metric exceeds x, against x,
 //!   one step curve per group (`exceedance_<metric>[_by_<group>].svg`): with the values
 //!   sorted, v₁ ≤ … ≤ vₙ, P(M > x) = (n − i)/n for vᵢ ≤ x < vᵢ₊₁.
+//!
+//! A figure's `where = { DIMENSION = VALUE, .. }` draws a slice of the table (the cases with
+//! those params' values and variants' labels, named in its title), and its `name` the file's
+//! stem ([`file_of`]).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -18,7 +22,7 @@ use crate::plot::{COLOURS, tick, widen};
 
 use super::Loaded;
 use super::cases::{Case, Cases};
-use super::plan::FigureEntry;
+use super::plan::{Figure, FigureEntry, SliceValue};
 use super::table::{Layout, Record, Status};
 
 /// One series: its legend and points.
@@ -47,7 +51,12 @@ pub fn draw(
         .collect();
     let mut written = Vec::new();
     for figure in &loaded.plan.figures {
-        let (file, title, x_label, y_label, series, steps) = match figure {
+        let ok: Vec<(&Case, &Record)> = ok
+            .iter()
+            .copied()
+            .filter(|(c, _)| in_slice(&loaded.cases, c, figure))
+            .collect();
+        let (title, x_label, y_label, series, steps) = match &figure.entry {
             FigureEntry::Metric { x, y, group } => {
                 let groups = grouped(&loaded.cases, &ok, group.as_ref().map(|g| &g.value));
                 let series: Vec<Series> = groups
@@ -62,12 +71,8 @@ pub fn draw(
                             .collect(),
                     })
                     .collect();
-                let by = group
-                    .as_ref()
-                    .map_or(String::new(), |g| format!("_by_{}", g.value));
                 (
-                    format!("{}_vs_{}{by}.svg", y.value, x.value),
-                    format!("{} against {}", y.value, x.value),
+                    format!("{} against {}{}", y.value, x.value, slice_text(figure)),
                     x.value.clone(),
                     y.value.clone(),
                     series,
@@ -89,12 +94,13 @@ pub fn draw(
                         }
                     })
                     .collect();
-                let by = group
-                    .as_ref()
-                    .map_or(String::new(), |g| format!("_by_{}", g.value));
                 (
-                    format!("exceedance_{}{by}.svg", metric.value),
-                    format!("P({} > x) over {} cases", metric.value, ok.len()),
+                    format!(
+                        "P({} > x) over {} cases{}",
+                        metric.value,
+                        ok.len(),
+                        slice_text(figure)
+                    ),
                     metric.value.clone(),
                     "probability of exceeding".to_string(),
                     series,
@@ -102,11 +108,55 @@ pub fn draw(
                 )
             }
         };
-        let path = dir.join(file_name(&file));
+        let path = dir.join(file_of(figure));
         chart(&path, &title, &x_label, &y_label, &series, steps).map_err(Error::Data)?;
         written.push(path);
     }
     Ok(written)
+}
+
+/// The file a figure is drawn into: its `name`, or `<y>_vs_<x>[_by_<group>]` and
+/// `exceedance_<metric>[_by_<group>]`, with `.svg`.
+pub fn file_of(figure: &Figure) -> String {
+    let by = |group: &Option<super::plan::Located<String>>| {
+        group
+            .as_ref()
+            .map_or(String::new(), |g| format!("_by_{}", g.value))
+    };
+    let stem = match (&figure.name, &figure.entry) {
+        (Some(name), _) => name.value.clone(),
+        (None, FigureEntry::Metric { x, y, group }) => {
+            format!("{}_vs_{}{}", y.value, x.value, by(group))
+        }
+        (None, FigureEntry::Exceedance { metric, group }) => {
+            format!("exceedance_{}{}", metric.value, by(group))
+        }
+    };
+    file_name(&format!("{stem}.svg"))
+}
+
+/// Whether `case` is in the figure's slice (its `where`).
+fn in_slice(cases: &Cases, case: &Case, figure: &Figure) -> bool {
+    figure.slice.iter().all(|(key, value)| match value {
+        SliceValue::Number(v) => Cases::value(case, &key.value).is_some_and(|x| super::same(x, *v)),
+        SliceValue::Label(l) => cases.label(case, &key.value) == Some(l.as_str()),
+    })
+}
+
+/// The slice in a figure's title: ` (mounting = along, speed_rpm = 3000)`.
+fn slice_text(figure: &Figure) -> String {
+    if figure.slice.is_empty() {
+        return String::new();
+    }
+    let parts: Vec<String> = figure
+        .slice
+        .iter()
+        .map(|(k, v)| match v {
+            SliceValue::Number(x) => format!("{} = {}", k.value, crate::simulate::short(*x)),
+            SliceValue::Label(l) => format!("{} = {l}", k.value),
+        })
+        .collect();
+    format!(" ({})", parts.join(", "))
 }
 
 /// The cases grouped by the value of `group` (a param, in increasing order, or a variants

@@ -313,7 +313,14 @@ impl Loaded {
     }
 }
 
-/// Every figure names a param varied (or a variants dimension) and a metric there is.
+/// Whether a case's value `x` is the value `v` a figure's `where` gives (to 1e-12 of it: a
+/// grid's values are computed, the plan's written).
+pub(crate) fn same(x: f64, v: f64) -> bool {
+    (x - v).abs() <= 1e-12 * v.abs().max(f64::MIN_POSITIVE)
+}
+
+/// Every figure names a param varied (or a variants dimension) and a metric there is, its
+/// `where` values the cases have, and no two figures the same file.
 fn check_figures(plan: &Plan, cases: &Cases, metrics: &Metrics) -> Result<(), Error> {
     let names = metrics.names();
     let metric = |m: &plan::Located<String>| {
@@ -360,8 +367,43 @@ fn check_figures(plan: &Plan, cases: &Cases, metrics: &Metrics) -> Result<(), Er
             ),
         ))
     };
+    let mut files: Vec<String> = Vec::new();
     for f in &plan.figures {
-        match f {
+        for (key, value) in &f.slice {
+            dimension(key, false)?;
+            let found = match value {
+                plan::SliceValue::Number(v) => cases
+                    .cases
+                    .iter()
+                    .any(|c| Cases::value(c, &key.value).is_some_and(|x| same(x, *v))),
+                plan::SliceValue::Label(l) => cases
+                    .cases
+                    .iter()
+                    .any(|c| cases.label(c, &key.value) == Some(l.as_str())),
+            };
+            if !found {
+                let shown = match value {
+                    plan::SliceValue::Number(v) => crate::simulate::short(*v),
+                    plan::SliceValue::Label(l) => format!("\"{l}\""),
+                };
+                return Err(plan::located_error(
+                    &plan.path,
+                    key.at,
+                    format!("[[figure]]: no case has `{}` = {shown}", key.value),
+                ));
+            }
+        }
+        let file = figures::file_of(f);
+        if files.contains(&file) {
+            let at = f.name.as_ref().map_or(plan::At::default(), |n| n.at);
+            return Err(plan::located_error(
+                &plan.path,
+                at,
+                format!("[[figure]]: two figures would write {file}; give one a `name`"),
+            ));
+        }
+        files.push(file);
+        match &f.entry {
             plan::FigureEntry::Metric { x, y, group } => {
                 dimension(x, true)?;
                 metric(y)?;

@@ -65,7 +65,7 @@ pub struct Plan {
     /// `[[metric]]` entries in order (empty: the absolute maximum of every output).
     pub metrics: Vec<MetricEntry>,
     /// `[[figure]]` entries in order.
-    pub figures: Vec<FigureEntry>,
+    pub figures: Vec<Figure>,
 }
 
 /// `[run]`: the integration of every case, as `mbd simulate`'s flags of the same names
@@ -211,7 +211,29 @@ pub enum Clearance {
     Bearing(Located<String>),
 }
 
-/// A `[[figure]]` entry.
+/// A `[[figure]]` entry: what it draws, of which cases, into which file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Figure {
+    /// What it draws.
+    pub entry: FigureEntry,
+    /// `where = { DIMENSION = VALUE, .. }`: only the cases with these values (a param's
+    /// number, a variants dimension's label), a slice of the table.
+    pub slice: Vec<(Located<String>, SliceValue)>,
+    /// `name`: the file's stem, instead of one made of its axes.
+    pub name: Option<Located<String>>,
+}
+
+/// A value a figure's `where` asks of a dimension.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum SliceValue {
+    /// A param's value.
+    Number(f64),
+    /// A variants dimension's label.
+    Label(String),
+}
+
+/// What a `[[figure]]` entry draws.
 #[derive(Clone, Debug, PartialEq)]
 pub enum FigureEntry {
     /// A metric against a param, one series per value of `group`.
@@ -346,6 +368,9 @@ struct RawFigure {
     y: Option<Spanned<String>>,
     metric: Option<Spanned<String>>,
     group: Option<Spanned<String>>,
+    #[serde(rename = "where")]
+    slice: Option<BTreeMap<Spanned<String>, SliceValue>>,
+    name: Option<Spanned<String>>,
 }
 
 /// The reader of one plan file: its text, for turning spans into lines and columns.
@@ -909,11 +934,23 @@ impl Reader<'_> {
         })
     }
 
-    fn figure(&self, entry: &Spanned<RawFigure>) -> Result<FigureEntry, Error> {
+    fn figure(&self, entry: &Spanned<RawFigure>) -> Result<Figure, Error> {
         let f = entry.get_ref();
         let error = |why: &str| self.error(entry.span(), format!("[[figure]]: {why}"));
         let group = f.group.as_ref().map(|g| self.located(g));
-        match f.kind {
+        let slice = f
+            .slice
+            .iter()
+            .flatten()
+            .map(|(k, v)| (self.located(k), v.clone()))
+            .collect();
+        let name = match &f.name {
+            Some(n) if n.get_ref().is_empty() => {
+                return Err(self.error(n.span(), "[[figure]]: `name` is empty"));
+            }
+            n => n.as_ref().map(|n| self.located(n)),
+        };
+        let entry = match f.kind {
             RawFigureKind::Metric => match (&f.x, &f.y, &f.metric) {
                 (Some(x), Some(y), None) => Ok(FigureEntry::Metric {
                     x: self.located(x),
@@ -933,7 +970,8 @@ impl Reader<'_> {
                     "kind = \"exceedance\" takes `metric = METRIC` and optionally `group`",
                 )),
             },
-        }
+        }?;
+        Ok(Figure { entry, slice, name })
     }
 }
 
