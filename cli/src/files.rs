@@ -11,14 +11,26 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// A temporary path beside `path`, unique to this process and call.
+/// A temporary path beside `path`, unique to this process and call, and to this process's
+/// start among processes of other machines with the same pid writing into one shared
+/// directory (the tasks of a Slurm job array on a cluster's file system): the name holds the
+/// pid, the nanosecond the process first wrote, and a count.
 fn temporary(path: &Path) -> PathBuf {
     static COUNT: AtomicU64 = AtomicU64::new(0);
+    static STARTED: std::sync::OnceLock<u128> = std::sync::OnceLock::new();
+    let started = STARTED.get_or_init(|| {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos())
+    });
     let n = COUNT.fetch_add(1, Ordering::Relaxed);
     let name = path
         .file_name()
         .map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{name}.{}-{n}.partial", std::process::id()))
+    path.with_file_name(format!(
+        ".{name}.{}-{started:x}-{n}.partial",
+        std::process::id()
+    ))
 }
 
 /// Writes `contents` to `path` whole: through a temporary file, synced and renamed over it;

@@ -170,6 +170,13 @@ clearance = 10
         "{stdout}"
     );
     assert_eq!(std::fs::read(&results).unwrap(), before);
+    // A changed model (here one of its comments: any change of its text) is refused in the
+    // directory of its old records, not merged with them.
+    dir.write("pushed.mbd", &format!("{PUSHED}// edited\n"));
+    let (code, _, stderr) = mbd(&dir.0, &["sweep", "plan.toml"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("the model's identity"), "{stderr}");
+    assert_eq!(std::fs::read(&results).unwrap(), before);
 }
 
 /// A plan over the compiled SDOF bearing with `n` masses from 40 kg by 1 kg, run to `t_end`.
@@ -438,10 +445,16 @@ fn on_path(program: &str) -> bool {
 }
 
 /// With Slurm on the machine: the plan as a job array of two tasks, followed to its end,
-/// gives the local run's results.csv byte for byte.
+/// gives the local run's results.csv byte for byte. Skipped without `sbatch`, unless
+/// `MBD_REQUIRE_SLURM` is set (CI sets it where it has started Slurm), so that CI cannot
+/// pass by skipping it.
 #[test]
 fn a_slurm_array_gives_the_local_table() {
     if !on_path("sbatch") {
+        assert!(
+            std::env::var_os("MBD_REQUIRE_SLURM").is_none(),
+            "MBD_REQUIRE_SLURM is set, but sbatch is not on PATH"
+        );
         println!("skipping: sbatch not found (CI starts Slurm with .ci/slurm-up)");
         return;
     }

@@ -175,6 +175,20 @@ frame deck { orientation = rot_x(sea_roll) }
         refused.contains("`peak_period` must be positive"),
         "{refused}"
     );
+    // A band's one end set by a param is held against the other's default.
+    let mut model = interpreter(
+        &dir,
+        "model band
+param lo = 0.6
+signal sea = jonswap { significant_amplitude = 1, peak_period = 8, band_low = lo }
+frame deck { origin = [0, 0, sea] }
+",
+    );
+    let refused = model.set_params(&[("lo", 4.0)]).unwrap_err().to_string();
+    assert!(
+        refused.contains("`band_low` = 4 must be less than `band_high` = 3"),
+        "{refused}"
+    );
 }
 
 #[test]
@@ -211,6 +225,13 @@ fn a_bad_record_is_a_located_error() {
     );
     let kind = check("model m\nsignal sig = jonswop { peak_period = 1 }\n");
     assert!(kind.contains("did you mean `jonswap`?"), "{kind}");
+    let band = check(
+        "model m\nsignal sig = jonswap { significant_amplitude = 1, peak_period = 1, band_low = 4 }\n",
+    );
+    assert!(
+        band.contains("E0419") && band.contains("`band_low` = 4 must be less than `band_high` = 3"),
+        "{band}"
+    );
     let required = check("model m\nsignal sig = jonswap { peak_period = 1 }\n");
     assert!(
         required.contains("needs `significant_amplitude`"),

@@ -118,6 +118,13 @@ pub enum SignalLaw {
     },
 }
 
+/// The most harmonics a `jonswap` signal may have (each is evaluated at every step).
+pub const MAX_HARMONICS: f64 = 1e5;
+
+/// The largest seed of a `jonswap` signal: 2⁵³, so that every seed is a whole number a
+/// 64-bit float holds exactly.
+pub const MAX_SEED: f64 = 9_007_199_254_740_992.0;
+
 impl SignalLaw {
     /// The number of data slots the law reads.
     pub fn slots(&self) -> usize {

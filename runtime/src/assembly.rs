@@ -583,11 +583,31 @@ impl<K: Kernels> Model for Assembled<K> {
     /// A signal that is not a number at `t` (a record played past its end), else the item of
     /// the first instance whose residual, else whose Jacobian outputs, are not all finite.
     fn culprit(&self, t: f64, y: &[f64], yp: &[f64]) -> Option<String> {
-        let signals = self.layout.description.signals.iter().enumerate();
-        for (k, signal) in signals {
-            if let Some(why) = self.signals.fault(k, t) {
-                let owner = self.layout.data_owner(signal.data);
-                return Some(format!("{}: {why}", owner.unwrap_or(&signal.name)));
+        // A signal that is not a number at t (a record played past its end) is to blame if
+        // an element reads it, or if a frame's motion is not a number (frames' programs do
+        // not say which signals they read).
+        let description = &self.layout.description;
+        if !description.signals.is_empty() {
+            let mut values = vec![0.0; 3 * description.signals.len()];
+            self.signals.eval(t, &mut values);
+            let mut motion = vec![0.0; 21 * description.frames.len()];
+            self.kernels.frames(t, &self.params, &values, &mut motion);
+            let frames_fail = motion.iter().any(|x| !x.is_finite());
+            let read_by_element = |k: usize| {
+                self.layout.instances.iter().any(|inst| {
+                    inst.inputs
+                        .iter()
+                        .any(|src| matches!(*src, Src::Signal(i) if i / 3 == k))
+                })
+            };
+            for (k, signal) in description.signals.iter().enumerate() {
+                let Some(why) = self.signals.fault(k, t) else {
+                    continue;
+                };
+                if frames_fail || read_by_element(k) {
+                    let owner = self.layout.data_owner(signal.data);
+                    return Some(format!("{}: {why}", owner.unwrap_or(&signal.name)));
+                }
             }
         }
         for which in [Which::Residual, Which::Jacobian] {

@@ -17,7 +17,7 @@
 
 use std::f64::consts::PI;
 
-use mbd_contract::description::{Description, SignalLaw};
+use mbd_contract::description::{Description, MAX_HARMONICS, MAX_SEED, SignalLaw};
 
 use crate::random::SplitMix64;
 
@@ -168,9 +168,6 @@ pub struct Jonswap {
     pub band: [f64; 2],
 }
 
-/// The most harmonics of a sea state (what the checker's rule admits).
-pub const MAX_COMPONENTS: f64 = 1e5;
-
 impl Jonswap {
     /// The spectrum's shape at ω (rad/s), up to its scale:
     /// S(ω) ∝ ω⁻⁵ exp(−5/4 (ω_p/ω)⁴) γ^exp(−(ω − ω_p)²/(2σ²ω_p²)), σ = 0.07 below the peak and
@@ -219,8 +216,8 @@ impl Jonswap {
             && lo > 0.0
             && lo < hi
             && hi.is_finite()
-            && whole(self.components, 1.0, MAX_COMPONENTS)
-            && whole(self.seed, 0.0, 2f64.powi(53));
+            && whole(self.components, 1.0, MAX_HARMONICS)
+            && whole(self.seed, 0.0, MAX_SEED);
         if !admissible {
             return None;
         }

@@ -139,7 +139,8 @@ fn a_sea_states_sample_spectrum_matches_its_target() {
     }
     eprintln!("worst band: {worst:.2} standard deviations");
     // The record's variance: the spectrum's area to its own estimator's scatter,
-    // σ(σ̂²)/m₀ ≈ √((2π/T) ∫ 2 S² dω)/m₀ for a Gaussian process over T.
+    // σ(σ̂²)/m₀ ≈ √((2π/T) ∫ S² dω)/m₀ for a Gaussian process over T (Var σ̂² = (2/T) ∫ R(τ)² dτ
+    // and, for a one-sided density in ω, ∫ R² dτ = π ∫ S² dω).
     let mean = x.iter().sum::<f64>() / n as f64;
     let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
     let k = 20_000;
@@ -149,7 +150,7 @@ fn a_sea_states_sample_spectrum_matches_its_target() {
         .map(|i| density(lo + (i as f64 + 0.5) * h).powi(2) * h)
         .sum();
     let t = n as f64 * dt;
-    let sigma = (2.0 * PI / t * 2.0 * s2).sqrt() / m0;
+    let sigma = (2.0 * PI / t * s2).sqrt() / m0;
     assert!(
         (var / m0 - 1.0).abs() < 4.0 * sigma,
         "variance {var:.5e} against m0 {m0:.5e} (σ {sigma:.4})"
@@ -198,4 +199,38 @@ fn a_sea_state_is_its_seeds_and_its_rates_are_its_values_derivatives() {
         signals(&bad).eval(1.0, &mut va);
         assert!(va[0].is_nan());
     }
+}
+
+#[test]
+fn the_spectrum_is_pierson_moskowitz_at_gamma_one_and_goda_s_peak_above() {
+    // γ = 1 over a band wide enough to hold all but 1e-4 of its area: the Pierson–Moskowitz
+    // spectrum of significant height H_s = 4σ = 2 a_s, S(ω) = 5/16 H_s² ω_p⁴ ω⁻⁵
+    // exp(−5/4 (ω_p/ω)⁴) (DNV-RP-C205 eq. 3.5.5.1), whose area over (0, ∞) is H_s²/16 = m₀.
+    let pm = Jonswap {
+        gamma: 1.0,
+        band: [0.3, 12.0],
+        ..SPEC
+    };
+    let density = pm.density();
+    let hs = 2.0 * pm.significant_amplitude;
+    let wp = 2.0 * PI / pm.peak_period;
+    let closed =
+        |w: f64| 5.0 / 16.0 * hs * hs * wp.powi(4) * w.powi(-5) * (-1.25 * (wp / w).powi(4)).exp();
+    for f in [0.5, 0.8, 1.0, 1.3, 2.0, 4.0] {
+        let w = f * wp;
+        let ratio = density(w) / closed(w);
+        // The band leaves out the tail beyond 12 ω_p: ∫ ω⁻⁵ there is 1/(4 (12 ω_p)⁴), a
+        // fraction 1.2e-5 of the area, which the normalisation spreads over the band.
+        assert!((ratio - 1.0).abs() < 1e-4, "at {f} ω_p: {ratio}");
+    }
+    // γ = 3.3 with the same area: the peak is γ C(γ) times Pierson–Moskowitz's, with Goda's
+    // normalisation C(γ) = 1 − 0.287 ln γ (DNV-RP-C205 eq. 3.5.5.4; an approximation within
+    // about 1 % for γ up to 7).
+    let jonswap = Jonswap {
+        band: [0.3, 12.0],
+        ..SPEC
+    };
+    let peak = jonswap.density()(wp) / closed(wp);
+    let goda = SPEC.gamma * (1.0 - 0.287 * SPEC.gamma.ln());
+    assert!((peak / goda - 1.0).abs() < 0.01, "{peak} against {goda}");
 }

@@ -225,8 +225,9 @@ fn in_range(lo: f64, hi: f64, u: f64) -> f64 {
     if x < hi { x } else { lo.max(hi.next_down()) }
 }
 
-/// Contiguous blocks of the cases for `chunks` tasks: chunk `chunk`'s ids (the first
-/// `total % chunks` chunks one case longer).
+/// Contiguous blocks of the cases for `chunks` tasks: chunk `chunk`'s ids, from
+/// ⌊k·total/chunks⌋ to ⌊(k+1)·total/chunks⌋, so that the chunks' lengths differ by at most
+/// one and the longer ones are spread among them (7 cases in 3 chunks: 2, 2, 3).
 pub fn chunk(total: usize, chunk: usize, chunks: usize) -> std::ops::Range<usize> {
     let start = chunk * total / chunks;
     let end = (chunk + 1) * total / chunks;

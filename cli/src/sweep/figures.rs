@@ -169,27 +169,42 @@ fn grouped<'a>(
     let Some(group) = group else {
         return vec![("all".into(), ok.to_vec())];
     };
-    // Each group's name, its order and its cases.
-    type Group<'a> = (String, f64, Vec<(&'a Case, &'a Record)>);
+    // Each group's key (a label, or a param's value to the bit), its order and its cases.
+    type Group<'a> = (Result<String, u64>, f64, Vec<(&'a Case, &'a Record)>);
     let mut groups: Vec<Group<'a>> = Vec::new();
     for &(case, record) in ok {
-        let (name, order) = match cases.label(case, group) {
-            Some(label) => {
-                let order = case.id as f64;
-                (format!("{group} = {label}"), order)
-            }
+        let (key, order) = match cases.label(case, group) {
+            Some(label) => (Ok(label.to_string()), case.id as f64),
             None => {
                 let v = Cases::value(case, group).unwrap_or(f64::NAN);
-                (format!("{group} = {}", crate::simulate::short(v)), v)
+                (Err(v.to_bits()), v)
             }
         };
-        match groups.iter_mut().find(|g| g.0 == name) {
+        match groups.iter_mut().find(|g| g.0 == key) {
             Some(g) => g.2.push((case, record)),
-            None => groups.push((name, order, vec![(case, record)])),
+            None => groups.push((key, order, vec![(case, record)])),
         }
     }
     groups.sort_by(|a, b| a.1.total_cmp(&b.1));
-    groups.into_iter().map(|(n, _, m)| (n, m)).collect()
+    // A param's values as the tables show them, in full where two would read the same.
+    let short: Vec<String> = groups.iter().map(|g| crate::simulate::short(g.1)).collect();
+    let distinct = short
+        .iter()
+        .collect::<std::collections::BTreeSet<_>>()
+        .len()
+        == short.len();
+    groups
+        .into_iter()
+        .zip(short)
+        .map(|((key, order, members), short)| {
+            let name = match key {
+                Ok(label) => format!("{group} = {label}"),
+                Err(_) if distinct => format!("{group} = {short}"),
+                Err(_) => format!("{group} = {order:?}"),
+            };
+            (name, members)
+        })
+        .collect()
 }
 
 /// The empirical exceedance curve of `values` as a step line: from (v₁, 1) down by 1/n at

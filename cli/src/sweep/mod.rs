@@ -229,12 +229,27 @@ impl Loaded {
         let metrics = Metrics::resolve(&plan, &model.output_names(), description)?;
         check_figures(&plan, &cases, &metrics)?;
         let cases_csv = cases.csv();
+        // What the records' numbers depend on: the model's text (its formulas) and its
+        // description (its structure, its params' defaults, its signals' records, which a
+        // model reads from files of its own), and mbd's version (how the text is compiled).
+        let structure = table::digest(format!("{description:?}").as_bytes());
         let model_identity = match &recipe {
-            Recipe::Compiled(n) => format!("compiled {n}, mbd {}", env!("CARGO_PKG_VERSION")),
+            Recipe::Compiled(n) => {
+                let text = mbd_models::source(n).unwrap_or_default();
+                format!(
+                    "compiled {n}, mbd {}, text FNV-1a {}, description FNV-1a {structure}",
+                    env!("CARGO_PKG_VERSION"),
+                    table::digest(text.as_bytes())
+                )
+            }
             Recipe::Checked { source, .. } => {
                 let text = crate::files::read_text(Path::new(source), crate::files::MODEL_LIMIT)
                     .map_err(|e| Error::read(source, e))?;
-                format!("file, FNV-1a {}", table::digest(text.as_bytes()))
+                format!(
+                    "file, mbd {}, text FNV-1a {}, description FNV-1a {structure}",
+                    env!("CARGO_PKG_VERSION"),
+                    table::digest(text.as_bytes())
+                )
             }
         };
         let r = &plan.run;
@@ -425,12 +440,35 @@ fn check_figures(plan: &Plan, cases: &Cases, metrics: &Metrics) -> Result<(), Er
 /// `mbd sweep PLAN`: every case not yet done, then [`collect`].
 fn run_local(loaded: &Loaded, layout: &Layout, jobs: usize) -> Result<(), Error> {
     layout.prepare(&loaded.setup, &loaded.cases_csv)?;
+    let _lock = lock(layout)?;
     let run_id = table::run_id();
     let ids: Vec<usize> = (0..loaded.cases.cases.len()).collect();
     let started = Instant::now();
     let ran = runner::run(&loaded.job(layout, &run_id), &ids, jobs)?;
     report_run(loaded, layout, &ran, started, None)?;
     collect(loaded, layout)
+}
+
+/// The directory's lock, held while a local run goes on: a second local run of the same
+/// directory would run every pending case again beside it. (A Slurm array's tasks share the
+/// directory without one: their chunks are apart.)
+fn lock(layout: &Layout) -> Result<std::fs::File, Error> {
+    let path = layout.dir.join(".lock");
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .map_err(|e| Error::write(&path, e))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => Err(Error::Run(format!(
+            "{} is being run by another `mbd sweep`; wait for it, or give this one another --out",
+            layout.dir.display()
+        ))),
+        // A file system without locks: run unlocked.
+        Err(std::fs::TryLockError::Error(_)) => Ok(file),
+    }
 }
 
 /// `mbd sweep run PLAN --chunk K --chunks N`: chunk K's cases not yet done.

@@ -192,9 +192,10 @@ pub fn submit(loaded: &Loaded, layout: &Layout, options: &Options) -> Result<(),
         return Ok(());
     }
     let bound = match &options.time {
-        Some(t) => {
-            time_limit(t).unwrap_or(WAIT_WITHOUT_LIMIT) * tasks as u32 + Duration::from_secs(300)
-        }
+        Some(t) => time_limit(t)
+            .unwrap_or(WAIT_WITHOUT_LIMIT)
+            .saturating_mul(u32::try_from(tasks).unwrap_or(u32::MAX))
+            .saturating_add(Duration::from_secs(300)),
         None => WAIT_WITHOUT_LIMIT,
     };
     follow(&id, layout, total, bound)?;
@@ -265,6 +266,12 @@ fn follow(id: &str, layout: &Layout, total: usize, bound: Duration) -> Result<()
         if done {
             return Ok(());
         }
+        if crate::interrupt::requested() {
+            return Err(Error::Interrupted(format!(
+                "stopped following job {id} by Ctrl-C; its tasks go on (`squeue -j {id}`, \
+                 `scancel {id}` to stop them); collect what they write with `mbd sweep collect`"
+            )));
+        }
         if started.elapsed() > bound {
             return Err(Error::Run(format!(
                 "stopped following job {id} after {:.0} s (the tasks' time limits); it may still \
@@ -297,8 +304,18 @@ fn summary(lines: &[&str]) -> String {
     }
 }
 
-/// A Slurm time limit (`MM`, `MM:SS`, `HH:MM:SS`, `D-HH`, `D-HH:MM`, `D-HH:MM:SS`), or `None`.
+/// A Slurm time limit (`MM`, `MM:SS`, `HH:MM:SS`, `D-HH`, `D-HH:MM`, `D-HH:MM:SS`), or `None`
+/// for none of these or one too long to count in seconds; `UNLIMITED` and `INFINITE` are no
+/// limit, [`WAIT_WITHOUT_LIMIT`].
 pub fn time_limit(text: &str) -> Option<Duration> {
+    if matches!(text, "UNLIMITED" | "INFINITE" | "unlimited" | "infinite") {
+        return Some(WAIT_WITHOUT_LIMIT);
+    }
+    let total = |terms: &[(u64, u64)]| {
+        terms.iter().try_fold(0u64, |sum, &(value, unit)| {
+            value.checked_mul(unit).and_then(|v| sum.checked_add(v))
+        })
+    };
     let number = |s: &str| s.parse::<u64>().ok();
     let (days, rest) = match text.split_once('-') {
         Some((d, rest)) => (number(d)?, Some(rest)),
@@ -308,23 +325,23 @@ pub fn time_limit(text: &str) -> Option<Duration> {
         Some(rest) => {
             let parts: Vec<u64> = rest.split(':').map(number).collect::<Option<_>>()?;
             match parts[..] {
-                [h] => h * 3600,
-                [h, m] => h * 3600 + m * 60,
-                [h, m, s] => h * 3600 + m * 60 + s,
+                [h] => total(&[(h, 3600)])?,
+                [h, m] => total(&[(h, 3600), (m, 60)])?,
+                [h, m, s] => total(&[(h, 3600), (m, 60), (s, 1)])?,
                 _ => return None,
             }
         }
         None => {
             let parts: Vec<u64> = text.split(':').map(number).collect::<Option<_>>()?;
             match parts[..] {
-                [m] => m * 60,
-                [m, s] => m * 60 + s,
-                [h, m, s] => h * 3600 + m * 60 + s,
+                [m] => total(&[(m, 60)])?,
+                [m, s] => total(&[(m, 60), (s, 1)])?,
+                [h, m, s] => total(&[(h, 3600), (m, 60), (s, 1)])?,
                 _ => return None,
             }
         }
     };
-    Some(Duration::from_secs(days * 86400 + seconds))
+    Some(Duration::from_secs(total(&[(days, 86400), (seconds, 1)])?))
 }
 
 /// The log of task `k` in `layout`.
@@ -370,6 +387,10 @@ mod tests {
         assert_eq!(s("2-00:30:05"), Some(2 * 86400 + 1805));
         assert_eq!(s("soon"), None);
         assert_eq!(s("1:2:3:4"), None);
+        assert_eq!(s("UNLIMITED"), Some(24 * 3600));
+        // Too long to count: refused, not wrapped or a panic.
+        assert_eq!(s("99999999999999999-00"), None);
+        assert_eq!(s("18446744073709551615"), None);
         assert_eq!(
             summary(&["12_0 RUNNING", "12_1 RUNNING", "12_[2-3] PENDING"]),
             "2 RUNNING, 1 PENDING"

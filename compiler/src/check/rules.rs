@@ -7,6 +7,7 @@
 //! that the runtime refuses a param value by the same rule, in the same words.
 
 use mbd_contract::Rule;
+use mbd_contract::description::{MAX_HARMONICS, MAX_SEED};
 use mbd_dsl::ast::Field;
 use mbd_dsl::{Code, Diagnostic, Span};
 
@@ -29,6 +30,10 @@ pub(super) struct FieldRule {
     pub code: Code,
     /// Why the rule holds, for the diagnostic's hint ("" for none).
     pub hint: &'static str,
+    /// The values of its fields that have defaults, for when they are not given: the rule
+    /// then reads the default (a row without them applies only when all its fields are
+    /// given).
+    pub defaults: &'static [(&'static str, f64)],
 }
 
 const fn rule(
@@ -42,6 +47,7 @@ const fn rule(
         rule,
         code,
         hint,
+        defaults: &[],
     }
 }
 
@@ -196,15 +202,18 @@ pub(super) const SIGNAL: &[FieldRule] = &[
         codes::SIGNAL,
         "gamma scales the spectrum's peak: 1 leaves the Pierson-Moskowitz spectrum, 3.3 is the mean JONSWAP sea",
     ),
-    rule(&["seed"], Whole(0.0, 9007199254740992.0), codes::SIGNAL, ""),
+    rule(&["seed"], Whole(0.0, MAX_SEED), codes::SIGNAL, ""),
     rule(
         &["components"],
-        Whole(1.0, 1e5),
+        Whole(1.0, MAX_HARMONICS),
         codes::SIGNAL,
         "each harmonic is evaluated at every step; a few hundred resolve a sea state's spectrum",
     ),
     rule(&["band_low"], Positive, codes::SIGNAL, ""),
-    rule(&["band_low", "band_high"], Less, codes::SIGNAL, ""),
+    FieldRule {
+        defaults: &[("band_low", 0.5), ("band_high", 3.0)],
+        ..rule(&["band_low", "band_high"], Less, codes::SIGNAL, "")
+    },
 ];
 pub(super) const UNBALANCE: &[FieldRule] = &[rule(&["amount"], NonNegative, codes::NEGATIVE, "")];
 
@@ -236,11 +245,28 @@ impl Checker<'_> {
                 }
             }
         }
+        let given = |name: &str| field_span(block.fields, name).is_some();
         for r in rules {
+            // A field not given reads its default where the row has one.
+            let default = |name: &str| {
+                let d = r.defaults.iter().find(|(n, _)| *n == name)?;
+                (!given(name)).then_some(d.1)
+            };
+            if r.fields.iter().all(|n| default(n).is_some()) {
+                continue; // only defaults: the language's own, admissible
+            }
+            let defaults: Vec<(&str, Val)> = r
+                .fields
+                .iter()
+                .filter_map(|&n| Some((n, Val::scalar(default(n)?, Variability::Constant))))
+                .collect();
             let vals: Option<Vec<&Val>> = r
                 .fields
                 .iter()
-                .map(|name| values.iter().find(|(n, _)| n == name)?.1.as_ref())
+                .map(|name| match defaults.iter().find(|(n, _)| n == name) {
+                    Some((_, v)) => Some(v),
+                    None => values.iter().find(|(n, _)| n == name)?.1.as_ref(),
+                })
                 .collect();
             let Some(vals) = vals else { continue };
             let numbers: Option<Vec<Vec<f64>>> = vals.iter().map(|v| flat(v)).collect();
@@ -265,9 +291,15 @@ impl Checker<'_> {
                 }
                 self.diagnostics.push(d);
             } else if by_param {
-                let exprs = r.fields.iter().filter_map(|name| {
-                    let f = block.fields.iter().find(|f| f.name.text == *name)?;
-                    Some(f.value.clone())
+                let exprs = r.fields.iter().filter_map(|name| match default(name) {
+                    Some(d) => Some(mbd_dsl::ast::Expr {
+                        kind: mbd_dsl::ast::ExprKind::Number(d),
+                        span: block.at,
+                    }),
+                    None => {
+                        let f = block.fields.iter().find(|f| f.name.text == *name)?;
+                        Some(f.value.clone())
+                    }
                 });
                 self.ruled.push(RuledValue {
                     rule: r.rule,
