@@ -254,7 +254,8 @@ pub enum FigureEntry {
     },
 }
 
-/// The reserved columns of the tables, which no metric or dimension may be named.
+/// The reserved columns of the tables, which no metric or dimension may be named: `case`,
+/// `status`, `error`, then the integrator's statistics (in their order in `results.csv`).
 pub const RESERVED: [&str; 11] = [
     "case",
     "status",

@@ -290,17 +290,9 @@ pub fn field(text: &str) -> String {
     }
 }
 
-/// The columns of the integrator's statistics in `results.csv`, after the metrics.
-const STATS: [&str; 8] = [
-    "steps",
-    "rejected_steps",
-    "residual_evaluations",
-    "jacobian_evaluations",
-    "factorizations",
-    "events",
-    "restarts",
-    "t_reached",
-];
+/// The columns of the integrator's statistics in `results.csv`, after the metrics: the
+/// reserved names after `case`, `status` and `error`.
+const STATS: &[&str] = super::plan::RESERVED.as_slice().split_at(3).1;
 
 /// What a merge found.
 #[derive(Clone, Debug, Default, PartialEq)]
