@@ -306,7 +306,7 @@ fn summary(lines: &[&str]) -> String {
 
 /// A Slurm time limit (`MM`, `MM:SS`, `HH:MM:SS`, `D-HH`, `D-HH:MM`, `D-HH:MM:SS`), or `None`
 /// for none of these or one too long to count in seconds; `UNLIMITED` and `INFINITE` are no
-/// limit, [`WAIT_WITHOUT_LIMIT`].
+/// limit (what `--wait` follows for at most without one: a day).
 pub fn time_limit(text: &str) -> Option<Duration> {
     if matches!(text, "UNLIMITED" | "INFINITE" | "unlimited" | "infinite") {
         return Some(WAIT_WITHOUT_LIMIT);
