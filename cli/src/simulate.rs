@@ -563,7 +563,7 @@ fn output_grid(t_end: f64, dt_out: Option<f64>) -> Result<(usize, f64), String> 
 }
 
 /// The output times `0, D, 2D, ...` and `t_end`.
-pub(crate) fn output_times(t_end: f64, dt_out: Option<f64>) -> Result<Vec<f64>, String> {
+pub fn output_times(t_end: f64, dt_out: Option<f64>) -> Result<Vec<f64>, String> {
     let (n, dt) = output_grid(t_end, dt_out)?;
     let mut times: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
     times.push(t_end);
