@@ -86,9 +86,16 @@ fn diagnostics(name: &str, text: &str, all: &[mbd_dsl::Diagnostic]) -> Vec<Diagn
 /// A model's text: `path_or_text` read if it names a file, else taken as the text itself.
 fn source(path_or_text: &str) -> PyResult<mbd_compiler::Source> {
     let path = std::path::Path::new(path_or_text);
-    if !path_or_text.contains('\n') && path.is_file() {
+    let one_line = !path_or_text.contains('\n');
+    if one_line && path.is_file() {
         return mbd_compiler::Source::read(path)
             .map_err(|e| MbdError::new_err(format!("{path_or_text}: {e}")));
+    }
+    // A single line naming a `.mbd` file is a path that is not there, not a model's text.
+    if one_line && path_or_text.trim_end().ends_with(".mbd") {
+        return Err(pyo3::exceptions::PyFileNotFoundError::new_err(format!(
+            "{path_or_text}: no such file"
+        )));
     }
     Ok(mbd_compiler::Source::new("<text>", path_or_text))
 }

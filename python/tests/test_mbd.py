@@ -21,6 +21,8 @@ def test_check_gives_diagnostics_and_raises_on_errors():
     (d,) = [d for d in caught.value.diagnostics if d.error]
     assert d.code == "E0401" and d.line == 2 and "mass" in d.message
     assert "E0401" in d.rendered
+    with pytest.raises(FileNotFoundError):
+        mbd.check("no/such/model.mbd")
 
 
 def test_params_outputs_and_rules():
