@@ -260,8 +260,20 @@ fn chart(
             path.display()
         ));
     };
+    let (x_data, y_data) = (xr, yr);
     let xr = widen(xr, 0.05);
     let yr = if steps { (0.0, 1.02) } else { widen(yr, 0.05) };
+    // As `mbd plot` refuses them: values near ±f64::MAX (a case that diverged) would make an
+    // axis's span infinite.
+    for ((lo, hi), (data_lo, data_hi), what) in [(xr, x_data, x_label), (yr, y_data, y_label)] {
+        if !(hi - lo).is_finite() {
+            return Err(format!(
+                "cannot draw {}: {what}'s values span from {data_lo:e} to {data_hi:e}, more \
+                 than an axis can hold",
+                path.display()
+            ));
+        }
+    }
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (1024, 640)).into_drawing_area();
@@ -333,6 +345,18 @@ fn chart(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn values_no_axis_can_hold_are_refused_not_drawn() {
+        let series = [Series {
+            name: "all".into(),
+            points: vec![(0.0, -1.7e308), (1.0, 1.7e308)],
+        }];
+        let path = std::env::temp_dir().join(format!("mbd-huge-{}.svg", std::process::id()));
+        let error = chart(&path, "t", "x", "y", &series, false).unwrap_err();
+        assert!(error.contains("more than an axis can hold"), "{error}");
+        assert!(!path.exists());
+    }
 
     #[test]
     fn the_exceedance_curve_steps_down_by_one_over_n() {
